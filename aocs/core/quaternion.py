@@ -40,6 +40,9 @@ __all__ = [
     "axis_angle_quat",
     "rotate_about_axis",
     "wrap_angle",
+    "quats_to_euler_xyz",
+    "error_angles_xyz",
+    "attitude_error_angles",
 ]
 
 
@@ -358,7 +361,64 @@ def wrap_angle(x: float) -> float:
     float
         The equivalent angle in ``(-π, π]``.
     """
-    y = math.fmod(x + math.pi, 2.0 * math.pi)
-    if y <= 0.0:
-        y += 2.0 * math.pi
-    return y - math.pi
+    return x - 2.0 * math.pi * math.ceil((x - math.pi) / (2.0 * math.pi))
+
+
+@njit(cache=True)
+def quats_to_euler_xyz(qs: np.ndarray) -> np.ndarray:
+    """Row-wise :func:`quat_to_euler_xyz` of an array of quaternions.
+
+    Parameters
+    ----------
+    qs : ndarray, shape (m, 4)
+        Unit quaternions, scalar last.
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+        Intrinsic X-Y-Z Euler angles, rad.
+    """
+    out = np.empty((qs.shape[0], 3))
+    for i in range(qs.shape[0]):
+        out[i] = quat_to_euler_xyz(qs[i])
+    return out
+
+
+@njit(cache=True)
+def error_angles_xyz(qs: np.ndarray, q_refs: np.ndarray) -> np.ndarray:
+    """Row-wise :func:`attitude_error_angles` (the pointing error of a run's trace).
+
+    Parameters
+    ----------
+    qs, q_refs : ndarray, shape (m, 4)
+        Attitudes and references, scalar last.
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+        Error angles about body X, Y, Z, rad.
+    """
+    out = np.empty((qs.shape[0], 3))
+    for i in range(qs.shape[0]):
+        out[i] = attitude_error_angles(qs[i], q_refs[i])
+    return out
+
+
+@njit(cache=True)
+def attitude_error_angles(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """Body-frame error angles of ``q`` w.r.t. ``q_ref``: X-Y-Z Euler of ``q ⊗ q_ref*``.
+
+    The controller's input (5.1.3): with ``q = δq ⊗ q_ref`` (error on the left, 4.8)
+    this is the rotation from the reference to the actual body frame, about body axes.
+
+    Parameters
+    ----------
+    q, q_ref : ndarray, shape (4,)
+        Attitude and reference, scalar last.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        Error angles about body X, Y, Z, rad.
+    """
+    return quat_to_euler_xyz(quat_multiply(q, quat_conjugate(q_ref)))

@@ -1,0 +1,196 @@
+"""Rigid-body dynamics with reaction wheels, and the fixed-step RK4 integrator (3.10-3.20).
+
+Truth state ``x = [q (4), ω (3), ω_w (4)]``: attitude quaternion (scalar last), body
+rate and wheel speeds. Over one step the inputs are held: thruster torque, disturbance
+torque, wheel motor commands and wheel torque noise; the friction torque follows the
+wheel speed inside the step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from aocs.core.quaternion import attitude_matrix, quat_derivative
+from aocs.core.wheels import friction_torque
+
+__all__ = ["state_derivative", "rk4_step", "inertial_momentum"]
+
+
+@njit(cache=True)
+def state_derivative(
+    x: np.ndarray,
+    external_torque: np.ndarray,
+    wheel_command: np.ndarray,
+    wheel_noise: np.ndarray,
+    inertia: np.ndarray,
+    inertia_inv: np.ndarray,
+    wheel_axes: np.ndarray,
+    wheel_inertia: float,
+    friction: np.ndarray,
+    friction_factors: np.ndarray,
+) -> np.ndarray:
+    """Time derivative of the truth state (3.10)-(3.13), (3.17)-(3.19).
+
+    - wheel torque ``c_i = u_i + T_f,i(ω_i) + η_i`` (3.10), friction (3.11)/(3.23);
+    - wheel speed ``ω̇_i = c_i / J_w`` (3.12);
+    - torque of the wheels ``T_rw = Σ θ(m_i, ε_i) c_i`` (3.13) and their momentum
+      ``h = Σ θ(m_i, ε_i) J_w ω_i`` (3.18);
+    - body ``J ω̇ = T_ext - T_rw - ω × (J ω + h)`` (3.17 with the physically consistent
+      sign of h: total inertial momentum is conserved when ``T_ext = 0``);
+    - attitude ``q̇ = ½ W(ω) q`` (3.19).
+
+    Parameters
+    ----------
+    x : ndarray, shape (11,)
+        State ``[q, ω, ω_w]``.
+    external_torque : ndarray, shape (3,)
+        Thruster plus disturbance torque ``T_thr + T_D`` in body axes, N m.
+    wheel_command : ndarray, shape (4,)
+        Motor torque commands u_i, N m.
+    wheel_noise : ndarray, shape (4,)
+        Wheel torque noise η_i of the step, N m.
+    inertia, inertia_inv : ndarray, shape (3, 3)
+        Spacecraft inertia J (true) and its inverse.
+    wheel_axes : ndarray, shape (3, 4)
+        Spin axes θ(m_i, ε_i) in body axes (misalignment applied), columns.
+    wheel_inertia : float
+        J_w, kg m^2.
+    friction : ndarray, shape (3,)
+        ``[ζ_c, ζ_v, p]`` of (3.11).
+    friction_factors : ndarray, shape (4, 2)
+        ``[ξ_c, ξ_v]`` of (3.23) for each wheel.
+
+    Returns
+    -------
+    ndarray, shape (11,)
+        ``ẋ``.
+    """
+    dx = np.empty(11)
+    q = x[0:4]
+    w = x[4:7]
+    h0 = 0.0
+    h1 = 0.0
+    h2 = 0.0
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    for i in range(4):
+        speed = x[7 + i]
+        c = (
+            wheel_command[i]
+            + friction_torque(
+                speed,
+                friction[0],
+                friction[1],
+                friction[2],
+                friction_factors[i, 0],
+                friction_factors[i, 1],
+            )
+            + wheel_noise[i]
+        )
+        dx[7 + i] = c / wheel_inertia
+        t0 += wheel_axes[0, i] * c
+        t1 += wheel_axes[1, i] * c
+        t2 += wheel_axes[2, i] * c
+        hw = wheel_inertia * speed
+        h0 += wheel_axes[0, i] * hw
+        h1 += wheel_axes[1, i] * hw
+        h2 += wheel_axes[2, i] * hw
+    # total body-frame momentum H = J ω + h
+    H0 = inertia[0, 0] * w[0] + inertia[0, 1] * w[1] + inertia[0, 2] * w[2] + h0
+    H1 = inertia[1, 0] * w[0] + inertia[1, 1] * w[1] + inertia[1, 2] * w[2] + h1
+    H2 = inertia[2, 0] * w[0] + inertia[2, 1] * w[1] + inertia[2, 2] * w[2] + h2
+    r0 = external_torque[0] - t0 - (w[1] * H2 - w[2] * H1)
+    r1 = external_torque[1] - t1 - (w[2] * H0 - w[0] * H2)
+    r2 = external_torque[2] - t2 - (w[0] * H1 - w[1] * H0)
+    for j in range(3):
+        dx[4 + j] = inertia_inv[j, 0] * r0 + inertia_inv[j, 1] * r1 + inertia_inv[j, 2] * r2
+    dq = quat_derivative(q, w)
+    for j in range(4):
+        dx[j] = dq[j]
+    return dx
+
+
+@njit(cache=True)
+def rk4_step(
+    x: np.ndarray,
+    dt: float,
+    external_torque: np.ndarray,
+    wheel_command: np.ndarray,
+    wheel_noise: np.ndarray,
+    inertia: np.ndarray,
+    inertia_inv: np.ndarray,
+    wheel_axes: np.ndarray,
+    wheel_inertia: float,
+    friction: np.ndarray,
+    friction_factors: np.ndarray,
+) -> np.ndarray:
+    """One classical fixed-step RK4 step of :func:`state_derivative` (ODE4, 5.1).
+
+    The inputs are held over the step; the quaternion is renormalised afterwards (the
+    RK4 map is not norm preserving; the correction is at round-off level at 0.1 s).
+
+    Parameters
+    ----------
+    x : ndarray, shape (11,)
+        State at the start of the step.
+    dt : float
+        Step, s.
+    external_torque, wheel_command, wheel_noise, inertia, inertia_inv, wheel_axes, \
+wheel_inertia, friction, friction_factors
+        As in :func:`state_derivative`.
+
+    Returns
+    -------
+    ndarray, shape (11,)
+        State at the end of the step.
+    """
+    args = (
+        external_torque,
+        wheel_command,
+        wheel_noise,
+        inertia,
+        inertia_inv,
+        wheel_axes,
+        wheel_inertia,
+        friction,
+        friction_factors,
+    )
+    k1 = state_derivative(x, *args)
+    k2 = state_derivative(x + 0.5 * dt * k1, *args)
+    k3 = state_derivative(x + 0.5 * dt * k2, *args)
+    k4 = state_derivative(x + dt * k3, *args)
+    out = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    n = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
+    for j in range(4):
+        out[j] /= n
+    return out
+
+
+@njit(cache=True)
+def inertial_momentum(
+    x: np.ndarray, inertia: np.ndarray, wheel_axes: np.ndarray, wheel_inertia: float
+) -> np.ndarray:
+    """Total angular momentum of body and wheels in inertial axes, ``Aᵀ (J ω + h)`` (3.18).
+
+    Parameters
+    ----------
+    x : ndarray, shape (11,)
+        State ``[q, ω, ω_w]``.
+    inertia : ndarray, shape (3, 3)
+        Spacecraft inertia J.
+    wheel_axes : ndarray, shape (3, 4)
+        Spin axes in body axes, columns.
+    wheel_inertia : float
+        J_w, kg m^2.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        Inertial angular momentum, N m s.
+    """
+    hb = inertia @ x[4:7] + wheel_axes @ (wheel_inertia * x[7:11])
+    return attitude_matrix(x[0:4]).T @ hb

@@ -1,0 +1,126 @@
+"""The scenario: what every run of a study case shares (3.1.1, 5.1.3).
+
+The guidance profile, the RCS on-time schedule that realises its feed-forward torque,
+and the attitude controller depend on the case only, never on the fault, seed or
+uncertainties. They are computed once per case and process, and the schedule (about
+1800 linear programmes) is also cached on disk so that campaign workers and fresh
+processes reuse it. The disk cache lives in ``$AOCS_CACHE_DIR`` (default
+``~/.cache/aocs``); delete it to force a recomputation.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from aocs.case import StudyCase
+from aocs.controller import AttitudeController, design_attitude_controller
+from aocs.guidance import GuidanceProfile, guidance_profile
+from aocs.rcs import rcs_schedule
+
+__all__ = ["Scenario", "scenario_for", "cache_dir"]
+
+_SCHEDULE_VERSION = "1"  # bump when the RCS algorithm changes: invalidates disk caches
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Guidance, RCS schedule and controller of a study case.
+
+    Attributes
+    ----------
+    case : StudyCase
+        The study case.
+    guidance : GuidanceProfile
+        Reference attitude, rate and feed-forward torque.
+    schedule : ndarray, shape (n_steps, 12)
+        Commanded thruster openings of every step (5.1.3).
+    controller : AttitudeController
+        The per-axis attitude controller.
+    score_mask : ndarray, shape (n_steps,)
+        Steps inside the observation phases, after the settling time, used for the
+        pointing statistics.
+    """
+
+    case: StudyCase
+    guidance: GuidanceProfile
+    schedule: np.ndarray
+    controller: AttitudeController
+    score_mask: np.ndarray
+
+
+_MEMORY: dict[str, Scenario] = {}
+
+
+def cache_dir() -> Path:
+    """Return the on-disk cache folder (``$AOCS_CACHE_DIR`` or ``~/.cache/aocs``)."""
+    return Path(os.environ.get("AOCS_CACHE_DIR", Path.home() / ".cache" / "aocs"))
+
+
+def _schedule(case: StudyCase, profile: GuidanceProfile) -> np.ndarray:
+    key = case.fingerprint(("simulation", "spacecraft", "thrusters", "guidance"))
+    path = cache_dir() / f"rcs_schedule_v{_SCHEDULE_VERSION}_{key[:24]}.npy"
+    n = case.simulation.n_steps
+    if path.exists():
+        try:
+            sched = np.load(path)
+            if sched.shape == (n, case.thrusters.count):
+                sched.flags.writeable = False
+                return sched
+        except (OSError, ValueError):
+            pass  # unreadable cache entry: recompute and overwrite
+    sched = rcs_schedule(profile.torque_ff, case.thrusters, case.simulation.dt_s)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # atomic replace: concurrent workers never see a half-written file
+        with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".npy", delete=False) as f:
+            np.save(f, sched)
+        os.replace(f.name, path)
+    except OSError:
+        pass  # a read-only home is fine: the schedule is then recomputed per process
+    sched = np.asarray(sched, dtype=float)
+    sched.flags.writeable = False
+    return sched
+
+
+def _score_mask(case: StudyCase, profile: GuidanceProfile) -> np.ndarray:
+    dt = case.simulation.dt_s
+    t = np.arange(case.simulation.n_steps) * dt
+    mask = np.zeros(t.shape, dtype=bool)
+    settle = case.controller.settling_s
+    for i, (start, end) in enumerate(profile.observation_windows()):
+        # the first phase starts at rest on the reference: nothing to settle
+        lo = start + (settle if i > 0 else 0.0)
+        mask |= (t >= lo - 1e-9) & (t < end - 1e-9)
+    mask.flags.writeable = False
+    return mask
+
+
+def scenario_for(case: StudyCase) -> Scenario:
+    """Return the scenario of a case, computing it on first use (then cached).
+
+    Parameters
+    ----------
+    case : StudyCase
+        The study case.
+
+    Returns
+    -------
+    Scenario
+        Guidance profile, RCS schedule, controller and scoring mask.
+    """
+    key = case.fingerprint()
+    if key not in _MEMORY:
+        profile = guidance_profile(case)
+        _MEMORY[key] = Scenario(
+            case=case,
+            guidance=profile,
+            schedule=_schedule(case, profile),
+            controller=design_attitude_controller(case),
+            score_mask=_score_mask(case, profile),
+        )
+    return _MEMORY[key]

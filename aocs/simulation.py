@@ -1,0 +1,364 @@
+"""``aocs.simulate``: one closed-loop run of the study case, and its result.
+
+Examples
+--------
+>>> import aocs
+>>> run = aocs.simulate(seed=1)                                       # doctest: +SKIP
+>>> run.pointing_rms_arcsec                                           # doctest: +SKIP
+>>> df = run.to_frame()                                               # doctest: +SKIP
+>>> leak = aocs.simulate(aocs.Fault("leakage", component=6, magnitude=0.216,
+...                                 t_f_s=3071.6), seed=1)            # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from aocs.case import StudyCase, load_case
+from aocs.core.closed_loop import LoopNoise, LoopParams, LoopTraces, run_closed_loop
+from aocs.core.quaternion import error_angles_xyz, quats_to_euler_xyz
+from aocs.faults import Fault
+from aocs.scenario import Scenario, scenario_for
+from aocs.uncertainty import Uncertainty, draw_uncertainty, nominal_uncertainty
+
+__all__ = ["simulate", "RunResult", "COLUMNS", "run_seeds"]
+
+_ARCSEC = math.pi / 180.0 / 3600.0
+
+
+def _column_docs() -> dict[str, str]:
+    cols = {}
+    for a in "xyz":
+        cols[f"euler_{a}_rad"] = f"true attitude, intrinsic X-Y-Z Euler angle about {a}, rad"
+        cols[f"ref_euler_{a}_rad"] = f"reference attitude, Euler angle about {a}, rad"
+        cols[f"pointing_error_{a}_rad"] = f"true minus reference, body {a} error angle, rad"
+        cols[f"rate_{a}_rad_s"] = f"true body rate about {a}, rad/s"
+        cols[f"ref_rate_{a}_rad_s"] = f"reference body rate about {a}, rad/s"
+    for s in (1, 2):
+        for a in "xyz":
+            cols[f"str{s}_euler_{a}_rad"] = f"star tracker {s} measured Euler angle {a}, rad"
+    for a in "xyz":
+        cols[f"rmu_rate_{a}_rad_s"] = f"rate unit measured rate about {a}, rad/s"
+        cols[f"error_meas_{a}_rad"] = f"controller input: STR1 error angle about {a}, rad"
+        cols[f"torque_cmd_{a}_Nm"] = f"controller body torque command about {a}, N m"
+        cols[f"torque_ff_{a}_Nm"] = f"guidance feed-forward torque about {a} (to RCS), N m"
+        cols[f"rcs_torque_{a}_Nm"] = f"delivered thruster torque about {a}, N m"
+    for i in range(1, 5):
+        cols[f"wheel{i}_speed_rad_s"] = f"true speed of wheel {i}, rad/s"
+        cols[f"wheel{i}_friction_Nm"] = f"true friction torque of wheel {i}, N m"
+        cols[f"tacho{i}_speed_rad_s"] = f"tachometer {i} measured speed, rad/s"
+        cols[f"wheel{i}_cmd_Nm"] = f"motor torque command of wheel {i}, N m"
+    for i in range(1, 13):
+        cols[f"thruster{i}_command"] = f"commanded opening of thruster {i}, 0..1"
+        cols[f"thruster{i}_opening"] = f"delivered (faulty) opening of thruster {i}, 0..1"
+        cols[f"thruster{i}_force_N"] = f"delivered force magnitude of thruster {i}, N"
+    return cols
+
+
+#: Columns of :meth:`RunResult.to_frame`, name -> meaning with unit. Index: ``t_s``.
+#: Each row is the state and the measurements at ``t_s`` and the commands, openings and
+#: delivered thruster forces held over the step that starts at ``t_s``.
+COLUMNS: dict[str, str] = _column_docs()
+
+
+def run_seeds(seed: int | np.random.SeedSequence) -> tuple[np.random.SeedSequence, ...]:
+    """Return the run's independent seed sequences ``(noise, uncertainty)``.
+
+    Parameters
+    ----------
+    seed : int or numpy.random.SeedSequence
+        The run seed (a campaign passes one ``SeedSequence`` per run).
+
+    Returns
+    -------
+    tuple of numpy.random.SeedSequence
+        Children for the noise and for the uncertain parameters; the same seed gives the
+        same children, and the argument is not modified.
+    """
+    if isinstance(seed, np.random.SeedSequence):
+        root = seed
+    elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0:
+        root = np.random.SeedSequence(int(seed))
+    else:
+        raise ValueError(f"seed must be a non-negative int or a SeedSequence, got {seed!r}")
+    key = tuple(root.spawn_key)
+    return tuple(
+        np.random.SeedSequence(root.entropy, spawn_key=(*key, i), pool_size=root.pool_size)
+        for i in range(2)
+    )
+
+
+def _draw_noise(case: StudyCase, rng: np.random.Generator) -> LoopNoise:
+    """Pre-draw all per-step noise of a run in a fixed order (3.8, 3.10, 3.14-3.16)."""
+    n = case.simulation.n_steps
+    return LoopNoise(
+        thrust=rng.standard_normal((n, case.thrusters.count)) * case.thrusters.force_noise_N,
+        wheel_torque=rng.standard_normal((n, 4)) * case.wheels.torque_noise_Nm,
+        star_tracker=rng.standard_normal((n, case.sensors.star_tracker_count, 3))
+        * case.sensors.star_tracker_noise_rad,
+        rate=rng.standard_normal((n, 3)) * case.sensors.rmu_noise_rad_s,
+        tachometer=rng.standard_normal((n, 4)) * case.sensors.tachometer_noise_rad_s,
+    )
+
+
+def _loop_params(
+    case: StudyCase, scenario: Scenario, fault: Fault, unc: Uncertainty
+) -> LoopParams:
+    sim = case.simulation
+    inertia = unc.inertia(case)
+    a, b, c, d = scenario.controller.stacked()
+    code, index, m1, m2, step = fault.kernel_values(sim.dt_s, sim.n_steps)
+    w = case.wheels
+    x0 = np.concatenate(
+        [
+            case.spacecraft.initial_quaternion,
+            case.spacecraft.initial_rate_rad_s,
+            w.initial_speed_rad_s,
+        ]
+    )
+    return LoopParams(
+        dt=sim.dt_s,
+        n_steps=sim.n_steps,
+        x0=x0,
+        inertia=inertia,
+        inertia_inv=np.linalg.inv(inertia),
+        disturbance=np.array(case.spacecraft.disturbance_torque_Nm),
+        wheel_axes=unc.wheel_axes(case),
+        wheel_inertia=w.inertia_kg_m2,
+        friction=np.array([w.coulomb_friction_Nm, w.viscous_friction_Nm, w.viscous_exponent]),
+        wheel_allocation=np.linalg.pinv(w.axes),
+        torque_limit=w.torque_limit_Nm,
+        speed_limit=w.speed_limit_rad_s,
+        thrust=np.array(case.thrusters.max_thrust_N),
+        thrust_directions=unc.thruster_directions(case),
+        thrust_positions=np.array(case.thrusters.positions_m),
+        schedule=scenario.schedule,
+        str_misalignment=unc.star_tracker_quaternions(),
+        rmu_axis=np.array(unc.rmu_axis),
+        rmu_angle=float(unc.rmu_angle_rad),
+        q_ref=scenario.guidance.q_ref,
+        ctrl_a=a,
+        ctrl_b=b,
+        ctrl_c=c,
+        ctrl_d=d,
+        fault_kind=code,
+        fault_index=index,
+        fault_m1=m1,
+        fault_m2=m2,
+        fault_step=step,
+        score_mask=scenario.score_mask,
+    )
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome and, if recorded, the traces of one closed-loop run.
+
+    Attributes
+    ----------
+    case : StudyCase
+        The study case of the run.
+    fault : Fault
+        The injected fault.
+    seed : int or numpy.random.SeedSequence
+        The run seed.
+    uncertain : bool
+        Whether the uncertain parameters were drawn (second campaign).
+    uncertainty : Uncertainty
+        The true values of the uncertain parameters (zero errors when not uncertain).
+    record_every : int
+        Trace decimation in steps (0: no traces).
+    pointing_rms_rad : ndarray, shape (3,)
+        RMS true pointing error per body axis over the observation phases, after
+        ``case.controller.settling_s`` from each slew's end, rad.
+    max_wheel_speed_rad_s : float
+        Largest true wheel speed magnitude of the run, rad/s.
+    max_wheel_command_Nm : float
+        Largest motor torque command magnitude, N m.
+    x_final : ndarray, shape (11,)
+        Truth state ``[q, ω, ω_w]`` at the end of the run.
+    wall_s : float
+        Wall time of the kernel call, s.
+    traces : LoopTraces
+        Raw recorded signals (see :meth:`to_frame`).
+    """
+
+    case: StudyCase
+    fault: Fault
+    seed: int | np.random.SeedSequence
+    uncertain: bool
+    uncertainty: Uncertainty
+    record_every: int
+    pointing_rms_rad: np.ndarray
+    max_wheel_speed_rad_s: float
+    max_wheel_command_Nm: float
+    x_final: np.ndarray
+    wall_s: float
+    traces: LoopTraces
+    _scenario: Scenario
+
+    @property
+    def pointing_rms_arcsec(self) -> np.ndarray:
+        """:attr:`pointing_rms_rad` in arcsec."""
+        return self.pointing_rms_rad / _ARCSEC
+
+    @property
+    def t_s(self) -> np.ndarray:
+        """Times of the recorded rows, s."""
+        m = self.traces.q.shape[0]
+        return np.arange(m) * self.record_every * self.case.simulation.dt_s
+
+    def summary(self) -> dict[str, float | str]:
+        """Return the run's headline figures as a flat dict.
+
+        Returns
+        -------
+        dict
+            Fault kind, pointing RMS per axis (arcsec), largest wheel speed and command.
+        """
+        out: dict[str, float | str] = {"fault": self.fault.kind}
+        for a, v in zip("xyz", self.pointing_rms_arcsec):
+            out[f"pointing_rms_{a}_arcsec"] = float(v)
+        out["max_wheel_speed_rad_s"] = self.max_wheel_speed_rad_s
+        out["max_wheel_command_Nm"] = self.max_wheel_command_Nm
+        out["kernel_wall_s"] = self.wall_s
+        return out
+
+    def to_frame(self) -> pd.DataFrame:
+        """Return the recorded signals as a time-indexed DataFrame.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index ``t_s``; the columns of :data:`COLUMNS`, whose values describe them.
+
+        Raises
+        ------
+        ValueError
+            If the run was made with ``record_every=0``.
+        """
+        if self.record_every <= 0:
+            raise ValueError("this run recorded no traces; simulate with record_every >= 1")
+        tr = self.traces
+        rows = np.arange(tr.q.shape[0]) * self.record_every
+        g = self._scenario.guidance
+        q_ref = g.q_ref[rows]
+        cols: dict[str, np.ndarray] = {}
+        blocks = {
+            "euler_{a}_rad": quats_to_euler_xyz(tr.q),
+            "ref_euler_{a}_rad": quats_to_euler_xyz(np.ascontiguousarray(q_ref)),
+            "pointing_error_{a}_rad": error_angles_xyz(tr.q, np.ascontiguousarray(q_ref)),
+            "rate_{a}_rad_s": tr.rate,
+            "ref_rate_{a}_rad_s": g.omega_ref[rows],
+            "str1_euler_{a}_rad": quats_to_euler_xyz(np.ascontiguousarray(tr.q_str[:, 0])),
+            "str2_euler_{a}_rad": quats_to_euler_xyz(np.ascontiguousarray(tr.q_str[:, 1])),
+            "rmu_rate_{a}_rad_s": tr.rate_meas,
+            "error_meas_{a}_rad": tr.error_meas,
+            "torque_cmd_{a}_Nm": tr.torque_cmd,
+            "torque_ff_{a}_Nm": g.torque_ff[rows],
+            "rcs_torque_{a}_Nm": tr.rcs_torque,
+        }
+        for pattern, arr in blocks.items():
+            for j, a in enumerate("xyz"):
+                cols[pattern.format(a=a)] = arr[:, j]
+        per_wheel = {
+            "wheel{i}_speed_rad_s": tr.wheel_speed,
+            "wheel{i}_friction_Nm": tr.friction,
+            "tacho{i}_speed_rad_s": tr.wheel_speed_meas,
+            "wheel{i}_cmd_Nm": tr.wheel_cmd,
+        }
+        for pattern, arr in per_wheel.items():
+            for i in range(4):
+                cols[pattern.format(i=i + 1)] = arr[:, i]
+        sched = self._scenario.schedule[rows]
+        for i in range(self.case.thrusters.count):
+            cols[f"thruster{i + 1}_command"] = sched[:, i]
+            cols[f"thruster{i + 1}_opening"] = tr.thrust_opening[:, i]
+            cols[f"thruster{i + 1}_force_N"] = tr.thrust_force[:, i]
+        df = pd.DataFrame(cols, index=pd.Index(self.t_s, name="t_s"))
+        return df[[c for c in COLUMNS if c in df.columns]]
+
+
+def simulate(
+    fault: Fault | None = None,
+    seed: int | np.random.SeedSequence = 0,
+    uncertain: bool = False,
+    case: StudyCase | None = None,
+    record_every: int = 1,
+) -> RunResult:
+    """Run the 9000-s closed-loop scenario once (3.1, 5.1).
+
+    Parameters
+    ----------
+    fault : Fault, optional
+        The fault to inject; fault free when omitted.
+    seed : int or numpy.random.SeedSequence, default 0
+        Seed of the run's noise (and of its uncertain parameters when ``uncertain``).
+        The same seed gives a bit-identical run.
+    uncertain : bool, default False
+        Draw the inertia and misalignments of the second campaign (3.1.5).
+    case : StudyCase, optional
+        The study case; the shipped one when omitted.
+    record_every : int, default 1
+        Keep traces every this many 0.1-s steps (1: all 90 000); 0 keeps none, which is
+        what a campaign wants.
+
+    Returns
+    -------
+    RunResult
+        Outcome figures and traces (``.to_frame()``).
+
+    Raises
+    ------
+    ValueError
+        Before any computation, for a bad fault, seed or ``record_every``.
+
+    Examples
+    --------
+    >>> import aocs
+    >>> run = aocs.simulate(seed=3, record_every=10)                   # doctest: +SKIP
+    >>> run.to_frame().shape                                           # doctest: +SKIP
+    (9000, 124)
+    """
+    case = load_case() if case is None else case
+    fault = Fault() if fault is None else fault
+    if not isinstance(fault, Fault):
+        raise ValueError(f"fault must be an aocs.Fault, got {type(fault).__name__}")
+    fault.validate(case)
+    if not isinstance(uncertain, (bool, np.bool_)):
+        raise ValueError(f"uncertain must be True or False, got {uncertain!r}")
+    if not isinstance(record_every, (int, np.integer)) or record_every < 0:
+        raise ValueError(f"record_every must be an int >= 0, got {record_every!r}")
+    noise_seed, unc_seed = run_seeds(seed)
+    scenario = scenario_for(case)
+    unc = (
+        draw_uncertainty(case, np.random.default_rng(unc_seed))
+        if uncertain
+        else nominal_uncertainty(case)
+    )
+    noise = _draw_noise(case, np.random.default_rng(noise_seed))
+    params = _loop_params(case, scenario, fault, unc)
+    t0 = time.perf_counter()
+    x_final, pointing_sq, extremes, traces = run_closed_loop(params, noise, int(record_every))
+    wall = time.perf_counter() - t0
+    count = max(pointing_sq[3], 1.0)
+    return RunResult(
+        case=case,
+        fault=fault,
+        seed=seed,
+        uncertain=bool(uncertain),
+        uncertainty=unc,
+        record_every=int(record_every),
+        pointing_rms_rad=np.sqrt(pointing_sq[:3] / count),
+        max_wheel_speed_rad_s=float(extremes[0]),
+        max_wheel_command_Nm=float(extremes[1]),
+        x_final=x_final,
+        wall_s=wall,
+        traces=traces,
+        _scenario=scenario,
+    )

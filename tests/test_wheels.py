@@ -1,0 +1,63 @@
+"""Reaction-wheel friction (3.11, 3.23) and commanding (5.2, 4.1.7)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import aocs
+from aocs.core.wheels import command_wheels, friction_torque
+
+
+@pytest.mark.parametrize("speed", [-300.0, -50.0, -0.3, 0.0, 1e-4, 2.0, 50.0, 629.6])
+@pytest.mark.parametrize(("m_c", "m_v"), [(1.0, 1.0), (2.95, 14.6)])
+def test_friction_closed_form(speed, m_c, m_v):
+    zc, zv, p = 5e-3, 1e-5, 0.5
+    expected = -m_c * zc * math.tanh(speed) - m_v * zv * np.sign(speed) * abs(speed) ** p
+    assert friction_torque(speed, zc, zv, p, m_c, m_v) == pytest.approx(expected, rel=1e-15)
+
+
+def test_friction_opposes_rotation_and_coulomb_dominates_at_bias_speed():
+    case = aocs.load_case()
+    w = case.wheels
+    for speed in (-50.0, 50.0):
+        tf = friction_torque(speed, w.coulomb_friction_Nm, w.viscous_friction_Nm,
+                             w.viscous_exponent, 1.0, 1.0)
+        assert tf * speed < 0
+        viscous = w.viscous_friction_Nm * abs(speed) ** w.viscous_exponent
+        assert abs(tf) > 10 * viscous
+
+
+def test_pyramid_axes():
+    m = aocs.load_case().wheels.axes
+    a = math.radians(15)
+    np.testing.assert_allclose(np.linalg.norm(m, axis=0), 1.0)
+    np.testing.assert_allclose(m[2], math.sin(a))
+    # [1, -1, 1, -1] spans the null space: the 50 rad/s bias carries no momentum
+    np.testing.assert_allclose(m @ [1, -1, 1, -1], 0, atol=1e-15)
+
+
+def test_commanding_realises_body_torque_with_minimum_norm_and_compensation():
+    m = aocs.load_case().wheels.axes
+    alloc = np.linalg.pinv(m)
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        t_cmd = rng.normal(0, 0.02, 3)
+        t_f = rng.normal(0, 5e-3, 4)
+        u = command_wheels(t_cmd, alloc, t_f, np.full(4, 50.0), 0.2, 629.6)
+        c = u + t_f  # (3.10) without noise, perfect friction estimate
+        np.testing.assert_allclose(-m @ c, t_cmd, atol=1e-15)  # reaction on the body
+        assert abs(c @ [1, -1, 1, -1]) < 1e-15  # minimum norm: no null-space component
+
+
+def test_commanding_saturates_and_respects_speed_limit():
+    m = aocs.load_case().wheels.axes
+    alloc = np.linalg.pinv(m)
+    u = command_wheels(np.array([5.0, 0, 0]), alloc, np.zeros(4), np.zeros(4), 0.2, 629.6)
+    assert np.max(np.abs(u)) == pytest.approx(0.2)
+    # wheel 1 at its limit is not driven further; the others still are
+    speeds = np.array([629.6, 0, 0, 0])
+    c_des = -alloc @ np.array([-1e-2, 0, 0])
+    assert c_des[0] > 0
+    u = command_wheels(np.array([-1e-2, 0, 0]), alloc, np.zeros(4), speeds, 0.2, 629.6)
+    assert u[0] == 0.0 and u[2] == pytest.approx(c_des[2])
