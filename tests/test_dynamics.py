@@ -94,8 +94,10 @@ def test_wheel_torque_accelerates_wheel_and_reacts_on_body():
     friction, factors = no_friction()
     u = np.array([0.1, 0.0, 0.0, 0.0])
     x = np.concatenate([[0, 0, 0, 1.0], np.zeros(3), np.zeros(4)])
-    dx = state_derivative(x, np.zeros(3), u, np.zeros(4), j, np.linalg.inv(j), axes, jw,
-                          friction, factors)
+    dx = np.empty(11)
+    state_derivative(x, np.zeros(3), u, np.zeros(4), j, np.linalg.inv(j), axes, jw, friction,
+                     factors, dx)
+    np.testing.assert_allclose(dx[:4], 0.0)
     assert dx[7] == pytest.approx(0.1 / jw)
     np.testing.assert_allclose(dx[4:7], -np.linalg.inv(j) @ axes[:, 0] * 0.1, rtol=1e-14)
 

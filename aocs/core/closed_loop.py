@@ -149,6 +149,7 @@ def run_closed_loop(
     tr = _empty_traces(m)
     order = p.ctrl_a.shape[1]
     xc = np.zeros((3, order))
+    xc_new = np.empty(order)
     x = p.x0.copy()
     friction_factors = np.ones((4, 2))
     tacho_scale = np.ones(4)
@@ -183,9 +184,14 @@ def run_closed_loop(
             for i in range(order):
                 y += p.ctrl_c[a, i] * xc[a, i]
             torque_cmd[a] = -y
-            xn = p.ctrl_a[a] @ xc[a]
+            # x ← A x + B e, written out: BLAS calls on 4x4 blocks cost more than the math
             for i in range(order):
-                xc[a, i] = xn[i] + p.ctrl_b[a, i] * e[a]
+                acc = p.ctrl_b[a, i] * e[a]
+                for j in range(order):
+                    acc += p.ctrl_a[a, i, j] * xc[a, j]
+                xc_new[i] = acc
+            for i in range(order):
+                xc[a, i] = xc_new[i]
         # friction compensation from the friction model at the measured speed (4.1.7)
         for i in range(4):
             friction_est[i] = friction_torque(

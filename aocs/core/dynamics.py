@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from aocs.core.quaternion import attitude_matrix, quat_derivative
+from aocs.core.quaternion import attitude_matrix
 from aocs.core.wheels import friction_torque
 
 __all__ = ["state_derivative", "rk4_step", "inertial_momentum"]
@@ -31,8 +31,9 @@ def state_derivative(
     wheel_inertia: float,
     friction: np.ndarray,
     friction_factors: np.ndarray,
-) -> np.ndarray:
-    """Time derivative of the truth state (3.10)-(3.13), (3.17)-(3.19).
+    dx: np.ndarray,
+) -> None:
+    """Time derivative of the truth state (3.10)-(3.13), (3.17)-(3.19), into ``dx``.
 
     - wheel torque ``c_i = u_i + T_f,i(ω_i) + η_i`` (3.10), friction (3.11)/(3.23);
     - wheel speed ``ω̇_i = c_i / J_w`` (3.12);
@@ -62,15 +63,12 @@ def state_derivative(
         ``[ζ_c, ζ_v, p]`` of (3.11).
     friction_factors : ndarray, shape (4, 2)
         ``[ξ_c, ξ_v]`` of (3.23) for each wheel.
-
-    Returns
-    -------
-    ndarray, shape (11,)
-        ``ẋ``.
+    dx : ndarray, shape (11,)
+        Output: ``ẋ`` (written in place; the hot loop allocates nothing here).
     """
-    dx = np.empty(11)
-    q = x[0:4]
-    w = x[4:7]
+    w0 = x[4]
+    w1 = x[5]
+    w2 = x[6]
     h0 = 0.0
     h1 = 0.0
     h2 = 0.0
@@ -100,18 +98,20 @@ def state_derivative(
         h1 += wheel_axes[1, i] * hw
         h2 += wheel_axes[2, i] * hw
     # total body-frame momentum H = J ω + h
-    H0 = inertia[0, 0] * w[0] + inertia[0, 1] * w[1] + inertia[0, 2] * w[2] + h0
-    H1 = inertia[1, 0] * w[0] + inertia[1, 1] * w[1] + inertia[1, 2] * w[2] + h1
-    H2 = inertia[2, 0] * w[0] + inertia[2, 1] * w[1] + inertia[2, 2] * w[2] + h2
-    r0 = external_torque[0] - t0 - (w[1] * H2 - w[2] * H1)
-    r1 = external_torque[1] - t1 - (w[2] * H0 - w[0] * H2)
-    r2 = external_torque[2] - t2 - (w[0] * H1 - w[1] * H0)
+    H0 = inertia[0, 0] * w0 + inertia[0, 1] * w1 + inertia[0, 2] * w2 + h0
+    H1 = inertia[1, 0] * w0 + inertia[1, 1] * w1 + inertia[1, 2] * w2 + h1
+    H2 = inertia[2, 0] * w0 + inertia[2, 1] * w1 + inertia[2, 2] * w2 + h2
+    r0 = external_torque[0] - t0 - (w1 * H2 - w2 * H1)
+    r1 = external_torque[1] - t1 - (w2 * H0 - w0 * H2)
+    r2 = external_torque[2] - t2 - (w0 * H1 - w1 * H0)
     for j in range(3):
         dx[4 + j] = inertia_inv[j, 0] * r0 + inertia_inv[j, 1] * r1 + inertia_inv[j, 2] * r2
-    dq = quat_derivative(q, w)
-    for j in range(4):
-        dx[j] = dq[j]
-    return dx
+    # q̇ = ½ W(ω) q (3.19), as quat_derivative, written into dx
+    q0, q1, q2, q3 = x[0], x[1], x[2], x[3]
+    dx[0] = 0.5 * (w2 * q1 - w1 * q2 + w0 * q3)
+    dx[1] = 0.5 * (-w2 * q0 + w0 * q2 + w1 * q3)
+    dx[2] = 0.5 * (w1 * q0 - w0 * q1 + w2 * q3)
+    dx[3] = 0.5 * (-w0 * q0 - w1 * q1 - w2 * q2)
 
 
 @njit(cache=True)
@@ -159,11 +159,21 @@ wheel_inertia, friction, friction_factors
         friction,
         friction_factors,
     )
-    k1 = state_derivative(x, *args)
-    k2 = state_derivative(x + 0.5 * dt * k1, *args)
-    k3 = state_derivative(x + 0.5 * dt * k2, *args)
-    k4 = state_derivative(x + dt * k3, *args)
-    out = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    k = np.empty((4, 11))  # the four slopes
+    xs = np.empty(11)  # stage state
+    state_derivative(x, *args, k[0])
+    for i in range(11):
+        xs[i] = x[i] + 0.5 * dt * k[0, i]
+    state_derivative(xs, *args, k[1])
+    for i in range(11):
+        xs[i] = x[i] + 0.5 * dt * k[1, i]
+    state_derivative(xs, *args, k[2])
+    for i in range(11):
+        xs[i] = x[i] + dt * k[2, i]
+    state_derivative(xs, *args, k[3])
+    out = np.empty(11)
+    for i in range(11):
+        out[i] = x[i] + (dt / 6.0) * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
     n = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
     for j in range(4):
         out[j] /= n

@@ -284,11 +284,17 @@ def euler_xyz_to_quat(e: np.ndarray) -> np.ndarray:
     ndarray, shape (4,)
         Unit quaternion, scalar last.
     """
-    qx = axis_angle_quat(np.array([1.0, 0.0, 0.0]), e[0])
-    qy = axis_angle_quat(np.array([0.0, 1.0, 0.0]), e[1])
-    qz = axis_angle_quat(np.array([0.0, 0.0, 1.0]), e[2])
-    # A = Rz^T Ry^T Rx^T: the first rotation is the rightmost factor.
-    return quat_multiply(qz, quat_multiply(qy, qx))
+    # q = qz ⊗ qy ⊗ qx (A = Rzᵀ Ryᵀ Rxᵀ: the first rotation is the rightmost factor),
+    # multiplied out
+    cx, sx = math.cos(0.5 * e[0]), math.sin(0.5 * e[0])
+    cy, sy = math.cos(0.5 * e[1]), math.sin(0.5 * e[1])
+    cz, sz = math.cos(0.5 * e[2]), math.sin(0.5 * e[2])
+    out = np.empty(4)
+    out[0] = sx * cy * cz + cx * sy * sz
+    out[1] = cx * sy * cz - sx * cy * sz
+    out[2] = cx * cy * sz + sx * sy * cz
+    out[3] = cx * cy * cz - sx * sy * sz
+    return out
 
 
 @njit(cache=True)

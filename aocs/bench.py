@@ -1,0 +1,107 @@
+"""Benchmark: ``python -m aocs.bench [--quick]`` prints one JSON object per line.
+
+Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
+
+- ``compile_s``: the first ``aocs.simulate`` call in a fresh process (numba compilation,
+  or loading it from the on-disk cache, plus the scenario from its cache);
+- ``fresh_process_first_run_s``: import plus that first call, the start-up a user sees;
+- ``closed_loop_run_wall_s``: one 9000-s run without traces (the campaign path), after
+  warm-up, median of 5 (``--quick``: 3);
+- ``closed_loop_run_traced_wall_s``: the same with every step recorded and the
+  DataFrame built (the notebook path);
+- ``closed_loop_runs_per_s``: runs per second of a batch on all cores (process pool).
+
+Later issues add their figures the same way, as functions registered in ``FIGURES``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+
+__all__ = ["main", "FIGURES"]
+
+Figure = tuple[str, float, str]
+
+
+def _fresh_process(_: bool) -> Iterator[Figure]:
+    code = (
+        "import time; t0 = time.perf_counter(); import aocs; t1 = time.perf_counter(); "
+        "aocs.simulate(seed=0, record_every=0); t2 = time.perf_counter(); "
+        "print(t1 - t0, t2 - t1)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
+    t_import, t_first = float(out[-2]), float(out[-1])
+    yield "compile_s", t_first, "s"
+    yield "fresh_process_first_run_s", t_import + t_first, "s"
+
+
+def _run_once(seed: int, record_every: int = 0) -> float:
+    import aocs
+
+    t0 = time.perf_counter()
+    run = aocs.simulate(seed=seed, record_every=record_every)
+    if record_every:
+        run.to_frame()
+    return time.perf_counter() - t0
+
+
+def _single_run(quick: bool) -> Iterator[Figure]:
+    _run_once(0)  # warm-up: compilation and scenario
+    repeats = 3 if quick else 5
+    yield (
+        "closed_loop_run_wall_s",
+        statistics.median(_run_once(s) for s in range(1, repeats + 1)),
+        "s",
+    )
+    _run_once(0, 1)
+    yield (
+        "closed_loop_run_traced_wall_s",
+        statistics.median(_run_once(s, 1) for s in range(1, repeats + 1)),
+        "s",
+    )
+
+
+def _batch(quick: bool) -> Iterator[Figure]:
+    workers = os.cpu_count() or 1
+    n = 4 * workers if quick else 20 * workers
+    with ProcessPoolExecutor(workers) as pool:
+        list(pool.map(_run_once, range(workers)))  # warm every worker
+        t0 = time.perf_counter()
+        list(pool.map(_run_once, range(100, 100 + n)))
+        wall = time.perf_counter() - t0
+    yield "closed_loop_runs_per_s", n / wall, "1/s"
+    yield "closed_loop_batch_workers", float(workers), "processes"
+
+
+#: The benchmark's figure producers, in print order; each takes ``quick``.
+FIGURES: list[Callable[[bool], Iterator[Figure]]] = [_fresh_process, _single_run, _batch]
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark and print one JSON line per figure.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (``--quick`` for the reduced version of the test suite).
+    """
+    parser = argparse.ArgumentParser(prog="python -m aocs.bench", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="reduced repeats and batch")
+    args = parser.parse_args(argv)
+    for producer in FIGURES:
+        for name, value, unit in producer(args.quick):
+            print(json.dumps({"figure": name, "value": round(value, 4), "unit": unit}), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,174 @@
+"""The closed loop: pointing, limits, reproducibility, and what each fault changes."""
+
+import numpy as np
+import pytest
+
+import aocs
+from aocs import Fault
+from aocs.core.wheels import friction_torque
+
+SEED = 20_191
+
+
+@pytest.fixture(scope="module")
+def case():
+    return aocs.load_case()
+
+
+@pytest.fixture(scope="module")
+def nominal(case):
+    return aocs.simulate(seed=SEED, case=case)
+
+
+def test_fault_free_pointing_below_10_arcsec_and_wheels_inside_limits(case):
+    for seed in (1, 2):
+        run = aocs.simulate(seed=seed, record_every=0)
+        print(f"seed {seed}: pointing RMS [arcsec] {np.round(run.pointing_rms_arcsec, 3)}, "
+              f"max wheel speed {run.max_wheel_speed_rad_s:.1f} rad/s, "
+              f"max command {run.max_wheel_command_Nm:.4f} N m")
+        assert np.all(run.pointing_rms_arcsec < 10.0)
+        assert run.max_wheel_speed_rad_s < case.wheels.speed_limit_rad_s
+        assert run.max_wheel_command_Nm <= case.wheels.torque_limit_Nm + 1e-15
+
+
+def test_pointing_statistics_match_the_trace(nominal, case):
+    """The in-kernel RMS equals the RMS of the recorded error over the scored steps."""
+    df = nominal.to_frame()
+    mask = nominal._scenario.score_mask
+    err = df[[f"pointing_error_{a}_rad" for a in "xyz"]].to_numpy()[mask]
+    np.testing.assert_allclose(nominal.pointing_rms_rad, np.sqrt((err**2).mean(axis=0)),
+                               rtol=1e-12)
+    # the scored steps are the observation phases minus the settling after each slew
+    t = df.index.to_numpy()
+    assert mask[t < 600].all() and not mask[(t >= 600) & (t < 2427)].any()
+
+
+def test_controller_margins_reported(nominal, case):
+    report = nominal._scenario.controller.report()
+    print(report)
+    assert (report["phase_margin_deg"] >= case.controller.min_phase_margin_deg).all()
+
+
+def test_same_seed_gives_bit_identical_run(nominal):
+    again = aocs.simulate(seed=SEED)
+    for a, b in zip(nominal.traces, again.traces):
+        assert np.array_equal(a, b)
+    assert np.array_equal(nominal.x_final, again.x_final)
+    other = aocs.simulate(seed=SEED + 1, record_every=0)
+    assert not np.array_equal(nominal.x_final, other.x_final)
+
+
+def test_frame_columns_documented_and_index(nominal):
+    df = nominal.to_frame()
+    assert list(df.columns) == list(aocs.COLUMNS)
+    assert df.index.name == "t_s" and len(df) == 90_000
+    assert df.index[1] == pytest.approx(0.1)
+    sparse = aocs.simulate(seed=SEED, record_every=10).to_frame()
+    assert len(sparse) == 9_000
+    np.testing.assert_array_equal(sparse.to_numpy(), df.iloc[::10].to_numpy())
+
+
+def test_fault_free_run_delivers_commanded_openings(nominal):
+    df = nominal.to_frame()
+    for i in range(1, 13):
+        np.testing.assert_array_equal(df[f"thruster{i}_opening"], df[f"thruster{i}_command"])
+
+
+def faulty_run(fault):
+    return aocs.simulate(fault, seed=SEED)
+
+
+def assert_unchanged_before(run, nominal, step):
+    for a, b in zip(run.traces, nominal.traces):
+        assert np.array_equal(a[:step], b[:step])
+
+
+def openings(df, i):
+    return df[f"thruster{i}_opening"].to_numpy(), df[f"thruster{i}_command"].to_numpy()
+
+
+@pytest.mark.parametrize(
+    ("fault", "expected"),
+    [
+        (Fault("stuck_open", component=3, t_f_s=1460.0), lambda u: np.ones_like(u)),
+        (Fault("stuck_closed", component=4, t_f_s=1868.0), lambda u: np.zeros_like(u)),
+        (Fault("leakage", component=6, magnitude=0.216, t_f_s=3071.6),
+         lambda u: np.maximum(0.216, u)),
+    ],
+)
+def test_single_thruster_fault_changes_only_that_thruster_from_t_f(nominal, fault, expected):
+    run = faulty_run(fault)
+    k_f = round(fault.t_f_s / 0.1)
+    assert_unchanged_before(run, nominal, k_f)
+    df = run.to_frame()
+    for i in range(1, 13):
+        delivered, commanded = openings(df, i)
+        if i == fault.component:
+            np.testing.assert_array_equal(delivered[k_f:], expected(commanded[k_f:]))
+            np.testing.assert_array_equal(delivered[:k_f], commanded[:k_f])
+        else:
+            np.testing.assert_array_equal(delivered, commanded)
+    if fault.kind == "stuck_open":
+        # full thrust from t_f on: F_i plus its noise, every step
+        force = df[f"thruster{fault.component}_force_N"].to_numpy()[k_f:]
+        thrust = run.case.thrusters.max_thrust_N[fault.component - 1]
+        assert np.all(np.abs(force - thrust) < 6 * run.case.thrusters.force_noise_N)
+
+
+def test_loss_of_effectiveness_scales_all_openings_from_t_f(nominal):
+    fault = Fault("loe", magnitude=0.105, t_f_s=1468.0)
+    run = faulty_run(fault)
+    k_f = 14680
+    assert_unchanged_before(run, nominal, k_f)
+    df = run.to_frame()
+    for i in range(1, 13):
+        delivered, commanded = openings(df, i)
+        np.testing.assert_allclose(delivered[k_f:], (1 - 0.105) * commanded[k_f:], rtol=1e-15)
+
+
+def test_friction_fault_scales_only_that_wheels_friction(nominal, case):
+    fault = Fault("rw_friction", component=3, coulomb_magnitude=2.95, viscous_magnitude=14.6,
+                  t_f_s=2091.0)
+    run = faulty_run(fault)
+    k_f = 20910
+    assert_unchanged_before(run, nominal, k_f)
+    df = run.to_frame()
+    w = case.wheels
+    for i in range(1, 5):
+        speed = df[f"wheel{i}_speed_rad_s"].to_numpy()
+        f_c = -w.coulomb_friction_Nm * np.tanh(speed)
+        f_v = -w.viscous_friction_Nm * np.sign(speed) * np.abs(speed) ** w.viscous_exponent
+        m_c, m_v = (2.95, 14.6) if i == 3 else (1.0, 1.0)
+        expected = np.where(np.arange(len(speed)) >= k_f, m_c * f_c + m_v * f_v, f_c + f_v)
+        np.testing.assert_allclose(df[f"wheel{i}_friction_Nm"], expected, rtol=1e-13)
+    # the thrusters are untouched
+    for i in range(1, 13):
+        np.testing.assert_array_equal(*openings(df, i))
+    assert friction_torque(50.0, 5e-3, 1e-5, 0.5, 2.95, 14.6) < friction_torque(
+        50.0, 5e-3, 1e-5, 0.5, 1.0, 1.0
+    )
+
+
+def test_tachometer_fault_scales_only_that_wheels_reading(nominal):
+    fault = Fault("rw_tachometer", component=1, magnitude=2.743, t_f_s=1447.0)
+    run = faulty_run(fault)
+    k_f = 14470
+    assert_unchanged_before(run, nominal, k_f)
+    df, ref = run.to_frame(), nominal.to_frame()
+    for i in range(1, 5):
+        scale = 2.743 if i == 1 else 1.0
+        # reading minus scale times truth is the same noise sample in both runs (3.22)
+        noise_faulty = df[f"tacho{i}_speed_rad_s"] - scale * df[f"wheel{i}_speed_rad_s"]
+        noise_nominal = ref[f"tacho{i}_speed_rad_s"] - ref[f"wheel{i}_speed_rad_s"]
+        np.testing.assert_allclose(noise_faulty.iloc[k_f:], noise_nominal.iloc[k_f:],
+                                   atol=1e-9)
+    for i in range(1, 13):
+        np.testing.assert_array_equal(*openings(df, i))
+
+
+def test_uncertain_run_draws_its_parameters_from_the_seed():
+    a = aocs.simulate(seed=5, uncertain=True, record_every=0)
+    b = aocs.simulate(seed=5, uncertain=True, record_every=0)
+    assert a.uncertainty.as_dict() == b.uncertainty.as_dict()
+    assert np.array_equal(a.x_final, b.x_final)
+    assert np.any(a.uncertainty.inertia_rel_error != 0)
