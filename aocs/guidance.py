@@ -32,7 +32,8 @@ import numpy as np
 import pandas as pd
 
 from aocs.case import StudyCase
-from aocs.core.reference import euler_xyz_rows, feedforward_torque, integrate_reference
+from aocs.core.quaternion import quats_to_euler_xyz
+from aocs.core.reference import feedforward_torque, integrate_reference
 
 __all__ = ["Manoeuvre", "GuidanceProfile", "plan_manoeuvres", "guidance_profile"]
 
@@ -259,7 +260,7 @@ class GuidanceProfile:
         data: dict[str, np.ndarray] = {}
         for i, name in enumerate(("q1", "q2", "q3", "q4")):
             data[name] = self.q_ref[:, i]
-        euler = euler_xyz_rows(np.ascontiguousarray(self.q_ref))
+        euler = quats_to_euler_xyz(np.ascontiguousarray(self.q_ref))
         alpha = np.vstack([self.alpha_ref, pad])
         torque = np.vstack([self.torque_ff, pad])
         for i, ax in enumerate("xyz"):

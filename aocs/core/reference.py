@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from aocs.core.quaternion import quat_derivative, quat_normalize, quat_to_euler_xyz
+from aocs.core.quaternion import quat_derivative, quat_normalize
 
-__all__ = ["integrate_reference", "feedforward_torque", "euler_xyz_rows"]
+__all__ = ["integrate_reference", "feedforward_torque"]
 
 
 @njit(cache=True)
@@ -96,25 +96,4 @@ def feedforward_torque(
         out[k, 0] = ja[0] + wm[1] * h[2] - wm[2] * h[1]
         out[k, 1] = ja[1] + wm[2] * h[0] - wm[0] * h[2]
         out[k, 2] = ja[2] + wm[0] * h[1] - wm[1] * h[0]
-    return out
-
-
-@njit(cache=True)
-def euler_xyz_rows(q: np.ndarray) -> np.ndarray:
-    """Intrinsic X-Y-Z Euler angles of each row of a quaternion array (3.1.3).
-
-    Parameters
-    ----------
-    q : ndarray, shape (m, 4)
-        Unit quaternions, scalar last.
-
-    Returns
-    -------
-    ndarray, shape (m, 3)
-        ``[φ, θ, ψ]`` of each row, rad (see :func:`aocs.core.quaternion.quat_to_euler_xyz`).
-    """
-    m = q.shape[0]
-    out = np.empty((m, 3))
-    for i in range(m):
-        out[i] = quat_to_euler_xyz(q[i])
     return out
