@@ -1,7 +1,23 @@
-"""AOCS FDI workbench: the thesis' agile spacecraft, its closed loop and its FDI system."""
+"""AOCS FDI workbench: the thesis' agile spacecraft, its closed loop and its FDI system.
+
+>>> import aocs
+>>> run = aocs.simulate(seed=1)                                      # doctest: +SKIP
+>>> run.to_frame()                                                   # doctest: +SKIP
+"""
 
 from aocs.case import StudyCase, load_case
+from aocs.faults import FAULT_KINDS, Fault
+from aocs.simulation import COLUMNS, RunResult, simulate
 
 __version__ = "0.1.0"
 
-__all__ = ["StudyCase", "load_case", "__version__"]
+__all__ = [
+    "COLUMNS",
+    "FAULT_KINDS",
+    "Fault",
+    "RunResult",
+    "StudyCase",
+    "load_case",
+    "simulate",
+    "__version__",
+]

@@ -27,17 +27,25 @@ def main(argv: list[str] | None = None) -> None:
     run = aocs.simulate(seed=args.seed, uncertain=args.uncertain, record_every=0)
     again = time.perf_counter() - t0
     case = run.case
-    print(f"aocs {aocs.__version__}: fault-free run, seed {args.seed}, "
-          f"{'with' if args.uncertain else 'without'} uncertainties, "
-          f"{case.simulation.t_end_s:.0f} s at {case.simulation.dt_s} s steps")
+    print(
+        f"aocs {aocs.__version__}: fault-free run, seed {args.seed}, "
+        f"{'with' if args.uncertain else 'without'} uncertainties, "
+        f"{case.simulation.t_end_s:.0f} s at {case.simulation.dt_s} s steps"
+    )
     rms = run.pointing_rms_arcsec
-    print(f"  pointing error RMS in the observation phases [arcsec]: "
-          f"X {rms[0]:.3f}  Y {rms[1]:.3f}  Z {rms[2]:.3f}")
-    print(f"  largest wheel speed {run.max_wheel_speed_rad_s:.1f} rad/s "
-          f"(limit {case.wheels.speed_limit_rad_s}), largest wheel command "
-          f"{run.max_wheel_command_Nm:.4f} N m (limit {case.wheels.torque_limit_Nm})")
-    print(f"  wall time: first call {first:.2f} s (compilation or cache load, scenario), "
-          f"next call {again:.3f} s")
+    print(
+        f"  pointing error RMS in the observation phases [arcsec]: "
+        f"X {rms[0]:.3f}  Y {rms[1]:.3f}  Z {rms[2]:.3f}"
+    )
+    print(
+        f"  largest wheel speed {run.max_wheel_speed_rad_s:.1f} rad/s "
+        f"(limit {case.wheels.speed_limit_rad_s}), largest wheel command "
+        f"{run.max_wheel_command_Nm:.4f} N m (limit {case.wheels.torque_limit_Nm})"
+    )
+    print(
+        f"  wall time: first call {first:.2f} s (compilation or cache load, scenario), "
+        f"next call {again:.3f} s"
+    )
 
 
 if __name__ == "__main__":

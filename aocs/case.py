@@ -428,7 +428,9 @@ def _directions(rows: list[list[Any]], cant_deg: float) -> np.ndarray:
         for v in row:
             if isinstance(v, str):
                 if v not in ("s", "-s"):
-                    raise ValueError(f"force direction entries are numbers, 's' or '-s'; got {v!r}")
+                    raise ValueError(
+                        f"force direction entries are numbers, 's' or '-s'; got {v!r}"
+                    )
                 vals.append(s if v == "s" else -s)
             else:
                 vals.append(float(v))

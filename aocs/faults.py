@@ -150,8 +150,7 @@ class Fault:
             low, high = getattr(case.faults, wanted[name])
             if value is None or not (low < value <= high):
                 raise ValueError(
-                    f"{self.kind} {name} must be in ({low:g}, {high:g}] (Table 5.3), "
-                    f"got {value!r}"
+                    f"{self.kind} {name} must be in ({low:g}, {high:g}] (Table 5.3), got {value!r}"
                 )
         t_end = case.simulation.t_end_s
         if self.kind == "none":

@@ -100,8 +100,7 @@ def _command_vector(force_cmd_N, torque_cmd_Nm) -> np.ndarray:
     torque = np.asarray(torque_cmd_Nm, dtype=float)
     if force.shape != (3,) or torque.shape != (3,):
         raise ValueError(
-            f"force and torque commands must have shape (3,), got {force.shape} and "
-            f"{torque.shape}"
+            f"force and torque commands must have shape (3,), got {force.shape} and {torque.shape}"
         )
     cmd = np.concatenate([force, torque])
     if not np.all(np.isfinite(cmd)):
@@ -115,9 +114,7 @@ def _solve_lp(a: np.ndarray, impulse: np.ndarray, cycle_s: float) -> np.ndarray:
     Raises ValueError when the LP is infeasible (command outside the RCS envelope).
     """
     n = a.shape[1]
-    res = linprog(
-        np.ones(n), A_eq=a, b_eq=impulse, bounds=(0.0, cycle_s), method="highs"
-    )
+    res = linprog(np.ones(n), A_eq=a, b_eq=impulse, bounds=(0.0, cycle_s), method="highs")
     if res.status == 2:
         mean = impulse / cycle_s
         raise ValueError(
@@ -512,9 +509,6 @@ def torque_envelope(thrusters: Thrusters) -> pd.DataFrame:
                 raise RuntimeError(f"envelope LP failed on axis {name}: {res.message}")
             values.append(float(a[row] @ res.x) / cycle)
         rows[name] = values
-    frame = pd.DataFrame.from_dict(
-        rows, orient="index", columns=["positive_Nm", "negative_Nm"]
-    )
+    frame = pd.DataFrame.from_dict(rows, orient="index", columns=["positive_Nm", "negative_Nm"])
     frame.index.name = "axis"
     return frame
-

@@ -222,7 +222,7 @@ class RunResult:
             Fault kind, pointing RMS per axis (arcsec), largest wheel speed and command.
         """
         out: dict[str, float | str] = {"fault": self.fault.kind}
-        for a, v in zip("xyz", self.pointing_rms_arcsec):
+        for a, v in zip("xyz", self.pointing_rms_arcsec, strict=True):
             out[f"pointing_rms_{a}_arcsec"] = float(v)
         out["max_wheel_speed_rad_s"] = self.max_wheel_speed_rad_s
         out["max_wheel_command_Nm"] = self.max_wheel_command_Nm

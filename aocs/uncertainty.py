@@ -67,7 +67,9 @@ class Uncertainty:
         """True spin axes ``θ(m_i, ε_i)``, shape (3, 4), columns (3.13)."""
         m = case.wheels.axes
         cols = [
-            rotate_about_axis(m[:, i].copy(), self.wheel_rotation_axes[i], self.wheel_angles_rad[i])
+            rotate_about_axis(
+                m[:, i].copy(), self.wheel_rotation_axes[i], self.wheel_angles_rad[i]
+            )
             for i in range(m.shape[1])
         ]
         return np.column_stack(cols)
@@ -103,7 +105,10 @@ class Uncertainty:
             ``rmu_misalignment_rad``, ``wheel{i}_misalignment_rad``,
             ``thruster{i}_misalignment_rad``.
         """
-        out = {f"inertia_{a}_rel_error": float(v) for a, v in zip("xyz", self.inertia_rel_error)}
+        out = {
+            f"inertia_{a}_rel_error": float(v)
+            for a, v in zip("xyz", self.inertia_rel_error, strict=True)
+        }
         for s, v in enumerate(self.star_tracker_angles_rad, start=1):
             out[f"str{s}_misalignment_rad"] = float(v)
         out["rmu_misalignment_rad"] = float(self.rmu_angle_rad)

@@ -23,9 +23,11 @@ def nominal(case):
 def test_fault_free_pointing_below_10_arcsec_and_wheels_inside_limits(case):
     for seed in (1, 2):
         run = aocs.simulate(seed=seed, record_every=0)
-        print(f"seed {seed}: pointing RMS [arcsec] {np.round(run.pointing_rms_arcsec, 3)}, "
-              f"max wheel speed {run.max_wheel_speed_rad_s:.1f} rad/s, "
-              f"max command {run.max_wheel_command_Nm:.4f} N m")
+        print(
+            f"seed {seed}: pointing RMS [arcsec] {np.round(run.pointing_rms_arcsec, 3)}, "
+            f"max wheel speed {run.max_wheel_speed_rad_s:.1f} rad/s, "
+            f"max command {run.max_wheel_command_Nm:.4f} N m"
+        )
         assert np.all(run.pointing_rms_arcsec < 10.0)
         assert run.max_wheel_speed_rad_s < case.wheels.speed_limit_rad_s
         assert run.max_wheel_command_Nm <= case.wheels.torque_limit_Nm + 1e-15
@@ -36,8 +38,9 @@ def test_pointing_statistics_match_the_trace(nominal, case):
     df = nominal.to_frame()
     mask = nominal._scenario.score_mask
     err = df[[f"pointing_error_{a}_rad" for a in "xyz"]].to_numpy()[mask]
-    np.testing.assert_allclose(nominal.pointing_rms_rad, np.sqrt((err**2).mean(axis=0)),
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        nominal.pointing_rms_rad, np.sqrt((err**2).mean(axis=0)), rtol=1e-12
+    )
     # the scored steps are the observation phases minus the settling after each slew
     t = df.index.to_numpy()
     assert mask[t < 600].all() and not mask[(t >= 600) & (t < 2427)].any()
@@ -51,7 +54,7 @@ def test_controller_margins_reported(nominal, case):
 
 def test_same_seed_gives_bit_identical_run(nominal):
     again = aocs.simulate(seed=SEED)
-    for a, b in zip(nominal.traces, again.traces):
+    for a, b in zip(nominal.traces, again.traces, strict=True):
         assert np.array_equal(a, b)
     assert np.array_equal(nominal.x_final, again.x_final)
     other = aocs.simulate(seed=SEED + 1, record_every=0)
@@ -79,7 +82,7 @@ def faulty_run(fault):
 
 
 def assert_unchanged_before(run, nominal, step):
-    for a, b in zip(run.traces, nominal.traces):
+    for a, b in zip(run.traces, nominal.traces, strict=True):
         assert np.array_equal(a[:step], b[:step])
 
 
@@ -92,8 +95,10 @@ def openings(df, i):
     [
         (Fault("stuck_open", component=3, t_f_s=1460.0), lambda u: np.ones_like(u)),
         (Fault("stuck_closed", component=4, t_f_s=1868.0), lambda u: np.zeros_like(u)),
-        (Fault("leakage", component=6, magnitude=0.216, t_f_s=3071.6),
-         lambda u: np.maximum(0.216, u)),
+        (
+            Fault("leakage", component=6, magnitude=0.216, t_f_s=3071.6),
+            lambda u: np.maximum(0.216, u),
+        ),
     ],
 )
 def test_single_thruster_fault_changes_only_that_thruster_from_t_f(nominal, fault, expected):
@@ -127,8 +132,9 @@ def test_loss_of_effectiveness_scales_all_openings_from_t_f(nominal):
 
 
 def test_friction_fault_scales_only_that_wheels_friction(nominal, case):
-    fault = Fault("rw_friction", component=3, coulomb_magnitude=2.95, viscous_magnitude=14.6,
-                  t_f_s=2091.0)
+    fault = Fault(
+        "rw_friction", component=3, coulomb_magnitude=2.95, viscous_magnitude=14.6, t_f_s=2091.0
+    )
     run = faulty_run(fault)
     k_f = 20910
     assert_unchanged_before(run, nominal, k_f)
@@ -160,8 +166,7 @@ def test_tachometer_fault_scales_only_that_wheels_reading(nominal):
         # reading minus scale times truth is the same noise sample in both runs (3.22)
         noise_faulty = df[f"tacho{i}_speed_rad_s"] - scale * df[f"wheel{i}_speed_rad_s"]
         noise_nominal = ref[f"tacho{i}_speed_rad_s"] - ref[f"wheel{i}_speed_rad_s"]
-        np.testing.assert_allclose(noise_faulty.iloc[k_f:], noise_nominal.iloc[k_f:],
-                                   atol=1e-9)
+        np.testing.assert_allclose(noise_faulty.iloc[k_f:], noise_nominal.iloc[k_f:], atol=1e-9)
     for i in range(1, 13):
         np.testing.assert_array_equal(*openings(df, i))
 

@@ -95,8 +95,9 @@ def test_wheel_torque_accelerates_wheel_and_reacts_on_body():
     u = np.array([0.1, 0.0, 0.0, 0.0])
     x = np.concatenate([[0, 0, 0, 1.0], np.zeros(3), np.zeros(4)])
     dx = np.empty(11)
-    state_derivative(x, np.zeros(3), u, np.zeros(4), j, np.linalg.inv(j), axes, jw, friction,
-                     factors, dx)
+    state_derivative(
+        x, np.zeros(3), u, np.zeros(4), j, np.linalg.inv(j), axes, jw, friction, factors, dx
+    )
     np.testing.assert_allclose(dx[:4], 0.0)
     assert dx[7] == pytest.approx(0.1 / jw)
     np.testing.assert_allclose(dx[4:7], -np.linalg.inv(j) @ axes[:, 0] * 0.1, rtol=1e-14)
@@ -112,8 +113,9 @@ def test_external_torque_integrates_to_rate_and_angle():
     zero4 = np.zeros(4)
     steps = 1000
     for _ in range(steps):
-        x = rk4_step(x, DT, torque, zero4, zero4, j, np.linalg.inv(j), axes, 0.1, friction,
-                     factors)
+        x = rk4_step(
+            x, DT, torque, zero4, zero4, j, np.linalg.inv(j), axes, 0.1, friction, factors
+        )
     t = steps * DT
     assert x[5] == pytest.approx(1e-3 * t / 200.0, rel=1e-12)
     angle = Rotation.from_quat(x[:4]).as_rotvec()

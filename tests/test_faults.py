@@ -21,8 +21,13 @@ def case():
         Fault("loe", magnitude=0.105, t_f_s=1468.0),
         Fault("stuck_closed", component=4, t_f_s=1868.0),
         Fault("stuck_open", component=3, t_f_s=1460.0),
-        Fault("rw_friction", component=3, coulomb_magnitude=2.95, viscous_magnitude=14.6,
-              t_f_s=2091.0),
+        Fault(
+            "rw_friction",
+            component=3,
+            coulomb_magnitude=2.95,
+            viscous_magnitude=14.6,
+            t_f_s=2091.0,
+        ),
         Fault("rw_tachometer", component=1, magnitude=2.743, t_f_s=1447.0),
         Fault("leakage", component=12, magnitude=0.5, t_f_s=9000.0),  # closed upper ends
     ],
@@ -48,12 +53,30 @@ def test_unknown_kind_names_the_allowed_kinds():
         (Fault("leakage", component=1, magnitude=0.51, t_f_s=10.0), r"\(0, 0\.5\]"),
         (Fault("loe", magnitude=0.6, t_f_s=10.0), r"\(0, 0\.5\]"),
         (Fault("rw_tachometer", component=1, magnitude=1.0, t_f_s=10.0), r"\(1, 3\]"),
-        (Fault("rw_friction", component=1, coulomb_magnitude=9.5, viscous_magnitude=2.0,
-               t_f_s=10.0), r"coulomb_magnitude must be in \(1, 9\]"),
-        (Fault("rw_friction", component=1, coulomb_magnitude=2.0, viscous_magnitude=21.0,
-               t_f_s=10.0), r"viscous_magnitude must be in \(1, 20\]"),
-        (Fault("rw_friction", component=1, magnitude=2.0, t_f_s=10.0),
-         "takes coulomb_magnitude, viscous_magnitude"),
+        (
+            Fault(
+                "rw_friction",
+                component=1,
+                coulomb_magnitude=9.5,
+                viscous_magnitude=2.0,
+                t_f_s=10.0,
+            ),
+            r"coulomb_magnitude must be in \(1, 9\]",
+        ),
+        (
+            Fault(
+                "rw_friction",
+                component=1,
+                coulomb_magnitude=2.0,
+                viscous_magnitude=21.0,
+                t_f_s=10.0,
+            ),
+            r"viscous_magnitude must be in \(1, 20\]",
+        ),
+        (
+            Fault("rw_friction", component=1, magnitude=2.0, t_f_s=10.0),
+            "takes coulomb_magnitude, viscous_magnitude",
+        ),
         (Fault("stuck_closed", component=1, magnitude=0.2, t_f_s=10.0), "takes no magnitude"),
         (Fault("leakage", component=1, magnitude=0.1, t_f_s=0.0), r"\(0, 9000\] s"),
         (Fault("leakage", component=1, magnitude=0.1, t_f_s=9000.1), r"\(0, 9000\] s"),
@@ -102,8 +125,9 @@ def test_kernel_values_first_step(case):
     f = Fault("leakage", component=6, magnitude=0.216, t_f_s=3071.6)
     code, index, m1, m2, step = f.kernel_values(0.1, 90_000)
     assert (index, m1, step) == (5, 0.216, 30716)
-    f = Fault("rw_friction", component=3, coulomb_magnitude=2.95, viscous_magnitude=14.6,
-              t_f_s=2091.05)
+    f = Fault(
+        "rw_friction", component=3, coulomb_magnitude=2.95, viscous_magnitude=14.6, t_f_s=2091.05
+    )
     code, index, m1, m2, step = f.kernel_values(0.1, 90_000)
     assert (index, m1, m2, step) == (2, 2.95, 14.6, 20911)
     assert Fault().kernel_values(0.1, 90_000)[4] == 90_000

@@ -26,7 +26,7 @@ def test_attitude_matrix_is_transpose_of_scipy_active_matrix(quats):
 
 
 def test_product_composes_attitude_matrices_in_natural_order(quats):
-    for q, p in zip(quats[:-1], quats[1:]):
+    for q, p in zip(quats[:-1], quats[1:], strict=True):
         qp = qm.quat_multiply(q, p)
         np.testing.assert_allclose(
             qm.attitude_matrix(qp), qm.attitude_matrix(q) @ qm.attitude_matrix(p), atol=1e-14
@@ -119,8 +119,14 @@ def test_error_angles_are_body_frame_rotation_from_reference():
 
 @pytest.mark.parametrize(
     ("x", "expected"),
-    [(0.0, 0.0), (math.pi, math.pi), (-math.pi, math.pi), (3 * math.pi / 2, -math.pi / 2),
-     (-7.0, -7.0 + 2 * math.pi), (1e-3, 1e-3)],
+    [
+        (0.0, 0.0),
+        (math.pi, math.pi),
+        (-math.pi, math.pi),
+        (3 * math.pi / 2, -math.pi / 2),
+        (-7.0, -7.0 + 2 * math.pi),
+        (1e-3, 1e-3),
+    ],
 )
 def test_wrap_angle(x, expected):
     assert qm.wrap_angle(x) == pytest.approx(expected, abs=1e-15)

@@ -19,11 +19,11 @@ def test_draws_follow_the_specified_normal_distributions():
     samples = {
         u.inertia_rel_sigma: np.concatenate([d.inertia_rel_error for d in draws]),
         u.star_tracker_misalignment_deg * deg: np.concatenate(
-            [d.star_tracker_angles_rad for d in draws]),
+            [d.star_tracker_angles_rad for d in draws]
+        ),
         u.rmu_misalignment_deg * deg: np.array([d.rmu_angle_rad for d in draws]),
         u.wheel_misalignment_deg * deg: np.concatenate([d.wheel_angles_rad for d in draws]),
-        u.thruster_misalignment_deg * deg: np.concatenate(
-            [d.thruster_angles_rad for d in draws]),
+        u.thruster_misalignment_deg * deg: np.concatenate([d.thruster_angles_rad for d in draws]),
     }
     for sigma, x in samples.items():
         p = stats.kstest(x, stats.norm(0, sigma).cdf).pvalue

@@ -21,8 +21,9 @@ def test_friction_opposes_rotation_and_coulomb_dominates_at_bias_speed():
     case = aocs.load_case()
     w = case.wheels
     for speed in (-50.0, 50.0):
-        tf = friction_torque(speed, w.coulomb_friction_Nm, w.viscous_friction_Nm,
-                             w.viscous_exponent, 1.0, 1.0)
+        tf = friction_torque(
+            speed, w.coulomb_friction_Nm, w.viscous_friction_Nm, w.viscous_exponent, 1.0, 1.0
+        )
         assert tf * speed < 0
         viscous = w.viscous_friction_Nm * abs(speed) ** w.viscous_exponent
         assert abs(tf) > 10 * viscous

@@ -58,7 +58,7 @@ class LoopParams(NamedTuple):
     rmu_axis: np.ndarray  # (3,)
     rmu_angle: float
     q_ref: np.ndarray  # (n_steps + 1, 4)
-    ctrl_a: np.ndarray  # (3, n, n) per-axis discrete controller
+    ctrl_a: np.ndarray  # (3, n, n) per-axis discrete controller, state 0 the integrator
     ctrl_b: np.ndarray  # (3, n)
     ctrl_c: np.ndarray  # (3, n)
     ctrl_d: np.ndarray  # (3,)
@@ -184,14 +184,6 @@ def run_closed_loop(
             for i in range(order):
                 y += p.ctrl_c[a, i] * xc[a, i]
             torque_cmd[a] = -y
-            # x ← A x + B e, written out: BLAS calls on 4x4 blocks cost more than the math
-            for i in range(order):
-                acc = p.ctrl_b[a, i] * e[a]
-                for j in range(order):
-                    acc += p.ctrl_a[a, i, j] * xc[a, j]
-                xc_new[i] = acc
-            for i in range(order):
-                xc[a, i] = xc_new[i]
         # friction compensation from the friction model at the measured speed (4.1.7)
         for i in range(4):
             friction_est[i] = friction_torque(
@@ -205,6 +197,21 @@ def run_closed_loop(
             p.torque_limit,
             p.speed_limit,
         )
+        saturated = False
+        for i in range(4):
+            if abs(u_rw[i]) >= p.torque_limit:
+                saturated = True
+        for a in range(3):
+            # x <- A x + B e, written out: BLAS calls on 4x4 blocks cost more than the math
+            for i in range(order):
+                acc = p.ctrl_b[a, i] * e[a]
+                for j in range(order):
+                    acc += p.ctrl_a[a, i, j] * xc[a, j]
+                xc_new[i] = acc
+            # anti-windup: state 0 is the integrator; hold it while a wheel saturates
+            first = 1 if saturated else 0
+            for i in range(first, order):
+                xc[a, i] = xc_new[i]
         # 3. thrusters: faults (3.21) and equipment (3.7)-(3.9)
         openings = faulty_openings(p.schedule[k], p.fault_kind, p.fault_index, p.fault_m1, active)
         _, t_thr, mags = delivered_force_torque(
