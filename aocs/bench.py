@@ -74,8 +74,9 @@ def _single_run(quick: bool) -> Iterator[Figure]:
 def _batch(quick: bool) -> Iterator[Figure]:
     workers = os.cpu_count() or 1
     n = 4 * workers if quick else 20 * workers
-    with ProcessPoolExecutor(workers) as pool:
-        list(pool.map(_run_once, range(workers)))  # warm every worker
+    # the initializer warms every worker (compilation cache, scenario) before timing
+    with ProcessPoolExecutor(workers, initializer=_run_once, initargs=(0,)) as pool:
+        list(pool.map(_run_once, range(workers)))
         t0 = time.perf_counter()
         list(pool.map(_run_once, range(100, 100 + n)))
         wall = time.perf_counter() - t0

@@ -41,6 +41,7 @@ __all__ = [
     "ControllerSpec",
     "FaultRanges",
     "UncertaintySpec",
+    "FdiSpec",
     "StudyCase",
     "load_case",
 ]
@@ -325,6 +326,45 @@ class UncertaintySpec:
 
 
 @dataclass(frozen=True)
+class FdiSpec:
+    """Tuning of the FDI system (chapter 4, Tables 5.1-5.2).
+
+    Attributes
+    ----------
+    star_tracker_variance_divisor : float
+        R of the attitude-error measurements is the tracker variance over this (4.24).
+    attitude_process_psd : float
+        ε of the attitude-error process noise (4.19).
+    friction_random_walk_Nm : float
+        1-sigma per step of the friction random walk, N m.
+    friction_sign_threshold_Nms : float
+        γ of the friction sign logic (4.28), N m s.
+    initial_friction_sigma_Nm : float
+        1-sigma of the initial friction estimate (4.30), N m.
+    glr_window_s : float
+        GLR window L (4.36), s.
+    arm_after_s : float
+        Decisions are held at 0 before this time while the filter converges, s.
+    threshold_attitude, threshold_wheel_speed, threshold_wheel_friction : float
+        Starting thresholds of those residual groups (Table 5.2).
+    threshold_rate : tuple of float
+        Starting thresholds of the x, y, z rate residuals (Table 5.2).
+    """
+
+    star_tracker_variance_divisor: float
+    attitude_process_psd: float
+    friction_random_walk_Nm: float
+    friction_sign_threshold_Nms: float
+    initial_friction_sigma_Nm: float
+    glr_window_s: float
+    arm_after_s: float
+    threshold_attitude: float
+    threshold_rate: tuple[float, float, float]
+    threshold_wheel_speed: float
+    threshold_wheel_friction: float
+
+
+@dataclass(frozen=True)
 class StudyCase:
     """Every parameter of the study case, grouped as the thesis does.
 
@@ -333,7 +373,7 @@ class StudyCase:
     Attributes
     ----------
     simulation, spacecraft, wheels, thrusters, sensors, guidance, controller, faults, \
-uncertainty
+uncertainty, fdi
         The parameter groups.
     reconstructed : Mapping[str, str]
         ``"section.key"`` -> one-line reason, for every value the thesis text lost.
@@ -348,6 +388,7 @@ uncertainty
     controller: ControllerSpec
     faults: FaultRanges
     uncertainty: UncertaintySpec
+    fdi: FdiSpec
     reconstructed: Mapping[str, str] = field(default_factory=dict, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -506,6 +547,11 @@ def _build(d: dict[str, Any], reconstructed: dict[str, str]) -> StudyCase:
         **{k: (float(v[0]), float(v[1])) for k, v in d["faults"].items()}  # type: ignore[arg-type]
     )
     uncertainty = UncertaintySpec(**{k: float(v) for k, v in d["uncertainty"].items()})
+    fd = dict(d["fdi"])
+    fd["threshold_rate"] = tuple(float(v) for v in fd["threshold_rate"])
+    if len(fd["threshold_rate"]) != 3:
+        raise ValueError("fdi.threshold_rate needs three values (x, y, z)")
+    fdi = FdiSpec(**{k: (v if isinstance(v, tuple) else float(v)) for k, v in fd.items()})
     return StudyCase(
         simulation=sim,
         spacecraft=spacecraft,
@@ -516,6 +562,7 @@ def _build(d: dict[str, Any], reconstructed: dict[str, str]) -> StudyCase:
         controller=controller,
         faults=faults,
         uncertainty=uncertainty,
+        fdi=fdi,
         reconstructed=reconstructed,
     )
 

@@ -44,6 +44,7 @@ from functools import lru_cache
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 from scipy.optimize import linprog
 
 from aocs.case import Thrusters
@@ -94,7 +95,7 @@ def thrust_matrix(thrusters: Thrusters) -> np.ndarray:
     return np.vstack([dirs.T * f, arms.T * f])
 
 
-def _command_vector(force_cmd_N, torque_cmd_Nm) -> np.ndarray:
+def _command_vector(force_cmd_N: ArrayLike, torque_cmd_Nm: ArrayLike) -> np.ndarray:
     """Stack the force and torque commands into a finite (6,) vector."""
     force = np.asarray(force_cmd_N, dtype=float)
     torque = np.asarray(torque_cmd_Nm, dtype=float)
@@ -193,10 +194,10 @@ def _quantum_counts(thrusters: Thrusters, length_s: float) -> tuple[float, int]:
 
 
 def quantise_on_times(
-    on_times_s,
+    on_times_s: ArrayLike,
     thrusters: Thrusters,
-    force_cmd_N=None,
-    torque_cmd_Nm=None,
+    force_cmd_N: ArrayLike | None = None,
+    torque_cmd_Nm: ArrayLike | None = None,
 ) -> np.ndarray:
     """Quantise on-times to multiples of the on-time quantum within [0, cycle_s] (5.1.3).
 
@@ -236,6 +237,19 @@ def quantise_on_times(
         Quantised on-times, s: integer multiples of ``on_time_quantum_s`` in
         [0, cycle_s].
 
+    Notes
+    -----
+    Measured on the App. B.1 Monte Carlo (``tests/test_rcs.py``, 10 000 commands with
+    components of magnitude 0.1-0.3 N (X, Y), 0.1-1.5 N (Z), 0.1-0.75 N m), fraction with
+    both relative errors < 1 %: nearest rounding 92.1 % (94.8 % without thrust noise),
+    floor/ceil 99.2 % (99.97 % without noise), so with the 10-ms quantum the App. B.1
+    criterion (>= 99.9 % with noise) is not met. A better integer solution is costly: the
+    symmetric thruster set gives a nearly degenerate lattice of reachable impulses, and a
+    mixed-integer search over +-5 quanta of all 12 thrusters (0.1-0.3 s more on-time,
+    ~0.5 s of MILP per command) still leaves 0.03-0.24 % residuals (floor/ceil:
+    0.2-0.5 %). With a 2-ms (1-ms) quantum the floor/ceil quantiser gives 99.97 %
+    (99.94 %), limited by the thrust noise.
+
     Examples
     --------
     >>> import aocs
@@ -262,22 +276,18 @@ def quantise_on_times(
     return counts * quantum
 
 
-def _allocate_counts(
-    cmd: np.ndarray, a: np.ndarray, quantum: float, n_max: int, quantise: bool = True
-) -> np.ndarray:
-    """LP then quantiser for a cycle of ``n_max`` quanta; returns counts (or raw quanta)."""
-    length_s = n_max * quantum
+def _allocate_counts(cmd: np.ndarray, a: np.ndarray, quantum: float, n_max: int) -> np.ndarray:
+    """LP then floor/ceil quantiser for a cycle of ``n_max`` quanta; integer counts."""
     if not np.any(cmd):
-        return np.zeros(a.shape[1], dtype=np.int64 if quantise else float)
+        return np.zeros(a.shape[1], dtype=np.int64)
+    length_s = n_max * quantum
     raw = _solve_lp(a, cmd * length_s, length_s)
-    if not quantise:
-        return raw / quantum
     return _quantise_counts(raw / quantum, n_max, a, cmd * (length_s / quantum))
 
 
 def allocate_on_times(
-    force_cmd_N,
-    torque_cmd_Nm,
+    force_cmd_N: ArrayLike,
+    torque_cmd_Nm: ArrayLike,
     thrusters: Thrusters,
     *,
     quantise: bool = True,
@@ -319,15 +329,18 @@ def allocate_on_times(
     >>> t = allocate_on_times([0.1, -0.2, 0.3], [0.5, -0.4, 0.2], thr)
     >>> t.shape
     (12,)
-    >>> allocate_on_times([0, 0, 0], [5.0, 0, 0], thr)
+    >>> allocate_on_times([0, 0, 0], [5.0, 0, 0], thr)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
     ValueError: RCS command outside the RCS envelope ...
     """
     cmd = _command_vector(force_cmd_N, torque_cmd_Nm)
-    quantum, n_max = _quantum_counts(thrusters, float(thrusters.cycle_s))
-    counts = _allocate_counts(cmd, thrust_matrix(thrusters), quantum, n_max, quantise)
-    return counts * quantum
+    cycle_s = float(thrusters.cycle_s)
+    quantum, n_max = _quantum_counts(thrusters, cycle_s)
+    a = thrust_matrix(thrusters)
+    if not quantise:
+        return _solve_lp(a, cmd * cycle_s, cycle_s) if np.any(cmd) else np.zeros(a.shape[1])
+    return _allocate_counts(cmd, a, quantum, n_max) * quantum
 
 
 def _openings_from_counts(counts: np.ndarray, per_step: int, n_steps: int) -> np.ndarray:
@@ -337,7 +350,7 @@ def _openings_from_counts(counts: np.ndarray, per_step: int, n_steps: int) -> np
     return open_counts / per_step
 
 
-def cycle_openings(on_times_s, dt_s: float, cycle_s: float) -> np.ndarray:
+def cycle_openings(on_times_s: ArrayLike, dt_s: float, cycle_s: float) -> np.ndarray:
     """Valve openings of one RCS cycle on the simulation grid (5.1.3, Fig. 5.3).
 
     A thruster with on-time ``t`` is fully open (opening 1) for the first
@@ -366,8 +379,8 @@ def cycle_openings(on_times_s, dt_s: float, cycle_s: float) -> np.ndarray:
     >>> u = cycle_openings([2.24, 0.0, 3.0], 0.1, 3.0)
     >>> u.shape
     (30, 3)
-    >>> u[:22, 0].min(), u[22, 0], u[23:, 0].max(), u[:, 2].min()
-    (np.float64(1.0), np.float64(0.4), np.float64(0.0), np.float64(1.0))
+    >>> [float(v) for v in (u[:22, 0].min(), u[22, 0], u[23:, 0].max(), u[:, 2].min())]
+    [1.0, 0.4, 0.0, 1.0]
     """
     if not dt_s > 0.0:
         raise ValueError("dt_s must be positive")
@@ -386,7 +399,7 @@ def cycle_openings(on_times_s, dt_s: float, cycle_s: float) -> np.ndarray:
     return np.where(k < full[None, :], 1.0, np.where(k == full[None, :], partial, 0.0))
 
 
-def rcs_schedule(torque_ff_Nm: np.ndarray, thrusters: Thrusters, dt_s: float) -> np.ndarray:
+def rcs_schedule(torque_ff_Nm: ArrayLike, thrusters: Thrusters, dt_s: float) -> np.ndarray:
     """Commanded valve openings of a whole scenario from the feed-forward torque (5.1.3).
 
     The sequence is cut into RCS cycles of ``cycle_s / dt_s`` steps from step 0. For each

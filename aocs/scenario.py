@@ -19,6 +19,7 @@ import numpy as np
 
 from aocs.case import StudyCase
 from aocs.controller import AttitudeController, design_attitude_controller
+from aocs.core import cache_root
 from aocs.guidance import GuidanceProfile, guidance_profile
 from aocs.rcs import rcs_schedule
 
@@ -58,7 +59,7 @@ _MEMORY: dict[str, Scenario] = {}
 
 def cache_dir() -> Path:
     """Return the on-disk cache folder (``$AOCS_CACHE_DIR`` or ``~/.cache/aocs``)."""
-    return Path(os.environ.get("AOCS_CACHE_DIR", Path.home() / ".cache" / "aocs"))
+    return cache_root()
 
 
 def _schedule(case: StudyCase, profile: GuidanceProfile) -> np.ndarray:

@@ -19,16 +19,29 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from aocs.calibration import Calibration, default_calibration
 from aocs.case import StudyCase, load_case
-from aocs.core.closed_loop import LoopNoise, LoopParams, LoopTraces, run_closed_loop
+from aocs.core.closed_loop import LoopNoise, LoopParams, LoopSummary, LoopTraces, run_closed_loop
+from aocs.core.glr import window_length
 from aocs.core.quaternion import error_angles_xyz, quats_to_euler_xyz
+from aocs.estimator import STATE_NAMES, estimator_model
 from aocs.faults import Fault
+from aocs.isolation import RESIDUAL_NAMES
 from aocs.scenario import Scenario, scenario_for
 from aocs.uncertainty import Uncertainty, draw_uncertainty, nominal_uncertainty
 
-__all__ = ["simulate", "RunResult", "COLUMNS", "run_seeds"]
+__all__ = ["simulate", "RunResult", "COLUMNS", "MEASUREMENT_NAMES", "run_seeds"]
 
 _ARCSEC = math.pi / 180.0 / 3600.0
+
+
+#: The 13 scalar measurements of the filter (4.21): Gibbs attitude errors of both
+#: trackers, the rate unit and the tachometers.
+MEASUREMENT_NAMES = (
+    *(f"str{s}_dg_{a}" for s in (1, 2) for a in "xyz"),
+    *(f"rmu_{a}" for a in "xyz"),
+    *(f"tacho{i}" for i in range(1, 5)),
+)
 
 
 def _column_docs() -> dict[str, str]:
@@ -57,6 +70,19 @@ def _column_docs() -> dict[str, str]:
         cols[f"thruster{i}_command"] = f"commanded opening of thruster {i}, 0..1"
         cols[f"thruster{i}_opening"] = f"delivered (faulty) opening of thruster {i}, 0..1"
         cols[f"thruster{i}_force_N"] = f"delivered force magnitude of thruster {i}, N"
+    units = ["rad"] * 3 + ["rad/s"] * 7 + ["N m"] * 4
+    for name, unit in zip(STATE_NAMES, units, strict=True):
+        cols[f"est_{name}"] = f"filter estimate of {name} after the update, {unit}"
+        cols[f"est_{name}_sigma"] = f"filter 1-sigma of {name}, sqrt(P_ii), {unit}"
+    for a in "xyz":
+        cols[f"est_euler_{a}_rad"] = f"estimated attitude q̂, Euler angle {a}, rad"
+    for name, unit in zip(MEASUREMENT_NAMES, ["-"] * 6 + ["rad/s"] * 7, strict=True):
+        cols[f"innovation_{name}"] = f"filter innovation z - H x̂⁻ of {name}, {unit}"
+        cols[f"innovation_{name}_sigma"] = f"innovation 1-sigma sqrt(S_jj) of {name}, {unit}"
+    for name in RESIDUAL_NAMES:
+        cols[f"residual_{name}"] = f"residual {name} (4.35), rad, rad/s or N m"
+        cols[f"glr_{name}"] = f"GLR statistic of {name} (4.36)"
+        cols[f"decision_{name}"] = f"decision of {name} (4.37), 0/1"
     return cols
 
 
@@ -107,9 +133,10 @@ def _draw_noise(case: StudyCase, rng: np.random.Generator) -> LoopNoise:
 
 
 def _loop_params(
-    case: StudyCase, scenario: Scenario, fault: Fault, unc: Uncertainty
+    case: StudyCase, scenario: Scenario, fault: Fault, unc: Uncertainty, cal: Calibration
 ) -> LoopParams:
     sim = case.simulation
+    est = estimator_model(case)
     inertia = unc.inertia(case)
     a, b, c, d = scenario.controller.stacked()
     code, index, m1, m2, step = fault.kernel_values(sim.dt_s, sim.n_steps)
@@ -152,6 +179,19 @@ def _loop_params(
         fault_m2=m2,
         fault_step=step,
         score_mask=scenario.score_mask,
+        est_inertia=est.inertia,
+        est_inertia_inv=est.inertia_inv,
+        est_wheel_axes=est.wheel_axes,
+        thrust_torque=est.thrust_torque,
+        q_psd=est.q_psd,
+        r_diag=est.r_diag,
+        p0_diag=est.p0_diag,
+        gamma=est.gamma,
+        glr_length=window_length(case.fdi.glr_window_s, sim.dt_s),
+        glr_mu=cal.mu,
+        glr_sigma=cal.sigma,
+        thresholds=cal.thresholds,
+        arm_step=int(round(case.fdi.arm_after_s / sim.dt_s)),
     )
 
 
@@ -184,6 +224,12 @@ class RunResult:
         Truth state ``[q, ω, ω_w]`` at the end of the run.
     wall_s : float
         Wall time of the kernel call, s.
+    calibration : Calibration
+        The GLR means, deviations and thresholds the run used.
+    fdi : LoopSummary
+        The FDI figures kept for every run: GLR maxima before and after the fault step,
+        first crossing step of each residual, residual moments, attitude estimation
+        error (see :mod:`aocs.core.closed_loop`).
     traces : LoopTraces
         Raw recorded signals (see :meth:`to_frame`).
     """
@@ -199,8 +245,36 @@ class RunResult:
     max_wheel_command_Nm: float
     x_final: np.ndarray
     wall_s: float
+    calibration: Calibration
+    fdi: LoopSummary
     traces: LoopTraces
     _scenario: Scenario
+
+    @property
+    def attitude_estimate_rms_rad(self) -> np.ndarray:
+        """RMS attitude estimation error per body axis after the filter is armed, rad."""
+        e = self.fdi.est_error_sq
+        return np.sqrt(e[:3] / max(e[3], 1.0))
+
+    @property
+    def first_cross_s(self) -> np.ndarray:
+        """First time each residual's decision was 1, s (NaN if never), shape (17,)."""
+        steps = self.fdi.first_cross.astype(float)
+        steps[steps < 0] = np.nan
+        return steps * self.case.simulation.dt_s
+
+    @property
+    def residual_mean(self) -> np.ndarray:
+        """Mean of each residual after arming, shape (17,)."""
+        n, s1, _ = self.fdi.residual_moments
+        return s1 / np.maximum(n, 1.0)
+
+    @property
+    def residual_std(self) -> np.ndarray:
+        """Standard deviation of each residual after arming, shape (17,)."""
+        n, s1, s2 = self.fdi.residual_moments
+        n = np.maximum(n, 1.0)
+        return np.sqrt(np.maximum(s2 / n - (s1 / n) ** 2, 0.0))
 
     @property
     def pointing_rms_arcsec(self) -> np.ndarray:
@@ -280,6 +354,19 @@ class RunResult:
             cols[f"thruster{i + 1}_command"] = sched[:, i]
             cols[f"thruster{i + 1}_opening"] = tr.thrust_opening[:, i]
             cols[f"thruster{i + 1}_force_N"] = tr.thrust_force[:, i]
+        for j, name in enumerate(STATE_NAMES):
+            cols[f"est_{name}"] = tr.estimate[:, j]
+            cols[f"est_{name}_sigma"] = tr.sigma[:, j]
+        e_hat = quats_to_euler_xyz(tr.q_hat)
+        for j, a in enumerate("xyz"):
+            cols[f"est_euler_{a}_rad"] = e_hat[:, j]
+        for j, name in enumerate(MEASUREMENT_NAMES):
+            cols[f"innovation_{name}"] = tr.innovation[:, j]
+            cols[f"innovation_{name}_sigma"] = tr.innovation_sigma[:, j]
+        for j, name in enumerate(RESIDUAL_NAMES):
+            cols[f"residual_{name}"] = tr.residual[:, j]
+            cols[f"glr_{name}"] = tr.glr[:, j]
+            cols[f"decision_{name}"] = tr.decision[:, j]
         df = pd.DataFrame(cols, index=pd.Index(self.t_s, name="t_s"))
         return df[[c for c in COLUMNS if c in df.columns]]
 
@@ -290,6 +377,7 @@ def simulate(
     uncertain: bool = False,
     case: StudyCase | None = None,
     record_every: int = 1,
+    calibration: Calibration | None = None,
 ) -> RunResult:
     """Run the 9000-s closed-loop scenario once (3.1, 5.1).
 
@@ -307,6 +395,9 @@ def simulate(
     record_every : int, default 1
         Keep traces every this many 0.1-s steps (1: all 90 000); 0 keeps none, which is
         what a campaign wants.
+    calibration : Calibration, optional
+        GLR means, deviations and thresholds; the shipped default of the case when
+        omitted (:func:`aocs.calibration.default_calibration`).
 
     Returns
     -------
@@ -334,7 +425,10 @@ def simulate(
         raise ValueError(f"uncertain must be True or False, got {uncertain!r}")
     if not isinstance(record_every, (int, np.integer)) or record_every < 0:
         raise ValueError(f"record_every must be an int >= 0, got {record_every!r}")
+    if calibration is not None and not isinstance(calibration, Calibration):
+        raise ValueError("calibration must be an aocs.calibration.Calibration")
     noise_seed, unc_seed = run_seeds(seed)
+    cal = default_calibration(case) if calibration is None else calibration
     scenario = scenario_for(case)
     unc = (
         draw_uncertainty(case, np.random.default_rng(unc_seed))
@@ -342,10 +436,11 @@ def simulate(
         else nominal_uncertainty(case)
     )
     noise = _draw_noise(case, np.random.default_rng(noise_seed))
-    params = _loop_params(case, scenario, fault, unc)
+    params = _loop_params(case, scenario, fault, unc, cal)
     t0 = time.perf_counter()
-    x_final, pointing_sq, extremes, traces = run_closed_loop(params, noise, int(record_every))
+    x_final, summary, traces = run_closed_loop(params, noise, int(record_every))
     wall = time.perf_counter() - t0
+    pointing_sq, extremes = summary.pointing_sq, summary.extremes
     count = max(pointing_sq[3], 1.0)
     return RunResult(
         case=case,
@@ -359,6 +454,8 @@ def simulate(
         max_wheel_command_Nm=float(extremes[1]),
         x_final=x_final,
         wall_s=wall,
+        calibration=cal,
+        fdi=summary,
         traces=traces,
         _scenario=scenario,
     )

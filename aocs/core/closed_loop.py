@@ -3,12 +3,15 @@
 Each 0.1-s step k, at ``t_k = k dt``:
 
 1. sensors measure the truth state (3.14)-(3.16), faulty tachometer scale (3.22);
-2. the attitude controller turns the star-tracker-1 error w.r.t. the reference into a
-   body torque command (5.1.3), which the wheel commanding allocates with friction
-   compensation (5.2, 4.1.7);
-3. the RCS schedule's commanded openings pass through the thruster faults (3.21) and the
+2. the FDI system updates its EKF/MEKF with the measurements (4.21)-(4.29), forms the 17
+   residuals (4.31)-(4.35) and runs the windowed GLR test and decisions (4.36)-(4.37);
+3. the attitude controller turns the star-tracker-1 error w.r.t. the reference into a
+   body torque command (5.1.3), which the wheel commanding allocates with the estimated
+   friction compensation (5.2, 4.1.7);
+4. the RCS schedule's commanded openings pass through the thruster faults (3.21) and the
    equipment model (3.7)-(3.9);
-4. the truth state is propagated by RK4 with the inputs held (3.10)-(3.19).
+5. the filter predicts the next step from the commanded inputs (4.17)-(4.20), and the
+   truth state is propagated by RK4 with the inputs held (3.10)-(3.19).
 
 Parameters and pre-drawn noise come in as :class:`LoopParams` and :class:`LoopNoise`
 named tuples of plain arrays and scalars, built by :mod:`aocs.simulation`.
@@ -16,13 +19,24 @@ named tuples of plain arrays and scalars, built by :mod:`aocs.simulation`.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from aocs.core.dynamics import rk4_step
-from aocs.core.quaternion import attitude_error_angles
+from aocs.core.estimator import (
+    attitude_measurement,
+    discrete_process_noise,
+    filter_jacobian,
+    measurement_update,
+    propagate_covariance,
+    propagate_state,
+    transition_matrix,
+)
+from aocs.core.glr import decisions, glr_update, record_first_crossings
+from aocs.core.quaternion import attitude_error_angles, quat_to_euler_xyz, wrap_angle
 from aocs.core.sensors import rate_unit, star_tracker, tachometers
 from aocs.core.thrusters import (
     FAULT_RW_FRICTION,
@@ -32,7 +46,7 @@ from aocs.core.thrusters import (
 )
 from aocs.core.wheels import command_wheels, friction_torque
 
-__all__ = ["LoopParams", "LoopNoise", "LoopTraces", "run_closed_loop"]
+__all__ = ["LoopParams", "LoopNoise", "LoopTraces", "LoopSummary", "run_closed_loop"]
 
 
 class LoopParams(NamedTuple):
@@ -68,6 +82,20 @@ class LoopParams(NamedTuple):
     fault_m2: float  # m_v of a friction fault
     fault_step: int  # first step at which the fault acts
     score_mask: np.ndarray  # (n_steps,) bool: steps counted in the pointing statistics
+    # FDI system: nominal filter model (4.17)-(4.30) and GLR test (4.36)-(4.37)
+    est_inertia: np.ndarray  # (3, 3) nominal J
+    est_inertia_inv: np.ndarray  # (3, 3)
+    est_wheel_axes: np.ndarray  # (3, 4) nominal M
+    thrust_torque: np.ndarray  # (12, 3) nominal F_i (r_i x f_i)
+    q_psd: np.ndarray  # (14, 14) process noise PSD Q
+    r_diag: np.ndarray  # (13,) measurement noise variances
+    p0_diag: np.ndarray  # (14,) initial covariance
+    gamma: float  # friction sign threshold, N m s
+    glr_length: int  # L in steps
+    glr_mu: np.ndarray  # (17,) fault-free residual means
+    glr_sigma: np.ndarray  # (17,) fault-free residual standard deviations
+    thresholds: np.ndarray  # (17,) decision thresholds
+    arm_step: int  # decisions, GLR maxima and residual moments count from this step on
 
 
 class LoopNoise(NamedTuple):
@@ -96,6 +124,14 @@ class LoopTraces(NamedTuple):
     torque_cmd: np.ndarray  # (m, 3) body torque command, N m
     wheel_cmd: np.ndarray  # (m, 4) motor torque commands, N m
     rcs_torque: np.ndarray  # (m, 3) delivered thruster torque over step k, N m
+    estimate: np.ndarray  # (m, 14) filter state after the update (δg reset to 0)
+    sigma: np.ndarray  # (m, 14) sqrt(diag P) after the update
+    q_hat: np.ndarray  # (m, 4) estimated attitude after the update
+    innovation: np.ndarray  # (m, 13) z - H x̂⁻
+    innovation_sigma: np.ndarray  # (m, 13) sqrt(diag(H P⁻ Hᵀ + R))
+    residual: np.ndarray  # (m, 17) residuals (4.35)
+    glr: np.ndarray  # (m, 17) GLR statistics (4.36)
+    decision: np.ndarray  # (m, 17) decisions (4.37), 0/1
 
 
 @njit(cache=True)
@@ -114,13 +150,33 @@ def _empty_traces(m: int) -> LoopTraces:
         np.empty((m, 3)),
         np.empty((m, 4)),
         np.empty((m, 3)),
+        np.empty((m, 14)),
+        np.empty((m, 14)),
+        np.empty((m, 4)),
+        np.empty((m, 13)),
+        np.empty((m, 13)),
+        np.empty((m, 17)),
+        np.empty((m, 17)),
+        np.empty((m, 17)),
     )
+
+
+class LoopSummary(NamedTuple):
+    """Per-run figures the kernel keeps whatever it records (campaign path)."""
+
+    pointing_sq: np.ndarray  # (4,) Σ squared true pointing error per axis, count
+    extremes: np.ndarray  # (2,) largest |ω_w|, largest |u|
+    glr_max_before: np.ndarray  # (17,) largest GLR before the fault step
+    glr_max_after: np.ndarray  # (17,) largest GLR from the fault step on
+    first_cross: np.ndarray  # (17,) int, first step with decision 1, -1 if none
+    residual_moments: np.ndarray  # (3, 17) count, Σ r, Σ r² from arm_step on
+    est_error_sq: np.ndarray  # (4,) Σ squared attitude estimation error per axis, count
 
 
 @njit(cache=True)
 def run_closed_loop(
     p: LoopParams, noise: LoopNoise, record_every: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, LoopTraces]:
+) -> tuple[np.ndarray, LoopSummary, LoopTraces]:
     """Run the closed loop over the whole scenario.
 
     Parameters
@@ -136,11 +192,8 @@ def run_closed_loop(
     -------
     x_final : ndarray, shape (11,)
         Truth state at ``t_end``.
-    pointing_sq : ndarray, shape (4,)
-        Sum of squared true pointing error per axis (rad²) over the scored steps, and
-        the number of scored steps.
-    extremes : ndarray, shape (2,)
-        Largest true wheel speed magnitude (rad/s) and largest motor command (N m).
+    summary : LoopSummary
+        Pointing and wheel statistics, GLR maxima and first crossings, residual moments.
     traces : LoopTraces
         Recorded signals (zero rows when ``record_every`` is 0).
     """
@@ -154,14 +207,35 @@ def run_closed_loop(
     friction_factors = np.ones((4, 2))
     tacho_scale = np.ones(4)
     fault_wheel = p.fault_kind == FAULT_RW_FRICTION or p.fault_kind == FAULT_RW_TACHOMETER
-    pointing_sq = np.zeros(4)
-    extremes = np.zeros(2)
+    summary = LoopSummary(
+        np.zeros(4),
+        np.zeros(2),
+        np.zeros(17),
+        np.zeros(17),
+        np.full(17, -1, dtype=np.int64),
+        np.zeros((3, 17)),
+        np.zeros(4),
+    )
     error = np.empty(3)
     torque_cmd = np.empty(3)
-    friction_est = np.empty(4)
     ext_torque = np.empty(3)
     q_str = np.empty((2, 4))
     true_friction = np.empty(4)
+    # FDI system state
+    xh = np.zeros(14)
+    ph = np.zeros((14, 14))
+    qh = np.zeros(4)
+    z = np.empty(13)
+    innov = np.zeros(13)
+    innov_var = np.zeros(13)
+    res = np.empty(17)
+    g = np.empty(17)
+    lam = np.zeros(17)
+    glr_buffer = np.zeros((17, p.glr_length))
+    glr_sums = np.zeros(17)
+    u_rw = np.zeros(4)
+    thr_torque_cmd = np.empty(3)
+    wheel_inertia = p.wheel_inertia
     for k in range(n):
         active = k >= p.fault_step
         if active and fault_wheel:
@@ -176,7 +250,57 @@ def run_closed_loop(
             q_str[s] = star_tracker(q, p.str_misalignment[s], noise.star_tracker[k, s])
         rate_m = rate_unit(x[4:7], p.rmu_axis, p.rmu_angle, noise.rate[k])
         speed_m = tachometers(x[7:11], tacho_scale, noise.tachometer[k])
-        # 2. controller on the STR1 error angles, T = -K(z) e (5.1.3)
+        # 2. FDI: initialisation (4.30) or update (4.21)-(4.29) ...
+        if k == 0:
+            qh[:] = q_str[0]
+            xh[:] = 0.0
+            xh[3:6] = rate_m
+            xh[6:10] = speed_m
+            for i in range(14):
+                ph[i, i] = p.p0_diag[i]
+        else:
+            for s in range(2):
+                z[3 * s : 3 * s + 3] = attitude_measurement(q_str[s], qh)
+            z[6:9] = rate_m
+            z[9:13] = speed_m
+            qh = measurement_update(
+                xh, ph, qh, z, p.r_diag, u_rw, wheel_inertia, p.gamma, innov, innov_var
+            )
+        # ... residuals (4.31)-(4.35) ...
+        e_hat = quat_to_euler_xyz(qh)
+        for s in range(2):
+            e_m = quat_to_euler_xyz(q_str[s])
+            for a in range(3):
+                res[3 * s + a] = wrap_angle(e_hat[a] - e_m[a])
+        for a in range(3):
+            res[6 + a] = xh[3 + a] - rate_m[a]
+        for i in range(4):
+            res[9 + i] = xh[6 + i] - speed_m[i]
+            # pseudo-measured friction at the estimated wheel speed (4.32)
+            res[13 + i] = xh[10 + i] - friction_torque(
+                xh[6 + i], p.friction[0], p.friction[1], p.friction[2], 1.0, 1.0
+            )
+        # ... and the GLR test (4.36)-(4.37)
+        glr_update(glr_buffer, glr_sums, k, res, p.glr_mu, p.glr_sigma, g)
+        armed = k >= p.arm_step
+        if armed:
+            decisions(g, p.thresholds, lam)
+            record_first_crossings(lam, k, summary.first_cross)
+            for i in range(17):
+                if active:
+                    summary.glr_max_after[i] = max(summary.glr_max_after[i], g[i])
+                else:
+                    summary.glr_max_before[i] = max(summary.glr_max_before[i], g[i])
+        if armed:
+            for i in range(17):
+                summary.residual_moments[0, i] += 1.0
+                summary.residual_moments[1, i] += res[i]
+                summary.residual_moments[2, i] += res[i] * res[i]
+            e_est = attitude_error_angles(q, qh)
+            for a in range(3):
+                summary.est_error_sq[a] += e_est[a] * e_est[a]
+            summary.est_error_sq[3] += 1.0
+        # 3. controller on the STR1 error angles, T = -K(z) e (5.1.3)
         e = attitude_error_angles(q_str[0], p.q_ref[k])
         for a in range(3):
             error[a] = e[a]
@@ -184,15 +308,11 @@ def run_closed_loop(
             for i in range(order):
                 y += p.ctrl_c[a, i] * xc[a, i]
             torque_cmd[a] = -y
-        # friction compensation from the friction model at the measured speed (4.1.7)
-        for i in range(4):
-            friction_est[i] = friction_torque(
-                speed_m[i], p.friction[0], p.friction[1], p.friction[2], 1.0, 1.0
-            )
+        # wheel commanding with the estimated friction compensation (4.1.7)
         u_rw = command_wheels(
             torque_cmd,
             p.wheel_allocation,
-            friction_est,
+            xh[10:14],
             speed_m,
             p.torque_limit,
             p.speed_limit,
@@ -212,7 +332,7 @@ def run_closed_loop(
             first = 1 if saturated else 0
             for i in range(first, order):
                 xc[a, i] = xc_new[i]
-        # 3. thrusters: faults (3.21) and equipment (3.7)-(3.9)
+        # 4. thrusters: faults (3.21) and equipment (3.7)-(3.9)
         openings = faulty_openings(p.schedule[k], p.fault_kind, p.fault_index, p.fault_m1, active)
         _, t_thr, mags = delivered_force_torque(
             openings, p.thrust, noise.thrust[k], p.thrust_directions, p.thrust_positions
@@ -223,11 +343,11 @@ def run_closed_loop(
         if p.score_mask[k]:
             e_true = attitude_error_angles(q, p.q_ref[k])
             for j in range(3):
-                pointing_sq[j] += e_true[j] * e_true[j]
-            pointing_sq[3] += 1.0
+                summary.pointing_sq[j] += e_true[j] * e_true[j]
+            summary.pointing_sq[3] += 1.0
         for i in range(4):
-            extremes[0] = max(extremes[0], abs(x[7 + i]))
-            extremes[1] = max(extremes[1], abs(u_rw[i]))
+            summary.extremes[0] = max(summary.extremes[0], abs(x[7 + i]))
+            summary.extremes[1] = max(summary.extremes[1], abs(u_rw[i]))
         if m > 0 and k % record_every == 0:
             r = k // record_every
             for i in range(4):
@@ -252,7 +372,44 @@ def run_closed_loop(
             tr.torque_cmd[r] = torque_cmd
             tr.wheel_cmd[r] = u_rw
             tr.rcs_torque[r] = t_thr
-        # 4. truth propagation (3.10)-(3.19)
+            tr.estimate[r] = xh
+            for i in range(14):
+                tr.sigma[r, i] = math.sqrt(ph[i, i])
+            tr.q_hat[r] = qh
+            tr.innovation[r] = innov
+            tr.innovation_sigma[r] = np.sqrt(innov_var)
+            tr.residual[r] = res
+            tr.glr[r] = g
+            tr.decision[r] = lam
+        # 5. filter prediction from the commanded inputs (4.17)-(4.20) ...
+        for j in range(3):
+            acc = 0.0
+            for i in range(p.thrust_torque.shape[0]):
+                acc += p.schedule[k, i] * p.thrust_torque[i, j]
+            thr_torque_cmd[j] = acc
+        f = filter_jacobian(
+            xh[3:6], xh[6:10], p.est_inertia, p.est_inertia_inv, p.est_wheel_axes, wheel_inertia
+        )
+        ph = propagate_covariance(
+            ph, transition_matrix(f, p.dt), discrete_process_noise(f, p.q_psd, p.dt)
+        )
+        qh, w_new, v_new = propagate_state(
+            qh,
+            xh[3:6],
+            xh[6:10],
+            xh[10:14],
+            thr_torque_cmd,
+            u_rw,
+            p.dt,
+            p.est_inertia,
+            p.est_inertia_inv,
+            p.disturbance,
+            p.est_wheel_axes,
+            wheel_inertia,
+        )
+        xh[3:6] = w_new
+        xh[6:10] = v_new
+        # ... and the truth propagation (3.10)-(3.19)
         x = rk4_step(
             x,
             p.dt,
@@ -267,5 +424,5 @@ def run_closed_loop(
             friction_factors,
         )
     for i in range(4):
-        extremes[0] = max(extremes[0], abs(x[7 + i]))
-    return x, pointing_sq, extremes, tr
+        summary.extremes[0] = max(summary.extremes[0], abs(x[7 + i]))
+    return x, summary, tr

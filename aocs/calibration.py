@@ -1,0 +1,183 @@
+"""GLR calibration: residual means, deviations and thresholds from fault-free runs (5.2).
+
+The thesis sets μ_i and σ_i of each residual "after running several fault free cases,
+evaluating the statistical properties (mean and variance) of each GLR signal per test,
+and taking the average values for all the tests run" (5.2, Table 5.2), and chooses the
+thresholds Υ_i by hand. :func:`calibrate` does this reproducibly: pass 1 pools the
+residual moments of N fault-free runs into μ_i, σ_i; pass 2 reruns them with those values
+and sets each threshold to ``margin`` times the largest GLR any run reached, so the
+calibration runs are alarm-free with that margin. The result is written with its
+provenance (seeds, N, case fingerprint, package version).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from aocs.case import StudyCase
+
+__all__ = [
+    "Calibration",
+    "calibration_key",
+    "default_calibration",
+    "starting_calibration",
+    "load_calibration",
+]
+
+N_RESIDUALS = 17
+#: The parameter sections a calibration depends on (not the fault ranges or uncertainties).
+CALIBRATION_SECTIONS = (
+    "simulation",
+    "spacecraft",
+    "wheels",
+    "thrusters",
+    "sensors",
+    "guidance",
+    "controller",
+    "fdi",
+)
+
+
+def calibration_key(case: StudyCase) -> str:
+    """Fingerprint of the parameters a calibration is valid for."""
+    return case.fingerprint(CALIBRATION_SECTIONS)
+
+
+@dataclass(frozen=True, eq=False)
+class Calibration:
+    """μ, σ and thresholds of the 17 residuals (Table 5.2), with their provenance.
+
+    Attributes
+    ----------
+    mu : ndarray, shape (17,)
+        Fault-free mean of each residual (order of :data:`aocs.isolation.RESIDUAL_NAMES`).
+    sigma : ndarray, shape (17,)
+        Fault-free standard deviation of each residual.
+    thresholds : ndarray, shape (17,)
+        Decision thresholds Υ_i (4.37).
+    provenance : dict
+        How it was made: seeds, run count, margin, case fingerprint, package version, the
+        largest fault-free GLR of each residual.
+    """
+
+    mu: np.ndarray
+    sigma: np.ndarray
+    thresholds: np.ndarray
+    provenance: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("mu", "sigma", "thresholds"):
+            a = np.array(getattr(self, name), dtype=float)
+            if a.shape != (N_RESIDUALS,) or not np.all(np.isfinite(a)):
+                raise ValueError(f"calibration {name} must be 17 finite numbers")
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
+        if np.any(self.sigma <= 0) or np.any(self.thresholds <= 0):
+            raise ValueError("calibration sigma and thresholds must be positive")
+
+    def with_thresholds(self, thresholds: np.ndarray) -> Calibration:
+        """Return a copy with other thresholds (e.g. from a threshold study).
+
+        Parameters
+        ----------
+        thresholds : array_like, shape (17,)
+            New thresholds.
+
+        Returns
+        -------
+        Calibration
+            Same μ and σ, the new thresholds.
+        """
+        prov = dict(self.provenance, thresholds_changed=True)
+        return Calibration(self.mu, self.sigma, np.asarray(thresholds, float), prov)
+
+    def to_json(self, path: str | Path) -> None:
+        """Write the calibration as JSON.
+
+        Parameters
+        ----------
+        path : str or Path
+            Output file.
+        """
+        d = asdict(self)
+        for k in ("mu", "sigma", "thresholds"):
+            d[k] = [float(v) for v in d[k]]
+        Path(path).write_text(json.dumps(d, indent=1, sort_keys=True) + "\n")
+
+
+def load_calibration(path: str | Path) -> Calibration:
+    """Read a calibration file written by :meth:`Calibration.to_json`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The JSON file.
+
+    Returns
+    -------
+    Calibration
+        The calibration.
+    """
+    d = json.loads(Path(path).read_text())
+    return Calibration(d["mu"], d["sigma"], d["thresholds"], d.get("provenance", {}))
+
+
+def starting_calibration(case: StudyCase) -> Calibration:
+    """The uncalibrated starting point: μ = 0, σ from the sensor noise, Table 5.2's Υ.
+
+    Parameters
+    ----------
+    case : StudyCase
+        The study case (sensor noise, starting thresholds of its ``fdi`` section).
+
+    Returns
+    -------
+    Calibration
+        A calibration whose provenance says it is uncalibrated.
+    """
+    s = case.sensors
+    f = case.fdi
+    sigma = np.concatenate(
+        [
+            np.tile(s.star_tracker_noise_rad, 2),
+            [s.rmu_noise_rad_s] * 3,
+            [s.tachometer_noise_rad_s] * 4,
+            [f.friction_random_walk_Nm * 10] * 4,
+        ]
+    )
+    thresholds = np.concatenate(
+        [
+            [f.threshold_attitude] * 6,
+            f.threshold_rate,
+            [f.threshold_wheel_speed] * 4,
+            [f.threshold_wheel_friction] * 4,
+        ]
+    )
+    return Calibration(np.zeros(17), sigma, thresholds, {"source": "uncalibrated (Table 5.2)"})
+
+
+def default_calibration(case: StudyCase) -> Calibration:
+    """The shipped calibration of the study case, or the starting point if none fits.
+
+    Parameters
+    ----------
+    case : StudyCase
+        The study case; the shipped file is used only if it was made for this case.
+
+    Returns
+    -------
+    Calibration
+        ``aocs/data/calibration.json`` when its case fingerprint matches, else
+        :func:`starting_calibration`.
+    """
+    ref = resources.files("aocs").joinpath("data/calibration.json")
+    if ref.is_file():
+        cal = load_calibration(Path(str(ref)))
+        if cal.provenance.get("case_fingerprint") == calibration_key(case):
+            return cal
+    return starting_calibration(case)

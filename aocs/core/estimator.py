@@ -1,0 +1,398 @@
+"""Hybrid EKF/MEKF of the FDI system (4.1.2-4.1.4), as jitted kernels.
+
+State (4.16): ``x̂ = [δg (3), ω (3), ω_w (4), T_f (4)]`` with the global attitude ``q̂``
+kept beside it (4.8): δg is estimated by the MEKF and reset to zero after every update
+(4.25)-(4.26); ω, ω_w and T_f by the EKF. The filter is continuous-discrete: the state
+is propagated with the model (4.17) by RK4, the covariance with ``Φ = e^{F Δt}`` and the
+discrete process noise ``Q_d`` of the PSD ``Q`` (4.18)-(4.19); the measurements (4.21)
+update it. Because R is diagonal the 13 scalar measurements are processed one after the
+other, which equals the batch update (4.23)-(4.24) in exact arithmetic and costs
+O(n²) instead of a 13×13 inverse.
+
+The names follow the textbook: ``F`` Jacobian, ``Phi`` transition, ``P`` covariance,
+``Q`` process noise PSD, ``Qd`` its discrete form, ``R`` measurement noise (diagonal),
+``K`` gain, ``S`` innovation variance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from aocs.core.dynamics import rk4_step
+from aocs.core.quaternion import gibbs_to_quat, quat_conjugate, quat_multiply, quat_normalize
+
+__all__ = [
+    "N_STATES",
+    "N_MEASUREMENTS",
+    "MEASURED_STATE",
+    "filter_jacobian",
+    "transition_matrix",
+    "discrete_process_noise",
+    "propagate_state",
+    "propagate_covariance",
+    "attitude_measurement",
+    "measurement_update",
+]
+
+N_STATES = 14
+N_MEASUREMENTS = 13
+#: State index each scalar measurement observes (H is a selection matrix, 4.24):
+#: δg of tracker 1 and 2, the RMU rate, the four tachometers.
+MEASURED_STATE = np.array([0, 1, 2, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9])
+
+
+@njit(cache=True)
+def _mv3(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``a @ v`` for a (3, n) matrix, written out (BLAS calls cost more at this size)."""
+    out = np.zeros(3)
+    for i in range(3):
+        acc = 0.0
+        for j in range(v.shape[0]):
+            acc += a[i, j] * v[j]
+        out[i] = acc
+    return out
+
+
+@njit(cache=True)
+def filter_jacobian(
+    w: np.ndarray,
+    wheel_speed: np.ndarray,
+    inertia: np.ndarray,
+    inertia_inv: np.ndarray,
+    wheel_axes: np.ndarray,
+    wheel_inertia: float,
+) -> np.ndarray:
+    """Jacobian ``F = ∂f/∂x`` of the filter model (4.17)-(4.18) at ``δg = 0``.
+
+    Blocks: ``∂δġ/∂δg = -[ω×]``, ``∂δġ/∂ω = ½ I`` (the full linearisation of the attitude
+    error; the thesis' f omits the ½ δω coupling), ``∂ω̇/∂ω = J⁻¹([H×] - [ω×] J)`` with
+    ``H = J ω + M J_w ω_w``, ``∂ω̇/∂ω_w = -J⁻¹ [ω×] M J_w``, ``∂ω̇/∂T_f = -J⁻¹ M``,
+    ``∂ω̇_w/∂T_f = I / J_w``; T_f is a random walk.
+
+    Parameters
+    ----------
+    w : ndarray, shape (3,)
+        Estimated body rate ω̂, rad/s.
+    wheel_speed : ndarray, shape (4,)
+        Estimated wheel speeds ω̂_w, rad/s.
+    inertia, inertia_inv : ndarray, shape (3, 3)
+        Nominal J and its inverse.
+    wheel_axes : ndarray, shape (3, 4)
+        Nominal spin axes M.
+    wheel_inertia : float
+        J_w, kg m^2.
+
+    Returns
+    -------
+    ndarray, shape (14, 14)
+        F.
+    """
+    f = np.zeros((14, 14))
+    # attitude error: -[ω×] δg + ½ δω
+    f[0, 1] = w[2]
+    f[0, 2] = -w[1]
+    f[1, 0] = -w[2]
+    f[1, 2] = w[0]
+    f[2, 0] = w[1]
+    f[2, 1] = -w[0]
+    for i in range(3):
+        f[i, 3 + i] = 0.5
+    h = _mv3(inertia, w) + wheel_inertia * _mv3(wheel_axes, wheel_speed)
+    # [H×] - [ω×] J
+    g = np.zeros((3, 3))
+    g[0, 1] = -h[2]
+    g[0, 2] = h[1]
+    g[1, 0] = h[2]
+    g[1, 2] = -h[0]
+    g[2, 0] = -h[1]
+    g[2, 1] = h[0]
+    wx = np.zeros((3, 3))
+    wx[0, 1] = -w[2]
+    wx[0, 2] = w[1]
+    wx[1, 0] = w[2]
+    wx[1, 2] = -w[0]
+    wx[2, 0] = -w[1]
+    wx[2, 1] = w[0]
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                g[i, j] -= wx[i, k] * inertia[k, j]
+    jwx = np.zeros((3, 3))  # J⁻¹ [ω×]
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                f[3 + i, 3 + j] += inertia_inv[i, k] * g[k, j]
+                jwx[i, j] += inertia_inv[i, k] * wx[k, j]
+    for i in range(3):
+        for j in range(4):
+            a = 0.0
+            b = 0.0
+            for k in range(3):
+                a += jwx[i, k] * wheel_axes[k, j]
+                b += inertia_inv[i, k] * wheel_axes[k, j]
+            f[3 + i, 6 + j] = -a * wheel_inertia
+            f[3 + i, 10 + j] = -b
+    for i in range(4):
+        f[6 + i, 10 + i] = 1.0 / wheel_inertia
+    return f
+
+
+@njit(cache=True)
+def transition_matrix(f: np.ndarray, dt: float) -> np.ndarray:
+    """Transition ``Φ = e^{F Δt} ≈ I + F Δt + (F Δt)² / 2`` (fast path of (4.18)).
+
+    The truncation error against ``scipy.linalg.expm`` is bounded in
+    ``tests/test_estimator.py`` for the run's largest rates.
+
+    Parameters
+    ----------
+    f : ndarray, shape (n, n)
+        Jacobian F.
+    dt : float
+        Step, s.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        Φ.
+    """
+    a = f * dt
+    phi = 0.5 * (a @ a)
+    for i in range(f.shape[0]):
+        phi[i, i] += 1.0
+        for j in range(f.shape[0]):
+            phi[i, j] += a[i, j]
+    return phi
+
+
+@njit(cache=True)
+def discrete_process_noise(f: np.ndarray, q: np.ndarray, dt: float) -> np.ndarray:
+    """Discrete process noise ``Q_d = ∫₀^Δt Φ(s) Q Φ(s)ᵀ ds ≈ Q Δt + (F Q + Q Fᵀ) Δt²/2``.
+
+    Second-order expansion of van Loan's integral (3.6 is its first term); its error is
+    bounded in ``tests/test_estimator.py``.
+
+    Parameters
+    ----------
+    f : ndarray, shape (n, n)
+        Jacobian F.
+    q : ndarray, shape (n, n)
+        Process noise PSD Q (4.19).
+    dt : float
+        Step, s.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        Q_d, symmetric.
+    """
+    fq = f @ q
+    return q * dt + (fq + fq.T) * (0.5 * dt * dt)
+
+
+@njit(cache=True)
+def propagate_state(
+    q: np.ndarray,
+    w: np.ndarray,
+    wheel_speed: np.ndarray,
+    friction: np.ndarray,
+    thruster_torque: np.ndarray,
+    wheel_command: np.ndarray,
+    dt: float,
+    inertia: np.ndarray,
+    inertia_inv: np.ndarray,
+    disturbance: np.ndarray,
+    wheel_axes: np.ndarray,
+    wheel_inertia: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Propagate q̂, ω̂, ω̂_w over one step by RK4 with the inputs held (4.17), (4.20).
+
+    ``ω̇ = J⁻¹ (T̂_thr + T_D - T̂_rw - ω × (J ω + ĥ))``, ``ω̇_w = (u + T̂_f) / J_w``,
+    ``q̇ = ½ W(ω) q``; T̂_f is constant (random walk) and δg stays zero. These are the
+    truth equations (3.10)-(3.19) with the friction held at T̂_f, so the truth model's
+    :func:`aocs.core.dynamics.rk4_step` integrates them: no friction law, T̂_f in the
+    place of the wheel torque noise.
+
+    Parameters
+    ----------
+    q, w, wheel_speed, friction : ndarray
+        q̂ (4), ω̂ (3), ω̂_w (4), T̂_f (4) after the update.
+    thruster_torque : ndarray, shape (3,)
+        T̂_thr of the commanded openings with nominal thrust and geometry, N m.
+    wheel_command : ndarray, shape (4,)
+        Commanded motor torques u, N m.
+    dt : float
+        Step, s.
+    inertia, inertia_inv, disturbance, wheel_axes, wheel_inertia
+        Nominal model: J, J⁻¹, T_D, M, J_w.
+
+    Returns
+    -------
+    tuple of ndarray
+        q̂, ω̂, ω̂_w at the end of the step.
+    """
+    x = np.empty(11)
+    x[0:4] = q
+    x[4:7] = w
+    x[7:11] = wheel_speed
+    external = thruster_torque + disturbance
+    x = rk4_step(
+        x,
+        dt,
+        external,
+        wheel_command,
+        friction,
+        inertia,
+        inertia_inv,
+        wheel_axes,
+        wheel_inertia,
+        _NO_FRICTION,
+        _NO_FAULT,
+    )
+    if x[3] < 0.0:
+        for i in range(4):
+            x[i] = -x[i]
+    return x[0:4].copy(), x[4:7].copy(), x[7:11].copy()
+
+
+_NO_FRICTION = np.array([0.0, 0.0, 1.0])  # ζ_c = ζ_v = 0: the law adds nothing
+_NO_FAULT = np.ones((4, 2))
+
+
+@njit(cache=True)
+def propagate_covariance(p: np.ndarray, phi: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """Covariance propagation ``P ← Φ P Φᵀ + Q_d`` (4.18), symmetrised.
+
+    Parameters
+    ----------
+    p : ndarray, shape (n, n)
+        Covariance after the update.
+    phi : ndarray, shape (n, n)
+        Transition Φ.
+    qd : ndarray, shape (n, n)
+        Discrete process noise.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        Predicted covariance.
+    """
+    u = phi @ p @ phi.T  # 14×14 products: BLAS beats written-out loops here
+    n = p.shape[0]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            v = 0.5 * (u[i, j] + u[j, i]) + 0.5 * (qd[i, j] + qd[j, i])
+            out[i, j] = v
+            out[j, i] = v
+    return out
+
+
+@njit(cache=True)
+def attitude_measurement(q_meas: np.ndarray, q_hat: np.ndarray) -> np.ndarray:
+    """Attitude-error measurement ``δg_m = ⟨q_m ⊗ q̂⁻¹⟩_v / ⟨q_m ⊗ q̂⁻¹⟩_s`` (4.22).
+
+    Parameters
+    ----------
+    q_meas : ndarray, shape (4,)
+        Star-tracker attitude.
+    q_hat : ndarray, shape (4,)
+        Predicted global attitude q̂⁻.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        Gibbs vector of the measured attitude error.
+    """
+    dq = quat_multiply(q_meas, quat_conjugate(q_hat))
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = dq[i] / dq[3]
+    return out
+
+
+@njit(cache=True)
+def measurement_update(
+    x: np.ndarray,
+    p: np.ndarray,
+    q_hat: np.ndarray,
+    z: np.ndarray,
+    r_diag: np.ndarray,
+    wheel_command: np.ndarray,
+    wheel_inertia: float,
+    gamma: float,
+    innovation: np.ndarray,
+    innovation_var: np.ndarray,
+) -> np.ndarray:
+    """Measurement update (4.23)-(4.24), MEKF reset (4.25)-(4.26) and friction sign (4.27)-(4.29).
+
+    ``x`` and ``p`` are updated in place. The measurements are processed as 13 scalar
+    updates (R diagonal): for measurement j of state s, ``S = P_ss + R_j``,
+    ``K = P[:, s] / S``, ``x ← x + K (z_j - x_s)``, ``P ← P - K Kᵀ S``. Afterwards
+    ``q̂ ← δq(δg) ⊗ q̂`` and ``δg ← 0``; each friction estimate takes the sign of (4.28),
+    ``-sign(ĉ_i)`` with ``ĉ_i = u_i + T̂_f,i`` when the wheel momentum ``|J_w ω̂_w,i|`` is
+    below γ, else ``-sign(ω̂_w,i)``, and the magnitude ``|T̂_f,i⁻| + sign · ΔT̂_f,i`` (4.29).
+
+    Parameters
+    ----------
+    x : ndarray, shape (14,)
+        Predicted state (δg = 0); updated in place.
+    p : ndarray, shape (14, 14)
+        Predicted covariance; updated in place.
+    q_hat : ndarray, shape (4,)
+        Predicted global attitude.
+    z : ndarray, shape (13,)
+        Measurements (4.21): δg of both trackers (4.22), RMU rate, tachometer speeds.
+    r_diag : ndarray, shape (13,)
+        Diagonal of R (star-tracker variances divided by 4).
+    wheel_command : ndarray, shape (4,)
+        Last commanded motor torques u, N m (for ĉ of 4.28).
+    wheel_inertia : float
+        J_w, kg m^2.
+    gamma : float
+        Momentum threshold γ of (4.28), N m s.
+    innovation, innovation_var : ndarray, shape (13,)
+        Output: innovations ``z - H x̂⁻`` and their variances ``diag(H P⁻ Hᵀ + R)``.
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        Updated global attitude q̂⁺.
+    """
+    n = x.shape[0]
+    for j in range(13):
+        s = MEASURED_STATE[j]
+        innovation[j] = z[j] - x[s]
+        innovation_var[j] = p[s, s] + r_diag[j]
+    tf_prior = x[10:14].copy()
+    col = np.empty(n)
+    for j in range(13):
+        s = MEASURED_STATE[j]
+        nu = z[j] - x[s]  # against the state updated by the previous scalars
+        ss = p[s, s] + r_diag[j]
+        for a in range(n):
+            col[a] = p[a, s]
+        for a in range(n):
+            ka = col[a] / ss  # gain K_a
+            x[a] += ka * nu
+            for b in range(n):
+                p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P_s P_sᵀ / S, symmetric
+
+    # MEKF reset (4.25)-(4.26)
+    q_new = quat_normalize(quat_multiply(gibbs_to_quat(x[0:3]), q_hat))
+    x[0] = 0.0
+    x[1] = 0.0
+    x[2] = 0.0
+    # friction sign logic (4.27)-(4.29)
+    for i in range(4):
+        delta = x[10 + i] - tf_prior[i]
+        if abs(wheel_inertia * x[6 + i]) < gamma:
+            c_hat = wheel_command[i] + tf_prior[i]
+            sgn = -math.copysign(1.0, c_hat)
+        else:
+            sgn = -math.copysign(1.0, x[6 + i])
+        x[10 + i] = sgn * abs(tf_prior[i]) + delta
+    return q_new

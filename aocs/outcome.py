@@ -1,0 +1,242 @@
+"""Outcome of one run by the thesis' performance indices (3.2.2, 5.2).
+
+The indices are computed after the run from the commanded thruster openings and the first
+threshold crossing of each residual's GLR (4.36)-(4.37). Definitions followed (5.2, where
+the thesis restates 3.2.2 with the decision vector λ and the correct decision vector λ_f
+of the fault; λ_f = 0 for a fault-free case, before the fault acts, and for a fault that
+never acts):
+
+* **detectable**: the fault has an actual effect (footnote of 3.2.2), i.e. the faulty
+  equipment output differs from the fault-free one at some step of the run
+  (:func:`first_effect_step`).
+* **false alarm**: any λ_i = 1 while λ_f = 0: any alarm in a fault-free run or in a run
+  whose fault never acts, and any alarm before the fault's first effect (before t_f for
+  every kind but ``loe`` and ``stuck_closed``, whose effect waits for the first opening
+  command of a faulty thruster; also ``leakage``/``stuck_open`` when the faulty thruster
+  is commanded at or above the leak/fully open at t_f, a matter of a few steps at most).
+  ``alarm_before_t_f`` gives the literal "alarm before t_f" reading as well.
+* **detected** (correct detection): a detectable fault, an alarm at or after its first
+  effect, and no false alarm. A run with a false alarm is not also counted as detected,
+  even if residuals cross again after the fault: in the thesis' Table 5.5 the detection,
+  false-alarm and miss-detection percentages of each fault add up to 100 %, so the three
+  are exclusive.
+* **missed** (miss-detection): a detectable fault and no alarm *during the entire
+  simulation* (5.2). A run whose only alarms precede the fault is a false alarm, not a
+  miss. For a detectable fault exactly one of false alarm, detected, missed holds.
+* **time to detection** (detected runs only): from the first step of the fault (k_f, the
+  first step with ``k dt >= t_f``) for leakage, stuck open and the wheel faults; from the
+  first opening command of a faulty thruster at or after k_f for ``loe`` and
+  ``stuck_closed``; both in steps times dt.
+* **isolation** (detected runs only; in Tables 5.4-5.5 equipment isolation plus equipment
+  miss-isolation equals detection, and fault-type isolation plus fault-type
+  miss-isolation equals equipment isolation): the decisions gathered within the decision
+  window after the first alarm (:func:`aocs.isolation.gather_decisions`) are matched to
+  Table 4.1 (:func:`aocs.isolation.isolate`). Equipment level: thrusters or the faulty
+  wheel; fault-type level (wheel faults only): the exact label, wheel and type.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from aocs.faults import THRUSTER_FAULTS, WHEEL_FAULTS, Fault
+from aocs.isolation import (
+    N_RESIDUALS,
+    RESIDUAL_NAMES,
+    equipment_of,
+    gather_decisions,
+    isolate,
+)
+
+__all__ = ["expected_label", "first_effect_step", "run_outcome"]
+
+
+def expected_label(fault: Fault) -> str | None:
+    """Isolation label a correct FDI system gives the fault (Table 4.1).
+
+    Parameters
+    ----------
+    fault : Fault
+        The injected fault.
+
+    Returns
+    -------
+    str or None
+        ``thrusters`` for thruster faults, ``rw<i>_friction`` or ``rw<i>_tachometer`` for
+        wheel faults, None for ``none``.
+    """
+    if fault.kind in THRUSTER_FAULTS:
+        return "thrusters"
+    if fault.kind == "rw_friction":
+        return f"rw{fault.component}_friction"
+    if fault.kind == "rw_tachometer":
+        return f"rw{fault.component}_tachometer"
+    return None
+
+
+def first_effect_step(fault: Fault, schedule: np.ndarray, dt_s: float) -> int | None:
+    """First step at or after the fault where the faulty output differs from the fault-free one.
+
+    With k_f the first step with ``k dt >= t_f`` (:meth:`aocs.faults.Fault.kernel_values`)
+    and ``u`` the commanded openings, the faulty openings of (3.21) first differ at the
+    first ``k >= k_f`` where
+
+    * ``leakage``: ``u_c(k) < m`` (the leak ``max(m, u)`` shows only below m);
+    * ``stuck_open``: ``u_c(k) < 1``;
+    * ``stuck_closed``: ``u_c(k) > 0`` (the faulty thruster is commanded open);
+    * ``loe``: any ``u_i(k) > 0``;
+    * ``rw_friction``, ``rw_tachometer``: k_f itself (the friction and the measurement
+      change at once).
+
+    Parameters
+    ----------
+    fault : Fault
+        The injected fault.
+    schedule : ndarray, shape (n_steps, 12)
+        Commanded thruster openings, row k applied over step k.
+    dt_s : float
+        Step, s.
+
+    Returns
+    -------
+    int or None
+        The step, or None if the fault never acts within the run (fault-free, fault after
+        the run, or never an affected command): the fault is then undetectable.
+    """
+    schedule = np.asarray(schedule, dtype=float)
+    n_steps = schedule.shape[0]
+    if fault.kind == "none":
+        return None
+    _, index, m1, _, k_f = fault.kernel_values(dt_s, n_steps)
+    if k_f >= n_steps:
+        return None
+    if fault.kind in WHEEL_FAULTS:
+        return int(k_f)
+    after = schedule[k_f:]
+    if fault.kind == "leakage":
+        hit = after[:, index] < m1
+    elif fault.kind == "stuck_open":
+        hit = after[:, index] < 1.0
+    elif fault.kind == "stuck_closed":
+        hit = after[:, index] > 0.0
+    elif fault.kind == "loe":
+        hit = (after > 0.0).any(axis=1)
+    else:  # pragma: no cover - FAULT_KINDS is closed
+        raise ValueError(f"unknown fault kind {fault.kind!r}")
+    idx = np.flatnonzero(hit)
+    return int(k_f + idx[0]) if idx.size else None
+
+
+def run_outcome(
+    fault: Fault,
+    schedule: np.ndarray,
+    dt_s: float,
+    first_cross_step: np.ndarray,
+    window_steps: int,
+) -> dict:
+    """Performance indices of one run (3.2.2, 5.2); see the module docstring.
+
+    Parameters
+    ----------
+    fault : Fault
+        The injected fault (``Fault()`` for a fault-free run).
+    schedule : ndarray, shape (n_steps, 12)
+        Commanded thruster openings of the run (before the faults).
+    dt_s : float
+        Step, s.
+    first_cross_step : ndarray of int, shape (17,)
+        First step at which each residual's decision was 1 over the whole run, -1 if never.
+    window_steps : int
+        Decision-gathering window in steps
+        (:func:`aocs.isolation.decision_window_steps`).
+
+    Returns
+    -------
+    dict
+        Flat record:
+
+        ``detectable`` (bool), ``first_effect_s`` (float, nan if none): time of the first
+        effect step; ``first_alarm_s`` (float, nan if no alarm): first alarm of the run;
+        ``alarm_before_t_f`` (bool): an alarm before k_f (any alarm in a fault-free run);
+        ``false_alarm``, ``detected``, ``missed`` (bool); ``detection_time_s`` (float, nan
+        unless detected); ``isolated_as`` (str, see below); ``equipment_isolated``
+        (bool, False unless detected); ``fault_type_isolated`` (bool for wheel faults,
+        False unless detected; None for thruster faults and fault-free runs);
+        ``fired`` (str): comma-joined names of the gathered residuals.
+
+        ``isolated_as`` and ``fired`` come from the decisions gathered after the first
+        alarm at or after the fault's first effect; if there is none (fault-free or
+        undetectable run, or only alarms before the effect), after the first alarm of the
+        run, so that false alarms can be characterised too; ``unknown`` and ``""`` if the
+        run has no alarm.
+    """
+    fcs = np.asarray(first_cross_step)
+    if fcs.shape != (N_RESIDUALS,):
+        raise ValueError(f"first_cross_step must have shape ({N_RESIDUALS},), got {fcs.shape}")
+    fcs = fcs.astype(np.int64)
+    schedule = np.asarray(schedule, dtype=float)
+    n_steps = schedule.shape[0]
+    crossed = fcs >= 0
+    first_alarm = int(fcs[crossed].min()) if crossed.any() else None
+
+    if fault.kind == "none":
+        k_f = None
+        effect = None
+    else:
+        k_f = int(fault.kernel_values(dt_s, n_steps)[4])
+        effect = first_effect_step(fault, schedule, dt_s)
+    detectable = effect is not None
+
+    if detectable:
+        false_alarm = bool((crossed & (fcs < effect)).any())
+    else:
+        false_alarm = first_alarm is not None
+    alarm_before_t_f = (
+        first_alarm is not None if k_f is None else bool((crossed & (fcs < k_f)).any())
+    )
+    detected = detectable and not false_alarm and first_alarm is not None
+    missed = detectable and first_alarm is None
+
+    if detected:
+        reference = effect if fault.kind in ("loe", "stuck_closed") else k_f
+        detection_time_s = (first_alarm - reference) * dt_s
+    else:
+        detection_time_s = math.nan
+
+    after_effect = crossed & (fcs >= effect) if detectable else np.zeros(N_RESIDUALS, bool)
+    if after_effect.any():
+        anchor = int(fcs[after_effect].min())
+    else:
+        anchor = first_alarm
+    if anchor is None:
+        fired = np.zeros(N_RESIDUALS, dtype=bool)
+        isolated_as = "unknown"
+    else:
+        fired = gather_decisions(fcs, anchor, window_steps)
+        isolated_as = isolate(fired)
+
+    truth = expected_label(fault)
+    equipment_isolated = bool(
+        detected and truth is not None and equipment_of(isolated_as) == equipment_of(truth)
+    )
+    if fault.kind in WHEEL_FAULTS:
+        fault_type_isolated = bool(detected and isolated_as == truth)
+    else:
+        fault_type_isolated = None
+
+    return {
+        "detectable": detectable,
+        "first_effect_s": effect * dt_s if detectable else math.nan,
+        "first_alarm_s": first_alarm * dt_s if first_alarm is not None else math.nan,
+        "alarm_before_t_f": alarm_before_t_f,
+        "false_alarm": false_alarm,
+        "detected": detected,
+        "missed": missed,
+        "detection_time_s": detection_time_s,
+        "isolated_as": isolated_as,
+        "equipment_isolated": equipment_isolated,
+        "fault_type_isolated": fault_type_isolated,
+        "fired": ",".join(name for name, f in zip(RESIDUAL_NAMES, fired, strict=True) if f),
+    }

@@ -1,0 +1,135 @@
+import numpy as np
+import pytest
+
+from aocs.isolation import (
+    DECISION_WINDOW_S,
+    LABELS,
+    RESIDUAL_GROUPS,
+    RESIDUAL_NAMES,
+    decision_window_steps,
+    equipment_of,
+    fault_type_of,
+    gather_decisions,
+    isolate,
+    signature_matrix,
+)
+
+
+def fired_of(*names):
+    v = np.zeros(17, dtype=bool)
+    for n in names:
+        v[RESIDUAL_NAMES.index(n)] = True
+    return v
+
+
+def test_names_and_groups():
+    assert len(RESIDUAL_NAMES) == 17
+    assert RESIDUAL_NAMES[:9] == (
+        "att1_x", "att1_y", "att1_z", "att2_x", "att2_y", "att2_z", "rate_x", "rate_y", "rate_z"
+    )  # fmt: skip
+    assert RESIDUAL_NAMES[9] == "wheel1_speed" and RESIDUAL_NAMES[12] == "wheel4_speed"
+    assert RESIDUAL_NAMES[13] == "wheel1_friction" and RESIDUAL_NAMES[16] == "wheel4_friction"
+    assert RESIDUAL_GROUPS == {
+        "attitude": (0, 1, 2, 3, 4, 5),
+        "rate": (6, 7, 8),
+        "wheel_speed": (9, 10, 11, 12),
+        "wheel_friction": (13, 14, 15, 16),
+    }
+
+
+def test_signature_matrix_table_4_1():
+    m = signature_matrix()
+    assert list(m.index) == list(RESIDUAL_NAMES)
+    assert list(m.columns) == [
+        "thrusters",
+        "rw1_tachometer", "rw2_tachometer", "rw3_tachometer", "rw4_tachometer",
+        "rw1_friction", "rw2_friction", "rw3_friction", "rw4_friction",
+    ]  # fmt: skip
+    assert set(np.unique(m.to_numpy())) == {0, 1}
+    assert m.to_numpy().dtype.kind == "i"
+    # written out independently of the module
+    expected = {"thrusters": ["rate_x", "rate_y", "rate_z"]}
+    for i in range(1, 5):
+        expected[f"rw{i}_tachometer"] = [f"wheel{i}_speed", f"wheel{i}_friction"]
+        expected[f"rw{i}_friction"] = [f"wheel{i}_friction"]
+    for col, rows in expected.items():
+        assert sorted(m.index[m[col] == 1]) == sorted(rows), col
+    assert (m.iloc[:6] == 0).all().all()  # attitude not used
+
+
+def test_each_column_isolates_to_itself():
+    m = signature_matrix()
+    for col in m.columns:
+        assert isolate(m[col].to_numpy().astype(bool)) == col
+
+
+@pytest.mark.parametrize(
+    ("names", "label"),
+    [
+        (("rate_x",), "thrusters"),
+        (("rate_y", "rate_z"), "thrusters"),
+        (("rate_x", "att1_x", "att2_y"), "thrusters"),
+        (("wheel3_friction",), "rw3_friction"),
+        (("wheel1_speed", "wheel1_friction"), "rw1_tachometer"),
+        (("wheel4_speed", "wheel4_friction", "rate_z"), "rw4_tachometer"),
+        (("wheel2_friction", "rate_x"), "rw2_friction"),  # rate: don't care for wheels
+        (("att1_x", "att2_z"), "unknown"),
+        ((), "unknown"),
+        (("wheel1_friction", "wheel2_friction"), "unknown"),
+        (("wheel1_speed", "wheel2_friction"), "unknown"),
+        (("wheel2_speed",), "unknown"),  # speed without friction matches nothing
+        (("wheel1_speed", "wheel1_friction", "wheel3_friction"), "unknown"),
+        (("rate_x", "wheel1_friction", "wheel3_friction"), "unknown"),
+    ],
+)
+def test_thesis_cases(names, label):
+    assert isolate(fired_of(*names)) == label
+
+
+def test_isolate_rejects_bad_shape():
+    with pytest.raises(ValueError):
+        isolate(np.zeros(16, dtype=bool))
+
+
+def test_gather_window():
+    first = np.full(17, -1)
+    first[RESIDUAL_NAMES.index("rate_x")] = 1000  # first alarm
+    first[RESIDUAL_NAMES.index("rate_y")] = 1010  # at the window's end: included
+    first[RESIDUAL_NAMES.index("wheel2_friction")] = 1011  # just after: excluded
+    first[RESIDUAL_NAMES.index("att1_x")] = 999  # before the alarm: excluded
+    got = gather_decisions(first, 1000, 10)
+    np.testing.assert_array_equal(got, fired_of("rate_x", "rate_y"))
+    assert isolate(got) == "thrusters"
+    # a longer window swallows the late wheel crossing (the stuck-open case of 5.3.5)
+    assert isolate(gather_decisions(first, 1000, 15)) == "rw2_friction"
+    # zero window: only the residuals crossing at the alarm step
+    np.testing.assert_array_equal(gather_decisions(first, 1000, 0), fired_of("rate_x"))
+    assert gather_decisions(np.full(17, -1), 0, 10).sum() == 0  # -1 never counts
+
+
+def test_default_window_below_stuck_open_lag():
+    # the thesis' stuck-open friction GLRs crossed 1.5 s after the rate GLRs (5.3.5)
+    assert 0.0 < DECISION_WINDOW_S < 1.5
+    assert decision_window_steps(0.1) == 10
+    assert decision_window_steps(0.1, 0.0) == 0
+    first = np.full(17, -1)
+    first[RESIDUAL_NAMES.index("rate_z")] = 500
+    first[RESIDUAL_NAMES.index("wheel1_friction")] = 515
+    first[RESIDUAL_NAMES.index("wheel3_friction")] = 515
+    assert isolate(gather_decisions(first, 500, decision_window_steps(0.1))) == "thrusters"
+
+
+def test_equipment_and_type():
+    assert equipment_of("thrusters") == "thrusters"
+    assert equipment_of("rw3_friction") == "rw3"
+    assert equipment_of("rw4_tachometer") == "rw4"
+    assert equipment_of("unknown") == "unknown"
+    assert fault_type_of("thrusters") == "thruster"
+    assert fault_type_of("rw2_friction") == "friction"
+    assert fault_type_of("rw1_tachometer") == "tachometer"
+    assert fault_type_of("unknown") == "unknown"
+    assert set(LABELS) == set(signature_matrix().columns) | {"unknown"}
+    with pytest.raises(ValueError):
+        equipment_of("rw5_friction")
+    with pytest.raises(ValueError):
+        fault_type_of("thruster")
