@@ -135,6 +135,7 @@ def run_outcome(
     dt_s: float,
     first_cross_step: np.ndarray,
     window_steps: int,
+    decision_log: np.ndarray | None = None,
 ) -> dict:
     """Performance indices of one run (3.2.2, 5.2); see the module docstring.
 
@@ -151,6 +152,12 @@ def run_outcome(
     window_steps : int
         Decision-gathering window in steps
         (:func:`aocs.isolation.decision_window_steps`).
+    decision_log : ndarray of bool, shape (m, 17), optional
+        The decision vectors λ(k) of the m steps from the first alarm after the fault's
+        first effect (or the run's first alarm when it has none), as the closed-loop
+        kernel logs them. When given, the isolation is the first λ(k) that matches a
+        signature of Table 4.1 (the thesis compares the decision vector with the
+        signature columns, 4.1.7) instead of the union gathered over ``window_steps``.
 
     Returns
     -------
@@ -210,7 +217,18 @@ def run_outcome(
         anchor = int(fcs[after_effect].min())
     else:
         anchor = first_alarm
-    if anchor is None:
+    if decision_log is not None:
+        # the first decision vector λ(k) after the alarm that matches a signature (4.38)
+        fired = np.zeros(N_RESIDUALS, dtype=bool)
+        isolated_as = "unknown"
+        for row in np.asarray(decision_log, dtype=bool):
+            label = isolate(row)
+            if label != "unknown":
+                fired, isolated_as = row, label
+                break
+        if isolated_as == "unknown" and len(decision_log):
+            fired = np.asarray(decision_log, dtype=bool).any(axis=0)
+    elif anchor is None:
         fired = np.zeros(N_RESIDUALS, dtype=bool)
         isolated_as = "unknown"
     else:

@@ -26,13 +26,16 @@ from aocs.core.glr import window_length
 from aocs.core.quaternion import error_angles_xyz, quats_to_euler_xyz
 from aocs.estimator import STATE_NAMES, estimator_model
 from aocs.faults import Fault
-from aocs.isolation import RESIDUAL_NAMES
+from aocs.isolation import RESIDUAL_NAMES, decision_window_steps
+from aocs.outcome import first_effect_step, run_outcome
 from aocs.scenario import Scenario, scenario_for
 from aocs.uncertainty import Uncertainty, draw_uncertainty, nominal_uncertainty
 
 __all__ = ["simulate", "RunResult", "COLUMNS", "MEASUREMENT_NAMES", "run_seeds"]
 
 _ARCSEC = math.pi / 180.0 / 3600.0
+#: How long after the first alarm the decision vectors are kept for isolation, s.
+ISOLATION_LOG_S = 10.0
 
 
 #: The 13 scalar measurements of the filter (4.21): Gibbs attitude errors of both
@@ -133,10 +136,18 @@ def _draw_noise(case: StudyCase, rng: np.random.Generator) -> LoopNoise:
 
 
 def _loop_params(
-    case: StudyCase, scenario: Scenario, fault: Fault, unc: Uncertainty, cal: Calibration
+    case: StudyCase,
+    scenario: Scenario,
+    fault: Fault,
+    unc: Uncertainty,
+    cal: Calibration,
+    record_covariance: bool = False,
 ) -> LoopParams:
     sim = case.simulation
     est = estimator_model(case)
+    effect = first_effect_step(fault, scenario.schedule, sim.dt_s)
+    # isolate the fault from its first effect; a run without one logs its first alarm
+    isolation_from = 0 if effect is None else int(effect)
     inertia = unc.inertia(case)
     a, b, c, d = scenario.controller.stacked()
     code, index, m1, m2, step = fault.kernel_values(sim.dt_s, sim.n_steps)
@@ -192,6 +203,9 @@ def _loop_params(
         glr_sigma=cal.sigma,
         thresholds=cal.thresholds,
         arm_step=int(round(case.fdi.arm_after_s / sim.dt_s)),
+        isolation_from_step=isolation_from,
+        log_steps=decision_window_steps(sim.dt_s, ISOLATION_LOG_S),
+        record_covariance=bool(record_covariance),
     )
 
 
@@ -249,6 +263,26 @@ class RunResult:
     fdi: LoopSummary
     traces: LoopTraces
     _scenario: Scenario
+
+    def outcome(self) -> dict:
+        """Return the run's performance indices by the thesis' definitions (3.2.2, 5.2).
+
+        Returns
+        -------
+        dict
+            See :func:`aocs.outcome.run_outcome`; isolation uses the first logged decision
+            vector after the first alarm that matches a signature of Table 4.1.
+        """
+        start = int(self.fdi.log_start[0])
+        log = self.fdi.decision_log > 0.5 if start >= 0 else None
+        return run_outcome(
+            self.fault,
+            self._scenario.schedule,
+            self.case.simulation.dt_s,
+            self.fdi.first_cross,
+            decision_window_steps(self.case.simulation.dt_s),
+            decision_log=log,
+        )
 
     @property
     def attitude_estimate_rms_rad(self) -> np.ndarray:
@@ -378,6 +412,7 @@ def simulate(
     case: StudyCase | None = None,
     record_every: int = 1,
     calibration: Calibration | None = None,
+    record_covariance: bool = False,
 ) -> RunResult:
     """Run the 9000-s closed-loop scenario once (3.1, 5.1).
 
@@ -398,6 +433,9 @@ def simulate(
     calibration : Calibration, optional
         GLR means, deviations and thresholds; the shipped default of the case when
         omitted (:func:`aocs.calibration.default_calibration`).
+    record_covariance : bool, default False
+        Also keep the full filter covariance with the traces (``traces.covariance``,
+        shape (m, 14, 14)); for consistency checks such as the NEES.
 
     Returns
     -------
@@ -436,7 +474,7 @@ def simulate(
         else nominal_uncertainty(case)
     )
     noise = _draw_noise(case, np.random.default_rng(noise_seed))
-    params = _loop_params(case, scenario, fault, unc, cal)
+    params = _loop_params(case, scenario, fault, unc, cal, record_covariance)
     t0 = time.perf_counter()
     x_final, summary, traces = run_closed_loop(params, noise, int(record_every))
     wall = time.perf_counter() - t0

@@ -96,6 +96,9 @@ class LoopParams(NamedTuple):
     glr_sigma: np.ndarray  # (17,) fault-free residual standard deviations
     thresholds: np.ndarray  # (17,) decision thresholds
     arm_step: int  # decisions, GLR maxima and residual moments count from this step on
+    isolation_from_step: int  # the decision log starts at the first alarm from this step on
+    log_steps: int  # length of the decision log (4.38), steps
+    record_covariance: bool  # also record the full P with the traces (NEES checks)
 
 
 class LoopNoise(NamedTuple):
@@ -132,10 +135,11 @@ class LoopTraces(NamedTuple):
     residual: np.ndarray  # (m, 17) residuals (4.35)
     glr: np.ndarray  # (m, 17) GLR statistics (4.36)
     decision: np.ndarray  # (m, 17) decisions (4.37), 0/1
+    covariance: np.ndarray  # (m or 0, 14, 14) P after the update, if asked for
 
 
 @njit(cache=True)
-def _empty_traces(m: int) -> LoopTraces:
+def _empty_traces(m: int, m_cov: int) -> LoopTraces:
     return LoopTraces(
         np.empty((m, 4)),
         np.empty((m, 3)),
@@ -158,6 +162,7 @@ def _empty_traces(m: int) -> LoopTraces:
         np.empty((m, 17)),
         np.empty((m, 17)),
         np.empty((m, 17)),
+        np.empty((m_cov, 14, 14)),
     )
 
 
@@ -171,6 +176,8 @@ class LoopSummary(NamedTuple):
     first_cross: np.ndarray  # (17,) int, first step with decision 1, -1 if none
     residual_moments: np.ndarray  # (3, 17) count, Σ r, Σ r² from arm_step on
     est_error_sq: np.ndarray  # (4,) Σ squared attitude estimation error per axis, count
+    decision_log: np.ndarray  # (log_steps, 17) decision vectors λ(k) from the log start
+    log_start: np.ndarray  # (1,) int, step of the first logged λ, -1 if none
 
 
 @njit(cache=True)
@@ -199,7 +206,7 @@ def run_closed_loop(
     """
     n = p.n_steps
     m = 0 if record_every <= 0 else (n + record_every - 1) // record_every
-    tr = _empty_traces(m)
+    tr = _empty_traces(m, m if p.record_covariance else 0)
     order = p.ctrl_a.shape[1]
     xc = np.zeros((3, order))
     xc_new = np.empty(order)
@@ -215,6 +222,8 @@ def run_closed_loop(
         np.full(17, -1, dtype=np.int64),
         np.zeros((3, 17)),
         np.zeros(4),
+        np.zeros((p.log_steps, 17)),
+        np.full(1, -1, dtype=np.int64),
     )
     error = np.empty(3)
     torque_cmd = np.empty(3)
@@ -286,6 +295,16 @@ def run_closed_loop(
         if armed:
             decisions(g, p.thresholds, lam)
             record_first_crossings(lam, k, summary.first_cross)
+            # the decision vectors after the first alarm, for isolation (4.38)
+            start = summary.log_start[0]
+            if start < 0 and k >= p.isolation_from_step:
+                for i in range(17):
+                    if lam[i] > 0.0:
+                        summary.log_start[0] = k
+                        start = k
+                        break
+            if start >= 0 and k - start < p.log_steps:
+                summary.decision_log[k - start] = lam
             for i in range(17):
                 if active:
                     summary.glr_max_after[i] = max(summary.glr_max_after[i], g[i])
@@ -381,6 +400,8 @@ def run_closed_loop(
             tr.residual[r] = res
             tr.glr[r] = g
             tr.decision[r] = lam
+            if p.record_covariance:
+                tr.covariance[r] = ph
         # 5. filter prediction from the commanded inputs (4.17)-(4.20) ...
         for j in range(3):
             acc = 0.0
