@@ -5,11 +5,16 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
 - ``compile_s``: the first ``aocs.simulate`` call in a fresh process (numba compilation,
   or loading it from the on-disk cache, plus the scenario from its cache);
 - ``fresh_process_first_run_s``: import plus that first call, the start-up a user sees;
-- ``closed_loop_run_wall_s``: one 9000-s run without traces (the campaign path), after
-  warm-up, median of 5 (``--quick``: 3);
-- ``closed_loop_run_traced_wall_s``: the same with every step recorded and the
-  DataFrame built (the notebook path);
-- ``closed_loop_runs_per_s``: runs per second of a batch on all cores (process pool).
+- ``closed_loop_run_wall_s``: one 9000-s run of dynamics, sensors, guidance, RCS,
+  control and wheels (``fdi=False``), no traces, after warm-up, median of 5
+  (``--quick``: 3);
+- ``closed_loop_runs_per_s``: runs per second of such runs on all cores (process pool);
+- ``fdi_run_wall_s``: one 9000-s run with the FDI system in the loop, no traces (the
+  campaign path), median of 5;
+- ``fdi_run_traced_wall_s``: the same with every step recorded and the DataFrame built
+  (the notebook path);
+- ``fdi_batch150_wall_s``: 150 FDI runs on all cores (``--quick``: 12 runs, scaled to
+  150 and reported as ``fdi_batch150_estimate_wall_s``).
 
 Later issues add their figures the same way, as functions registered in ``FIGURES``.
 """
@@ -45,43 +50,49 @@ def _fresh_process(_: bool) -> Iterator[Figure]:
     yield "fresh_process_first_run_s", t_import + t_first, "s"
 
 
-def _run_once(seed: int, record_every: int = 0) -> float:
+def _run_once(seed: int, record_every: int = 0, fdi: bool = True) -> float:
     import aocs
 
     t0 = time.perf_counter()
-    run = aocs.simulate(seed=seed, record_every=record_every)
+    run = aocs.simulate(seed=seed, record_every=record_every, fdi=fdi)
     if record_every:
         run.to_frame()
     return time.perf_counter() - t0
 
 
+def _median(repeats: int, record_every: int, fdi: bool) -> float:
+    _run_once(0, record_every, fdi)  # warm-up: compilation and scenario
+    return statistics.median(_run_once(s, record_every, fdi) for s in range(1, repeats + 1))
+
+
 def _single_run(quick: bool) -> Iterator[Figure]:
-    _run_once(0)  # warm-up: compilation and scenario
     repeats = 3 if quick else 5
-    yield (
-        "closed_loop_run_wall_s",
-        statistics.median(_run_once(s) for s in range(1, repeats + 1)),
-        "s",
-    )
-    _run_once(0, 1)
-    yield (
-        "closed_loop_run_traced_wall_s",
-        statistics.median(_run_once(s, 1) for s in range(1, repeats + 1)),
-        "s",
-    )
+    yield "closed_loop_run_wall_s", _median(repeats, 0, False), "s"
+    yield "fdi_run_wall_s", _median(repeats, 0, True), "s"
+    yield "fdi_run_traced_wall_s", _median(repeats, 1, True), "s"
+
+
+def _no_fdi(seed: int) -> float:
+    return _run_once(seed, 0, False)
+
+
+def _pool_wall(fn: Callable[[int], float], n: int, workers: int) -> float:
+    # the initializer warms every worker (compilation cache, scenario) before timing
+    with ProcessPoolExecutor(workers, initializer=fn, initargs=(0,)) as pool:
+        t0 = time.perf_counter()
+        list(pool.map(fn, range(100, 100 + n)))
+        return time.perf_counter() - t0
 
 
 def _batch(quick: bool) -> Iterator[Figure]:
     workers = os.cpu_count() or 1
     n = 4 * workers if quick else 20 * workers
-    # the initializer warms every worker (compilation cache, scenario) before timing
-    with ProcessPoolExecutor(workers, initializer=_run_once, initargs=(0,)) as pool:
-        list(pool.map(_run_once, range(workers)))
-        t0 = time.perf_counter()
-        list(pool.map(_run_once, range(100, 100 + n)))
-        wall = time.perf_counter() - t0
-    yield "closed_loop_runs_per_s", n / wall, "1/s"
-    yield "closed_loop_batch_workers", float(workers), "processes"
+    yield "closed_loop_runs_per_s", n / _pool_wall(_no_fdi, n, workers), "1/s"
+    n_fdi = 12 if quick else 150
+    wall = _pool_wall(_run_once, n_fdi, workers)
+    name = "fdi_batch150_estimate_wall_s" if quick else "fdi_batch150_wall_s"
+    yield name, wall * 150 / n_fdi, "s"
+    yield "batch_workers", float(workers), "processes"
 
 
 #: The benchmark's figure producers, in print order; each takes ``quick``.

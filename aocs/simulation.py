@@ -142,6 +142,7 @@ def _loop_params(
     unc: Uncertainty,
     cal: Calibration,
     record_covariance: bool = False,
+    fdi: bool = True,
 ) -> LoopParams:
     sim = case.simulation
     est = estimator_model(case)
@@ -206,6 +207,7 @@ def _loop_params(
         isolation_from_step=isolation_from,
         log_steps=decision_window_steps(sim.dt_s, ISOLATION_LOG_S),
         record_covariance=bool(record_covariance),
+        fdi_enabled=bool(fdi),
     )
 
 
@@ -413,6 +415,7 @@ def simulate(
     record_every: int = 1,
     calibration: Calibration | None = None,
     record_covariance: bool = False,
+    fdi: bool = True,
 ) -> RunResult:
     """Run the 9000-s closed-loop scenario once (3.1, 5.1).
 
@@ -436,6 +439,10 @@ def simulate(
     record_covariance : bool, default False
         Also keep the full filter covariance with the traces (``traces.covariance``,
         shape (m, 14, 14)); for consistency checks such as the NEES.
+    fdi : bool, default True
+        Run the FDI system (chapter 4) in the loop. Without it the wheel friction
+        compensation uses the friction model at the measured speed, and the estimates,
+        residuals and decisions are not computed (dynamics and control only).
 
     Returns
     -------
@@ -463,6 +470,8 @@ def simulate(
         raise ValueError(f"uncertain must be True or False, got {uncertain!r}")
     if not isinstance(record_every, (int, np.integer)) or record_every < 0:
         raise ValueError(f"record_every must be an int >= 0, got {record_every!r}")
+    if not isinstance(fdi, (bool, np.bool_)):
+        raise ValueError(f"fdi must be True or False, got {fdi!r}")
     if calibration is not None and not isinstance(calibration, Calibration):
         raise ValueError("calibration must be an aocs.calibration.Calibration")
     noise_seed, unc_seed = run_seeds(seed)
@@ -474,7 +483,7 @@ def simulate(
         else nominal_uncertainty(case)
     )
     noise = _draw_noise(case, np.random.default_rng(noise_seed))
-    params = _loop_params(case, scenario, fault, unc, cal, record_covariance)
+    params = _loop_params(case, scenario, fault, unc, cal, record_covariance, fdi)
     t0 = time.perf_counter()
     x_final, summary, traces = run_closed_loop(params, noise, int(record_every))
     wall = time.perf_counter() - t0

@@ -16,7 +16,12 @@ def test_bench_quick_prints_one_json_figure_per_line():
     rows = [json.loads(line) for line in out.splitlines() if line.strip()]
     print(out)
     names = {r["figure"] for r in rows}
-    assert {"compile_s", "closed_loop_run_wall_s", "closed_loop_runs_per_s"} <= names
+    assert {
+        "compile_s",
+        "closed_loop_run_wall_s",
+        "closed_loop_runs_per_s",
+        "fdi_run_wall_s",
+    } <= names
     for r in rows:
         assert set(r) == {"figure", "value", "unit"}
         assert isinstance(r["value"], float) and r["value"] > 0

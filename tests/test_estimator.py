@@ -520,11 +520,25 @@ def test_discretisation_error_is_below_the_derived_bound_at_the_largest_rates(mo
         )
         assert err_phi <= bound_phi
         assert err_qd <= bound_qd
-        # and the truncation is negligible: Φ to 1e-8, Q_d against the filter's own P_ii
+        # and the truncation is small: Φ to 1e-8; Q_d misses F Q Fᵀ Δt³/3, the leading
+        # friction random-walk term of the wheel-speed block, a fraction
+        # σ_rw² / (3 σ_τ²) of it (σ_rw the per-step friction increment, σ_τ the wheel
+        # torque noise) that grows with the tuning: kept below 1 % of the filter's P_ii
         assert bound_phi / nrm(phi_sp) < 1e-8
         dq_vs_p = np.abs(np.diag(qd - qd_sp)) / run.traces.sigma[k_rec] ** 2
         print(f"  max |ΔQ_d,ii| / P_ii (recorded P at that step) = {dq_vs_p.max():.1e}")
-        assert dq_vs_p.max() < 1e-3
+        assert dq_vs_p.max() < 1e-2
+        ww = BLOCKS["wheel_speed"]
+        frac = np.abs(qd - qd_sp)[ww, ww].max() / np.abs(qd_sp[ww, ww]).max()
+        jw = model.wheel_inertia
+        predicted = q[10, 10] * dt**2 / (3.0 * jw**2 * q[6, 6])  # S_tf Δt²/(3 J_w² Q_ww)
+        print(
+            f"  wheel-speed block: {frac:.3e} measured; the F Q Fᵀ Δt³/3 term it keeps "
+            f"is {predicted:.3e} of the block"
+        )
+        # the Δt³ term carries the friction random walk into the wheel speeds: with it,
+        # what remains is of the next order
+        assert frac <= 1e-3 * predicted
 
 
 def test_jacobian_matches_central_differences_of_the_model(model, run):

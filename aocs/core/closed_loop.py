@@ -99,6 +99,7 @@ class LoopParams(NamedTuple):
     isolation_from_step: int  # the decision log starts at the first alarm from this step on
     log_steps: int  # length of the decision log (4.38), steps
     record_covariance: bool  # also record the full P with the traces (NEES checks)
+    fdi_enabled: bool  # False: no FDI system; friction compensation from the model (3.11)
 
 
 class LoopNoise(NamedTuple):
@@ -181,6 +182,36 @@ class LoopSummary(NamedTuple):
 
 
 @njit(cache=True)
+def _residuals(
+    q_hat: np.ndarray,
+    q_str: np.ndarray,
+    x_hat: np.ndarray,
+    rate_m: np.ndarray,
+    speed_m: np.ndarray,
+    friction: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """The 17 residuals ``r = x̂ - z`` (4.31)-(4.35), into ``out``.
+
+    Euler angles of the estimate minus those of each tracker (wrapped), estimated minus
+    measured body rate and wheel speeds, and the friction estimate minus the
+    pseudo-measured friction (3.11) at the estimated wheel speed (4.32).
+    """
+    e_hat = quat_to_euler_xyz(q_hat)
+    for s in range(2):
+        e_m = quat_to_euler_xyz(q_str[s])
+        for a in range(3):
+            out[3 * s + a] = wrap_angle(e_hat[a] - e_m[a])
+    for a in range(3):
+        out[6 + a] = x_hat[3 + a] - rate_m[a]
+    for i in range(4):
+        out[9 + i] = x_hat[6 + i] - speed_m[i]
+        out[13 + i] = x_hat[10 + i] - friction_torque(
+            x_hat[6 + i], friction[0], friction[1], friction[2], 1.0, 1.0
+        )
+
+
+@njit(cache=True)
 def run_closed_loop(
     p: LoopParams, noise: LoopNoise, record_every: int
 ) -> tuple[np.ndarray, LoopSummary, LoopTraces]:
@@ -260,7 +291,13 @@ def run_closed_loop(
         rate_m = rate_unit(x[4:7], p.rmu_axis, p.rmu_angle, noise.rate[k])
         speed_m = tachometers(x[7:11], tacho_scale, noise.tachometer[k])
         # 2. FDI: initialisation (4.30) or update (4.21)-(4.29) ...
-        if k == 0:
+        if not p.fdi_enabled:
+            # no estimator: compensate the friction model at the measured speed (3.11)
+            for i in range(4):
+                xh[10 + i] = friction_torque(
+                    speed_m[i], p.friction[0], p.friction[1], p.friction[2], 1.0, 1.0
+                )
+        elif k == 0:
             qh[:] = q_str[0]
             xh[:] = 0.0
             xh[3:6] = rate_m
@@ -276,22 +313,13 @@ def run_closed_loop(
                 xh, ph, qh, z, p.r_diag, u_rw, wheel_inertia, p.gamma, innov, innov_var
             )
         # ... residuals (4.31)-(4.35) ...
-        e_hat = quat_to_euler_xyz(qh)
-        for s in range(2):
-            e_m = quat_to_euler_xyz(q_str[s])
-            for a in range(3):
-                res[3 * s + a] = wrap_angle(e_hat[a] - e_m[a])
-        for a in range(3):
-            res[6 + a] = xh[3 + a] - rate_m[a]
-        for i in range(4):
-            res[9 + i] = xh[6 + i] - speed_m[i]
-            # pseudo-measured friction at the estimated wheel speed (4.32)
-            res[13 + i] = xh[10 + i] - friction_torque(
-                xh[6 + i], p.friction[0], p.friction[1], p.friction[2], 1.0, 1.0
-            )
+        if p.fdi_enabled:
+            _residuals(qh, q_str, xh, rate_m, speed_m, p.friction, res)
+        else:
+            res[:] = 0.0
         # ... and the GLR test (4.36)-(4.37)
         glr_update(glr_buffer, glr_sums, k, res, p.glr_mu, p.glr_sigma, g)
-        armed = k >= p.arm_step
+        armed = p.fdi_enabled and k >= p.arm_step
         if armed:
             decisions(g, p.thresholds, lam)
             record_first_crossings(lam, k, summary.first_cross)
@@ -403,33 +431,39 @@ def run_closed_loop(
             if p.record_covariance:
                 tr.covariance[r] = ph
         # 5. filter prediction from the commanded inputs (4.17)-(4.20) ...
-        for j in range(3):
-            acc = 0.0
-            for i in range(p.thrust_torque.shape[0]):
-                acc += p.schedule[k, i] * p.thrust_torque[i, j]
-            thr_torque_cmd[j] = acc
-        f = filter_jacobian(
-            xh[3:6], xh[6:10], p.est_inertia, p.est_inertia_inv, p.est_wheel_axes, wheel_inertia
-        )
-        ph = propagate_covariance(
-            ph, transition_matrix(f, p.dt), discrete_process_noise(f, p.q_psd, p.dt)
-        )
-        qh, w_new, v_new = propagate_state(
-            qh,
-            xh[3:6],
-            xh[6:10],
-            xh[10:14],
-            thr_torque_cmd,
-            u_rw,
-            p.dt,
-            p.est_inertia,
-            p.est_inertia_inv,
-            p.disturbance,
-            p.est_wheel_axes,
-            wheel_inertia,
-        )
-        xh[3:6] = w_new
-        xh[6:10] = v_new
+        if p.fdi_enabled:
+            for j in range(3):
+                acc = 0.0
+                for i in range(p.thrust_torque.shape[0]):
+                    acc += p.schedule[k, i] * p.thrust_torque[i, j]
+                thr_torque_cmd[j] = acc
+            f = filter_jacobian(
+                xh[3:6],
+                xh[6:10],
+                p.est_inertia,
+                p.est_inertia_inv,
+                p.est_wheel_axes,
+                wheel_inertia,
+            )
+            ph = propagate_covariance(
+                ph, transition_matrix(f, p.dt), discrete_process_noise(f, p.q_psd, p.dt)
+            )
+            qh, w_new, v_new = propagate_state(
+                qh,
+                xh[3:6],
+                xh[6:10],
+                xh[10:14],
+                thr_torque_cmd,
+                u_rw,
+                p.dt,
+                p.est_inertia,
+                p.est_inertia_inv,
+                p.disturbance,
+                p.est_wheel_axes,
+                wheel_inertia,
+            )
+            xh[3:6] = w_new
+            xh[6:10] = v_new
         # ... and the truth propagation (3.10)-(3.19)
         x = rk4_step(
             x,

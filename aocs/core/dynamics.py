@@ -69,6 +69,8 @@ def state_derivative(
     w0 = x[4]
     w1 = x[5]
     w2 = x[6]
+    # the filter's model (4.17) holds the friction in the state: no friction law to evaluate
+    has_friction = friction[0] != 0.0 or friction[1] != 0.0
     h0 = 0.0
     h1 = 0.0
     h2 = 0.0
@@ -77,9 +79,9 @@ def state_derivative(
     t2 = 0.0
     for i in range(4):
         speed = x[7 + i]
-        c = (
-            wheel_command[i]
-            + friction_torque(
+        c = wheel_command[i] + wheel_noise[i]
+        if has_friction:
+            c += friction_torque(
                 speed,
                 friction[0],
                 friction[1],
@@ -87,8 +89,6 @@ def state_derivative(
                 friction_factors[i, 0],
                 friction_factors[i, 1],
             )
-            + wheel_noise[i]
-        )
         dx[7 + i] = c / wheel_inertia
         t0 += wheel_axes[0, i] * c
         t1 += wheel_axes[1, i] * c

@@ -170,9 +170,11 @@ def transition_matrix(f: np.ndarray, dt: float) -> np.ndarray:
 
 @njit(cache=True)
 def discrete_process_noise(f: np.ndarray, q: np.ndarray, dt: float) -> np.ndarray:
-    """Discrete process noise ``Q_d = ∫₀^Δt Φ(s) Q Φ(s)ᵀ ds ≈ Q Δt + (F Q + Q Fᵀ) Δt²/2``.
+    """Discrete process noise ``Q_d = ∫₀^Δt Φ(s) Q Φ(s)ᵀ ds`` to third order.
 
-    Second-order expansion of van Loan's integral (3.6 is its first term); its error is
+    ``Q_d ≈ Q Δt + (F Q + Q Fᵀ) Δt²/2 + F Q Fᵀ Δt³/3``: the expansion of van Loan's
+    integral with ``Φ(s) ≈ I + F s`` (3.6 is its first term). The Δt³ term carries the
+    friction random walk into the wheel speeds (``Δt/J_w`` is not small); the error is
     bounded in ``tests/test_estimator.py``.
 
     Parameters
@@ -190,7 +192,7 @@ def discrete_process_noise(f: np.ndarray, q: np.ndarray, dt: float) -> np.ndarra
         Q_d, symmetric.
     """
     fq = f @ q
-    return q * dt + (fq + fq.T) * (0.5 * dt * dt)
+    return q * dt + (fq + fq.T) * (0.5 * dt * dt) + (fq @ f.T) * (dt**3 / 3.0)
 
 
 @njit(cache=True)
