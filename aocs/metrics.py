@@ -1,0 +1,376 @@
+"""Performance indices of a campaign and the thesis' tables (3.2.2, 5.2, Tables 5.4-5.6).
+
+:func:`case_summary` turns one outcome row per run (:func:`aocs.outcome.run_outcome` plus
+``kind`` and ``status``) into one row per case, with the columns of the shipped
+``aocs/data/thesis_results.csv`` (Tables 5.4 and 5.5) and 95 % Wilson bounds of every
+percentage (:func:`wilson_interval`). Definitions, per case (the thesis reports each index
+"of the total number of tests realised per type of fault", 5.4.1):
+
+* denominator: the runs of the case that finished (``status == "ok"``); failed runs are
+  counted in ``n_failed`` and nowhere else. With ``exclude_undetectable=True`` the
+  undetectable runs of a fault case (``detectable`` False) are left out of the
+  denominator as well (counted in ``n_undetectable`` either way): this is what Table 5.5
+  appears to do for the stuck-closed case, whose 76.47 % and 23.53 % are 104 and 32 of
+  136 runs, not of 150.
+* ``detection_pct``, ``miss_detection_pct``, ``false_alarm_pct``: runs with ``detected``,
+  ``missed``, ``false_alarm`` (exclusive for a detectable fault; an undetectable run
+  without alarm is none of them).
+* ``detection_time_mean_s``, ``detection_time_std_s``: mean and sample standard deviation
+  (``ddof=1``, as MATLAB's ``std``) of ``detection_time_s`` over the detected runs.
+* ``equipment_isolation_pct``: detected and ``equipment_isolated``;
+  ``equipment_miss_isolation_pct``: detected and not ``equipment_isolated`` (the two add up
+  to ``detection_pct``, as in Tables 5.4-5.5).
+* ``fault_isolation_pct`` (wheel cases only): detected and ``fault_type_isolated``;
+  ``fault_miss_isolation_pct``: detected, right equipment, wrong fault type (the two add up
+  to ``equipment_isolation_pct``, as in Tables 5.4-5.5). NaN for thruster cases.
+* case ``none``: only ``false_alarm_pct`` (any alarm); every other index NaN.
+* row ``average``: the plain mean over the fault cases present of each case value
+  (NaN-skipping, so the fault-type columns average the wheel cases), as the thesis'
+  average column does (e.g. 97.78 = mean of the six detection percentages of Table 5.4).
+  Its Wilson bounds are NaN (a mean of proportions is not one binomial proportion); its
+  counts are sums over the fault cases.
+
+Examples
+--------
+>>> from aocs.metrics import wilson_interval
+>>> lo, hi = wilson_interval(81, 263)
+>>> round(lo, 4), round(hi, 4)
+(0.2553, 0.3662)
+"""
+
+from __future__ import annotations
+
+import math
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from aocs.faults import FAULT_KINDS, WHEEL_FAULTS
+
+__all__ = [
+    "INDEX_COLUMNS",
+    "PCT_COLUMNS",
+    "CAMPAIGNS",
+    "wilson_interval",
+    "case_summary",
+    "campaign_difference",
+    "thesis_reference",
+    "side_by_side",
+]
+
+#: The thesis' indices, in the order of ``thesis_results.csv``.
+INDEX_COLUMNS = (
+    "detection_pct",
+    "detection_time_mean_s",
+    "detection_time_std_s",
+    "equipment_isolation_pct",
+    "fault_isolation_pct",
+    "miss_detection_pct",
+    "equipment_miss_isolation_pct",
+    "fault_miss_isolation_pct",
+    "false_alarm_pct",
+)
+#: The percentage indices (each with ``_lo``/``_hi`` Wilson bounds in :func:`case_summary`).
+PCT_COLUMNS = tuple(c for c in INDEX_COLUMNS if c.endswith("_pct"))
+_TIME_COLUMNS = ("detection_time_mean_s", "detection_time_std_s")
+_COUNT_COLUMNS = ("n_runs", "n_ok", "n_failed", "n_undetectable")
+#: Campaign names of ``thesis_results.csv``.
+CAMPAIGNS = ("no_uncertainty", "uncertainty")
+_OUTCOME_COLUMNS = (
+    "detectable",
+    "false_alarm",
+    "detected",
+    "missed",
+    "detection_time_s",
+    "equipment_isolated",
+    "fault_type_isolated",
+)
+_ROW_ORDER = (*FAULT_KINDS, "average")
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (the rates of 3.2.2 with their CI).
+
+    ``(p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)`` with ``p = k/n`` and
+    ``z`` the two-sided normal quantile of the confidence level.
+
+    Parameters
+    ----------
+    successes : int
+        Number of successes k, ``0 <= k <= n``.
+    n : int
+        Number of trials; ``(nan, nan)`` when 0.
+    confidence : float, default 0.95
+        Confidence level, in (0, 1).
+
+    Returns
+    -------
+    tuple of float
+        Lower and upper bounds, as fractions in [0, 1].
+
+    Raises
+    ------
+    ValueError
+        For counts out of range or a confidence outside (0, 1).
+    """
+    for name, v in (("successes", successes), ("n", n)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise ValueError(f"{name} must be an int, got {v!r}")
+    if not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n, got successes={successes}, n={n}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    if n == 0:
+        return math.nan, math.nan
+    z = float(stats.norm.ppf(0.5 + confidence / 2.0))
+    p = successes / n
+    z2n = z * z / n
+    centre = (p + z2n / 2.0) / (1.0 + z2n)
+    half = z / (1.0 + z2n) * math.sqrt(p * (1.0 - p) / n + z2n / (4.0 * n))
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return lo, hi
+
+
+def _flags(frame: pd.DataFrame, column: str) -> np.ndarray:
+    """Boolean array of an outcome column (None/NaN read as False)."""
+    values = frame[column].astype(object).where(frame[column].notna(), False)
+    return values.astype(bool).to_numpy()
+
+
+def _case_row(
+    kind: str, ok: pd.DataFrame, n_runs: int, n_failed: int, exclude_undetectable: bool
+) -> dict:
+    """Indices of one case from its finished runs."""
+    row: dict[str, float] = dict.fromkeys(INDEX_COLUMNS, math.nan)
+    detectable = _flags(ok, "detectable")
+    n_undetectable = int((~detectable).sum()) if kind != "none" else 0
+    if exclude_undetectable and kind != "none":
+        ok = ok[detectable]
+    n = len(ok)
+    counts: dict[str, int] = {}
+    false_alarm = _flags(ok, "false_alarm")
+    counts["false_alarm_pct"] = int(false_alarm.sum())
+    if kind != "none":
+        detected = _flags(ok, "detected")
+        missed = _flags(ok, "missed")
+        both = (detected & (false_alarm | missed)) | (false_alarm & missed)
+        if both.any():
+            raise ValueError(
+                f"{kind}: {int(both.sum())} run(s) flagged as more than one of detected, "
+                "false_alarm, missed; these are exclusive (aocs.outcome)"
+            )
+        equipment = _flags(ok, "equipment_isolated")
+        counts["detection_pct"] = int(detected.sum())
+        counts["miss_detection_pct"] = int(missed.sum())
+        counts["equipment_isolation_pct"] = int((detected & equipment).sum())
+        counts["equipment_miss_isolation_pct"] = int((detected & ~equipment).sum())
+        if kind in WHEEL_FAULTS:
+            fault_type = _flags(ok, "fault_type_isolated")
+            counts["fault_isolation_pct"] = int((detected & fault_type).sum())
+            counts["fault_miss_isolation_pct"] = int((detected & equipment & ~fault_type).sum())
+        times = ok["detection_time_s"].to_numpy(dtype=float)[detected]
+        if not np.all(np.isfinite(times)):
+            raise ValueError(f"{kind}: detected runs without a finite detection_time_s")
+        if times.size:
+            row["detection_time_mean_s"] = float(np.mean(times))
+        if times.size > 1:
+            row["detection_time_std_s"] = float(np.std(times, ddof=1))
+    for column in PCT_COLUMNS:
+        row[f"{column}_lo"] = row[f"{column}_hi"] = math.nan
+    for column, k in counts.items():
+        if n:
+            row[column] = 100.0 * k / n
+            lo, hi = wilson_interval(k, n)
+            row[f"{column}_lo"], row[f"{column}_hi"] = 100.0 * lo, 100.0 * hi
+    row.update(n_runs=n_runs, n_ok=n, n_failed=n_failed, n_undetectable=n_undetectable)
+    return row
+
+
+def case_summary(rows: pd.DataFrame, *, exclude_undetectable: bool = False) -> pd.DataFrame:
+    """One row of indices per case, plus the fault-case average (Tables 5.4-5.5).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        One row per run with columns ``kind``, ``status`` (``"ok"`` or ``"failed"``) and
+        the outcome keys ``detectable``, ``false_alarm``, ``detected``, ``missed``,
+        ``detection_time_s``, ``equipment_isolated``, ``fault_type_isolated``
+        (:func:`aocs.outcome.run_outcome`); the outcome of a failed run is not read.
+    exclude_undetectable : bool, default False
+        Leave undetectable runs of fault cases out of the denominators (see the module
+        docstring).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``kind`` (cases present, in :data:`aocs.faults.FAULT_KINDS` order, then
+        ``average`` if a fault case is present). Columns: :data:`INDEX_COLUMNS`
+        (percentages in %, times in s), ``<pct>_lo`` and ``<pct>_hi`` Wilson 95 % bounds in
+        % for each of :data:`PCT_COLUMNS`, and ``n_runs`` (all rows of the case),
+        ``n_ok`` (the denominator), ``n_failed``, ``n_undetectable``.
+
+    Raises
+    ------
+    ValueError
+        For missing columns, an unknown kind or status, inconsistent outcomes
+        (more than one of detected / false alarm / missed), or a detected run without a
+        detection time.
+    """
+    missing = [c for c in ("kind", "status", *_OUTCOME_COLUMNS) if c not in rows.columns]
+    if missing:
+        raise ValueError(f"rows lack the column(s) {', '.join(missing)}")
+    kinds = rows["kind"].astype(str)
+    unknown = sorted(set(kinds) - set(FAULT_KINDS))
+    if unknown:
+        raise ValueError(f"unknown kind(s) {unknown}; allowed: {', '.join(FAULT_KINDS)}")
+    status = rows["status"].astype(str)
+    bad = sorted(set(status) - {"ok", "failed"})
+    if bad:
+        raise ValueError(f"unknown status value(s) {bad}; allowed: ok, failed")
+    out: dict[str, dict] = {}
+    for kind in FAULT_KINDS:
+        mine = kinds == kind
+        if not mine.any():
+            continue
+        ok = rows[mine & (status == "ok")]
+        n_failed = int((mine & (status == "failed")).sum())
+        out[kind] = _case_row(kind, ok, int(mine.sum()), n_failed, exclude_undetectable)
+    faults = [k for k in out if k != "none"]
+    if faults:
+        cases = pd.DataFrame([out[k] for k in faults], index=faults)
+        average = dict.fromkeys(cases.columns, math.nan)
+        for column in INDEX_COLUMNS:
+            average[column] = float(cases[column].mean(skipna=True))
+        for column in _COUNT_COLUMNS:
+            average[column] = int(cases[column].sum())
+        out["average"] = average
+    columns = [
+        *INDEX_COLUMNS,
+        *(f"{c}_{end}" for c in PCT_COLUMNS for end in ("lo", "hi")),
+        *_COUNT_COLUMNS,
+    ]
+    frame = pd.DataFrame(list(out.values()), index=pd.Index(list(out), name="kind"))
+    frame = frame.reindex(columns=columns)
+    for column in _COUNT_COLUMNS:
+        frame[column] = frame[column].astype("int64")
+    return frame
+
+
+def _ordered(index: pd.Index) -> list[str]:
+    """Case names of ``index`` in table order (cases, then ``average``, then others)."""
+    names = [str(v) for v in index]
+    known = [k for k in _ROW_ORDER if k in names]
+    return known + [k for k in names if k not in _ROW_ORDER]
+
+
+def campaign_difference(
+    no_unc: pd.DataFrame, unc: pd.DataFrame, *, relative: bool = False
+) -> pd.DataFrame:
+    """Effect of the uncertainties: Table 5.6 (5.4.2).
+
+    Parameters
+    ----------
+    no_unc, unc : pandas.DataFrame
+        Case summaries (:func:`case_summary`, or the thesis' rows indexed by case) of the
+        campaign without and with uncertainties.
+    relative : bool, default False
+        False: percentage-point differences ``unc - no_unc`` of the percentage columns.
+        True: relative changes ``100 (unc - no_unc) / no_unc`` in % of the percentage and
+        detection-time columns, as the thesis' Table 5.6 prints them (e.g. leakage
+        detection 99.33 -> 66 is -33.55 %); 0 where both are 0 and NaN where only the base
+        is 0 (the thesis' "-").
+
+    Returns
+    -------
+    pandas.DataFrame
+        Rows: the cases present in both, in table order; columns: the differenced indices.
+    """
+    columns = [c for c in (INDEX_COLUMNS if relative else PCT_COLUMNS) if c in no_unc.columns]
+    columns = [c for c in columns if c in unc.columns]
+    common = [k for k in _ordered(no_unc.index) if k in set(map(str, unc.index))]
+    base = no_unc.loc[common, columns].astype(float)
+    new = unc.loc[common, columns].astype(float)
+    if not relative:
+        out = new - base
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = 100.0 * (new - base) / base
+        out = out.where(~((base == 0) & (new == 0)), 0.0)
+        out = out.where(~((base == 0) & (new != 0)), math.nan)
+    out.index.name = "kind"
+    return out
+
+
+def thesis_reference(path: str | Path | None = None) -> pd.DataFrame:
+    """The thesis' Tables 5.4 and 5.5 (``thesis_results.csv``).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A CSV in the same format; the package-shipped ``aocs/data/thesis_results.csv`` when
+        omitted.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (campaign, case): columns ``campaign``, ``case`` and
+        :data:`INDEX_COLUMNS` (NaN where the thesis prints N/A).
+    """
+    if path is None:
+        source = resources.files("aocs").joinpath("data/thesis_results.csv")
+        with resources.as_file(source) as file:
+            frame = pd.read_csv(file)
+    else:
+        frame = pd.read_csv(Path(path))
+    missing = [c for c in ("campaign", "case", *INDEX_COLUMNS) if c not in frame.columns]
+    if missing:
+        raise ValueError(f"thesis reference lacks the column(s) {', '.join(missing)}")
+    for column in INDEX_COLUMNS:
+        frame[column] = frame[column].astype(float)
+    return frame
+
+
+def side_by_side(
+    ours: pd.DataFrame, campaign: str, reference: pd.DataFrame | None = None
+) -> pd.DataFrame:
+    """Our case summary next to the thesis' table of the same campaign.
+
+    Parameters
+    ----------
+    ours : pandas.DataFrame
+        A case summary (:func:`case_summary`), indexed by case.
+    campaign : str
+        ``"no_uncertainty"`` (Table 5.4) or ``"uncertainty"`` (Table 5.5).
+    reference : pandas.DataFrame, optional
+        The thesis' table (:func:`thesis_reference` by default).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Rows: the cases in either table, in table order; columns: a MultiIndex
+        ``(index, source)`` with ``source`` ``"ours"`` or ``"thesis"`` for each of
+        :data:`INDEX_COLUMNS`.
+
+    Raises
+    ------
+    ValueError
+        For an unknown campaign.
+    """
+    if campaign not in CAMPAIGNS:
+        raise ValueError(f"unknown campaign {campaign!r}; allowed: {', '.join(CAMPAIGNS)}")
+    ref = thesis_reference() if reference is None else reference
+    thesis = ref[ref["campaign"] == campaign].set_index("case")
+    cases = _ordered(pd.Index(list(dict.fromkeys([*map(str, ours.index), *thesis.index]))))
+    mine = ours.reindex(index=cases)
+    theirs = thesis.reindex(index=cases)
+    data = {}
+    for column in INDEX_COLUMNS:
+        data[(column, "ours")] = mine[column].astype(float) if column in mine else math.nan
+        data[(column, "thesis")] = theirs[column].astype(float)
+    frame = pd.DataFrame(data, index=pd.Index(cases, name="kind"))
+    frame.columns = pd.MultiIndex.from_tuples(frame.columns, names=["index", "source"])
+    return frame
