@@ -31,6 +31,7 @@ __all__ = [
     "signature_matrix",
     "isolate",
     "gather_decisions",
+    "isolate_sequence",
     "decision_window_steps",
     "equipment_of",
     "fault_type_of",
@@ -166,6 +167,47 @@ def isolate(fired: np.ndarray) -> str:
         if np.array_equal(wheel, signature):
             return label
     return "unknown"
+
+
+def isolate_sequence(decision_log: np.ndarray) -> tuple[str, np.ndarray]:
+    """Isolate from the decision vectors λ(k) logged after the first alarm (4.38).
+
+    The first λ(k) that matches a signature of Table 4.1 (:func:`isolate`) decides. When
+    none does, because the filter's coupling makes a wheel fault spread to the other
+    wheels' residuals before the faulty wheel's own signature is complete, the *first
+    symptoms* decide: the first λ(k) with a wheel residual names the wheel if they all
+    belong to one wheel, and the fault type is ``tachometer`` if that wheel's speed
+    residual is among them (a tachometer fault moves the measurement at once) and
+    ``friction`` if only its friction residual is (Table 4.1: a friction fault never
+    moves the speed residual).
+
+    Parameters
+    ----------
+    decision_log : ndarray of bool, shape (m, 17)
+        λ(k) of the m steps from the first alarm, in the order of :data:`RESIDUAL_NAMES`.
+
+    Returns
+    -------
+    label : str
+        ``thrusters``, ``rw<i>_tachometer``, ``rw<i>_friction`` or ``unknown``.
+    fired : ndarray of bool, shape (17,)
+        The decision vector that decided (the union of the log when none did).
+    """
+    log = np.asarray(decision_log, dtype=bool)
+    for row in log:
+        label = isolate(row)
+        if label != "unknown":
+            return label, row
+    for row in log:
+        wheels = {int(RESIDUAL_NAMES[i][5]) for i in _WHEEL if row[i]}
+        if not wheels:
+            continue
+        if len(wheels) == 1:
+            (w,) = wheels
+            speed = row[RESIDUAL_NAMES.index(f"wheel{w}_speed")]
+            return (f"rw{w}_tachometer" if speed else f"rw{w}_friction"), row
+        break
+    return "unknown", (log.any(axis=0) if len(log) else np.zeros(N_RESIDUALS, bool))
 
 
 def decision_window_steps(dt_s: float, window_s: float = DECISION_WINDOW_S) -> int:

@@ -48,6 +48,7 @@ from aocs.isolation import (
     equipment_of,
     gather_decisions,
     isolate,
+    isolate_sequence,
 )
 
 __all__ = ["expected_label", "first_effect_step", "run_outcome"]
@@ -155,9 +156,10 @@ def run_outcome(
     decision_log : ndarray of bool, shape (m, 17), optional
         The decision vectors λ(k) of the m steps from the first alarm after the fault's
         first effect (or the run's first alarm when it has none), as the closed-loop
-        kernel logs them. When given, the isolation is the first λ(k) that matches a
-        signature of Table 4.1 (the thesis compares the decision vector with the
-        signature columns, 4.1.7) instead of the union gathered over ``window_steps``.
+        kernel logs them. When given, the isolation is
+        :func:`aocs.isolation.isolate_sequence` of it (the first λ(k) that matches a
+        signature of Table 4.1, else the first symptoms) instead of the union gathered
+        over ``window_steps``.
 
     Returns
     -------
@@ -218,16 +220,8 @@ def run_outcome(
     else:
         anchor = first_alarm
     if decision_log is not None:
-        # the first decision vector λ(k) after the alarm that matches a signature (4.38)
-        fired = np.zeros(N_RESIDUALS, dtype=bool)
-        isolated_as = "unknown"
-        for row in np.asarray(decision_log, dtype=bool):
-            label = isolate(row)
-            if label != "unknown":
-                fired, isolated_as = row, label
-                break
-        if isolated_as == "unknown" and len(decision_log):
-            fired = np.asarray(decision_log, dtype=bool).any(axis=0)
+        # the first λ(k) after the alarm that matches a signature, else the first symptoms
+        isolated_as, fired = isolate_sequence(decision_log)
     elif anchor is None:
         fired = np.zeros(N_RESIDUALS, dtype=bool)
         isolated_as = "unknown"

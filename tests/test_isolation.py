@@ -133,3 +133,31 @@ def test_equipment_and_type():
         equipment_of("rw5_friction")
     with pytest.raises(ValueError):
         fault_type_of("thruster")
+
+
+def _log(*rows):
+    out = np.zeros((len(rows), 17), dtype=bool)
+    for k, names in enumerate(rows):
+        for n in names:
+            out[k, RESIDUAL_NAMES.index(n)] = True
+    return out
+
+
+def test_isolate_sequence_takes_the_first_matching_decision_vector():
+    from aocs.isolation import isolate_sequence
+
+    log = _log(["rate_x"], ["rate_x", "wheel1_speed", "wheel3_friction"])
+    assert isolate_sequence(log)[0] == "thrusters"
+    log = _log(["wheel2_speed"], ["wheel2_speed", "wheel2_friction", "rate_y"])
+    assert isolate_sequence(log)[0] == "rw2_tachometer"
+
+
+def test_isolate_sequence_falls_back_to_the_first_symptoms():
+    from aocs.isolation import isolate_sequence
+
+    # a tachometer fault whose coupling reaches wheel 4 before wheel 2's friction residual
+    log = _log(["wheel2_speed"], ["wheel2_speed", "rate_y"], ["wheel2_speed", "wheel4_speed"])
+    assert isolate_sequence(log)[0] == "rw2_tachometer"
+    log = _log(["att1_x"], ["wheel3_friction", "wheel1_friction"])
+    assert isolate_sequence(log)[0] == "unknown"  # two wheels at once: no single wheel
+    assert isolate_sequence(_log(["att1_x"], ["att2_y"]))[0] == "unknown"

@@ -1,0 +1,820 @@
+"""Monte Carlo campaigns of the study case (thesis 3.2.1, 5.4).
+
+The thesis evaluates the FDI system with two campaigns of 150 runs for each of the seven
+cases (fault free and the six fault kinds): one without uncertainties, one with the
+uncertain inertia and misalignments of 3.1.5 (5.4), 2100 runs in all. :func:`run` executes
+such a campaign, one task per run, on a local process pool or on any
+:class:`concurrent.futures.Executor` (e.g. a ``dask.distributed`` cluster), and keeps every
+finished run on disk as soon as it completes, so that an interrupted campaign resumes
+where it stopped and a campaign can be extended with more runs.
+
+File layout (``name`` = :func:`campaign_name`, e.g. ``seed2019_nominal``)::
+
+    <out_dir>/<name>/<kind>.parquet            consolidated rows, sorted by run_index
+    <out_dir>/<name>/<kind>.parts/<run_id>.parquet   one row per run finished since
+
+A run's sampled fault (:func:`aocs.sampling.sample_runs`) and its seed
+(:func:`aocs.sampling.run_seed`) depend only on the campaign seed, the kind and the run
+index, so a run's row does not depend on the executor, the worker count, the order of
+completion or on how many runs the campaign has.
+
+Examples
+--------
+>>> from aocs import campaign
+>>> df = campaign.run("leakage", n_runs=150, out_dir="results")      # doctest: +SKIP
+>>> df = campaign.run("all", n_runs=150, uncertain=True)              # doctest: +SKIP
+>>> df = campaign.load("results", seed=2019, uncertain=False)         # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import hashlib
+import math
+import os
+import time
+import traceback
+import uuid
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+import aocs
+from aocs.calibration import Calibration, default_calibration
+from aocs.case import StudyCase, load_case
+from aocs.faults import FAULT_KINDS
+from aocs.isolation import RESIDUAL_NAMES
+
+__all__ = [
+    "CAMPAIGN_KINDS",
+    "SAMPLE_COLUMNS",
+    "campaign_name",
+    "load",
+    "run",
+    "run_one",
+    "study",
+]
+
+#: The accepted ``kind`` values of :func:`run` and :func:`load`.
+CAMPAIGN_KINDS = (*FAULT_KINDS, "all")
+
+#: Columns of :func:`aocs.sampling.sample_runs`, first in every result row.
+SAMPLE_COLUMNS = (
+    "run_id",
+    "kind",
+    "run_index",
+    "campaign_seed",
+    "component",
+    "magnitude",
+    "coulomb_magnitude",
+    "viscous_magnitude",
+    "t_f_s",
+)
+
+#: Columns that are nullable booleans whatever rows a file holds (NA: not applicable or
+#: a failed run), and columns that are strings.
+_BOOLEAN_COLUMNS = frozenset(
+    {
+        "detectable",
+        "alarm_before_t_f",
+        "false_alarm",
+        "detected",
+        "missed",
+        "equipment_isolated",
+        "fault_type_isolated",
+    }
+)
+_STRING_COLUMNS = frozenset(
+    {
+        "run_id",
+        "kind",
+        "seed_entropy",
+        "seed_spawn_key",
+        "isolated_as",
+        "fired",
+        "status",
+        "error",
+        "case_fingerprint",
+        "calibration_fingerprint",
+    }
+)
+
+_STATUS_OK = "ok"
+_STATUS_FAILED = "failed"
+
+
+# --------------------------------------------------------------------------- names, paths
+
+
+def campaign_name(seed: int, uncertain: bool) -> str:
+    """Name of a campaign: its directory under ``out_dir``.
+
+    Parameters
+    ----------
+    seed : int
+        The campaign seed.
+    uncertain : bool
+        Whether the uncertain parameters are drawn (the second campaign of 5.4).
+
+    Returns
+    -------
+    str
+        ``seed<seed>_nominal`` or ``seed<seed>_uncertain``.
+
+    Examples
+    --------
+    >>> campaign_name(2019, False)
+    'seed2019_nominal'
+    >>> campaign_name(2019, True)
+    'seed2019_uncertain'
+    """
+    _check_seed(seed)
+    _check_bool("uncertain", uncertain)
+    return f"seed{int(seed)}_{'uncertain' if uncertain else 'nominal'}"
+
+
+def _result_path(root: Path, kind: str) -> Path:
+    return root / f"{kind}.parquet"
+
+
+def _parts_dir(root: Path, kind: str) -> Path:
+    return root / f"{kind}.parts"
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _check_seed(seed: Any) -> None:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+
+
+def _check_bool(name: str, value: Any) -> None:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+
+
+def _kinds(kind: Any) -> tuple[str, ...]:
+    if not isinstance(kind, str) or kind not in CAMPAIGN_KINDS:
+        raise ValueError(f"unknown kind {kind!r}; allowed: {', '.join(CAMPAIGN_KINDS)}")
+    return FAULT_KINDS if kind == "all" else (kind,)
+
+
+# --------------------------------------------------------------------------- one run
+
+
+def _fingerprint_calibration(cal: Calibration) -> str:
+    h = hashlib.sha256()
+    for arr in (cal.mu, cal.sigma, cal.thresholds):
+        h.update(np.ascontiguousarray(np.asarray(arr, dtype=np.float64)).tobytes())
+    return h.hexdigest()[:16]
+
+
+def _plain(value: Any) -> Any:
+    """Return a plain Python value: numpy scalars unwrapped, pandas NA as None."""
+    if value is None or value is pd.NA:
+        return None
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def run_one(
+    kind: str,
+    run_index: int,
+    campaign_seed: int,
+    uncertain: bool,
+    row: Mapping[str, Any],
+    case: StudyCase | None = None,
+    calibration: Calibration | None = None,
+) -> dict[str, Any]:
+    """Simulate one campaign run and return its result row; never raises for a run error.
+
+    This is the task :func:`run` submits, one per run; it is a top-level function of
+    plain, picklable arguments so that any executor can run it.
+
+    Parameters
+    ----------
+    kind : str
+        Fault kind of the run (one of :data:`aocs.FAULT_KINDS`).
+    run_index : int
+        Index of the run within its kind.
+    campaign_seed : int
+        The campaign seed; the run seed is ``aocs.sampling.run_seed(campaign_seed, kind,
+        run_index)``.
+    uncertain : bool
+        Draw the uncertain parameters (3.1.5).
+    row : Mapping
+        The run's sampled parameters, a row of :func:`aocs.sampling.sample_runs`.
+    case : StudyCase, optional
+        The study case; the shipped one when omitted.
+    calibration : Calibration, optional
+        The GLR calibration; the case default when omitted.
+
+    Returns
+    -------
+    dict
+        The sampled parameters, ``uncertain``, the run seed (``seed_entropy``,
+        ``seed_spawn_key``), the outcome indices (:func:`aocs.outcome.run_outcome`), the
+        drawn uncertain values, ``glr_max_before_<r>``, ``glr_max_after_<r>`` and
+        ``first_cross_s_<r>`` of the 17 residuals, the pointing RMS per axis (arcsec),
+        the largest wheel speed and command, ``wall_s``, ``status`` (``"ok"``) and
+        ``error`` (``""``). If the run raises: the sampled parameters, the seed,
+        ``wall_s``, ``status="failed"`` and ``error`` (exception type and message, then
+        the traceback's last frames).
+
+    Examples
+    --------
+    >>> from aocs.sampling import sample_runs                         # doctest: +SKIP
+    >>> case = aocs.load_case()                                       # doctest: +SKIP
+    >>> row = sample_runs("leakage", 1, 2019, case).iloc[0].to_dict() # doctest: +SKIP
+    >>> run_one("leakage", 0, 2019, False, row, case)["detected"]     # doctest: +SKIP
+    """
+    from aocs.sampling import row_fault, run_seed
+
+    out: dict[str, Any] = {c: _plain(row.get(c)) for c in SAMPLE_COLUMNS}
+    out.update(kind=kind, run_index=int(run_index), campaign_seed=int(campaign_seed))
+    out["run_id"] = out["run_id"] or f"{kind}-{int(run_index):05d}"
+    out["uncertain"] = bool(uncertain)
+    t0 = time.perf_counter()
+    try:
+        seed = run_seed(int(campaign_seed), kind, int(run_index))
+        out["seed_entropy"] = str(seed.entropy)
+        out["seed_spawn_key"] = ",".join(str(k) for k in seed.spawn_key)
+        fault = row_fault(row, case)
+        result = aocs.simulate(
+            fault,
+            seed=seed,
+            uncertain=bool(uncertain),
+            case=case,
+            record_every=0,
+            calibration=calibration,
+        )
+        out.update(result.outcome())
+        out.update(result.uncertainty.as_dict())
+        fdi = result.fdi
+        for prefix, values in (
+            ("glr_max_before", fdi.glr_max_before),
+            ("glr_max_after", fdi.glr_max_after),
+            ("first_cross_s", result.first_cross_s),
+        ):
+            for name, v in zip(RESIDUAL_NAMES, np.asarray(values, dtype=float), strict=True):
+                out[f"{prefix}_{name}"] = float(v)
+        for a, v in zip("xyz", result.pointing_rms_arcsec, strict=True):
+            out[f"pointing_rms_{a}_arcsec"] = float(v)
+        out["max_wheel_speed_rad_s"] = float(result.max_wheel_speed_rad_s)
+        out["max_wheel_command_Nm"] = float(result.max_wheel_command_Nm)
+        out["wall_s"] = time.perf_counter() - t0
+        out["status"] = _STATUS_OK
+        out["error"] = ""
+    except Exception as exc:  # a failed run is a row, never a lost run
+        out["wall_s"] = time.perf_counter() - t0
+        out["status"] = _STATUS_FAILED
+        tb = "".join(traceback.format_exception(exc, limit=-3))
+        out["error"] = f"{type(exc).__name__}: {exc}\n{tb}"
+    return out
+
+
+# --------------------------------------------------------------------------- storage
+
+
+def _isnull(value: Any) -> bool:
+    return value is None or value is pd.NA or (isinstance(value, float) and math.isnan(value))
+
+
+def _normalise(df: pd.DataFrame) -> pd.DataFrame:
+    """Give the columns stable dtypes whatever mix of ok and failed rows the frame has."""
+    df = df.copy()
+    for col in df.columns:
+        s = df[col]
+        if col in ("run_index", "campaign_seed"):
+            df[col] = s.astype("int64")
+        elif col == "component":
+            df[col] = pd.array([None if pd.isna(v) else int(v) for v in s], dtype="Int64")
+        elif col == "uncertain":
+            df[col] = s.astype(bool)
+        elif col in _BOOLEAN_COLUMNS:
+            df[col] = pd.array([None if _isnull(v) else bool(v) for v in s], dtype="boolean")
+        elif col in _STRING_COLUMNS:
+            df[col] = pd.Series(
+                [None if _isnull(v) else str(v) for v in s], index=df.index, dtype=object
+            )
+        elif s.dtype == bool or str(s.dtype) == "boolean":
+            df[col] = s.astype("boolean")
+        elif s.dtype == object:
+            vals = [v for v in s if not _isnull(v)]
+            if vals and all(isinstance(v, (bool, np.bool_)) for v in vals):
+                df[col] = pd.array([None if pd.isna(v) else bool(v) for v in s], dtype="boolean")
+            elif vals and all(isinstance(v, str) for v in vals):
+                df[col] = pd.Series(
+                    [v if isinstance(v, str) else None for v in s], index=df.index, dtype=object
+                )
+            elif not vals or all(
+                isinstance(v, (int, float, np.integer, np.floating))
+                and not isinstance(v, (bool, np.bool_))
+                for v in vals
+            ):
+                df[col] = pd.to_numeric(s.where(s.notna(), np.nan), errors="raise").astype(
+                    "float64"
+                )
+        elif str(s.dtype) in ("str", "string"):
+            df[col] = s.astype(object).where(s.notna(), None)
+    return df
+
+
+def _reference_columns(frames: list[pd.DataFrame]) -> list[str]:
+    """Columns of the first frame holding an ok run (every ok row has every column)."""
+    for f in frames:
+        if "status" in f.columns and (f["status"] == _STATUS_OK).any():
+            return list(f.columns)
+    return []
+
+
+def _order_columns(df: pd.DataFrame, reference: list[str]) -> pd.DataFrame:
+    """The sampled columns, the order of an ok row, then anything else (failed rows)."""
+    cols = [c for c in SAMPLE_COLUMNS if c in df.columns]
+    cols += [c for c in reference if c in df.columns and c not in cols]
+    cols += [c for c in df.columns if c not in cols]
+    return df[cols]
+
+
+def _atomic_parquet(df: pd.DataFrame, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        df.to_parquet(tmp, index=False)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _write_part(root: Path, row: Mapping[str, Any]) -> None:
+    df = pd.DataFrame([row])
+    _atomic_parquet(df, _parts_dir(root, row["kind"]) / f"{row['run_id']}.parquet")
+
+
+def _read_kind(root: Path, kind: str) -> pd.DataFrame | None:
+    """Consolidated rows plus parts of one kind (parts win), or None if there are none."""
+    frames = []
+    path = _result_path(root, kind)
+    if path.is_file():
+        frames.append(pd.read_parquet(path))
+    parts = _parts_dir(root, kind)
+    if parts.is_dir():
+        frames += [pd.read_parquet(p) for p in sorted(parts.glob("*.parquet"))]
+    frames = [f for f in frames if len(f)]
+    if not frames:
+        return None
+    reference = _reference_columns(frames)
+    frames = [f.astype(object).where(f.notna(), None) for f in frames]
+    df = pd.concat(frames, ignore_index=True)
+    df = df.drop_duplicates("run_id", keep="last")
+    df = _normalise(df).sort_values("run_index", kind="stable").reset_index(drop=True)
+    return _order_columns(df, reference)
+
+
+def _consolidate(root: Path, kind: str) -> pd.DataFrame | None:
+    """Write ``<kind>.parquet`` from the consolidated rows and the parts; remove the parts."""
+    df = _read_kind(root, kind)
+    parts = _parts_dir(root, kind)
+    if df is None:
+        return None
+    if parts.is_dir():
+        _atomic_parquet(df, _result_path(root, kind))
+        for p in parts.glob("*.parquet"):
+            p.unlink()
+        try:
+            parts.rmdir()
+        except OSError:  # a stray temp file of a killed writer: leave it
+            pass
+    return df
+
+
+def _concat_kinds(frames: Iterable[pd.DataFrame | None]) -> pd.DataFrame:
+    frames = [f for f in frames if f is not None and len(f)]
+    if not frames:
+        return pd.DataFrame(columns=list(SAMPLE_COLUMNS))
+    if len(frames) == 1:
+        return frames[0].reset_index(drop=True)
+    reference = _reference_columns(frames)
+    frames = [f.astype(object).where(f.notna(), None) for f in frames]
+    df = _normalise(pd.concat(frames, ignore_index=True))
+    order = {k: i for i, k in enumerate(FAULT_KINDS)}
+    df = df.sort_values(
+        ["kind", "run_index"], key=lambda s: s.map(order) if s.name == "kind" else s
+    )
+    return _order_columns(df.reset_index(drop=True), reference)
+
+
+def load(
+    out_dir: str | Path = "results",
+    seed: int = 2019,
+    uncertain: bool = False,
+    kind: str = "all",
+) -> pd.DataFrame:
+    """Read a finished or partial campaign (consolidated rows and parts).
+
+    Parameters
+    ----------
+    out_dir : str or Path, default "results"
+        The ``out_dir`` the campaign was run with.
+    seed : int, default 2019
+        The campaign seed.
+    uncertain : bool, default False
+        Which of the two campaigns of 5.4.
+    kind : str, default "all"
+        A fault kind or ``"all"``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Every stored row of the kind(s), sorted by kind (order of
+        :data:`aocs.FAULT_KINDS`) and run_index; failed runs included (``status``).
+
+    Raises
+    ------
+    ValueError
+        For a bad seed, ``uncertain`` or kind.
+    FileNotFoundError
+        If no row of the kind(s) is stored.
+
+    Examples
+    --------
+    >>> df = load("results", seed=2019, uncertain=True)               # doctest: +SKIP
+    >>> df.groupby("kind")["detected"].mean()                          # doctest: +SKIP
+    """
+    kinds = _kinds(kind)
+    root = Path(out_dir) / campaign_name(seed, uncertain)
+    frames = [_read_kind(root, k) for k in kinds]
+    if all(f is None for f in frames):
+        raise FileNotFoundError(f"no campaign rows of kind {kind!r} under {root}")
+    return _concat_kinds(frames)
+
+
+# --------------------------------------------------------------------------- campaign
+
+
+def _check_consistent(df: pd.DataFrame | None, case_fp: str, cal_fp: str, where: Path) -> None:
+    if df is None or not len(df):
+        return
+    for col, fp, what in (
+        ("case_fingerprint", case_fp, "study case"),
+        ("calibration_fingerprint", cal_fp, "calibration"),
+    ):
+        if col in df.columns:
+            other = set(df[col].dropna()) - {fp}
+            if other:
+                raise ValueError(
+                    f"{where} holds runs made with another {what}; use another out_dir "
+                    "(the campaign name encodes only the seed and uncertain)"
+                )
+
+
+def run(
+    kind: str = "all",
+    n_runs: int = 150,
+    uncertain: bool = False,
+    seed: int = 2019,
+    *,
+    case: StudyCase | None = None,
+    calibration: Calibration | None = None,
+    executor: cf.Executor | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    out_dir: str | Path = "results",
+    progress: bool = True,
+    retry_failed: bool = False,
+) -> pd.DataFrame:
+    """Run (or resume, or extend) a Monte Carlo campaign (3.2.1, 5.4).
+
+    Each run samples its fault (:func:`aocs.sampling.sample_runs`), gets its own seed
+    (:func:`aocs.sampling.run_seed`) and simulates the 9000-s scenario without traces
+    (:func:`run_one`). Every finished run is written at once to
+    ``<out_dir>/<name>/<kind>.parts/<run_id>.parquet``; at the end the parts are
+    consolidated into ``<out_dir>/<name>/<kind>.parquet`` and removed. A rerun of the same
+    campaign computes only the run ids not stored yet (``n_runs`` may grow), so an
+    interrupted campaign (KeyboardInterrupt, killed process) loses no finished run.
+
+    Parameters
+    ----------
+    kind : str, default "all"
+        One of :data:`aocs.FAULT_KINDS`, or ``"all"`` for the seven cases.
+    n_runs : int, default 150
+        Runs per case (run indices ``0 .. n_runs-1``); the thesis uses 150.
+    uncertain : bool, default False
+        Draw the uncertain inertia and misalignments (3.1.5): the second campaign.
+    seed : int, default 2019
+        Campaign seed (non-negative).
+    case : StudyCase, optional
+        The study case; the shipped one when omitted.
+    calibration : Calibration, optional
+        GLR calibration; the case default (:func:`aocs.calibration.default_calibration`)
+        when omitted.
+    executor : concurrent.futures.Executor, optional
+        Used as given, e.g. ``dask.distributed.Client(...).get_executor()``; not shut down.
+    scheduler : str, optional
+        Address of a ``dask.distributed`` scheduler: a client is created, its executor
+        used and the client closed at the end. Exclusive with ``executor``.
+    workers : int, optional
+        Processes of the local pool (default: all cores). ``workers=1`` runs in the
+        calling process, without a pool.
+    out_dir : str or Path, default "results"
+        Root directory of the campaign files.
+    progress : bool, default True
+        Show a ``tqdm`` progress bar.
+    retry_failed : bool, default False
+        Recompute stored runs whose ``status`` is ``"failed"``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The rows of runs ``0 .. n_runs-1`` of the requested case(s), sorted by kind
+        (order of :data:`aocs.FAULT_KINDS`) and run_index. Columns: see :func:`run_one`,
+        plus ``case_fingerprint`` and ``calibration_fingerprint``. Rows of more runs
+        stored earlier stay in the files (:func:`load`).
+
+    Raises
+    ------
+    ValueError
+        Before any computation, for a bad argument, or if ``out_dir`` already holds this
+        campaign made with another case or calibration.
+    RuntimeError
+        If the executor breaks (e.g. a worker process dies); the finished runs are kept.
+
+    Examples
+    --------
+    >>> from aocs import campaign
+    >>> df = campaign.run("all", n_runs=150, seed=2019)                 # doctest: +SKIP
+    >>> df = campaign.run("all", n_runs=385, seed=2019)   # 235 more each  # doctest: +SKIP
+    >>> df.groupby("kind")[["detected", "false_alarm"]].mean()          # doctest: +SKIP
+    """
+    kinds = _kinds(kind)
+    if isinstance(n_runs, bool) or not isinstance(n_runs, (int, np.integer)) or n_runs < 1:
+        raise ValueError(f"n_runs must be an int >= 1, got {n_runs!r}")
+    _check_bool("uncertain", uncertain)
+    _check_seed(seed)
+    _check_bool("progress", progress)
+    _check_bool("retry_failed", retry_failed)
+    if case is not None and not isinstance(case, StudyCase):
+        raise ValueError("case must be an aocs.StudyCase or None")
+    if calibration is not None and not isinstance(calibration, Calibration):
+        raise ValueError("calibration must be an aocs.calibration.Calibration or None")
+    if executor is not None and not isinstance(executor, cf.Executor):
+        raise ValueError("executor must be a concurrent.futures.Executor or None")
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
+        raise ValueError(f"scheduler must be a dask scheduler address string, got {scheduler!r}")
+    if executor is not None and scheduler is not None:
+        raise ValueError("give either executor or scheduler, not both")
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1
+    ):
+        raise ValueError(f"workers must be an int >= 1 or None, got {workers!r}")
+    if not isinstance(out_dir, (str, os.PathLike)):
+        raise ValueError(f"out_dir must be a path, got {out_dir!r}")
+
+    from aocs.sampling import sample_runs
+
+    n_runs = int(n_runs)
+    seed = int(seed)
+    case = load_case() if case is None else case
+    case_fp = case.fingerprint()[:16]
+    cal_fp = _fingerprint_calibration(
+        default_calibration(case) if calibration is None else calibration
+    )
+    root = Path(out_dir) / campaign_name(seed, uncertain)
+
+    # what is stored, and what is left to do
+    todo: list[tuple[str, dict[str, Any]]] = []
+    for k in kinds:
+        stored = _read_kind(root, k)
+        _check_consistent(stored, case_fp, cal_fp, root)
+        done: set[str] = set()
+        if stored is not None:
+            keep = stored if not retry_failed else stored[stored["status"] != _STATUS_FAILED]
+            done = set(keep["run_id"])
+        sampled = sample_runs(k, n_runs, seed, case)
+        for rec in sampled.to_dict("records"):
+            if rec["run_id"] not in done:
+                todo.append((k, {c: _plain(v) for c, v in rec.items()}))
+
+    def finish(row: dict[str, Any]) -> None:
+        row["case_fingerprint"] = case_fp
+        row["calibration_fingerprint"] = cal_fp
+        _write_part(root, row)
+
+    if todo:
+        root.mkdir(parents=True, exist_ok=True)
+        _execute(
+            todo,
+            seed,
+            uncertain,
+            case,
+            calibration,
+            executor,
+            scheduler,
+            workers,
+            progress,
+            finish,
+        )
+
+    frames = []
+    for k in kinds:
+        df = _consolidate(root, k)
+        if df is not None:
+            df = df[df["run_index"] < n_runs].reset_index(drop=True)
+        frames.append(df)
+    return _concat_kinds(frames)
+
+
+def _failed_row(kind: str, row: Mapping[str, Any], uncertain: bool, exc: BaseException) -> dict:
+    out = {c: row.get(c) for c in SAMPLE_COLUMNS}
+    out.update(uncertain=bool(uncertain), wall_s=math.nan, status=_STATUS_FAILED)
+    out["error"] = f"{type(exc).__name__}: {exc}"
+    return out
+
+
+def _execute(
+    todo: list[tuple[str, dict[str, Any]]],
+    seed: int,
+    uncertain: bool,
+    case: StudyCase,
+    calibration: Calibration | None,
+    executor: cf.Executor | None,
+    scheduler: str | None,
+    workers: int | None,
+    progress: bool,
+    finish,
+) -> None:
+    """Run the tasks, calling ``finish(row)`` for each as soon as it completes."""
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(todo), disable=not progress, desc="campaign runs", unit="run")
+    args = [(k, int(r["run_index"]), seed, bool(uncertain), r, case, calibration) for k, r in todo]
+    try:
+        if executor is None and scheduler is None and workers == 1:
+            for a in args:  # in the calling process (debugging, monkeypatching)
+                finish(run_one(*a))
+                bar.update()
+            return
+        own = None
+        client = None
+        if executor is not None:
+            pool = executor
+        elif scheduler is not None:
+            try:
+                from dask.distributed import Client
+            except ImportError as exc:  # pragma: no cover - depends on the environment
+                raise ImportError(
+                    "scheduler= needs dask.distributed: pip install 'dask[distributed]'"
+                ) from exc
+            client = Client(scheduler)
+            pool = client.get_executor()
+        else:
+            own = pool = cf.ProcessPoolExecutor(max_workers=workers)
+        futures: dict[cf.Future, tuple] = {}
+        try:
+            for a in args:
+                futures[pool.submit(run_one, *a)] = a
+            broken: BaseException | None = None
+            for fut in cf.as_completed(futures):
+                a = futures.pop(fut)
+                try:
+                    row = fut.result()
+                except cf.BrokenExecutor as exc:
+                    broken = exc
+                    continue
+                except Exception as exc:  # the task itself failed (e.g. pickling, killed)
+                    row = _failed_row(a[0], a[4], uncertain, exc)
+                finish(row)
+                bar.update()
+            if broken is not None:
+                raise RuntimeError(
+                    f"the executor broke ({type(broken).__name__}: {broken}); the finished "
+                    "runs are stored, run the campaign again to compute the others"
+                ) from broken
+        finally:
+            for fut in futures:
+                fut.cancel()
+            if own is not None:
+                own.shutdown(wait=True, cancel_futures=True)
+                # an interrupt: keep the runs that were running and have finished since
+                for fut in futures:
+                    if fut.done() and not fut.cancelled() and fut.exception() is None:
+                        finish(fut.result())
+            if client is not None:
+                client.close()
+    finally:
+        bar.close()
+
+
+def study(
+    n_runs: int = 150,
+    seed: int = 2019,
+    *,
+    workers: int | None = None,
+    out_dir: str | Path = "results",
+    summary_dir: str | Path | None = None,
+    progress: bool = True,
+) -> dict[str, pd.DataFrame]:
+    """Run the thesis' full study: both campaigns, all 7 cases (3.2.1, 5.4).
+
+    Parameters
+    ----------
+    n_runs : int, default 150
+        Runs per case and campaign (the thesis: 150, i.e. 2100 runs in all).
+    seed : int, default 2019
+        Campaign seed of both campaigns.
+    workers : int, optional
+        Worker processes (default: all cores).
+    out_dir : str or Path, default "results"
+        Where the campaigns' result files go.
+    summary_dir : str or Path, optional
+        If given, the summary tables are written there as ``summary_no_uncertainty.csv``,
+        ``summary_uncertainty.csv`` and ``summary_difference.csv`` (Tables 5.4-5.6).
+    progress : bool, default True
+        Show progress bars.
+
+    Returns
+    -------
+    dict of pandas.DataFrame
+        ``no_uncertainty``, ``uncertainty`` (Tables 5.4, 5.5) and ``difference`` (5.6).
+    """
+    from aocs.metrics import campaign_difference, case_summary
+
+    tables = {}
+    for label, uncertain in (("no_uncertainty", False), ("uncertainty", True)):
+        rows = run(
+            "all",
+            n_runs=n_runs,
+            uncertain=uncertain,
+            seed=seed,
+            workers=workers,
+            out_dir=out_dir,
+            progress=progress,
+        )
+        tables[label] = case_summary(rows)
+    tables["difference"] = campaign_difference(tables["no_uncertainty"], tables["uncertainty"])
+    if summary_dir is not None:
+        folder = Path(summary_dir)
+        folder.mkdir(parents=True, exist_ok=True)
+        for label, table in tables.items():
+            table.to_csv(folder / f"summary_{label}.csv", float_format="%.4g")
+    return tables
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m aocs.campaign``: one campaign, or ``--study`` for both campaigns.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        ``--kind K`` (a fault kind or ``all``), ``--runs N``, ``--uncertain``, ``--seed S``,
+        ``--workers W``, ``--out DIR``; ``--study`` runs both campaigns of all cases and
+        writes the summary tables to ``--summary-dir`` (default ``campaigns``).
+    """
+    import argparse
+    import time
+
+    parser = argparse.ArgumentParser(prog="python -m aocs.campaign", description=__doc__)
+    parser.add_argument("--kind", default="all", choices=CAMPAIGN_KINDS)
+    parser.add_argument("--runs", type=int, default=150)
+    parser.add_argument("--uncertain", action="store_true")
+    parser.add_argument("--seed", type=int, default=2019)
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--out", default="results")
+    parser.add_argument("--study", action="store_true", help="both campaigns, all cases")
+    parser.add_argument("--summary-dir", default="campaigns")
+    args = parser.parse_args(argv)
+    from aocs import campaign as module  # the package's module, also under python -m
+    from aocs.metrics import case_summary
+
+    t0 = time.perf_counter()
+    if args.study:
+        tables = module.study(
+            args.runs,
+            args.seed,
+            workers=args.workers,
+            out_dir=args.out,
+            summary_dir=args.summary_dir,
+        )
+        for label, table in tables.items():
+            print(f"\n{label}\n{table.filter(like='_pct').round(2).to_string()}")
+    else:
+        rows = module.run(
+            args.kind,
+            args.runs,
+            args.uncertain,
+            args.seed,
+            workers=args.workers,
+            out_dir=args.out,
+        )
+        print(case_summary(rows).filter(like="_pct").round(2).to_string())
+    print(f"\nwall time {time.perf_counter() - t0:.1f} s")
+
+
+if __name__ == "__main__":
+    main()

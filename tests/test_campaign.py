@@ -1,0 +1,316 @@
+"""Tests of the Monte Carlo campaign runner (aocs.campaign)."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import aocs
+from aocs import campaign
+from aocs.isolation import RESIDUAL_NAMES
+
+pytest.importorskip("aocs.sampling")
+
+SEED = 2019
+NAME = campaign.campaign_name(SEED, False)
+
+
+def _comparable(df: pd.DataFrame) -> pd.DataFrame:
+    return df.drop(columns=["wall_s"]).reset_index(drop=True)
+
+
+def assert_same_rows(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    pd.testing.assert_frame_equal(_comparable(a), _comparable(b))
+
+
+def _file(out_dir: Path, kind: str) -> pd.DataFrame:
+    return pd.read_parquet(out_dir / NAME / f"{kind}.parquet")
+
+
+@pytest.fixture(scope="module")
+def ref_all(tmp_path_factory) -> pd.DataFrame:
+    """One run of each of the seven cases, in the calling process."""
+    out = tmp_path_factory.mktemp("ref_all")
+    return campaign.run("all", n_runs=1, workers=1, out_dir=out, progress=False)
+
+
+@pytest.fixture(scope="module")
+def ref_leak(tmp_path_factory) -> tuple[pd.DataFrame, Path]:
+    """Four leakage runs straight through, in the calling process."""
+    out = tmp_path_factory.mktemp("ref_leak")
+    df = campaign.run("leakage", n_runs=4, workers=1, out_dir=out, progress=False)
+    return df, out
+
+
+class Counter:
+    """Wrap a callable and count its calls; optionally raise on one of them."""
+
+    def __init__(self, fn, raise_on: int | None = None, exc: BaseException | None = None):
+        self.fn, self.calls, self.raise_on, self.exc = fn, 0, raise_on, exc
+
+    def __call__(self, *args, **kwargs):
+        self.calls += 1
+        if self.raise_on is not None and self.calls == self.raise_on:
+            raise self.exc
+        return self.fn(*args, **kwargs)
+
+
+# ----------------------------------------------------------------------------- names, input
+
+
+def test_campaign_name():
+    assert campaign.campaign_name(2019, False) == "seed2019_nominal"
+    assert campaign.campaign_name(7, True) == "seed7_uncertain"
+    with pytest.raises(ValueError, match="non-negative"):
+        campaign.campaign_name(-1, False)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"kind": "bogus"}, "allowed: none, leakage, loe, .*rw_tachometer, all"),
+        ({"kind": None}, "allowed:"),
+        ({"n_runs": 0}, "n_runs must be an int >= 1"),
+        ({"n_runs": 2.5}, "n_runs must be an int >= 1"),
+        ({"seed": -3}, "seed must be a non-negative int"),
+        ({"seed": True}, "seed must be a non-negative int"),
+        ({"uncertain": "yes"}, "uncertain must be True or False"),
+        ({"scheduler": 8786}, "scheduler must be a dask scheduler address"),
+        ({"scheduler": "  "}, "scheduler must be a dask scheduler address"),
+        ({"workers": 0}, "workers must be an int >= 1"),
+        ({"executor": "pool"}, "executor must be a concurrent.futures.Executor"),
+        (
+            {"executor": cf.ThreadPoolExecutor(1), "scheduler": "tcp://127.0.0.1:1"},
+            "either executor or scheduler",
+        ),
+        ({"calibration": object()}, "calibration must be"),
+        ({"case": "case.toml"}, "case must be"),
+    ],
+)
+def test_bad_input_raises_before_running(tmp_path, monkeypatch, kwargs, match):
+    def fail(*args, **kwargs):  # pragma: no cover - must not be reached
+        raise AssertionError("simulate was called")
+
+    monkeypatch.setattr(aocs, "simulate", fail)
+    with pytest.raises(ValueError, match=match):
+        campaign.run(**{"n_runs": 1, "workers": 1, "out_dir": tmp_path, **kwargs})
+    assert not any(tmp_path.iterdir())
+
+
+def test_load_missing_and_bad_kind(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        campaign.load(tmp_path)
+    with pytest.raises(ValueError, match="allowed: none, leakage"):
+        campaign.load(tmp_path, kind="leak")
+
+
+# ----------------------------------------------------------------------------- rows, files
+
+
+def test_rows_and_layout(ref_all, ref_leak):
+    df = ref_all
+    assert list(df["kind"]) == list(aocs.FAULT_KINDS)
+    assert (df["status"] == "ok").all() and (df["error"] == "").all()
+    assert not df["uncertain"].any()
+    for name in RESIDUAL_NAMES:
+        for prefix in ("glr_max_before", "glr_max_after", "first_cross_s"):
+            assert f"{prefix}_{name}" in df.columns
+    for col in (
+        "detected",
+        "false_alarm",
+        "missed",
+        "isolated_as",
+        "inertia_x_rel_error",
+        "pointing_rms_x_arcsec",
+        "t_f_s",
+        "component",
+        "seed_spawn_key",
+    ):
+        assert col in df.columns
+    assert df["fault_type_isolated"].dtype == "boolean"
+    assert df["component"].dtype == "Int64"
+    # the row is the run of the campaign seed sequence
+    run = aocs.simulate(
+        aocs.Fault("leakage", **_fault_kwargs(df.iloc[1])),
+        seed=np.random.SeedSequence(SEED, spawn_key=(1, 0)),
+        record_every=0,
+    )
+    assert df.iloc[1]["first_alarm_s"] == run.outcome()["first_alarm_s"] or (
+        np.isnan(df.iloc[1]["first_alarm_s"]) and np.isnan(run.outcome()["first_alarm_s"])
+    )
+    np.testing.assert_array_equal(
+        df.iloc[1][[f"glr_max_after_{n}" for n in RESIDUAL_NAMES]].to_numpy(float),
+        run.fdi.glr_max_after,
+    )
+    leak, out = ref_leak
+    assert list(leak["run_id"]) == [f"leakage-{i:05d}" for i in range(4)]
+    assert (out / NAME / "leakage.parquet").is_file()
+    assert not (out / NAME / "leakage.parts").exists()
+    assert_same_rows(_file(out, "leakage").astype(object), leak.astype(object))
+    assert_same_rows(campaign.load(out, kind="leakage"), leak)
+    assert_same_rows(campaign.load(out), leak)
+
+
+def _fault_kwargs(row: pd.Series) -> dict:
+    return {
+        "component": int(row["component"]),
+        "magnitude": row["magnitude"],
+        "t_f_s": row["t_f_s"],
+    }
+
+
+def test_fewer_runs_than_stored_returns_requested(ref_leak, monkeypatch):
+    leak, out = ref_leak
+    monkeypatch.setattr(aocs, "simulate", Counter(aocs.simulate, raise_on=1, exc=AssertionError()))
+    df = campaign.run("leakage", n_runs=2, workers=1, out_dir=out, progress=False)
+    assert_same_rows(df, leak.iloc[:2])
+    assert len(campaign.load(out, kind="leakage")) == 4
+
+
+# ----------------------------------------------------------------------------- executors
+
+
+def test_two_workers_same_rows(ref_all, tmp_path):
+    df = campaign.run("all", n_runs=1, workers=2, out_dir=tmp_path, progress=True)
+    assert_same_rows(df, ref_all)
+
+
+def test_dask_cluster_same_rows(ref_all, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        # an executor as given, for two kinds ...
+        df = campaign.run(
+            "leakage", n_runs=1, executor=client.get_executor(), out_dir=tmp_path, progress=False
+        )
+        assert_same_rows(df, ref_all[ref_all["kind"] == "leakage"])
+        # ... and a scheduler address for all of them (the stored leakage run is kept)
+        df = campaign.run(
+            "all", n_runs=1, scheduler=cluster.scheduler_address, out_dir=tmp_path, progress=False
+        )
+    assert_same_rows(df, ref_all)
+
+
+# ----------------------------------------------------------------------------- resume
+
+
+def test_resume_grows_to_same_file(ref_leak, tmp_path, monkeypatch):
+    leak, out = ref_leak
+    counter = Counter(aocs.simulate)
+    monkeypatch.setattr(aocs, "simulate", counter)
+    campaign.run("leakage", n_runs=2, workers=1, out_dir=tmp_path, progress=False)
+    assert counter.calls == 2
+    df = campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
+    assert counter.calls == 4  # only the two missing runs
+    assert_same_rows(df, leak)
+    assert_same_rows(_file(tmp_path, "leakage"), _file(out, "leakage"))
+    campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
+    assert counter.calls == 4  # nothing left to do
+
+
+def test_interrupt_in_process_keeps_parts(ref_leak, tmp_path, monkeypatch):
+    leak, out = ref_leak
+    monkeypatch.setattr(
+        campaign, "run_one", Counter(campaign.run_one, raise_on=3, exc=KeyboardInterrupt())
+    )
+    with pytest.raises(KeyboardInterrupt):
+        campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
+    parts = sorted(p.name for p in (tmp_path / NAME / "leakage.parts").glob("*.parquet"))
+    assert parts == ["leakage-00000.parquet", "leakage-00001.parquet"]
+    assert not (tmp_path / NAME / "leakage.parquet").exists()
+    partial = campaign.load(tmp_path, kind="leakage")
+    assert_same_rows(partial, leak.iloc[:2])
+
+    monkeypatch.setattr(campaign, "run_one", Counter(campaign.run_one.fn))
+    df = campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
+    assert campaign.run_one.calls == 2
+    assert_same_rows(df, leak)
+    assert_same_rows(_file(tmp_path, "leakage"), _file(out, "leakage"))
+    assert not (tmp_path / NAME / "leakage.parts").exists()
+
+
+def test_parts_next_to_consolidated_file_are_merged(ref_leak, tmp_path):
+    leak, out = ref_leak
+    root = tmp_path / NAME
+    # a consolidated file of runs 0-1 and the parts of runs 2-3 (e.g. a crash before the end)
+    campaign.run("leakage", n_runs=2, workers=1, out_dir=tmp_path, progress=False)
+    (root / "leakage.parts").mkdir()
+    for i in (2, 3):
+        leak.iloc[[i]].to_parquet(root / "leakage.parts" / f"leakage-{i:05d}.parquet")
+    df = campaign.load(tmp_path, kind="leakage")
+    assert_same_rows(df, leak)
+    df = campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
+    assert_same_rows(df, leak)
+    assert not (root / "leakage.parts").exists()
+
+
+def test_interrupt_with_pool_loses_no_finished_run(ref_leak, tmp_path, monkeypatch):
+    leak, out = ref_leak
+    writer = Counter(campaign._write_part, raise_on=1, exc=KeyboardInterrupt())
+    monkeypatch.setattr(campaign, "_write_part", writer)
+    with pytest.raises(KeyboardInterrupt):
+        campaign.run("leakage", n_runs=4, workers=2, out_dir=tmp_path, progress=False)
+    parts = list((tmp_path / NAME / "leakage.parts").glob("*.parquet"))
+    # the interrupted write is lost with its run; runs that finished meanwhile are kept
+    assert len(parts) == writer.calls - 1
+    monkeypatch.setattr(campaign, "_write_part", writer.fn)
+    df = campaign.run("leakage", n_runs=4, workers=2, out_dir=tmp_path, progress=False)
+    assert_same_rows(df, leak)
+
+
+# ----------------------------------------------------------------------------- failures
+
+
+def test_failed_run_is_a_row_and_not_retried(ref_leak, tmp_path, monkeypatch):
+    leak, out = ref_leak
+    counter = Counter(aocs.simulate, raise_on=2, exc=RuntimeError("boom in the kernel"))
+    monkeypatch.setattr(aocs, "simulate", counter)
+    df = campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
+    assert list(df["status"]) == ["ok", "failed", "ok", "ok"]
+    bad = df.iloc[1]
+    assert bad["error"].startswith("RuntimeError: boom in the kernel")
+    assert bad["run_id"] == "leakage-00001"
+    assert bad["t_f_s"] == leak.iloc[1]["t_f_s"] and bad["component"] == leak.iloc[1]["component"]
+    assert bad["seed_spawn_key"] == "1,1"
+    assert pd.isna(bad["detected"]) and np.isnan(bad["glr_max_after_rate_x"])
+    assert_same_rows(df.drop(index=1), leak.drop(index=1))
+    assert len(_file(tmp_path, "leakage")) == 4
+
+    # a rerun keeps the failed row ...
+    counter.raise_on = None
+    campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
+    assert counter.calls == 4
+    assert list(campaign.load(tmp_path)["status"]) == ["ok", "failed", "ok", "ok"]
+    # ... unless asked to retry it
+    df = campaign.run(
+        "leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False, retry_failed=True
+    )
+    assert counter.calls == 5
+    assert_same_rows(df, leak)
+    assert_same_rows(_file(tmp_path, "leakage"), _file(out, "leakage"))
+
+
+def test_failed_run_in_pool(tmp_path):
+    # a case whose fault ranges put t_f after the end: simulate rejects the fault in the
+    # worker; every run fails, each is a row with its error
+    case = aocs.load_case()
+    short = case.with_values({"simulation.t_end_s": 10.0})
+    df = campaign.run("leakage", n_runs=2, workers=2, case=short, out_dir=tmp_path, progress=False)
+    assert list(df["status"]) == ["failed", "failed"]
+    assert all(e.startswith("ValueError") for e in df["error"])
+    assert df["t_f_s"].notna().all()
+
+
+def test_other_case_in_same_dir_is_refused(ref_leak, tmp_path):
+    campaign.run("none", n_runs=1, workers=1, out_dir=tmp_path, progress=False)
+    other = aocs.load_case().with_values({"wheels.torque_noise_Nm": 0.0})
+    with pytest.raises(ValueError, match="another study case"):
+        campaign.run("none", n_runs=1, workers=1, case=other, out_dir=tmp_path, progress=False)
