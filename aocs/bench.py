@@ -14,7 +14,11 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
 - ``fdi_run_traced_wall_s``: the same with every step recorded and the DataFrame built
   (the notebook path);
 - ``fdi_batch150_wall_s``: 150 FDI runs on all cores (``--quick``: 12 runs, scaled to
-  150 and reported as ``fdi_batch150_estimate_wall_s``).
+  150 and reported as ``fdi_batch150_estimate_wall_s``);
+- ``campaign_runs_per_s`` and ``campaign_peak_rss_mb``: a 150-run leakage campaign through
+  ``aocs.campaign.run`` into a temporary folder (``--quick``: 8 runs), with the peak
+  resident memory of the whole process tree (sampled every 0.2 s);
+- ``study_wall_s`` (only with ``--study``): the full two-campaign study, 2100 runs.
 
 Later issues add their figures the same way, as functions registered in ``FIGURES``.
 """
@@ -22,6 +26,7 @@ Later issues add their figures the same way, as functions registered in ``FIGURE
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import statistics
@@ -30,6 +35,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 __all__ = ["main", "FIGURES"]
 
@@ -95,8 +101,72 @@ def _batch(quick: bool) -> Iterator[Figure]:
     yield "batch_workers", float(workers), "processes"
 
 
+class _PeakRss:
+    """Peak resident memory of this process and its children, sampled in a thread."""
+
+    def __enter__(self) -> _PeakRss:
+        import threading
+
+        import psutil
+
+        self.peak = 0
+        self._stop = threading.Event()
+        me = psutil.Process()
+
+        def sample() -> None:
+            while not self._stop.is_set():
+                total = 0
+                for p in [me, *me.children(recursive=True)]:
+                    try:
+                        total += p.memory_info().rss
+                    except psutil.Error:
+                        pass
+                self.peak = max(self.peak, total)
+                self._stop.wait(0.2)
+
+        self._thread = threading.Thread(target=sample, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def _campaign(quick: bool) -> Iterator[Figure]:
+    import tempfile
+
+    from aocs import campaign
+
+    n = 8 if quick else 150
+    with tempfile.TemporaryDirectory() as tmp, _PeakRss() as rss:
+        t0 = time.perf_counter()
+        campaign.run("leakage", n_runs=n, out_dir=tmp, progress=False)
+        wall = time.perf_counter() - t0
+        size = sum(p.stat().st_size for p in Path(tmp).rglob("*.parquet"))
+    yield "campaign_runs_per_s", n / wall, "1/s"
+    yield "campaign_peak_rss_mb", rss.peak / 2**20, "MB"
+    yield "campaign_result_file_mb", size / 2**20, "MB"
+
+
+def _study() -> Iterator[Figure]:
+    import tempfile
+
+    from aocs import campaign
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        campaign.study(150, out_dir=tmp, progress=False)
+        yield "study_wall_s", time.perf_counter() - t0, "s"
+
+
 #: The benchmark's figure producers, in print order; each takes ``quick``.
-FIGURES: list[Callable[[bool], Iterator[Figure]]] = [_fresh_process, _single_run, _batch]
+FIGURES: list[Callable[[bool], Iterator[Figure]]] = [
+    _fresh_process,
+    _single_run,
+    _batch,
+    _campaign,
+]
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -109,10 +179,11 @@ def main(argv: list[str] | None = None) -> None:
     """
     parser = argparse.ArgumentParser(prog="python -m aocs.bench", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="reduced repeats and batch")
+    parser.add_argument("--study", action="store_true", help="also time the full study")
     args = parser.parse_args(argv)
-    for producer in FIGURES:
-        for name, value, unit in producer(args.quick):
-            print(json.dumps({"figure": name, "value": round(value, 4), "unit": unit}), flush=True)
+    figures = (fig for producer in FIGURES for fig in producer(args.quick))
+    for name, value, unit in itertools.chain(figures, _study() if args.study else ()):
+        print(json.dumps({"figure": name, "value": round(value, 4), "unit": unit}), flush=True)
 
 
 if __name__ == "__main__":
