@@ -43,6 +43,7 @@ import numpy as np
 import pandas as pd
 
 import aocs
+from aocs import sampling
 from aocs.calibration import Calibration, default_calibration
 from aocs.case import StudyCase, load_case
 from aocs.faults import FAULT_KINDS
@@ -62,17 +63,7 @@ __all__ = [
 CAMPAIGN_KINDS = (*FAULT_KINDS, "all")
 
 #: Columns of :func:`aocs.sampling.sample_runs`, first in every result row.
-SAMPLE_COLUMNS = (
-    "run_id",
-    "kind",
-    "run_index",
-    "campaign_seed",
-    "component",
-    "magnitude",
-    "coulomb_magnitude",
-    "viscous_magnitude",
-    "t_f_s",
-)
+SAMPLE_COLUMNS = sampling.COLUMNS
 
 #: Columns that are nullable booleans whatever rows a file holds (NA: not applicable or
 #: a failed run), and columns that are strings.
