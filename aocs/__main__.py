@@ -6,6 +6,7 @@ import argparse
 import time
 
 import aocs
+from aocs.isolation import RESIDUAL_NAMES
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -42,6 +43,8 @@ def main(argv: list[str] | None = None) -> None:
         f"(limit {case.wheels.speed_limit_rad_s}), largest wheel command "
         f"{run.max_wheel_command_Nm:.4f} N m (limit {case.wheels.torque_limit_Nm})"
     )
+    fired = [n for n, t in zip(RESIDUAL_NAMES, run.first_cross_s, strict=True) if t >= 0]
+    print("  FDI: " + (f"alarms on {', '.join(fired)}" if fired else "no alarm"))
     print(
         f"  wall time: first call {first:.2f} s (compilation or cache load, scenario), "
         f"next call {again:.3f} s"
