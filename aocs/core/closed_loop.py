@@ -312,13 +312,14 @@ def run_closed_loop(
             qh = measurement_update(
                 xh, ph, qh, z, p.r_diag, u_rw, wheel_inertia, p.gamma, innov, innov_var
             )
-        # ... residuals (4.31)-(4.35) ...
+        # ... residuals (4.31)-(4.35) and the GLR test (4.36)-(4.37) ...
         if p.fdi_enabled:
             _residuals(qh, q_str, xh, rate_m, speed_m, p.friction, res)
+            glr_update(glr_buffer, glr_sums, k, res, p.glr_mu, p.glr_sigma, g)
         else:
             res[:] = 0.0
-        # ... and the GLR test (4.36)-(4.37)
-        glr_update(glr_buffer, glr_sums, k, res, p.glr_mu, p.glr_sigma, g)
+            g[:] = 0.0
+        # ... decisions and their statistics once the FDI system is armed
         armed = p.fdi_enabled and k >= p.arm_step
         if armed:
             decisions(g, p.thresholds, lam)
@@ -338,7 +339,6 @@ def run_closed_loop(
                     summary.glr_max_after[i] = max(summary.glr_max_after[i], g[i])
                 else:
                     summary.glr_max_before[i] = max(summary.glr_max_before[i], g[i])
-        if armed:
             for i in range(17):
                 summary.residual_moments[0, i] += 1.0
                 summary.residual_moments[1, i] += res[i]
