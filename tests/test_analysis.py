@@ -1,0 +1,225 @@
+"""Tests of aocs.analysis against independent truth (scipy, numpy, hand examples)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from aocs import analysis
+from aocs.analysis import (
+    GROUP_COLUMNS,
+    INDEX_COLUMNS,
+    UNCERTAINTY_COLUMNS,
+    alarm_free_ranges,
+    geometric_mean_groups,
+    point_biserial,
+    uncertainty_correlations,
+)
+
+# ----------------------------------------------------------------------- point-biserial
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_point_biserial_matches_scipy_and_pearson_random(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = 200
+    b = rng.integers(0, 2, n)
+    x = rng.normal(size=n) + 0.5 * b
+    r, p = point_biserial(b, x)
+    ref = stats.pointbiserialr(b, x)
+    assert r == pytest.approx(ref.statistic, rel=1e-12, abs=1e-14)
+    assert p == pytest.approx(ref.pvalue, rel=1e-9)
+    assert r == pytest.approx(np.corrcoef(b, x)[0, 1], rel=1e-12)
+    pr = stats.pearsonr(b.astype(float), x)
+    assert r == pytest.approx(pr.statistic, rel=1e-12)
+    assert p == pytest.approx(pr.pvalue, rel=1e-9)
+
+
+def test_point_biserial_hand_example() -> None:
+    # M1 = 3.5, M0 = 1.5, s_n = sqrt(1.25), n1 = n0 = 2 -> r = 2 / sqrt(1.25) * 0.5
+    r, p = point_biserial([0, 0, 1, 1], [1.0, 2.0, 3.0, 4.0])
+    assert r == pytest.approx(1.0 / math.sqrt(1.25))
+    t = r * math.sqrt(2 / (1 - r**2))
+    assert p == pytest.approx(2 * stats.t.sf(t, 2))
+    ref = stats.pointbiserialr([0, 0, 1, 1], [1.0, 2.0, 3.0, 4.0])
+    assert (r, p) == pytest.approx((ref.statistic, ref.pvalue))
+
+
+def test_point_biserial_booleans_and_missing_pairs_dropped() -> None:
+    b = pd.Series([True, False, pd.NA, True, False, True], dtype="boolean")
+    x = np.array([3.0, 1.0, 100.0, 2.5, 0.5, np.nan])
+    r, p = point_biserial(b, x)
+    ref = stats.pointbiserialr([1, 0, 1, 0], [3.0, 1.0, 2.5, 0.5])
+    assert (r, p) == pytest.approx((ref.statistic, ref.pvalue))
+
+
+def test_point_biserial_constant_inputs_nan() -> None:
+    for b, x in (([1, 1, 1, 1], [1.0, 2.0, 3.0, 4.0]), ([0, 1, 0, 1], [2.0] * 4)):
+        r, p = point_biserial(b, x)
+        assert math.isnan(r) and math.isnan(p)
+
+
+def test_point_biserial_perfect_and_errors() -> None:
+    r, p = point_biserial([0, 0, 0, 1, 1, 1], [0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+    assert r == pytest.approx(1.0) and p == 0.0
+    with pytest.raises(ValueError):
+        point_biserial([0, 1, 2], [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError):
+        point_biserial([0, 1], [1.0, 2.0, 3.0])
+
+
+# ----------------------------------------------------------------------- geometric means
+
+
+def _zero_uncertainties(n: int) -> dict[str, np.ndarray]:
+    return {c: np.full(n, 1e-3) for c in UNCERTAINTY_COLUMNS}
+
+
+def test_geometric_mean_groups_hand_example() -> None:
+    cols = _zero_uncertainties(2)
+    cols["inertia_x_rel_error"] = np.array([1.0, 0.1])
+    cols["inertia_y_rel_error"] = np.array([-2.0, 0.1])  # sign ignored: |e|
+    cols["inertia_z_rel_error"] = np.array([4.0, -0.1])
+    cols["wheel1_misalignment_rad"] = np.array([1.0, 0.0])  # a zero member -> 0
+    cols["wheel2_misalignment_rad"] = np.array([1.0, 1.0])
+    cols["wheel3_misalignment_rad"] = np.array([16.0, 1.0])
+    cols["wheel4_misalignment_rad"] = np.array([-1.0, 1.0])
+    cols["str1_misalignment_rad"] = np.array([3.0, 2.0])
+    cols["str2_misalignment_rad"] = np.array([-12.0, 8.0])
+    df = pd.DataFrame(cols, index=[10, 11])
+    gm = geometric_mean_groups(df)
+    assert list(gm.columns) == ["inertia_gm", "wheel_gm", "thruster_gm", "str_gm"]
+    assert list(gm.index) == [10, 11]
+    np.testing.assert_allclose(gm["inertia_gm"], [2.0, 0.1])
+    np.testing.assert_allclose(gm["wheel_gm"], [2.0, 0.0])
+    np.testing.assert_allclose(gm["str_gm"], [6.0, 4.0])
+    np.testing.assert_allclose(gm["thruster_gm"], [1e-3, 1e-3])
+    # independent: scipy's geometric mean of the magnitudes
+    np.testing.assert_allclose(gm.loc[10, "inertia_gm"], stats.gmean([1.0, 2.0, 4.0]))
+
+
+def test_column_lists() -> None:
+    assert len(UNCERTAINTY_COLUMNS) == 3 + 2 + 1 + 4 + 12 == len(set(UNCERTAINTY_COLUMNS))
+    assert UNCERTAINTY_COLUMNS[:3] == [f"inertia_{a}_rel_error" for a in "xyz"]
+    assert UNCERTAINTY_COLUMNS[5] == "rmu_misalignment_rad"
+    assert UNCERTAINTY_COLUMNS[-1] == "thruster12_misalignment_rad"
+    assert INDEX_COLUMNS[-1] == "detection_time_s"
+    assert set(analysis.BINARY_INDEX_COLUMNS) == {
+        "detected",
+        "false_alarm",
+        "missed",
+        "equipment_isolated",
+        "fault_type_isolated",
+    }
+
+
+# ----------------------------------------------------------------------- correlations
+
+
+def _synthetic_rows(n: int = 600, seed: int = 7) -> pd.DataFrame:
+    rng = np.random.default_rng(seed)
+    cols = {
+        c: rng.normal(0.0, 0.05 if c.startswith("inertia") else 1e-3, n)
+        for c in UNCERTAINTY_COLUMNS
+    }
+    df = pd.DataFrame(cols)
+    iy = df["inertia_y_rel_error"].to_numpy()
+    false_alarm = iy + rng.normal(0.0, 0.02, n) > 0.03  # depends on inertia y
+    detected = ~false_alarm & (rng.random(n) < 0.7)
+    # detection time grows with |wheel2 misalignment|, only over detected runs
+    t = np.where(detected, 10.0 + 5e3 * np.abs(df["wheel2_misalignment_rad"]), np.nan)
+    df["kind"] = "loe"
+    df["status"] = "ok"
+    df["false_alarm"] = pd.array(false_alarm, dtype="boolean")
+    df["detected"] = pd.array(detected, dtype="boolean")
+    df["missed"] = pd.array(~false_alarm & ~detected, dtype="boolean")
+    df["equipment_isolated"] = pd.array(detected & (rng.random(n) < 0.5), dtype="boolean")
+    df["fault_type_isolated"] = pd.array([pd.NA] * n, dtype="boolean")  # thruster fault
+    df["detection_time_s"] = t
+    return df
+
+
+def test_uncertainty_correlations_synthetic() -> None:
+    rows = _synthetic_rows()
+    corr = uncertainty_correlations(rows)
+    assert list(corr.index) == UNCERTAINTY_COLUMNS + GROUP_COLUMNS
+    assert list(corr.columns) == INDEX_COLUMNS
+    r_iy = corr.loc["inertia_y_rel_error", "false_alarm"]
+    assert r_iy > 0.6
+    assert abs(corr.loc["inertia_x_rel_error", "false_alarm"]) < 0.15
+    assert abs(corr.loc["thruster3_misalignment_rad", "false_alarm"]) < 0.15
+    full = uncertainty_correlations(rows, with_p=True)
+    assert full.loc["inertia_y_rel_error", ("false_alarm", "p")] < 1e-10
+    assert full.loc["inertia_y_rel_error", ("false_alarm", "r")] == r_iy
+    # misalignments enter as magnitudes; independently recomputed with scipy
+    ref = stats.pointbiserialr(
+        rows["false_alarm"].astype(int), np.abs(rows["wheel1_misalignment_rad"])
+    )
+    assert corr.loc["wheel1_misalignment_rad", "false_alarm"] == pytest.approx(ref.statistic)
+    gm = stats.gmean(np.abs(rows[[f"inertia_{a}_rel_error" for a in "xyz"]]), axis=1)
+    ref = stats.pointbiserialr(rows["detected"].astype(int), gm)
+    assert corr.loc["inertia_gm", "detected"] == pytest.approx(ref.statistic)
+    # detection time: Pearson over the detected rows only
+    det = rows["detected"].to_numpy(dtype=bool)
+    ref = stats.pearsonr(
+        np.abs(rows.loc[det, "wheel2_misalignment_rad"]), rows.loc[det, "detection_time_s"]
+    )
+    assert corr.loc["wheel2_misalignment_rad", "detection_time_s"] == pytest.approx(ref.statistic)
+    assert corr.loc["wheel2_misalignment_rad", "detection_time_s"] > 0.99
+    # an index that is all NA (fault_type_isolated for thruster faults) or constant -> nan
+    assert corr["fault_type_isolated"].isna().all()
+    rows2 = rows.assign(missed=pd.array([False] * len(rows), dtype="boolean"))
+    assert uncertainty_correlations(rows2)["missed"].isna().all()
+
+
+def test_uncertainty_correlations_ignores_failed_rows() -> None:
+    rows = _synthetic_rows(n=300, seed=3)
+    bad = rows.iloc[:40].copy()
+    bad["status"] = "failed"
+    bad["false_alarm"] = pd.array(~bad["false_alarm"].to_numpy(dtype=bool), dtype="boolean")
+    bad["detection_time_s"] = 1e6
+    bad["inertia_y_rel_error"] = 5.0
+    mixed = pd.concat([rows, bad], ignore_index=True)
+    pd.testing.assert_frame_equal(uncertainty_correlations(mixed), uncertainty_correlations(rows))
+
+
+# ----------------------------------------------------------------------- alarm-free ranges
+
+
+def test_alarm_free_ranges_hand_table() -> None:
+    df = pd.DataFrame(
+        {
+            "kind": ["none", "none", "none", "none", "none", "loe", "none"],
+            "status": ["ok", "ok", "ok", "ok", "ok", "ok", "failed"],
+            "false_alarm": pd.array([False, False, True, True, pd.NA, False, False], "boolean"),
+            "inertia_x_rel_error": [-0.05, 0.06, 0.12, -0.01, 0.5, 0.9, 0.9],
+            "inertia_y_rel_error": [-0.09, 0.02, 0.00, -0.11, 0.5, 0.9, 0.9],
+            "inertia_z_rel_error": [0.01, 0.08, 0.03, 0.04, 0.5, 0.9, 0.9],
+        }
+    )
+    out = alarm_free_ranges(df)
+    assert list(out.index) == ["x", "y", "z"]
+    assert out.loc["x", "no_alarm_min"] == -0.05 and out.loc["x", "no_alarm_max"] == 0.06
+    assert out.loc["y", "no_alarm_min"] == -0.09 and out.loc["y", "no_alarm_max"] == 0.02
+    assert out.loc["z", "alarm_min"] == 0.03 and out.loc["z", "alarm_max"] == 0.04
+    assert out.loc["x", "alarm_min"] == -0.01 and out.loc["x", "alarm_max"] == 0.12
+    assert (out["no_alarm_count"] == 2).all() and (out["alarm_count"] == 2).all()
+
+
+def test_alarm_free_ranges_empty_group_nan() -> None:
+    df = pd.DataFrame(
+        {
+            "kind": ["none"] * 2,
+            "false_alarm": [True, True],
+            "inertia_x_rel_error": [0.1, 0.2],
+            "inertia_y_rel_error": [0.1, 0.2],
+            "inertia_z_rel_error": [0.1, 0.2],
+        }
+    )
+    out = alarm_free_ranges(df)
+    assert out["no_alarm_min"].isna().all() and (out["no_alarm_count"] == 0).all()
+    assert (out["alarm_count"] == 2).all()
