@@ -194,8 +194,8 @@ DEFAULT_MARGIN = 2.0
 def _fault_free_run(args: tuple) -> tuple[np.ndarray, np.ndarray]:
     from aocs.simulation import simulate
 
-    seed, case, cal = args
-    run = simulate(seed=seed, case=case, record_every=0, calibration=cal)
+    seed, case, cal, uncertain = args
+    run = simulate(seed=seed, case=case, record_every=0, calibration=cal, uncertain=uncertain)
     return run.fdi.residual_moments.copy(), run.fdi.glr_max_before.copy()
 
 
@@ -214,6 +214,7 @@ def calibrate(
     seed_base: int = CALIBRATION_SEED_BASE,
     margin: float = DEFAULT_MARGIN,
     workers: int | None = None,
+    uncertain: bool = False,
 ) -> Calibration:
     """Calibrate μ_i, σ_i and Υ_i of the 17 residuals on fault-free runs (5.2, Table 5.2).
 
@@ -234,6 +235,10 @@ def calibrate(
         Threshold over the largest fault-free GLR, > 1.
     workers : int, optional
         Worker processes (default: all cores; 1 runs in this process).
+    uncertain : bool, default False
+        Calibrate on runs with the second campaign's uncertainties drawn (each run from
+        its seed) instead of nominal ones. The shipped calibration is nominal, as the
+        thesis' Table 5.2; with it nearly every uncertain run raises a false alarm.
 
     Returns
     -------
@@ -256,19 +261,22 @@ def calibrate(
     case = load_case() if case is None else case
     seeds = [seed_base + i for i in range(n_runs)]
     start = starting_calibration(case)
-    first = _map(_fault_free_run, [(s, case, start) for s in seeds], workers)
+    if not isinstance(uncertain, bool):
+        raise ValueError(f"uncertain must be True or False, got {uncertain!r}")
+    first = _map(_fault_free_run, [(s, case, start, uncertain) for s in seeds], workers)
     moments = np.sum([m for m, _ in first], axis=0)
     n, s1, s2 = moments
     mu = s1 / n
     sigma = np.sqrt(np.maximum(s2 / n - mu**2, 0.0))
     pooled = Calibration(mu, sigma, start.thresholds, {})
-    second = _map(_fault_free_run, [(s, case, pooled) for s in seeds], workers)
+    second = _map(_fault_free_run, [(s, case, pooled, uncertain) for s in seeds], workers)
     g_max = np.max([g for _, g in second], axis=0)
     provenance = {
         "source": "aocs.calibration.calibrate",
         "n_runs": n_runs,
         "seeds": [seeds[0], seeds[-1]],
         "margin": margin,
+        "uncertain": uncertain,
         "case_fingerprint": calibration_key(case),
         "package_version": __version__,
         "max_fault_free_glr": [float(v) for v in g_max],
@@ -292,6 +300,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--runs", type=int, default=50)
     parser.add_argument("--margin", type=float, default=DEFAULT_MARGIN)
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--uncertain", action="store_true", help="calibrate on uncertain runs")
     parser.add_argument("--out", default=str(resources.files("aocs") / "data/calibration.json"))
     args = parser.parse_args(argv)
     # under ``python -m`` this file runs as __main__: use the package's own module so that
@@ -299,7 +308,9 @@ def main(argv: list[str] | None = None) -> None:
     from aocs import calibration as module
 
     t0 = time.perf_counter()
-    cal = module.calibrate(n_runs=args.runs, margin=args.margin, workers=args.workers)
+    cal = module.calibrate(
+        n_runs=args.runs, margin=args.margin, workers=args.workers, uncertain=args.uncertain
+    )
     cal.provenance["wall_s"] = round(time.perf_counter() - t0, 1)
     cal.provenance["command"] = f"python -m aocs.calibration --runs {args.runs}"
     cal.to_json(args.out)

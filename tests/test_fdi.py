@@ -177,13 +177,17 @@ def test_shipped_calibration_provenance(case):
     assert prov["margin"] > 1
 
 
-def test_calibration_moments_and_thresholds_recomputed_from_traces(case):
+@pytest.mark.parametrize("uncertain", [False, True])
+def test_calibration_moments_and_thresholds_recomputed_from_traces(case, uncertain):
     """calibrate() pools μ, σ and sets Υ = margin · max GLR: recomputed here from traces."""
     seeds_base, n = CALIBRATION_SEED_BASE + 900, 2
-    cal = calibrate(n_runs=n, case=case, seed_base=seeds_base, margin=1.5, workers=1)
+    cal = calibrate(
+        n_runs=n, case=case, seed_base=seeds_base, margin=1.5, workers=1, uncertain=uncertain
+    )
+    assert cal.provenance["uncertain"] is uncertain
     res, glr = [], []
     for i in range(n):
-        r = aocs.simulate(seed=seeds_base + i, case=case, calibration=cal)
+        r = aocs.simulate(seed=seeds_base + i, case=case, calibration=cal, uncertain=uncertain)
         arm = r.t_s >= case.fdi.arm_after_s
         res.append(r.traces.residual[arm])
         glr.append(r.traces.glr[arm].max(axis=0))
