@@ -22,7 +22,13 @@ import numpy as np
 from numba import njit
 
 from aocs.core.dynamics import rk4_step
-from aocs.core.quaternion import gibbs_to_quat, quat_conjugate, quat_multiply, quat_normalize
+from aocs.core.quaternion import (
+    gibbs_to_quat,
+    quat_conjugate,
+    quat_multiply,
+    quat_normalize,
+    quat_to_gibbs,
+)
 
 __all__ = [
     "N_STATES",
@@ -309,11 +315,7 @@ def attitude_measurement(q_meas: np.ndarray, q_hat: np.ndarray) -> np.ndarray:
     ndarray, shape (3,)
         Gibbs vector of the measured attitude error.
     """
-    dq = quat_multiply(q_meas, quat_conjugate(q_hat))
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = dq[i] / dq[3]
-    return out
+    return quat_to_gibbs(quat_multiply(q_meas, quat_conjugate(q_hat)))
 
 
 @njit(cache=True)
