@@ -1,8 +1,7 @@
-"""Report figures (matplotlib), one function per thesis figure family.
+"""Monte Carlo campaign figures (5.4.1): sampled parameters and influences on detection.
 
 Every function returns a :class:`matplotlib.figure.Figure` with labelled, unit-carrying
-axes; notebooks and the campaign notebook call them and save the figures under
-``figures/`` named after the thesis figure they correspond to.
+axes; ``campaigns/mc.ipynb`` and ``python -m aocs.figures`` save them under ``figures/``.
 """
 
 from __future__ import annotations
