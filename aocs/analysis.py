@@ -12,7 +12,12 @@ fault kind Appendix C.3, Fig. C.4):
   which are calculated using the geometric mean" (5.4.2); a star-tracker group is added.
 * :func:`alarm_free_ranges` - the inertia-error ranges of fault-free runs with and
   without false alarm (Figs. 5.36-5.38; thesis: about [-7 %, 7 %] (x), [-10 %, 7 %] (y),
-  [-7 %, 10 %] (z) alarm free).
+  [-7 %, 10 %] (z) alarm free); :func:`alarm_free_ranges_vs_thesis` puts them beside the
+  thesis' (:data:`THESIS_ALARM_FREE_RANGES`).
+* :func:`uncertainty_correlations_per_kind` - Fig. C.4's tables, one per fault kind, and
+  :func:`undefined_correlation_reasons` - why a column of a table is undefined (nan).
+* :func:`load_uncertain_campaign` and :func:`check_notebook_parameters` - the shared
+  steps of ``campaigns/correlation.ipynb`` and ``notebooks/uncertainty_analysis.ipynb``.
 
 Input ``rows`` is a campaign table as returned by :func:`aocs.campaign.load` (one row per
 run, columns of :func:`aocs.campaign.run_one`).
@@ -21,7 +26,9 @@ run, columns of :func:`aocs.campaign.run_one`).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -32,10 +39,16 @@ __all__ = [
     "INDEX_COLUMNS",
     "BINARY_INDEX_COLUMNS",
     "UNCERTAINTY_COLUMNS",
+    "THESIS_ALARM_FREE_RANGES",
     "alarm_free_ranges",
+    "alarm_free_ranges_vs_thesis",
+    "check_notebook_parameters",
     "geometric_mean_groups",
+    "load_uncertain_campaign",
     "point_biserial",
+    "undefined_correlation_reasons",
     "uncertainty_correlations",
+    "uncertainty_correlations_per_kind",
 ]
 
 #: Relative errors of the principal inertias J(i,i) (signed, fraction of nominal).
@@ -330,3 +343,270 @@ def alarm_free_ranges(rows: pd.DataFrame) -> pd.DataFrame:
     out = pd.DataFrame.from_dict(records, orient="index")
     out.index.name = "axis"
     return out.astype({"no_alarm_count": int, "alarm_count": int})
+
+
+#: The thesis' alarm-free ranges of the principal-inertia errors (5.4.2, Fig. 5.37), as
+#: relative errors (fractions of nominal): ``axis -> (low, high)``.
+THESIS_ALARM_FREE_RANGES: dict[str, tuple[float, float]] = {
+    "x": (-0.07, 0.07),
+    "y": (-0.10, 0.07),
+    "z": (-0.07, 0.10),
+}
+
+
+def alarm_free_ranges_vs_thesis(rows: pd.DataFrame) -> pd.DataFrame:
+    """Alarm-free inertia-error ranges of the fault-free runs beside the thesis' (Fig. 5.37).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows, as for :func:`alarm_free_ranges`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The columns of :func:`alarm_free_ranges`, then ``thesis_min``, ``thesis_max``
+        (:data:`THESIS_ALARM_FREE_RANGES`) and ``within_thesis``: whether every alarm-free
+        run of the axis lies inside the thesis' range (NA when no run is alarm free).
+        Relative errors (0.07 = 7 %).
+
+    Examples
+    --------
+    >>> df = pd.DataFrame({"kind": ["none"] * 2, "false_alarm": [False, True],
+    ...                    "inertia_x_rel_error": [0.05, 0.2], "inertia_y_rel_error": [0.0, 0.0],
+    ...                    "inertia_z_rel_error": [0.12, 0.0]})
+    >>> alarm_free_ranges_vs_thesis(df)["within_thesis"].tolist()
+    [True, True, False]
+    """
+    out = alarm_free_ranges(rows)
+    out["thesis_min"] = [THESIS_ALARM_FREE_RANGES[a][0] for a in out.index]
+    out["thesis_max"] = [THESIS_ALARM_FREE_RANGES[a][1] for a in out.index]
+    within = [
+        pd.NA if n == 0 else bool(lo >= tlo and hi <= thi)
+        for n, lo, hi, tlo, thi in zip(
+            out["no_alarm_count"],
+            out["no_alarm_min"],
+            out["no_alarm_max"],
+            out["thesis_min"],
+            out["thesis_max"],
+            strict=True,
+        )
+    ]
+    out["within_thesis"] = pd.array(within, dtype="boolean")
+    return out
+
+
+def uncertainty_correlations_per_kind(
+    rows: pd.DataFrame, kinds: Sequence[str] | None = None
+) -> dict[str, pd.DataFrame]:
+    """The correlation table of :func:`uncertainty_correlations` per fault kind (Fig. C.4).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows with a ``kind`` column.
+    kinds : sequence of str, optional
+        The kinds, in this order; default: those present, in :data:`aocs.FAULT_KINDS`
+        order.
+
+    Returns
+    -------
+    dict of pandas.DataFrame
+        ``kind -> table`` (same layout as :func:`uncertainty_correlations`).
+    """
+    from aocs.faults import FAULT_KINDS
+
+    if kinds is None:
+        present = set(rows["kind"])
+        kinds = [k for k in FAULT_KINDS if k in present]
+    return {k: uncertainty_correlations(rows[rows["kind"] == k]) for k in kinds}
+
+
+def _index_support(rows: pd.DataFrame, index: str) -> tuple[int, np.ndarray]:
+    """Runs used for one index and their values (detection time: detected runs only)."""
+    if "status" in rows.columns:
+        rows = rows[rows["status"] == _STATUS_OK]
+    if index not in rows.columns:
+        return 0, np.array([])
+    v = _as_float(rows[index])
+    if index == "detection_time_s":
+        det = _as_float(rows["detected"]) == 1.0 if "detected" in rows.columns else False
+        v = v[det]
+    v = v[np.isfinite(v)]
+    return int(v.size), v
+
+
+def undefined_correlation_reasons(rows: pd.DataFrame) -> dict[str, str]:
+    """Why the correlations of a performance index are undefined (Fig. 5.35 / C.4 notes).
+
+    A correlation coefficient needs at least 3 runs and both variables non-constant; with
+    the reconstructed study case almost every uncertain run raises a false alarm
+    (environment-notes.md, finding 30), so e.g. ``false_alarm`` is constant (all 1) in
+    most kinds and its point-biserial correlation does not exist.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows (only ``status == "ok"`` rows are used).
+
+    Returns
+    -------
+    dict
+        ``index -> reason`` for each index of :data:`INDEX_COLUMNS` that has no defined
+        correlation with any uncertainty, e.g. ``{"false_alarm": "constant (all 1, 150
+        runs)", "fault_type_isolated": "not applicable (no run)"}``.
+
+    Examples
+    --------
+    >>> df = pd.DataFrame({"false_alarm": [True] * 4, "detected": [False] * 4,
+    ...                    "detection_time_s": [float("nan")] * 4})
+    >>> undefined_correlation_reasons(df)["false_alarm"]
+    'constant (all 1, 4 runs)'
+    """
+    out: dict[str, str] = {}
+    for index in INDEX_COLUMNS:
+        n, v = _index_support(rows, index)
+        what = "detected runs" if index == "detection_time_s" else "runs"
+        if n == 0:
+            out[index] = "no detected run" if index == "detection_time_s" else "not applicable"
+        elif n < 3:
+            out[index] = f"only {n} {what}"
+        elif np.ptp(v) == 0:
+            out[index] = f"constant (all {v[0]:g}, {n} {what})"
+    return out
+
+
+# --------------------------------------------------------------------------- notebooks
+
+
+def check_notebook_parameters(
+    results_folder: object,
+    seed: object,
+    n_runs: object,
+    workers: object,
+    figures_folder: object = None,
+    correlations_csv: object = None,
+) -> None:
+    """Validate the parameters of the uncertainty notebooks before anything is computed.
+
+    ``campaigns/correlation.ipynb`` and ``notebooks/uncertainty_analysis.ipynb`` call this
+    in their second cell.
+
+    Parameters
+    ----------
+    results_folder : str or path
+        Root folder of the campaign result files.
+    seed : int
+        Campaign seed, >= 0.
+    n_runs : int
+        Runs per fault kind, >= 1.
+    workers : int or None
+        Local worker processes (>= 1), or None for all cores.
+    figures_folder : str, path or None
+        Where to save the figures, or None not to save them.
+    correlations_csv : str, path or None
+        CSV file of the global correlation table, or None.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter and its allowed values.
+
+    Examples
+    --------
+    >>> check_notebook_parameters("results", 2019, 150, None)
+    >>> check_notebook_parameters("results", 2019, 0, None)
+    Traceback (most recent call last):
+    ...
+    ValueError: n_runs must be an integer >= 1, got 0
+    """
+
+    def is_int(v: object) -> bool:
+        return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+    def is_path(v: object) -> bool:
+        return isinstance(v, (str, os.PathLike)) and bool(str(v).strip())
+
+    if not is_path(results_folder):
+        raise ValueError(f"results_folder must be a non-empty path string, got {results_folder!r}")
+    if not (is_int(seed) and seed >= 0):
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if not (is_int(n_runs) and n_runs >= 1):
+        raise ValueError(f"n_runs must be an integer >= 1, got {n_runs!r}")
+    if workers is not None and not (is_int(workers) and workers >= 1):
+        raise ValueError(f"workers must be None or an integer >= 1, got {workers!r}")
+    optional = (("figures_folder", figures_folder), ("correlations_csv", correlations_csv))
+    for name, value in optional:
+        if value is not None and not is_path(value):
+            raise ValueError(f"{name} must be None or a non-empty path string, got {value!r}")
+
+
+def _resolve_results_folder(results_folder: str | os.PathLike) -> Path:
+    """A relative folder: from the working directory if there, else from the repository."""
+    path = Path(results_folder).expanduser()
+    if path.is_absolute() or path.exists():
+        return path
+    # the default "results" names the repository's folder (a clone's layout) when the
+    # notebook runs from another working directory, e.g. papermill's
+    repo = Path(__file__).resolve().parents[1] / path
+    return repo if repo.exists() else path
+
+
+def load_uncertain_campaign(
+    results_folder: str | os.PathLike = "results",
+    seed: int = 2019,
+    n_runs: int = 150,
+    workers: int | None = None,
+    *,
+    progress: bool = False,
+) -> pd.DataFrame:
+    """Rows of the campaign with uncertainties (5.4.2), run or completed only if needed.
+
+    Reads ``<results_folder>/seed<seed>_uncertain`` (:func:`aocs.campaign.load`); if it is
+    missing or some fault kind has fewer than ``n_runs`` runs, runs the missing ones with
+    ``aocs.campaign.run("all", n_runs=n_runs, uncertain=True, seed=seed,
+    out_dir=results_folder, workers=workers)``, which resumes (finished runs are kept).
+
+    Parameters
+    ----------
+    results_folder : str or path, default "results"
+        Root folder of the result files. A relative folder is taken from the working
+        directory if it exists there, else from the repository (the parent of the
+        ``aocs`` package) if it exists there, else from the working directory.
+    seed : int, default 2019
+        Campaign seed.
+    n_runs : int, default 150
+        Runs per fault kind (the thesis: 150).
+    workers : int, optional
+        Local worker processes when runs are computed (default: all cores).
+    progress : bool, default False
+        Show a progress bar while computing runs.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The rows of runs ``0 .. n_runs-1`` of the seven cases.
+    """
+    from aocs import campaign
+    from aocs.faults import FAULT_KINDS
+
+    check_notebook_parameters(results_folder, seed, n_runs, workers)
+    folder = _resolve_results_folder(results_folder)
+    try:
+        rows = campaign.load(folder, seed=seed, uncertain=True)
+        rows = rows[rows["run_index"] < n_runs].reset_index(drop=True)
+        counts = rows.groupby("kind")["run_id"].nunique()
+        complete = all(int(counts.get(k, 0)) >= n_runs for k in FAULT_KINDS)
+    except FileNotFoundError:
+        complete = False
+    if not complete:
+        rows = campaign.run(
+            "all",
+            n_runs=n_runs,
+            uncertain=True,
+            seed=seed,
+            out_dir=folder,
+            workers=workers,
+            progress=progress,
+        )
+    return rows

@@ -142,7 +142,12 @@ def _flags(frame: pd.DataFrame, column: str) -> np.ndarray:
 
 
 def _case_row(
-    kind: str, ok: pd.DataFrame, n_runs: int, n_failed: int, exclude_undetectable: bool
+    kind: str,
+    ok: pd.DataFrame,
+    n_runs: int,
+    n_failed: int,
+    exclude_undetectable: bool,
+    with_times: bool = True,
 ) -> dict:
     """Indices of one case from its finished runs."""
     row: dict[str, float] = dict.fromkeys(INDEX_COLUMNS, math.nan)
@@ -173,7 +178,9 @@ def _case_row(
             counts["fault_isolation_pct"] = int((detected & fault_type).sum())
             counts["fault_miss_isolation_pct"] = int((detected & equipment & ~fault_type).sum())
         times = ok["detection_time_s"].to_numpy(dtype=float)[detected]
-        if not np.all(np.isfinite(times)):
+        if not with_times:
+            times = times[:0]
+        elif not np.all(np.isfinite(times)):
             raise ValueError(f"{kind}: detected runs without a finite detection_time_s")
         if times.size:
             row["detection_time_mean_s"] = float(np.mean(times))
@@ -190,7 +197,9 @@ def _case_row(
     return row
 
 
-def case_summary(rows: pd.DataFrame, *, exclude_undetectable: bool = False) -> pd.DataFrame:
+def case_summary(
+    rows: pd.DataFrame, *, exclude_undetectable: bool = False, with_times: bool = True
+) -> pd.DataFrame:
     """One row of indices per case, plus the fault-case average (Tables 5.4-5.5).
 
     Parameters
@@ -203,6 +212,10 @@ def case_summary(rows: pd.DataFrame, *, exclude_undetectable: bool = False) -> p
     exclude_undetectable : bool, default False
         Leave undetectable runs of fault cases out of the denominators (see the module
         docstring).
+    with_times : bool, default True
+        Compute the detection-time statistics; ``False`` leaves them NaN and does not
+        read ``detection_time_s`` (rows recomputed for other thresholds,
+        :func:`aocs.explore.rethreshold_rows`, know no detection times).
 
     Returns
     -------
@@ -238,7 +251,9 @@ def case_summary(rows: pd.DataFrame, *, exclude_undetectable: bool = False) -> p
             continue
         ok = rows[mine & (status == "ok")]
         n_failed = int((mine & (status == "failed")).sum())
-        out[kind] = _case_row(kind, ok, int(mine.sum()), n_failed, exclude_undetectable)
+        out[kind] = _case_row(
+            kind, ok, int(mine.sum()), n_failed, exclude_undetectable, with_times
+        )
     faults = [k for k in out if k != "none"]
     if faults:
         cases = pd.DataFrame([out[k] for k in faults], index=faults)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -223,3 +224,141 @@ def test_alarm_free_ranges_empty_group_nan() -> None:
     out = alarm_free_ranges(df)
     assert out["no_alarm_min"].isna().all() and (out["no_alarm_count"] == 0).all()
     assert (out["alarm_count"] == 2).all()
+
+
+# ----------------------------------------------------------------------- thesis ranges
+
+
+def test_alarm_free_ranges_vs_thesis_columns_and_inside_flags() -> None:
+    df = pd.DataFrame(
+        {
+            "kind": ["none"] * 4,
+            "false_alarm": [False, False, True, True],
+            "inertia_x_rel_error": [-0.05, 0.06, 0.2, 0.0],
+            "inertia_y_rel_error": [-0.11, 0.02, 0.0, 0.0],  # -11 % < thesis' -10 %
+            "inertia_z_rel_error": [0.09, -0.07, 0.0, 0.0],  # on the thesis' edges
+        }
+    )
+    out = analysis.alarm_free_ranges_vs_thesis(df)
+    assert out.loc["y", "thesis_min"] == -0.10 and out.loc["z", "thesis_max"] == 0.10
+    assert out["within_thesis"].tolist() == [True, False, True]
+    assert analysis.THESIS_ALARM_FREE_RANGES == {
+        "x": (-0.07, 0.07),
+        "y": (-0.10, 0.07),
+        "z": (-0.07, 0.10),
+    }
+    everything_alarms = df.assign(false_alarm=True)
+    assert analysis.alarm_free_ranges_vs_thesis(everything_alarms)["within_thesis"].isna().all()
+
+
+# ----------------------------------------------------------------------- per kind, reasons
+
+
+def test_per_kind_tables_equal_the_tables_of_each_subset() -> None:
+    a = _synthetic_rows(n=120, seed=5)
+    b = _synthetic_rows(n=80, seed=6).assign(kind="none")
+    rows = pd.concat([a, b], ignore_index=True)
+    per_kind = analysis.uncertainty_correlations_per_kind(rows)
+    assert list(per_kind) == ["none", "loe"]  # aocs.FAULT_KINDS order
+    pd.testing.assert_frame_equal(per_kind["loe"], uncertainty_correlations(a))
+    pd.testing.assert_frame_equal(per_kind["none"], uncertainty_correlations(b))
+    assert list(analysis.uncertainty_correlations_per_kind(rows, ["loe"])) == ["loe"]
+
+
+def test_undefined_reasons_match_the_nan_columns() -> None:
+    rows = _synthetic_rows(n=200, seed=8)
+    rows["missed"] = pd.array([False] * len(rows), dtype="boolean")
+    reasons = analysis.undefined_correlation_reasons(rows)
+    assert reasons == {
+        "missed": "constant (all 0, 200 runs)",
+        "fault_type_isolated": "not applicable",
+    }
+    corr = uncertainty_correlations(rows)
+    all_nan = [c for c in INDEX_COLUMNS if corr[c].isna().all()]
+    assert sorted(all_nan) == sorted(reasons)
+    few = rows.iloc[:2]
+    assert analysis.undefined_correlation_reasons(few)["false_alarm"].startswith("only 2 runs")
+    none_detected = rows.assign(detected=pd.array([False] * len(rows), dtype="boolean"))
+    assert (
+        analysis.undefined_correlation_reasons(none_detected)["detection_time_s"]
+        == "no detected run"
+    )
+
+
+# ----------------------------------------------------------------------- notebook helpers
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"results_folder": ""}, "results_folder must be a non-empty path"),
+        ({"results_folder": 3}, "results_folder must be a non-empty path"),
+        ({"seed": -1}, "seed must be a non-negative integer"),
+        ({"seed": 1.5}, "seed must be a non-negative integer"),
+        ({"n_runs": 0}, "n_runs must be an integer >= 1"),
+        ({"n_runs": True}, "n_runs must be an integer >= 1"),
+        ({"workers": 0}, "workers must be None or an integer >= 1"),
+        ({"figures_folder": 1}, "figures_folder must be None or a non-empty path"),
+        ({"correlations_csv": ""}, "correlations_csv must be None or a non-empty path"),
+    ],
+)
+def test_check_notebook_parameters_rejects(kwargs: dict, message: str) -> None:
+    good = dict(results_folder="results", seed=2019, n_runs=150, workers=None)
+    with pytest.raises(ValueError, match=message):
+        analysis.check_notebook_parameters(**{**good, **kwargs})
+
+
+def test_check_notebook_parameters_accepts_defaults() -> None:
+    analysis.check_notebook_parameters("results", 2019, 150, None)
+    analysis.check_notebook_parameters("r", 0, 1, 2, "figures", "c.csv")
+
+
+def _stored(n: int) -> pd.DataFrame:
+    from aocs.faults import FAULT_KINDS
+
+    return pd.DataFrame(
+        [
+            {"kind": k, "run_index": i, "run_id": f"{k}-{i:05d}", "status": "ok"}
+            for k in FAULT_KINDS
+            for i in range(n)
+        ]
+    )
+
+
+def test_load_uncertain_campaign_runs_only_when_runs_are_missing(monkeypatch, tmp_path) -> None:
+    from aocs import campaign
+
+    calls = []
+
+    def fake_run(kind, **kw):
+        calls.append((kind, kw))
+        return _stored(kw["n_runs"])
+
+    stored: dict[str, pd.DataFrame | None] = {"rows": None}
+
+    def fake_load(out_dir, seed, uncertain):
+        assert uncertain is True and seed == 7
+        if stored["rows"] is None:
+            raise FileNotFoundError(out_dir)
+        return stored["rows"]
+
+    monkeypatch.setattr(campaign, "run", fake_run)
+    monkeypatch.setattr(campaign, "load", fake_load)
+    monkeypatch.chdir(tmp_path)
+    # nothing stored: the campaign is run, into the given (cwd-relative) folder
+    rows = analysis.load_uncertain_campaign("res", seed=7, n_runs=2, workers=1)
+    assert len(rows) == 14 and len(calls) == 1
+    kind, kw = calls[0]
+    assert kind == "all" and kw["uncertain"] is True and kw["n_runs"] == 2
+    assert kw["seed"] == 7 and kw["workers"] == 1 and Path(kw["out_dir"]) == Path("res")
+    # 3 runs stored: asking for 2 reads them, no run, and keeps run_index < 2
+    stored["rows"] = _stored(3)
+    (tmp_path / "res").mkdir()
+    rows = analysis.load_uncertain_campaign("res", seed=7, n_runs=2)
+    assert len(calls) == 1 and len(rows) == 14 and rows["run_index"].max() == 1
+    # asking for more than stored resumes the campaign
+    analysis.load_uncertain_campaign("res", seed=7, n_runs=4)
+    assert len(calls) == 2 and calls[1][1]["n_runs"] == 4
+    with pytest.raises(ValueError, match="n_runs"):
+        analysis.load_uncertain_campaign("res", seed=7, n_runs=0)
+    assert len(calls) == 2

@@ -1,0 +1,747 @@
+"""Interactive exploration: new thresholds on a run or a campaign, and the notebook explorer.
+
+The callbacks of the notebooks' widgets are the plain functions of this module, so that
+they are tested without a browser:
+
+- :func:`rethreshold` -- the outcome of one *traced* run (``record_every=1``) for other
+  thresholds, exactly as the closed-loop kernel would have decided (4.37, 4.38), from
+  the run's recorded GLR statistics;
+- :func:`rethreshold_rows` and :func:`threshold_rates` -- the indices of Tables 5.4/5.5
+  of a stored campaign for other thresholds, without rerunning, from the per-residual
+  GLR maxima every campaign row keeps (see the caveats there);
+- :func:`roc_curve` -- the ROC curve of one residual group over a campaign;
+- :class:`SampleRunExplorer` -- the ipywidgets explorer of the sample-runs notebook
+  (5.3): fault kind, component, magnitude, t_f, seed, uncertainty switch and one
+  threshold-scale slider per residual group.
+
+Thresholds are given as one scale factor per residual group of
+:data:`aocs.isolation.RESIDUAL_GROUPS` applied to the calibrated thresholds Υ_i (Table
+5.2): ``{"rate": 0.5}`` halves the three rate thresholds and keeps the others.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from aocs.calibration import Calibration, default_calibration
+from aocs.case import StudyCase, load_case
+from aocs.faults import FAULT_KINDS, WHEEL_FAULTS, Fault
+from aocs.isolation import (
+    N_RESIDUALS,
+    RESIDUAL_GROUPS,
+    RESIDUAL_NAMES,
+    decision_window_steps,
+    equipment_of,
+    isolate,
+)
+from aocs.metrics import case_summary
+from aocs.outcome import expected_label, run_outcome
+
+__all__ = [
+    "GROUPS",
+    "SAMPLE_FAULTS",
+    "group_thresholds",
+    "rethreshold",
+    "rethreshold_rows",
+    "threshold_rates",
+    "roc_curve",
+    "roc_auc",
+    "explorer_fault",
+    "SampleRunExplorer",
+]
+
+#: The residual groups that get one threshold-scale slider each.
+GROUPS = tuple(RESIDUAL_GROUPS)
+
+#: The sample runs of the thesis' 5.3 (Figs. 5.7-5.19): one fault of each kind, with the
+#: components, magnitudes and fault times printed there; run them with seed 4242.
+SAMPLE_FAULTS: dict[str, Fault] = {
+    "none": Fault(),
+    "leakage": Fault("leakage", component=6, magnitude=0.216, t_f_s=3071.6),
+    "loe": Fault("loe", magnitude=0.105, t_f_s=1468.0),
+    "stuck_closed": Fault("stuck_closed", component=4, t_f_s=1868.0),
+    "stuck_open": Fault("stuck_open", component=3, t_f_s=1460.0),
+    "rw_friction": Fault(
+        "rw_friction", component=3, coulomb_magnitude=2.95, viscous_magnitude=14.6, t_f_s=2091.0
+    ),
+    "rw_tachometer": Fault("rw_tachometer", component=1, magnitude=2.743, t_f_s=1447.0),
+}
+
+#: Seed of the sample runs.
+SAMPLE_SEED = 4242
+
+
+# --------------------------------------------------------------------------- thresholds
+
+
+def group_thresholds(base: np.ndarray, scales: Mapping[str, float] | None = None) -> np.ndarray:
+    """Thresholds Υ_i (4.37) with each residual group's scaled.
+
+    Parameters
+    ----------
+    base : ndarray, shape (17,)
+        Calibrated thresholds (Table 5.2), e.g. ``calibration.thresholds``.
+    scales : Mapping of str to float, optional
+        Scale factor per group of :data:`GROUPS`; groups left out keep scale 1.
+
+    Returns
+    -------
+    ndarray, shape (17,)
+        The scaled thresholds.
+
+    Raises
+    ------
+    ValueError
+        For an unknown group or a scale that is not a finite positive number.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> group_thresholds(np.ones(17), {"rate": 0.5})[6:9]
+    array([0.5, 0.5, 0.5])
+    """
+    base = np.asarray(base, dtype=float)
+    if base.shape != (N_RESIDUALS,):
+        raise ValueError(f"base thresholds must have shape ({N_RESIDUALS},), got {base.shape}")
+    out = base.copy()
+    for group, scale in (scales or {}).items():
+        if group not in RESIDUAL_GROUPS:
+            raise ValueError(f"unknown residual group {group!r}; allowed: {', '.join(GROUPS)}")
+        s = float(scale)
+        if not (math.isfinite(s) and s > 0):
+            raise ValueError(f"scale of {group!r} must be a finite number > 0, got {scale!r}")
+        out[list(RESIDUAL_GROUPS[group])] *= s
+    return out
+
+
+def _check_thresholds(thresholds: np.ndarray) -> np.ndarray:
+    thr = np.asarray(thresholds, dtype=float)
+    if thr.shape != (N_RESIDUALS,) or not np.all(np.isfinite(thr) & (thr > 0)):
+        raise ValueError(f"thresholds must be {N_RESIDUALS} finite numbers > 0")
+    return thr
+
+
+def rethreshold(result, thresholds: np.ndarray) -> dict:
+    """Outcome of a traced run had its thresholds been ``thresholds`` (4.37, 4.38).
+
+    Re-decides every step from the run's recorded GLR statistics g(k), exactly as the
+    closed-loop kernel does: λ_i(k) = [g_i(k) >= Υ_i] from the arming step on, the first
+    crossing of each residual, the decision log of ``aocs.simulation.ISOLATION_LOG_S``
+    from the first alarm after the fault's first effect, and the indices of
+    :func:`aocs.outcome.run_outcome`. The thresholds do not act back on the loop (the
+    FDI system only observes), so the result is exact.
+
+    Parameters
+    ----------
+    result : aocs.simulation.RunResult
+        A run simulated with ``record_every=1`` and the FDI system on.
+    thresholds : ndarray, shape (17,)
+        The thresholds Υ_i, e.g. :func:`group_thresholds` of ``result.calibration``.
+
+    Returns
+    -------
+    dict
+        As :meth:`aocs.simulation.RunResult.outcome`, plus ``first_cross_s`` (ndarray,
+        shape (17,), NaN where a residual never fires).
+
+    Raises
+    ------
+    ValueError
+        If the run was not traced at every step, or for bad thresholds.
+    """
+    from aocs.outcome import first_effect_step
+    from aocs.simulation import ISOLATION_LOG_S
+
+    if result.record_every != 1:
+        raise ValueError("rethreshold needs a run simulated with record_every=1")
+    thr = _check_thresholds(thresholds)
+    case = result.case
+    dt = case.simulation.dt_s
+    g = result.traces.glr
+    arm = int(round(case.fdi.arm_after_s / dt))
+    lam = g >= thr
+    lam[:arm] = False
+    fired_any = lam.any(axis=0)
+    first = np.where(fired_any, lam.argmax(axis=0), -1).astype(np.int64)
+    schedule = result._scenario.schedule
+    effect = first_effect_step(result.fault, schedule, dt)
+    start_from = 0 if effect is None else int(effect)
+    alarm_steps = np.flatnonzero(lam[start_from:].any(axis=1))
+    log = None
+    if alarm_steps.size:
+        s = start_from + int(alarm_steps[0])
+        n_log = decision_window_steps(dt, ISOLATION_LOG_S)
+        log = np.zeros((n_log, N_RESIDUALS), dtype=bool)
+        chunk = lam[s : s + n_log]
+        log[: chunk.shape[0]] = chunk
+    out = run_outcome(
+        result.fault, schedule, dt, first, decision_window_steps(dt), decision_log=log
+    )
+    out["first_cross_s"] = np.where(first >= 0, first * dt, np.nan)
+    return out
+
+
+# --------------------------------------------------------------------------- campaigns
+
+
+def _maxima(rows: pd.DataFrame, which: str) -> np.ndarray:
+    cols = [f"glr_max_{which}_{name}" for name in RESIDUAL_NAMES]
+    missing = [c for c in cols if c not in rows.columns]
+    if missing:
+        raise ValueError(f"rows lack the GLR maxima columns, e.g. {missing[0]!r}")
+    return rows[cols].to_numpy(dtype=float)
+
+
+def rethreshold_rows(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame:
+    """Campaign rows with their outcome recomputed for other thresholds, without rerunning.
+
+    Every campaign row keeps, per residual, the largest GLR of the armed run before the
+    fault step (``glr_max_before_<r>``) and from it on (``glr_max_after_<r>``). For new
+    thresholds Υ' (4.37):
+
+    - *false alarm*: some ``glr_max_before`` >= Υ' (in a fault-free run: anywhere).
+      Exact for faults whose first effect is at t_f (leakage, stuck-open, wheel faults);
+      for LOE and stuck-closed, whose first effect is the first faulty opening after
+      t_f, an alarm between t_f and that opening is counted as a detection, not a false
+      alarm (the maxima do not resolve it);
+    - *detected*: detectable, no false alarm, and some ``glr_max_after`` >= Υ'; *missed*:
+      detectable and no ``glr_max_after`` >= Υ';
+    - *isolation*: :func:`aocs.isolation.isolate` of the residuals whose
+      ``glr_max_after`` reaches Υ' -- the union over the whole post-fault run, an
+      approximation of the thesis' decision vector shortly after the first alarm (a
+      residual that fires much later joins the union);
+    - the detection time is not known (``NaN``).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows (:func:`aocs.campaign.run` / :func:`aocs.campaign.load`).
+    thresholds : ndarray, shape (17,)
+        The new thresholds Υ'.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy of ``rows`` with ``false_alarm``, ``detected``, ``missed``,
+        ``detection_time_s``, ``isolated_as``, ``equipment_isolated``,
+        ``fault_type_isolated`` and ``fired`` recomputed (failed runs untouched).
+    """
+    thr = _check_thresholds(thresholds)
+    before = _maxima(rows, "before") >= thr
+    after = _maxima(rows, "after") >= thr
+    out = rows.copy()
+    ok = out["status"].eq("ok").to_numpy()
+    kinds = out["kind"].astype(str).to_numpy()
+    detectable = out["detectable"].astype(object).where(out["detectable"].notna(), False)
+    detectable = detectable.astype(bool).to_numpy()
+    cols = {c: out[c].astype(object).to_numpy().copy() for c in _RECOMPUTED}
+    for i in np.flatnonzero(ok):
+        kind = kinds[i]
+        fault_free = kind == "none"
+        fa = bool(before[i].any() or (fault_free and after[i].any()))
+        det = bool(detectable[i] and not fa and after[i].any())
+        fired = after[i] if not fault_free else (before[i] | after[i])
+        label = isolate(fired) if fired.any() else "unknown"
+        truth = expected_label(_kind_fault(kind, out.iloc[i]))
+        cols["false_alarm"][i] = fa
+        cols["detected"][i] = det
+        cols["missed"][i] = bool(detectable[i] and not after[i].any())
+        cols["detection_time_s"][i] = math.nan
+        cols["isolated_as"][i] = label
+        cols["equipment_isolated"][i] = bool(
+            det and truth is not None and equipment_of(label) == equipment_of(truth)
+        )
+        cols["fault_type_isolated"][i] = (
+            bool(det and label == truth) if kind in WHEEL_FAULTS else None
+        )
+        cols["fired"][i] = ",".join(n for n, f in zip(RESIDUAL_NAMES, fired, strict=True) if f)
+    for c, values in cols.items():
+        out[c] = values
+    for c in ("false_alarm", "detected", "missed", "equipment_isolated", "fault_type_isolated"):
+        out[c] = pd.array(
+            [None if v is None or v is pd.NA else bool(v) for v in out[c]], dtype="boolean"
+        )
+    out["detection_time_s"] = pd.to_numeric(out["detection_time_s"], errors="coerce")
+    return out
+
+
+_RECOMPUTED = (
+    "false_alarm",
+    "detected",
+    "missed",
+    "detection_time_s",
+    "isolated_as",
+    "equipment_isolated",
+    "fault_type_isolated",
+    "fired",
+)
+
+
+def _kind_fault(kind: str, row: pd.Series) -> Fault:
+    """A Fault of the row's kind and component, enough for :func:`expected_label`."""
+    if kind == "none":
+        return Fault()
+    component = row.get("component")
+    comp = None if component is None or pd.isna(component) else int(component)
+    return Fault(kind, component=comp) if kind not in ("loe",) else Fault(kind)
+
+
+def threshold_rates(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame:
+    """The indices of Tables 5.4/5.5 of a stored campaign for other thresholds.
+
+    :func:`aocs.metrics.case_summary` of :func:`rethreshold_rows` (see its caveats);
+    the detection-time columns are NaN.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows.
+    thresholds : ndarray, shape (17,)
+        The new thresholds Υ'.
+
+    Returns
+    -------
+    pandas.DataFrame
+        As :func:`aocs.metrics.case_summary`.
+    """
+    return case_summary(rethreshold_rows(rows, thresholds), with_times=False)
+
+
+def roc_curve(
+    rows: pd.DataFrame,
+    group: str,
+    thresholds: np.ndarray,
+    kinds: tuple[str, ...] | None = None,
+) -> pd.DataFrame:
+    """Empirical ROC curve of one residual group over a campaign.
+
+    The group's detector statistic of a run is ``s = max_i g_i^max / Υ_i`` over the
+    group's residuals: it alarms at scale factor ``c`` when ``s >= c``. The *false-alarm
+    rate* at ``c`` is the fraction of fault-free stretches -- the whole of each
+    fault-free run and the part before t_f of each faulty run -- whose ``s_before >= c``;
+    the *detection rate* is the fraction of detectable faulty runs of ``kinds`` whose
+    post-fault statistic ``s_after >= c``. Every distinct value of the statistics is a
+    point of the curve, so the curve is exact for this campaign.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows with the GLR maxima columns.
+    group : str
+        One of :data:`GROUPS`.
+    thresholds : ndarray, shape (17,)
+        The reference thresholds Υ_i the scale factor multiplies (Table 5.2).
+    kinds : tuple of str, optional
+        Fault kinds whose runs count for the detection rate; all faulty kinds when
+        omitted.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``scale`` (decreasing), ``false_alarm_rate``, ``detection_rate`` (0-1),
+        starting at (0, 0) and ending at (1, 1).
+
+    Raises
+    ------
+    ValueError
+        For an unknown group or kind, or rows with no run on either side.
+    """
+    if group not in RESIDUAL_GROUPS:
+        raise ValueError(f"unknown residual group {group!r}; allowed: {', '.join(GROUPS)}")
+    faulty = tuple(k for k in FAULT_KINDS if k != "none")
+    kinds = faulty if kinds is None else tuple(kinds)
+    bad = [k for k in kinds if k not in faulty]
+    if bad:
+        raise ValueError(f"unknown fault kind(s) {bad}; allowed: {', '.join(faulty)}")
+    thr = _check_thresholds(thresholds)
+    idx = list(RESIDUAL_GROUPS[group])
+    ok = rows[rows["status"].eq("ok")]
+    s_before = (_maxima(ok, "before")[:, idx] / thr[idx]).max(axis=1)
+    s_after = (_maxima(ok, "after")[:, idx] / thr[idx]).max(axis=1)
+    kind = ok["kind"].astype(str).to_numpy()
+    free = kind == "none"
+    negatives = np.concatenate([np.maximum(s_before[free], s_after[free]), s_before[~free]])
+    detectable = ok["detectable"].astype(object).where(ok["detectable"].notna(), False)
+    pos_mask = np.isin(kind, kinds) & detectable.astype(bool).to_numpy()
+    positives = s_after[pos_mask]
+    if negatives.size == 0 or positives.size == 0:
+        raise ValueError("ROC needs fault-free stretches and detectable faulty runs")
+    scales = np.unique(np.concatenate([negatives, positives]))[::-1]
+    fa = (negatives[None, :] >= scales[:, None]).mean(axis=1)
+    det = (positives[None, :] >= scales[:, None]).mean(axis=1)
+    return pd.DataFrame(
+        {
+            "scale": np.concatenate([[np.inf], scales, [0.0]]),
+            "false_alarm_rate": np.concatenate([[0.0], fa, [1.0]]),
+            "detection_rate": np.concatenate([[0.0], det, [1.0]]),
+        }
+    )
+
+
+def roc_auc(curve: pd.DataFrame) -> float:
+    """Area under an ROC curve of :func:`roc_curve` (trapezoidal rule).
+
+    Parameters
+    ----------
+    curve : pandas.DataFrame
+        Output of :func:`roc_curve`.
+
+    Returns
+    -------
+    float
+        The area, 0-1; equals the Mann-Whitney probability P(s_fault > s_free) + ½ P(=).
+    """
+    return float(np.trapezoid(curve["detection_rate"], curve["false_alarm_rate"]))
+
+
+# --------------------------------------------------------------------------- explorer
+
+
+def explorer_fault(
+    kind: str,
+    component: int | None = None,
+    magnitude: float | None = None,
+    t_f_s: float | None = None,
+    viscous_magnitude: float | None = None,
+) -> Fault:
+    """The fault the explorer's controls describe, defaults from the 5.3 sample runs.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`aocs.FAULT_KINDS`.
+    component : int, optional
+        Faulty thruster (1-12) or wheel (1-4); ignored for ``none`` and ``loe``.
+    magnitude : float, optional
+        The fault magnitude (for ``rw_friction`` the Coulomb factor m_c); ignored for
+        ``none``, ``stuck_closed`` and ``stuck_open``.
+    t_f_s : float, optional
+        Fault time, s.
+    viscous_magnitude : float, optional
+        Viscous factor m_v of ``rw_friction``.
+
+    Returns
+    -------
+    Fault
+        Not yet validated against the case (:meth:`aocs.Fault.validate`).
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind.
+    """
+    if kind not in SAMPLE_FAULTS:
+        raise ValueError(f"unknown fault kind {kind!r}; allowed: {', '.join(FAULT_KINDS)}")
+    sample = SAMPLE_FAULTS[kind]
+    if kind == "none":
+        return Fault()
+    t_f = sample.t_f_s if t_f_s is None else float(t_f_s)
+    comp = sample.component if component is None else int(component)
+    if kind == "rw_friction":
+        return Fault(
+            kind,
+            component=comp,
+            coulomb_magnitude=sample.coulomb_magnitude if magnitude is None else magnitude,
+            viscous_magnitude=(
+                sample.viscous_magnitude if viscous_magnitude is None else viscous_magnitude
+            ),
+            t_f_s=t_f,
+        )
+    if kind in ("stuck_closed", "stuck_open"):
+        return Fault(kind, component=comp, t_f_s=t_f)
+    mag = sample.magnitude if magnitude is None else float(magnitude)
+    if kind == "loe":
+        return Fault(kind, magnitude=mag, t_f_s=t_f)
+    return Fault(kind, component=comp, magnitude=mag, t_f_s=t_f)
+
+
+def _status_text(outcome: dict) -> str:
+    if outcome["false_alarm"]:
+        return f"false alarm at {outcome['first_alarm_s']:.1f} s ({outcome['fired']})"
+    if outcome["detected"]:
+        return (
+            f"detected {outcome['detection_time_s']:.1f} s after the fault, isolated as "
+            f"{outcome['isolated_as']} ({outcome['fired']})"
+        )
+    if outcome["missed"]:
+        return "missed: no residual crossed its threshold"
+    if not outcome["detectable"] and not math.isnan(outcome["first_alarm_s"]):
+        return f"alarm at {outcome['first_alarm_s']:.1f} s"
+    return "no alarm" if not outcome["detectable"] else "not detected"
+
+
+@dataclass
+class SampleRunExplorer:
+    """The sample-runs explorer (5.3): simulate one run, move the thresholds, redraw.
+
+    Simulation controls (fault kind, component, magnitude, viscous factor, t_f, seed,
+    uncertainty) rerun the 9000-s scenario when changed (about a second); the
+    threshold-scale sliders only re-decide and redraw, from the recorded GLR
+    (:func:`rethreshold`). The callbacks :meth:`simulate` and :meth:`redraw` are plain
+    methods that tests call without a browser.
+
+    Parameters
+    ----------
+    case : StudyCase, optional
+        The study case; the shipped one when omitted.
+    calibration : Calibration, optional
+        The thresholds the scales multiply; the case's default when omitted.
+    zoom_s : tuple of float, default (-30, 120)
+        The zoom window around t_f, s.
+
+    Examples
+    --------
+    >>> ex = SampleRunExplorer()                        # doctest: +SKIP
+    >>> ex.simulate("leakage", seed=4242)               # doctest: +SKIP
+    >>> fig, status = ex.redraw({"rate": 0.8})          # doctest: +SKIP
+    >>> ex.widget()                                     # doctest: +SKIP
+    """
+
+    case: StudyCase | None = None
+    calibration: Calibration | None = None
+    zoom_s: tuple[float, float] = (-30.0, 120.0)
+    result: object = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.case = load_case() if self.case is None else self.case
+        if self.calibration is None:
+            self.calibration = default_calibration(self.case)
+
+    def simulate(
+        self,
+        kind: str,
+        component: int | None = None,
+        magnitude: float | None = None,
+        t_f_s: float | None = None,
+        seed: int = SAMPLE_SEED,
+        uncertain: bool = False,
+        viscous_magnitude: float | None = None,
+    ):
+        """Simulate the run the controls describe and keep it (traced at every step).
+
+        Parameters
+        ----------
+        kind, component, magnitude, t_f_s, viscous_magnitude
+            See :func:`explorer_fault`.
+        seed : int, default 4242
+            Run seed.
+        uncertain : bool, default False
+            Draw the second campaign's uncertainties.
+
+        Returns
+        -------
+        aocs.simulation.RunResult
+            The run.
+        """
+        from aocs.simulation import simulate
+
+        fault = explorer_fault(kind, component, magnitude, t_f_s, viscous_magnitude)
+        self.result = simulate(
+            fault,
+            seed=int(seed),
+            uncertain=bool(uncertain),
+            case=self.case,
+            record_every=1,
+            calibration=self.calibration,
+        )
+        return self.result
+
+    def redraw(self, scales: Mapping[str, float] | None = None):
+        """Re-decide the kept run for the threshold scales and draw it.
+
+        Parameters
+        ----------
+        scales : Mapping of str to float, optional
+            Threshold scale per group of :data:`GROUPS`.
+
+        Returns
+        -------
+        (matplotlib.figure.Figure, str)
+            The figure of :func:`aocs.plotting.sample_runs.glr_overview` and a one-line
+            status (detected / isolated as / false alarm / missed).
+        """
+        from aocs.plotting.sample_runs import glr_overview
+
+        if self.result is None:
+            raise ValueError("simulate a run first")
+        thr = group_thresholds(self.calibration.thresholds, scales)
+        outcome = rethreshold(self.result, thr)
+        fig = glr_overview(self.result, thr, outcome=outcome, zoom_s=self.zoom_s)
+        return fig, _status_text(outcome)
+
+    def widget(self, kind: str = "leakage", seed: int = SAMPLE_SEED):
+        """Build the ipywidgets explorer (simulates the first run).
+
+        Parameters
+        ----------
+        kind : str, default "leakage"
+            Initial fault kind.
+        seed : int, default 4242
+            Initial seed.
+
+        Returns
+        -------
+        ipywidgets.VBox
+            With CSS class ``aocs-explorer``; threshold sliders ``aocs-threshold``,
+            status label ``aocs-status``, plot output ``aocs-plot``.
+        """
+        import ipywidgets as w
+        import matplotlib.pyplot as plt
+        from IPython.display import display
+
+        if kind not in SAMPLE_FAULTS:
+            raise ValueError(f"unknown fault kind {kind!r}; allowed: {', '.join(FAULT_KINDS)}")
+        faults = self.case.faults
+        style = {"description_width": "150px"}
+        layout = w.Layout(width="460px")
+        c_kind = w.Dropdown(
+            options=list(FAULT_KINDS),
+            value=kind,
+            description="fault kind",
+            style=style,
+            layout=layout,
+        )
+        c_comp = w.IntSlider(
+            value=1,
+            min=1,
+            max=12,
+            description="component",
+            continuous_update=False,
+            style=style,
+            layout=layout,
+        )
+        c_mag = w.FloatSlider(
+            value=0.2,
+            min=0.01,
+            max=0.5,
+            step=0.005,
+            description="magnitude",
+            continuous_update=False,
+            style=style,
+            layout=layout,
+        )
+        c_visc = w.FloatSlider(
+            value=14.6,
+            min=1.0,
+            max=20.0,
+            step=0.1,
+            description="m_v",
+            continuous_update=False,
+            style=style,
+            layout=layout,
+        )
+        c_tf = w.FloatSlider(
+            value=1000.0,
+            min=float(self.case.fdi.arm_after_s),
+            max=8900.0,
+            step=0.1,
+            description="t_f [s]",
+            continuous_update=False,
+            style=style,
+            layout=layout,
+        )
+        c_seed = w.IntText(value=int(seed), description="seed", style=style, layout=layout)
+        c_unc = w.Checkbox(value=False, description="uncertainties (5.4.2)")
+        sliders = {}
+        for g in GROUPS:
+            s = w.FloatSlider(
+                value=1.0,
+                min=0.1,
+                max=4.0,
+                step=0.05,
+                description=f"Υ × {g.replace('_', ' ')}",
+                continuous_update=False,
+                style=style,
+                layout=layout,
+            )
+            s.add_class("aocs-threshold")
+            sliders[g] = s
+        status = w.Label(value="")
+        status.add_class("aocs-status")
+        out = w.Output()
+        out.add_class("aocs-plot")
+        busy = {"on": False}
+
+        def set_ranges(kind: str) -> None:
+            busy["on"] = True
+            sample = SAMPLE_FAULTS[kind]
+            c_comp.disabled = kind in ("none", "loe")
+            c_comp.max = 4 if kind in WHEEL_FAULTS else self.case.thrusters.count
+            if sample.component is not None:
+                c_comp.value = sample.component
+            ranges = {
+                "leakage": faults.leakage_magnitude,
+                "loe": faults.loe_magnitude,
+                "rw_friction": faults.rw_friction_coulomb_magnitude,
+                "rw_tachometer": faults.rw_tachometer_magnitude,
+            }
+            c_mag.disabled = kind not in ranges
+            if kind in ranges:
+                lo, hi = ranges[kind]
+                c_mag.min, c_mag.max = -1e9, 1e9  # widen first so min <= max throughout
+                c_mag.min, c_mag.max = lo + (hi - lo) / 100, hi
+                c_mag.step = (hi - lo) / 200
+                c_mag.value = (
+                    sample.coulomb_magnitude if kind == "rw_friction" else sample.magnitude
+                )
+            c_visc.disabled = kind != "rw_friction"
+            c_tf.disabled = kind == "none"
+            if kind != "none":
+                c_tf.value = sample.t_f_s
+            busy["on"] = False
+
+        def draw() -> None:
+            # inside the Output, so that an exception shows under the plot, not in a log
+            with out:
+                fig, text = self.redraw({g: s.value for g, s in sliders.items()})
+                status.value = text
+                out.clear_output(wait=True)
+                display(fig)
+                plt.close(fig)
+
+        def rerun(_change=None) -> None:
+            if busy["on"]:
+                return
+            status.value = "simulating ..."
+            with out:
+                self.simulate(
+                    c_kind.value,
+                    component=None if c_comp.disabled else c_comp.value,
+                    magnitude=None if c_mag.disabled else c_mag.value,
+                    t_f_s=None if c_tf.disabled else c_tf.value,
+                    seed=c_seed.value,
+                    uncertain=c_unc.value,
+                    viscous_magnitude=None if c_visc.disabled else c_visc.value,
+                )
+            draw()
+
+        def on_kind(change) -> None:
+            set_ranges(change["new"])
+            rerun()
+
+        set_ranges(kind)
+        c_kind.observe(on_kind, names="value")
+        for c in (c_comp, c_mag, c_visc, c_tf, c_seed, c_unc):
+            c.observe(rerun, names="value")
+        for s in sliders.values():
+            s.observe(lambda _c: draw(), names="value")
+        rerun()
+        controls = w.HBox(
+            [
+                w.VBox([c_kind, c_comp, c_mag, c_visc, c_tf, c_seed, c_unc]),
+                w.VBox([w.HTML("<b>thresholds (× Table 5.2)</b>"), *sliders.values()]),
+            ]
+        )
+        box = w.VBox([controls, status, out])
+        box.add_class("aocs-explorer")
+        self.controls = {
+            "kind": c_kind, "component": c_comp, "magnitude": c_mag, "viscous": c_visc,
+            "t_f_s": c_tf, "seed": c_seed, "uncertain": c_unc, **sliders,
+        }  # fmt: skip
+        self.status, self.output = status, out
+        return box

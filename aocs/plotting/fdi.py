@@ -1,0 +1,621 @@
+"""FDI-strategy figures (chapter 4, App. A, App. B.2): signatures, filter consistency, GLR.
+
+- :func:`signature_matrix_figure` -- the fault signature matrix of Table 4.1;
+- :func:`consistency_table` -- Tables B.2-B.3: share of samples inside ±3σ, beside the
+  thesis' values;
+- :func:`consistency_figure` -- Figs. B.7-B.11: true errors and innovations with their
+  ±3σ bounds;
+- :func:`glr_explained` -- a residual (4.35), its windowed GLR (4.36) with the threshold
+  (4.37) and the decisions gathered for the isolation (4.38), on a run's own signals;
+- :func:`fdi_figures`, :func:`report_figures` -- all of them, keyed by file stem.
+
+Every figure function returns a :class:`matplotlib.figure.Figure`; ``python -m
+aocs.figures`` and ``notebooks/fdi_strategy.ipynb`` save them under ``figures/``.
+
+Examples
+--------
+>>> import aocs
+>>> from aocs.plotting.fdi import consistency_figure, consistency_table
+>>> frame = aocs.simulate(seed=4242).to_frame()                      # doctest: +SKIP
+>>> consistency_table(frame)                                         # doctest: +SKIP
+>>> fig = consistency_figure(frame, "rate")                          # Fig. B.7, doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.colors import ListedColormap
+
+from aocs.case import StudyCase, load_case
+from aocs.core.glr import window_length
+from aocs.faults import Fault
+from aocs.isolation import (
+    DECISION_WINDOW_S,
+    RESIDUAL_GROUPS,
+    RESIDUAL_NAMES,
+    signature_matrix,
+)
+from aocs.simulation import RunResult, simulate
+
+__all__ = [
+    "CONSISTENCY_FIGURES",
+    "THESIS_CONSISTENCY_PCT",
+    "SAMPLE_LEAKAGE",
+    "signature_matrix_figure",
+    "consistency_table",
+    "consistency_figure",
+    "glr_explained",
+    "fdi_figures",
+    "report_figures",
+]
+
+#: The thesis' leakage sample run (5.3.2, Fig. 5.9): thruster 6, m = 0.216, t_f = 3071.6 s.
+SAMPLE_LEAKAGE = Fault("leakage", component=6, magnitude=0.216, t_f_s=3071.6)
+
+_AXES = "xyz"
+_WHEELS = (1, 2, 3, 4)
+
+# variable -> (table, what, error = truth col - estimate col | innovation col, sigma col,
+# symbol, unit). True errors (Table B.2) of ω, ω_w and T_f; innovations (Table B.3) of the
+# rate unit and the tachometers -- the thesis checks neither δg (a true attitude error is
+# "meaningless" for it) nor the star-tracker innovations.
+_VARIABLES: dict[str, tuple[str, str, str, str, str, str, str]] = {}
+for _a in _AXES:
+    _VARIABLES[f"rate_{_a}"] = (
+        "B.2",
+        "true error",
+        f"rate_{_a}_rad_s",
+        f"est_rate_{_a}",
+        f"est_rate_{_a}_sigma",
+        rf"\omega_{_a}",
+        "rad/s",
+    )
+for _i in _WHEELS:
+    _VARIABLES[f"wheel{_i}_speed"] = (
+        "B.2",
+        "true error",
+        f"wheel{_i}_speed_rad_s",
+        f"est_wheel{_i}_speed",
+        f"est_wheel{_i}_speed_sigma",
+        rf"\omega_{{w,{_i}}}",
+        "rad/s",
+    )
+for _i in _WHEELS:
+    _VARIABLES[f"wheel{_i}_friction"] = (
+        "B.2",
+        "true error",
+        f"wheel{_i}_friction_Nm",
+        f"est_wheel{_i}_friction",
+        f"est_wheel{_i}_friction_sigma",
+        rf"T_{{f,{_i}}}",
+        "N m",
+    )
+for _a in _AXES:
+    _VARIABLES[f"rmu_{_a}"] = (
+        "B.3",
+        "innovation",
+        f"innovation_rmu_{_a}",
+        "",
+        f"innovation_rmu_{_a}_sigma",
+        rf"\omega_{{m,{_a}}}",
+        "rad/s",
+    )
+for _i in _WHEELS:
+    _VARIABLES[f"tacho{_i}"] = (
+        "B.3",
+        "innovation",
+        f"innovation_tacho{_i}",
+        "",
+        f"innovation_tacho{_i}_sigma",
+        rf"\omega_{{w,m,{_i}}}",
+        "rad/s",
+    )
+
+#: Thesis' Tables B.2 (true errors) and B.3 (innovations): % of the run inside ±3σ.
+#:
+#: The text extraction of the thesis lost the subscripts of the variables. Both tables are
+#: printed in two columns (spacecraft rates left, wheel quantities right) and the values
+#: come out row by row; the labels' order (seven ω then four T in B.2, seven ω in B.3)
+#: fits only a left column of the three body rates, read ``ω_x, ω_w1, ω_y, ω_w2, ω_z,
+#: ω_w3, ω_w4, T_f1 .. T_f4``. That assignment is a reconstruction; the ranges (99.79-99.94
+#: and 99.76-99.93 %) are as printed.
+THESIS_CONSISTENCY_PCT: dict[str, float] = {
+    "rate_x": 99.79,
+    "rate_y": 99.92,
+    "rate_z": 99.83,
+    "wheel1_speed": 99.82,
+    "wheel2_speed": 99.79,
+    "wheel3_speed": 99.91,
+    "wheel4_speed": 99.79,
+    "wheel1_friction": 99.92,
+    "wheel2_friction": 99.94,
+    "wheel3_friction": 99.91,
+    "wheel4_friction": 99.90,
+    "rmu_x": 99.76,
+    "rmu_y": 99.93,
+    "rmu_z": 99.80,
+    "tacho1": 99.77,
+    "tacho2": 99.82,
+    "tacho3": 99.82,
+    "tacho4": 99.83,
+}
+
+#: Consistency figures: group -> (file stem, thesis figure, variables, title).
+CONSISTENCY_FIGURES: dict[str, tuple[str, str, tuple[str, ...], str]] = {
+    "rate": (
+        "figB_7_rate_error_consistency",
+        "B.7",
+        tuple(f"rate_{a}" for a in _AXES),
+        "spacecraft angular rate: true error",
+    ),
+    "wheel_speed": (
+        "figB_8_wheel_rate_error_consistency",
+        "B.8",
+        tuple(f"wheel{i}_speed" for i in _WHEELS),
+        "wheel angular rates: true error",
+    ),
+    "wheel_friction": (
+        "figB_9_friction_error_consistency",
+        "B.9",
+        tuple(f"wheel{i}_friction" for i in _WHEELS),
+        "wheel friction torques: true error",
+    ),
+    "rate_innovation": (
+        "figB_10_rate_innovation_consistency",
+        "B.10",
+        tuple(f"rmu_{a}" for a in _AXES),
+        "spacecraft angular rate: measurement error (innovation)",
+    ),
+    "wheel_speed_innovation": (
+        "figB_11_wheel_rate_innovation_consistency",
+        "B.11",
+        tuple(f"tacho{i}" for i in _WHEELS),
+        "wheel angular rates: measurement error (innovation)",
+    ),
+}
+
+_RESIDUAL_UNITS = {
+    "attitude": "rad",
+    "rate": "rad/s",
+    "wheel_speed": "rad/s",
+    "wheel_friction": "N m",
+}
+
+
+def _arm_after(arm_after_s: float | None) -> float:
+    if arm_after_s is None:
+        return float(load_case().fdi.arm_after_s)
+    if not (isinstance(arm_after_s, (int, float)) and np.isfinite(arm_after_s)):
+        raise ValueError(f"arm_after_s must be a finite number of seconds, got {arm_after_s!r}")
+    return float(arm_after_s)
+
+
+def _error_and_bound(frame: pd.DataFrame, variable: str) -> tuple[np.ndarray, np.ndarray]:
+    """Error e(t) and its 1-σ of one consistency variable (App. B.2), whole frame."""
+    _, what, col, est, sigma, _, _ = _VARIABLES[variable]
+    missing = [c for c in (col, est, sigma) if c and c not in frame.columns]
+    if missing:
+        raise ValueError(
+            f"frame lacks column(s) {', '.join(missing)}; pass RunResult.to_frame() of a run "
+            "made with the FDI system (fdi=True)"
+        )
+    err = frame[col].to_numpy(dtype=float)
+    if what == "true error":
+        err = err - frame[est].to_numpy(dtype=float)  # e = x - x̂ (App. B.2)
+    return err, frame[sigma].to_numpy(dtype=float)
+
+
+def consistency_table(frame: pd.DataFrame, arm_after_s: float | None = None) -> pd.DataFrame:
+    """Share of samples inside ±3σ per filter state and measurement (App. B.2, Tables B.2-B.3).
+
+    True errors ``e = x - x̂`` of ω, ω_w and T_f against ``3 sqrt(P_ii)`` (Table B.2) and
+    innovations ``z - h(x̂⁻)`` of the rate unit and the tachometers against
+    ``3 sqrt(S_jj)``, ``S = H P⁻ Hᵀ + R`` (Table B.3). A sample counts as inside when
+    ``|e| <= 3 σ``. Only the samples from ``arm_after_s`` on are counted: before, while
+    the friction estimates converge from zero (4.30), the bounds are not meaningful.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        :meth:`aocs.RunResult.to_frame` of a run with the FDI system (index ``t_s``).
+    arm_after_s : float, optional
+        Start of the counted samples, s; ``case.fdi.arm_after_s`` (60 s) of the shipped
+        study case when omitted.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index: variable (``rate_x`` .. ``wheel4_friction``, ``rmu_x`` .. ``tacho4``);
+        columns ``table`` (``B.2``/``B.3``), ``check`` (``true error``/``innovation``),
+        ``within_pct`` (ours), ``thesis_pct`` (:data:`THESIS_CONSISTENCY_PCT`),
+        ``n_samples``.
+
+    Raises
+    ------
+    ValueError
+        If a needed column is missing or no sample is at or after ``arm_after_s``.
+
+    Examples
+    --------
+    >>> import aocs
+    >>> from aocs.plotting.fdi import consistency_table
+    >>> consistency_table(aocs.simulate(seed=4242).to_frame())      # doctest: +SKIP
+    """
+    if not isinstance(frame, pd.DataFrame):
+        raise ValueError(f"frame must be a pandas DataFrame, got {type(frame).__name__}")
+    armed = np.asarray(frame.index, dtype=float) >= _arm_after(arm_after_s)
+    n = int(armed.sum())
+    if n == 0:
+        raise ValueError(f"no sample at or after arm_after_s = {_arm_after(arm_after_s)} s")
+    rows = []
+    for name, (table, what, *_rest) in _VARIABLES.items():
+        err, sig = _error_and_bound(frame, name)
+        inside = np.abs(err[armed]) <= 3.0 * sig[armed]
+        rows.append(
+            {
+                "variable": name,
+                "table": table,
+                "check": what,
+                "within_pct": 100.0 * float(np.mean(inside)),
+                "thesis_pct": THESIS_CONSISTENCY_PCT[name],
+                "n_samples": n,
+            }
+        )
+    return pd.DataFrame(rows).set_index("variable")
+
+
+def consistency_figure(
+    frame: pd.DataFrame, group: str, arm_after_s: float | None = None
+) -> plt.Figure:
+    """True errors or innovations with their ±3σ bounds over the run (Figs. B.7-B.11).
+
+    ``group`` selects the thesis figure (:data:`CONSISTENCY_FIGURES`):
+
+    - ``rate`` -- Fig. B.7, spacecraft angular-rate true error ``ω - ω̂``, ±3 sqrt(P_ii);
+    - ``wheel_speed`` -- Fig. B.8, wheel angular-rate true error;
+    - ``wheel_friction`` -- Fig. B.9, wheel friction-torque true error;
+    - ``rate_innovation`` -- Fig. B.10, rate-unit innovation, ±3 sqrt(S_jj);
+    - ``wheel_speed_innovation`` -- Fig. B.11, tachometer innovation.
+
+    The whole run is drawn; the vertical scale is set by the bounds after ``arm_after_s``
+    (the initial covariance (4.30) is far wider), and each panel states the share inside
+    the bounds from :func:`consistency_table`, with the thesis' value.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        :meth:`aocs.RunResult.to_frame` of a run with the FDI system.
+    group : str
+        One of ``rate``, ``wheel_speed``, ``wheel_friction``, ``rate_innovation``,
+        ``wheel_speed_innovation``.
+    arm_after_s : float, optional
+        Start of the counted samples, s (see :func:`consistency_table`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per variable (3 or 4), sharing the time axis; in each, the error (line
+        ``error``) and the bounds ``+3σ``, ``-3σ`` (dashed).
+
+    Raises
+    ------
+    ValueError
+        For an unknown group or a frame without the needed columns.
+    """
+    if group not in CONSISTENCY_FIGURES:
+        raise ValueError(
+            f"unknown consistency group {group!r}; allowed: {', '.join(CONSISTENCY_FIGURES)}"
+        )
+    stem, number, variables, title = CONSISTENCY_FIGURES[group]
+    arm = _arm_after(arm_after_s)
+    table = consistency_table(frame, arm)
+    t = np.asarray(frame.index, dtype=float)
+    armed = t >= arm
+    fig, axes = plt.subplots(
+        len(variables), 1, figsize=(7.5, 1.9 * len(variables) + 0.6), sharex=True, squeeze=False
+    )
+    for ax, name in zip(axes[:, 0], variables, strict=True):
+        err, sig = _error_and_bound(frame, name)
+        _, what, *_, symbol, unit = _VARIABLES[name]
+        # the error is dense noise: rasterised in a PDF so the file stays small
+        ax.plot(t, err, color="C0", lw=0.4, label="error", rasterized=True)
+        ax.plot(t, 3.0 * sig, color="k", lw=0.9, ls="--", label="+3σ")
+        ax.plot(t, -3.0 * sig, color="k", lw=0.9, ls=":", label="-3σ")
+        top = 1.6 * float(np.max(3.0 * sig[armed]))
+        ax.set_ylim(-top, top)
+        ax.axvspan(t[0], arm, color="0.85", lw=0, label="not armed")
+        short = "e" if what == "true error" else r"\nu"
+        ax.set_ylabel(rf"${short}({symbol})$ [{unit}]")
+        row = table.loc[name]
+        ax.text(
+            0.01,
+            0.96,
+            f"{row.within_pct:.2f} % inside ±3σ (thesis {row.thesis_pct:.2f} %)",
+            transform=ax.transAxes,
+            va="top",
+            fontsize=8,
+            bbox=dict(facecolor="white", edgecolor="none", alpha=0.8, pad=1.5),
+        )
+        ax.tick_params(labelsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.suptitle(f"Fig. {number}: {title}", fontsize=10)
+    fig.tight_layout(rect=(0.0, 0.05, 1.0, 1.0))
+    return fig
+
+
+def signature_matrix_figure(matrix: pd.DataFrame | None = None) -> plt.Figure:
+    """The fault signature matrix of Table 4.1 as a figure (Table 4.1, (4.38)).
+
+    Rows are the 17 residuals of (4.35), columns the fault signatures (thrusters, the
+    tachometer and the friction of each wheel). An ``X`` on a grey cell is a 1 (the
+    residual is part of the signature), ``–`` a 0, as printed in the thesis.
+
+    Parameters
+    ----------
+    matrix : pandas.DataFrame, optional
+        The 0/1 matrix; :func:`aocs.isolation.signature_matrix` when omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes holding the image of the matrix (``ax.images[0]``) and one text per cell.
+    """
+    m = signature_matrix() if matrix is None else matrix
+    values = np.asarray(m.to_numpy(), dtype=int)
+    if not np.isin(values, (0, 1)).all():
+        raise ValueError("the signature matrix must hold only 0 and 1")
+    n_rows, n_cols = values.shape
+    fig, ax = plt.subplots(figsize=(1.0 + 0.62 * n_cols, 1.2 + 0.32 * n_rows))
+    ax.imshow(
+        values,
+        cmap=ListedColormap(["white", "0.7"]),
+        vmin=0,
+        vmax=1,
+        aspect="auto",
+        interpolation="nearest",
+    )
+    for r in range(n_rows):
+        for c in range(n_cols):
+            ax.text(c, r, "X" if values[r, c] else "–", ha="center", va="center", fontsize=9)
+    ax.set_xticks(range(n_cols), [str(c) for c in m.columns], rotation=45, ha="right")
+    ax.set_yticks(range(n_rows), [str(i) for i in m.index])
+    ax.tick_params(labelsize=8)
+    # the residual groups of (4.35): attitude (2 trackers), rate, wheel speed, friction
+    if list(m.index) == list(RESIDUAL_NAMES):
+        for idx in list(RESIDUAL_GROUPS.values())[1:]:
+            ax.axhline(idx[0] - 0.5, color="k", lw=0.8)
+    ax.set_xticks(np.arange(n_cols + 1) - 0.5, minor=True)
+    ax.set_yticks(np.arange(n_rows + 1) - 0.5, minor=True)
+    ax.grid(which="minor", color="0.85", lw=0.5)
+    ax.tick_params(which="minor", length=0)
+    ax.set_xlabel("fault signature (column of M) [-]")
+    ax.set_ylabel("residual r_i of (4.35) [-]")
+    ax.set_title("Table 4.1: fault signatures (X = 1)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _pick_residual(run: RunResult) -> int:
+    """The residual that crossed first; without a crossing the one closest to its threshold."""
+    first = np.asarray(run.fdi.first_cross)
+    if np.any(first >= 0):
+        crossed = np.where(first >= 0, first, np.iinfo(np.int64).max)
+        return int(np.argmin(crossed))
+    g_max = np.asarray(run.traces.glr).max(axis=0)
+    return int(np.argmax(g_max / run.calibration.thresholds))
+
+
+def glr_explained(
+    run: RunResult,
+    residual: str | None = None,
+    before_s: float = 30.0,
+    after_s: float = 20.0,
+) -> plt.Figure:
+    """A residual, its windowed GLR and the decisions, on a run's own signals (4.35)-(4.38).
+
+    Three panels around the first alarm (around t_f, or the largest GLR, without one):
+
+    (a) the residual r_i(t) (4.35) with its fault-free mean μ_i and μ_i ± 3σ_i
+        (Table 5.2);
+    (b) its GLR ``g_i(k) = [Σ_{j=k-L+1}^{k} (r_i(j) - μ_i)]² / (2 σ_i² L)`` (4.36), log
+        scale, with the threshold Υ_i (4.37); the L samples summed at the first alarm are
+        shaded in (a) and (b);
+    (c) the decisions λ_j(k) = 1 of all 17 residuals (4.37) as markers, with the window
+        :data:`aocs.isolation.DECISION_WINDOW_S` in which the decision vector (4.38) is
+        gathered for the comparison with Table 4.1, and the isolation result.
+
+    No thesis number: the thesis explains the GLR in words (4.1.6).
+
+    Parameters
+    ----------
+    run : RunResult
+        A run with traces at every step (``simulate(..., record_every=1)``).
+    residual : str, optional
+        One of :data:`aocs.isolation.RESIDUAL_NAMES`; the first to cross its threshold
+        (or the one nearest to it) when omitted.
+    before_s, after_s : float, optional
+        Time shown before and after the first alarm, s.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three axes sharing the time axis; in (a) the line ``residual``, in (b) the lines
+        ``GLR`` and ``threshold``, in (c) one marker series per residual that fired.
+
+    Raises
+    ------
+    ValueError
+        For an unknown residual name, a run without full-rate traces or bad spans.
+    """
+    if not isinstance(run, RunResult):
+        raise ValueError(f"run must be an aocs.RunResult, got {type(run).__name__}")
+    if run.record_every != 1:
+        raise ValueError(
+            f"glr_explained needs traces at every step (record_every=1), got {run.record_every}"
+        )
+    if residual is not None and residual not in RESIDUAL_NAMES:
+        raise ValueError(f"unknown residual {residual!r}; allowed: {', '.join(RESIDUAL_NAMES)}")
+    if not (before_s > 0 and after_s > 0):
+        raise ValueError(f"before_s and after_s must be > 0, got {before_s!r}, {after_s!r}")
+    case = run.case
+    dt = case.simulation.dt_s
+    length = window_length(case.fdi.glr_window_s, dt)
+    i = RESIDUAL_NAMES.index(residual) if residual is not None else _pick_residual(run)
+    name = RESIDUAL_NAMES[i]
+    t = run.t_s
+    tr = run.traces
+    cal = run.calibration
+    mu, sigma, upsilon = float(cal.mu[i]), float(cal.sigma[i]), float(cal.thresholds[i])
+    outcome = run.outcome()
+    alarm_s = outcome["first_alarm_s"]
+    alarm = alarm_s is not None and np.isfinite(alarm_s)
+    if alarm:
+        center = float(alarm_s)
+    elif run.fault.kind != "none":
+        center = float(run.fault.t_f_s)
+    else:
+        center = float(t[int(np.argmax(tr.glr[:, i]))])
+    sel = (t >= center - before_s) & (t <= center + after_s)
+    ts = t[sel]
+    group = next(g for g, idx in RESIDUAL_GROUPS.items() if i in idx)
+    unit = _RESIDUAL_UNITS[group]
+
+    fig, (ax_r, ax_g, ax_d) = plt.subplots(
+        3, 1, figsize=(7.5, 9.0), sharex=True, gridspec_kw={"height_ratios": [1, 1, 1.5]}
+    )
+    ax_r.plot(ts, tr.residual[sel, i], color="C0", lw=0.8, marker=".", ms=2, label="residual")
+    ax_r.axhline(mu, color="k", lw=0.8, label="μ (fault free)")
+    for s in (-3.0, 3.0):
+        ax_r.axhline(mu + s * sigma, color="k", lw=0.8, ls=":")
+    ax_r.plot([], [], color="k", lw=0.8, ls=":", label="μ ± 3σ")
+    ax_r.set_ylabel(f"r({name}) [{unit}]")
+
+    ax_g.plot(ts, tr.glr[sel, i], color="C0", lw=1.0, label="GLR")
+    ax_g.plot(ts, np.full(ts.size, upsilon), color="C3", lw=1.2, ls="--", label="threshold")
+    ax_g.set_yscale("log")
+    ax_g.set_ylabel(f"g({name}) [-]")
+
+    # the window summed by (4.36) at the first alarm of this residual (or at the centre)
+    first_i = int(run.fdi.first_cross[i])
+    k_end = first_i if first_i >= 0 else int(round(center / dt))
+    # each sample drawn as the cell of its step, so the span is exactly L Δt wide
+    w0, w1 = (k_end - length + 0.5) * dt, (k_end + 0.5) * dt
+    ax_r.axvspan(w0, w1, color="C2", alpha=0.15, lw=0, label=f"GLR window, L = {length}")
+    ax_g.axvspan(w0, w1, color="C2", alpha=0.15, lw=0)
+    ax_r.annotate(
+        "",
+        xy=(w0, 0.06),
+        xytext=(w1, 0.06),
+        xycoords=("data", "axes fraction"),
+        arrowprops=dict(arrowstyle="<->", color="C2", lw=1.2),
+    )
+    ax_r.text(
+        0.5 * (w0 + w1),
+        0.09,
+        f"L Δt = {length * dt:g} s",
+        transform=ax_r.get_xaxis_transform(),
+        ha="center",
+        fontsize=8,
+        color="C2",
+    )
+
+    fired_any = False
+    for j in range(len(RESIDUAL_NAMES)):
+        on = tr.decision[sel, j] > 0.5
+        if on.any():
+            fired_any = True
+            ax_d.plot(ts[on], np.full(int(on.sum()), j), ls="none", marker="|", ms=7, color="k")
+    ax_d.set_yticks(range(len(RESIDUAL_NAMES)), RESIDUAL_NAMES)
+    ax_d.set_ylim(len(RESIDUAL_NAMES) - 0.5, -0.5)
+    ax_d.tick_params(axis="y", labelsize=8)
+    ax_d.set_ylabel("decision λ_i = 1 [-]")
+    ax_d.set_xlabel("time [s]")
+    if alarm:
+        ax_d.axvspan(
+            center,
+            center + DECISION_WINDOW_S,
+            color="C1",
+            alpha=0.25,
+            lw=0,
+            label=f"decision vector gathered ({DECISION_WINDOW_S:g} s)",
+        )
+    label = outcome["isolated_as"] if alarm else "no alarm"
+    ax_d.set_title(f"isolated as: {label}", fontsize=9)
+    if not fired_any:
+        ax_d.text(0.5, 0.5, "no decision = 1", transform=ax_d.transAxes, ha="center")
+
+    for ax in (ax_r, ax_g, ax_d):
+        if run.fault.kind != "none":
+            ax.axvline(run.fault.t_f_s, color="C3", lw=1.0, ls="-.")
+        if alarm:
+            ax.axvline(center, color="C1", lw=1.0)
+        ax.tick_params(labelsize=8)
+    # legend entries for the vertical markers, only for those drawn
+    if run.fault.kind != "none":
+        ax_g.plot([], [], color="C3", lw=1.0, ls="-.", label="fault t_f")
+    if alarm:
+        ax_g.plot([], [], color="C1", lw=1.0, label="first alarm")
+    ax_r.legend(fontsize=8, loc="lower left", framealpha=0.9)
+    ax_g.legend(fontsize=8, loc="upper left", framealpha=0.9)
+    if alarm:
+        ax_d.legend(fontsize=8, loc="lower right", framealpha=0.9)
+    fault = run.fault
+    what = "fault free" if fault.kind == "none" else f"{fault.kind}, t_f = {fault.t_f_s:g} s"
+    fig.suptitle(f"GLR test (4.36)-(4.38) on residual {name}: {what}", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def fdi_figures(fault_free: RunResult, faulty: RunResult) -> dict[str, plt.Figure]:
+    """The module's report figures from two runs (Table 4.1, Figs. B.7-B.11, GLR).
+
+    Parameters
+    ----------
+    fault_free : RunResult
+        A fault-free run with traces (``record_every >= 1``), for Figs. B.7-B.11.
+    faulty : RunResult
+        A faulty run with traces at every step, for ``fdi_glr_explained``.
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        ``table4_1_signature_matrix``, the five ``figB_*`` stems of
+        :data:`CONSISTENCY_FIGURES` and ``fdi_glr_explained``.
+    """
+    frame = fault_free.to_frame()
+    arm = fault_free.case.fdi.arm_after_s
+    figs = {"table4_1_signature_matrix": signature_matrix_figure()}
+    for group, (stem, *_rest) in CONSISTENCY_FIGURES.items():
+        figs[stem] = consistency_figure(frame, group, arm)
+    figs["fdi_glr_explained"] = glr_explained(faulty)
+    return figs
+
+
+def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str, plt.Figure]:
+    """Report figures of chapter 4 and App. B.2, keyed by file stem.
+
+    One fault-free run and one run of the thesis' leakage sample fault
+    (:data:`SAMPLE_LEAKAGE`, 5.3.2), both with the same seed (about 5 s in all).
+
+    Parameters
+    ----------
+    case : StudyCase, optional
+        The study case; the shipped one when omitted.
+    seed : int, default 4242
+        Seed of both runs.
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        See :func:`fdi_figures`.
+    """
+    if not (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0):
+        raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+    case = load_case() if case is None else case
+    fault_free = simulate(seed=int(seed), case=case)
+    faulty = simulate(SAMPLE_LEAKAGE, seed=int(seed), case=case)
+    return fdi_figures(fault_free, faulty)

@@ -1,0 +1,1286 @@
+"""Study-case figures (chapter 3, 5.2, App. B.1): layout, RCS envelope, guidance, RCS V&V.
+
+Every figure function returns a :class:`matplotlib.figure.Figure`; :func:`report_figures`
+returns them all keyed by file stem. The data behind the figures come from the package:
+
+- the layout (no thesis figure; stem ``study_case_layout``) from
+  :attr:`aocs.StudyCase.thrusters` (positions r_i, force directions f_i) and
+  :attr:`aocs.case.Wheels.axes` (pyramid spin axes, the matrix M of 5.2);
+- Fig. 5.4 from :func:`aocs.rcs.torque_envelope`;
+- Fig. 5.5 from :func:`torque_polygons`: the exact polytope of cycle-mean torques of the
+  thruster set with on-times in [0, cycle] (the zonotope of the torque columns of
+  :func:`aocs.rcs.thrust_matrix`), with and without the zero-net-force condition under
+  which the RCS is operated, projected on and cut by the body planes;
+- Fig. 5.6 from :func:`aocs.guidance.guidance_profile`;
+- Figs. B.1-B.6 from :func:`run_rcs_cycles`, which drives the RCS command algorithm
+  (:func:`aocs.rcs.allocate_on_times`, LP + quantiser; :func:`aocs.rcs.cycle_openings`)
+  through the thruster equipment model :func:`aocs.core.thrusters.delivered_force_torque`
+  (3.7)-(3.9) step by step, as ``tests/test_rcs.py`` does for the 10 000-command V&V.
+
+Examples
+--------
+>>> from aocs.plotting.study_case import rcs_verification, rcs_error_summary
+>>> cycles = rcs_verification(5, seed=1)
+>>> cycles.commands.shape, cycles.thrust_N.shape
+((5, 6), (5, 30, 12))
+>>> summary = rcs_error_summary(cycles)
+>>> bool(summary.loc[("torque", "X"), "max_abs_pct"] < 1.0)
+True
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
+from scipy.spatial import ConvexHull
+
+from aocs.case import StudyCase, Thrusters, load_case
+from aocs.core.quaternion import quats_to_euler_xyz
+from aocs.core.thrusters import delivered_force_torque
+from aocs.guidance import guidance_profile
+from aocs.rcs import allocate_on_times, cycle_openings, thrust_matrix, torque_envelope
+
+__all__ = [
+    "B1_COMMAND",
+    "VV_COMMAND_MIN",
+    "VV_COMMAND_MAX",
+    "VV_THRESHOLD_PCT",
+    "THESIS_RCS_PASS_FRACTION",
+    "THESIS_TORQUE_PER_AXIS_NM",
+    "PLANES",
+    "RcsCycles",
+    "parameter_table",
+    "thruster_table",
+    "torque_polygons",
+    "random_rcs_commands",
+    "run_rcs_cycles",
+    "rcs_verification",
+    "rcs_vv_cycles",
+    "rcs_error_table",
+    "rcs_error_summary",
+    "study_case_layout",
+    "rcs_torque_per_axis",
+    "rcs_torque_envelope",
+    "guidance_attitude",
+    "rcs_thruster_forces",
+    "rcs_cycle_comparison",
+    "rcs_cycles_comparison",
+    "rcs_vv_runs",
+    "rcs_vv_errors",
+    "report_figures",
+]
+
+#: Individual-test command of Table B.1: force [0, 0, 0] N, torque [1, 1.1, -0.8] N m.
+B1_COMMAND = np.array([0.0, 0.0, 0.0, 1.0, 1.1, -0.8])
+#: Smallest command component magnitude u_min of Table B.1 (0.1 N / 0.1 N m).
+VV_COMMAND_MIN = 0.1
+#: Largest random command component magnitudes (force x, y, z in N; torque x, y, z in
+#: N m), the box of ``tests/test_rcs.py`` shaped to the RCS envelope (its corners are
+#: feasible); the thesis does not give its upper bounds (its Figs. B.4-B.5 show order 1).
+VV_COMMAND_MAX = np.array([0.3, 0.3, 1.5, 0.75, 0.75, 0.75])
+#: Success criterion Υ of Table B.1: relative error below 1 %.
+VV_THRESHOLD_PCT = 1.0
+#: App. B.1.3: share of the 10 000 random commands that met the criterion in the thesis.
+THESIS_RCS_PASS_FRACTION = 0.9997
+#: Largest pure torques per axis (positive, negative) of the thesis' Fig. 5.4 as the spec
+#: (shared/study-case.md) reads them, N m; the reconstructed layout was chosen to match.
+THESIS_TORQUE_PER_AXIS_NM = {"X": (2.28, -2.52), "Y": (2.32, -2.30), "Z": (1.62, -1.90)}
+#: The body planes of Fig. 5.5 as (name, horizontal axis, vertical axis, third axis).
+PLANES = (("x-y", 0, 1, 2), ("x-z", 0, 2, 1), ("z-y", 2, 1, 0))
+
+_AXES = ("X", "Y", "Z")
+_AXIS_STYLE = (
+    {"color": "C0", "linestyle": "-", "marker": "o"},
+    {"color": "C1", "linestyle": "--", "marker": "s"},
+    {"color": "C2", "linestyle": ":", "marker": "^"},
+)
+_SLEW_SHADE = {"color": "0.85", "zorder": 0}
+# Units of the parameter tables, from the key-name suffixes of aocs/data/study_case.toml.
+_UNIT_SUFFIXES = (
+    ("_kg_m2", "kg m^2"),
+    ("_rad_s", "rad/s"),
+    ("_Nms", "N m s"),
+    ("_Nm", "N m"),
+    ("_N", "N"),
+    ("_kg", "kg"),
+    ("_deg", "deg"),
+    ("_rad", "rad"),
+    ("_m", "m"),
+    ("_s", "s"),
+)
+_SPECIAL_UNITS = {"wheels.viscous_friction_Nm": "N m (rad/s)^-p"}
+
+
+def _case(case: StudyCase | None) -> StudyCase:
+    return load_case() if case is None else case
+
+
+# ----------------------------------------------------------------------------------------
+# Parameter tables (5.2, Table 5.1)
+# ----------------------------------------------------------------------------------------
+
+
+def _unit(key: str) -> str:
+    if key in _SPECIAL_UNITS:
+        return _SPECIAL_UNITS[key]
+    name = key.partition(".")[2]
+    for suffix, unit in _UNIT_SUFFIXES:
+        if name.endswith(suffix):
+            return unit
+    return "-"
+
+
+def _format_value(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, (list, tuple)):
+        if value and isinstance(value[0], dict):  # the slews
+            return "; ".join(
+                f"{v['start_s']:g} s: "
+                + " ".join(f"{a}{d:+g}" for a, d in zip(v["axes"], v["angles_deg"], strict=True))
+                for v in value
+            )
+        return "[" + ", ".join(_format_value(v) for v in value) + "]"
+    return str(value)
+
+
+def parameter_table(
+    case: StudyCase | None = None,
+    sections: tuple[str, ...] = ("spacecraft", "wheels", "thrusters", "sensors", "guidance"),
+) -> pd.DataFrame:
+    """Parameters of the study case with units and reconstruction marks (5.2, Table 5.1).
+
+    Parameters
+    ----------
+    case : StudyCase, optional
+        The study case (:func:`aocs.load_case` when omitted).
+    sections : tuple of str, optional
+        Parameter groups of :meth:`aocs.StudyCase.to_dict` to list. The per-thruster
+        arrays (thrust, positions, directions) are summarised here and tabulated by
+        :func:`thruster_table`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``parameter`` (``"section.key"``, the name :meth:`StudyCase.with_values`
+        takes); columns ``value`` (formatted), ``unit``, ``reconstructed`` (bool: the
+        thesis text lost the value, see ``case.reconstructed``) and ``reason`` (the
+        reconstruction's one-line reason, empty otherwise).
+
+    Raises
+    ------
+    ValueError
+        If a section is not a parameter group of the study case.
+
+    Examples
+    --------
+    >>> from aocs.plotting.study_case import parameter_table
+    >>> t = parameter_table()
+    >>> t.loc["wheels.tilt_deg", ["value", "unit"]].tolist()
+    ['15', 'deg']
+    >>> bool(t.loc["wheels.tilt_deg", "reconstructed"])
+    False
+    >>> bool(t.loc["thrusters.on_time_quantum_s", "reconstructed"])
+    True
+    """
+    case = _case(case)
+    d = case.to_dict()
+    unknown = [s for s in sections if s not in d]
+    if unknown:
+        raise ValueError(f"unknown sections {unknown}; allowed: {', '.join(d)}")
+    rows = []
+    for section in sections:
+        for name, value in d[section].items():
+            key = f"{section}.{name}"
+            if section == "thrusters" and name in ("positions_m", "force_directions"):
+                value = f"{len(value)} rows, see the thruster table"
+            reason = case.reconstructed.get(key, "")
+            rows.append((key, _format_value(value), _unit(key), bool(reason), reason))
+    frame = pd.DataFrame(rows, columns=["parameter", "value", "unit", "reconstructed", "reason"])
+    return frame.set_index("parameter")
+
+
+def thruster_table(case: StudyCase | None = None) -> pd.DataFrame:
+    """Per-thruster parameters: thrust, position, force direction, torque arm (5.2, 3.7).
+
+    Parameters
+    ----------
+    case : StudyCase, optional
+        The study case (:func:`aocs.load_case` when omitted).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``thruster`` 1-12; columns ``F_max [N]``, ``r_x [m]`` ... ``r_z [m]``,
+        ``f_x [-]`` ... ``f_z [-]`` (unit force direction) and ``(r x f)_x [m]`` ...
+        (torque arm per newton). Columns whose values are reconstructions (the thesis
+        gives no thruster geometry) end in ``" (R)"``; ``frame.attrs["reconstructed"]``
+        lists the reconstructed keys with their reasons.
+
+    Examples
+    --------
+    >>> from aocs.plotting.study_case import thruster_table
+    >>> t = thruster_table()
+    >>> t.shape, float(t.loc[4, "F_max [N]"])
+    ((12, 10), 1.3)
+    """
+    case = _case(case)
+    thr = case.thrusters
+    rec = case.reconstructed
+
+    def mark(name: str, key: str) -> str:
+        return f"{name} (R)" if f"thrusters.{key}" in rec else name
+
+    data: dict[str, np.ndarray] = {mark("F_max [N]", "max_thrust_N"): thr.max_thrust_N}
+    for j, ax in enumerate("xyz"):
+        data[mark(f"r_{ax} [m]", "positions_m")] = thr.positions_m[:, j]
+    for j, ax in enumerate("xyz"):
+        data[mark(f"f_{ax} [-]", "force_directions")] = thr.force_directions[:, j]
+    arms = thr.torque_directions
+    geometry_rec = "thrusters.positions_m" in rec or "thrusters.force_directions" in rec
+    for j, ax in enumerate("xyz"):
+        data[f"(r x f)_{ax} [m]" + (" (R)" if geometry_rec else "")] = arms[:, j]
+    frame = pd.DataFrame(data, index=pd.Index(np.arange(1, thr.count + 1), name="thruster"))
+    frame.attrs["reconstructed"] = {k: v for k, v in rec.items() if k.startswith("thrusters.")}
+    return frame
+
+
+# ----------------------------------------------------------------------------------------
+# The RCS torque envelope (5.2, Figs. 5.4-5.5)
+# ----------------------------------------------------------------------------------------
+
+
+def _zero_force_vertices(a: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+    """Vertices (superset) of ``{s in [0,1]^N : A_F s = 0}``, in cycle-mean torque.
+
+    ``a`` is the (6, N) thrust matrix. A vertex of the polytope is a basic feasible
+    solution: three basic fractions ``s_B`` (``A_F[:, B]`` non-singular) and every other
+    fraction at a bound, 0 or 1, with ``s_B = -A_F[:, B]^-1 A_F[:, N] s_N`` in [0, 1]. All
+    ``C(N, 3) 2^(N-3)`` candidates are enumerated (112 640 for N = 12, vectorised).
+    """
+    a_f, a_t = a[:3], a[3:]
+    n = a.shape[1]
+    bits = ((np.arange(2 ** (n - 3))[:, None] >> np.arange(n - 3)) & 1).astype(float)
+    points = []
+    for basis in itertools.combinations(range(n), 3):
+        sub = a_f[:, basis]
+        if abs(np.linalg.det(sub)) < 1e-12:
+            continue
+        rest = [i for i in range(n) if i not in basis]
+        m = -np.linalg.solve(sub, a_f[:, rest])  # (3, N-3)
+        s_b = bits @ m.T  # (2^(N-3), 3)
+        ok = np.all((s_b >= -tol) & (s_b <= 1.0 + tol), axis=1)
+        s = np.zeros((int(ok.sum()), n))
+        s[:, rest] = bits[ok]
+        s[:, list(basis)] = np.clip(s_b[ok], 0.0, 1.0)
+        points.append(s @ a_t.T)
+    return np.unique(np.round(np.vstack(points), 12), axis=0)
+
+
+def _hull_2d(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise vertices of the convex hull of 2-D points."""
+    hull = ConvexHull(points)
+    return points[hull.vertices]
+
+
+def _section(hull: ConvexHull, axis: int) -> np.ndarray:
+    """Points where the edges of a 3-D hull cross the plane ``T[axis] = 0``."""
+    pts = hull.points
+    out = [pts[hull.vertices][np.abs(pts[hull.vertices, axis]) < 1e-12]]
+    edges = set()
+    for simplex in hull.simplices:
+        for i, j in ((0, 1), (1, 2), (0, 2)):
+            edges.add((min(simplex[i], simplex[j]), max(simplex[i], simplex[j])))
+    e = np.array(sorted(edges))
+    p, q = pts[e[:, 0]], pts[e[:, 1]]
+    cross = p[:, axis] * q[:, axis] < 0.0
+    w = p[cross, axis] / (p[cross, axis] - q[cross, axis])
+    out.append(p[cross] + w[:, None] * (q[cross] - p[cross]))
+    return np.vstack(out)
+
+
+def torque_polygons(thrusters: Thrusters) -> dict[str, dict[str, np.ndarray]]:
+    """RCS torque envelope per body plane (Fig. 5.5), exact polygons.
+
+    The cycle-mean torque of the thrusters with on-time fractions ``s_i = t_i / cycle``
+    in [0, 1] is ``T = sum_i s_i F_i (r_i x f_i)`` (the torque rows of
+    :func:`aocs.rcs.thrust_matrix`). Three sets per plane (a, b) with third axis c:
+
+    - ``"zonotope"``: the thrusters alone, any net force, any ``T_c``: the projection of
+      the zonotope of the 12 torque columns, the convex hull of the 2^12 corner sums
+      projected on the plane;
+    - ``"projection"``: as the RCS operates them (the guidance feeds it torque only,
+      5.2), with zero net force ``sum_i s_i F_i f_i = 0``, any ``T_c`` ("all axes");
+    - ``"section"``: zero net force and ``T_c = 0`` ("isolated" plane); its intersections
+      with the axes are the per-axis limits of :func:`aocs.rcs.torque_envelope`
+      (Fig. 5.4).
+
+    The zero-force polytope is built from its vertices (every basic feasible solution of
+    ``A_F s = 0``, ``0 <= s <= 1``), then hulled in 3-D with ``scipy.spatial.ConvexHull``;
+    the section is the hull's edges cut by the plane.
+
+    Parameters
+    ----------
+    thrusters : Thrusters
+        Thruster set (:attr:`aocs.StudyCase.thrusters`).
+
+    Returns
+    -------
+    dict
+        ``{plane: {"zonotope" | "projection" | "section": ndarray (k, 2)}}`` with plane
+        names of :data:`PLANES` (``"x-y"``, ``"x-z"``, ``"z-y"``), each array the
+        counter-clockwise vertices (in the plane's (horizontal, vertical) axes, N m), not
+        closed.
+
+    Examples
+    --------
+    >>> import aocs
+    >>> from aocs.plotting.study_case import torque_polygons
+    >>> poly = torque_polygons(aocs.load_case().thrusters)
+    >>> sorted(poly["x-y"])
+    ['projection', 'section', 'zonotope']
+    >>> bool(poly["x-y"]["zonotope"][:, 0].max() > poly["x-y"]["projection"][:, 0].max())
+    True
+    """
+    a = thrust_matrix(thrusters)
+    a_t = a[3:]
+    n = a.shape[1]
+    corners = ((np.arange(2**n)[:, None] >> np.arange(n)) & 1).astype(float) @ a_t.T
+    zero_force = _zero_force_vertices(a)
+    hull3 = ConvexHull(zero_force)
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for name, h, v, c in PLANES:
+        section = _section(hull3, c)
+        out[name] = {
+            "zonotope": _hull_2d(corners[:, [h, v]]),
+            "projection": _hull_2d(zero_force[:, [h, v]]),
+            "section": _hull_2d(section[:, [h, v]]),
+        }
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# RCS verification (App. B.1)
+# ----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RcsCycles:
+    """RCS cycles run through the command algorithm and the equipment model (App. B.1).
+
+    Attributes
+    ----------
+    commands : ndarray, shape (n, 6)
+        Cycle-mean commanded force (N, body x, y, z) and torque (N m) of each cycle.
+    on_times_s : ndarray, shape (n, N)
+        Quantised on-times of the thrusters (LP + quantiser, 5.1.3), s.
+    openings : ndarray, shape (n, m, N)
+        Valve openings of the m simulation steps of each cycle (Fig. 5.3).
+    noise_N : ndarray, shape (n, m, N)
+        Thrust noise η of each thruster at each step, N (zeros when noise free).
+    thrust_N : ndarray, shape (n, m, N)
+        Delivered force magnitude ``(F_i + η_i) ū_i`` of each thruster at each step (3.8).
+    delivered : ndarray, shape (n, 6)
+        Cycle-mean delivered force (N) and torque (N m) from the equipment model (3.9).
+    max_thrust_N : ndarray, shape (N,)
+        Maximum thrusts F_i, N.
+    dt_s, cycle_s : float
+        Simulation step and RCS cycle, s.
+    """
+
+    commands: np.ndarray
+    on_times_s: np.ndarray
+    openings: np.ndarray
+    noise_N: np.ndarray
+    thrust_N: np.ndarray
+    delivered: np.ndarray
+    max_thrust_N: np.ndarray
+    dt_s: float
+    cycle_s: float
+
+    @property
+    def n_cycles(self) -> int:
+        """Number of cycles."""
+        return int(self.commands.shape[0])
+
+    @property
+    def steps_per_cycle(self) -> int:
+        """Simulation steps per cycle."""
+        return int(self.openings.shape[1])
+
+
+def random_rcs_commands(n: int, rng: np.random.Generator) -> np.ndarray:
+    """Random V&V commands of App. B.1.2-B.1.3.
+
+    Each of the six components (force x, y, z, N; torque x, y, z, N m) has a random sign
+    and a magnitude uniform in [:data:`VV_COMMAND_MIN`, :data:`VV_COMMAND_MAX`]: at least
+    u_min = 0.1 N / 0.1 N m (Table B.1) so that relative errors are defined, and inside
+    the RCS envelope. The magnitudes are drawn first, then the signs, as in
+    ``tests/test_rcs.py``.
+
+    Parameters
+    ----------
+    n : int
+        Number of commands (>= 1).
+    rng : numpy.random.Generator
+        The seeded generator; the only source of randomness.
+
+    Returns
+    -------
+    ndarray, shape (n, 6)
+        Commands, N and N m.
+
+    Raises
+    ------
+    ValueError
+        If ``n`` is not a positive integer or ``rng`` is not a Generator.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError("rng must be a numpy.random.Generator (seeded)")
+    mags = rng.uniform(VV_COMMAND_MIN, VV_COMMAND_MAX, size=(int(n), 6))
+    signs = rng.choice([-1.0, 1.0], size=(int(n), 6))
+    return mags * signs
+
+
+def run_rcs_cycles(
+    commands: ArrayLike,
+    case: StudyCase | None = None,
+    *,
+    rng: np.random.Generator | None = None,
+) -> RcsCycles:
+    """Run RCS cycles through the command algorithm and the equipment model (App. B.1).
+
+    For each commanded (force, torque): on-times from :func:`aocs.rcs.allocate_on_times`
+    (minimum-on-time LP and floor/ceil quantiser, 5.1.3), valve openings from
+    :func:`aocs.rcs.cycle_openings` (Fig. 5.3), then at every 0.1-s step the delivered
+    force and torque of :func:`aocs.core.thrusters.delivered_force_torque` (3.7)-(3.9),
+    nominal directions, no fault; the cycle means are the delivered command.
+
+    Parameters
+    ----------
+    commands : array_like, shape (n, 6) or (6,)
+        Cycle-mean commanded force (N) and torque (N m) of each cycle.
+    case : StudyCase, optional
+        The study case (:func:`aocs.load_case` when omitted).
+    rng : numpy.random.Generator, optional
+        Source of the thrust noise η ~ N(0, force_noise_N²) per thruster per step,
+        drawn for all cycles at once (n, m, N); noise free when omitted.
+
+    Returns
+    -------
+    RcsCycles
+        Commands, on-times, openings, noise, per-thruster forces and delivered means.
+
+    Raises
+    ------
+    ValueError
+        If the commands are malformed or a command lies outside the RCS envelope.
+    """
+    case = _case(case)
+    thr = case.thrusters
+    dt = case.simulation.dt_s
+    cmds = np.atleast_2d(np.asarray(commands, dtype=float))
+    if cmds.ndim != 2 or cmds.shape[1] != 6 or cmds.shape[0] < 1:
+        raise ValueError(f"commands must have shape (n, 6), got {np.shape(commands)}")
+    if rng is not None and not isinstance(rng, np.random.Generator):
+        raise ValueError("rng must be None or a numpy.random.Generator")
+    n = cmds.shape[0]
+    m = int(round(thr.cycle_s / dt))
+    f_max = np.ascontiguousarray(thr.max_thrust_N, dtype=float)
+    dirs = np.ascontiguousarray(thr.force_directions, dtype=float)
+    pos = np.ascontiguousarray(thr.positions_m, dtype=float)
+    if rng is None:
+        noise = np.zeros((n, m, thr.count))
+    else:
+        noise = rng.normal(0.0, thr.force_noise_N, size=(n, m, thr.count))
+    on_times = np.zeros((n, thr.count))
+    openings = np.zeros((n, m, thr.count))
+    thrust = np.zeros((n, m, thr.count))
+    delivered = np.zeros((n, 6))
+    for c in range(n):
+        on_times[c] = allocate_on_times(cmds[c, :3], cmds[c, 3:], thr)
+        openings[c] = cycle_openings(on_times[c], dt, thr.cycle_s)
+        for k in range(m):
+            force, torque, mags = delivered_force_torque(
+                np.ascontiguousarray(openings[c, k]), f_max, noise[c, k], dirs, pos
+            )
+            delivered[c, :3] += force
+            delivered[c, 3:] += torque
+            thrust[c, k] = mags
+    delivered /= m
+    return RcsCycles(
+        commands=cmds,
+        on_times_s=on_times,
+        openings=openings,
+        noise_N=noise,
+        thrust_N=thrust,
+        delivered=delivered,
+        max_thrust_N=f_max.copy(),
+        dt_s=float(dt),
+        cycle_s=float(thr.cycle_s),
+    )
+
+
+def rcs_verification(
+    n_runs: int = 50,
+    case: StudyCase | None = None,
+    *,
+    seed: int | np.random.SeedSequence = 2019,
+    noise: bool = True,
+) -> RcsCycles:
+    """Random-command RCS runs of the Monte Carlo test (App. B.1.3, Figs. B.5-B.6).
+
+    One ``numpy.random.default_rng(seed)`` draws the commands
+    (:func:`random_rcs_commands`) and then, if ``noise``, the thrust noise
+    (:func:`run_rcs_cycles`).
+
+    Parameters
+    ----------
+    n_runs : int, optional
+        Number of random commands (the thesis shows 50 of its 10 000).
+    case : StudyCase, optional
+        The study case (:func:`aocs.load_case` when omitted).
+    seed : int or numpy.random.SeedSequence, optional
+        Seed of the generator.
+    noise : bool, optional
+        Include the study case's thrust noise (the thesis' B.1 uses the 5.2 parameters).
+
+    Returns
+    -------
+    RcsCycles
+        The runs.
+
+    Raises
+    ------
+    ValueError
+        If ``n_runs`` is not a positive integer or ``seed`` not a non-negative integer.
+    """
+    _check_seed(seed)
+    rng = np.random.default_rng(seed)
+    commands = random_rcs_commands(n_runs, rng)
+    return run_rcs_cycles(commands, case, rng=rng if noise else None)
+
+
+def _check_seed(seed: Any) -> None:
+    if isinstance(seed, np.random.SeedSequence):
+        return
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+
+
+def rcs_vv_cycles(
+    case: StudyCase | None = None,
+    *,
+    seed: int = 2019,
+    n_vv_runs: int = 50,
+    n_cycles: int = 10,
+) -> dict[str, RcsCycles]:
+    """The three RCS V&V tests of App. B.1 (Table B.1), seeded.
+
+    ``numpy.random.SeedSequence(seed)`` is spawned into three children, one per test, so
+    that changing the size of one test leaves the others unchanged.
+
+    Parameters
+    ----------
+    case : StudyCase, optional
+        The study case (:func:`aocs.load_case` when omitted).
+    seed : int, optional
+        Seed of the commands and the thrust noise.
+    n_vv_runs : int, optional
+        Random commands of the Monte Carlo test shown in Figs. B.5-B.6 (the thesis: 50 of
+        its 10 000).
+    n_cycles : int, optional
+        Cycles of the multiple test (Table B.1: 10).
+
+    Returns
+    -------
+    dict of str to RcsCycles
+        ``"individual"`` (B.1.1: the command :data:`B1_COMMAND`, thrust noise from child
+        0), ``"multiple"`` (B.1.2: ``n_cycles`` random commands of
+        :func:`random_rcs_commands` and their noise from child 1), ``"monte_carlo"``
+        (B.1.3: :func:`rcs_verification` of ``n_vv_runs`` with child 2).
+
+    Raises
+    ------
+    ValueError
+        If ``seed``, ``n_vv_runs`` or ``n_cycles`` is not a valid integer.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    for name, value in (("n_vv_runs", n_vv_runs), ("n_cycles", n_cycles)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    case = _case(case)
+    individual, multiple, monte_carlo = np.random.SeedSequence(int(seed)).spawn(3)
+    rng = np.random.default_rng(multiple)
+    return {
+        "individual": run_rcs_cycles(B1_COMMAND, case, rng=np.random.default_rng(individual)),
+        "multiple": run_rcs_cycles(random_rcs_commands(n_cycles, rng), case, rng=rng),
+        "monte_carlo": rcs_verification(n_vv_runs, case, seed=monte_carlo),
+    }
+
+
+def rcs_error_table(cycles: RcsCycles) -> pd.DataFrame:
+    """Commanded, delivered and relative errors of each cycle (App. B.1, Figs. B.4-B.6).
+
+    Per component j the relative error is ``100 (d_j - u_j) / |u_j|`` %, NaN where the
+    command component is zero (the thesis: "not computable"). The criterion of App. B.1.3
+    uses the vector errors ``100 ||d_F - u_F|| / ||u_F||`` and
+    ``100 ||d_T - u_T|| / ||u_T||`` (as ``tests/test_rcs.py``); a cycle passes when every
+    defined one is below Υ = 1 % (:data:`VV_THRESHOLD_PCT`).
+
+    Parameters
+    ----------
+    cycles : RcsCycles
+        From :func:`run_rcs_cycles` or :func:`rcs_verification`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``cycle`` (1-based); columns ``cmd_force_x_N`` ... ``cmd_torque_z_Nm``,
+        ``del_force_x_N`` ... ``del_torque_z_Nm``, ``rel_err_force_x_pct`` ...
+        ``rel_err_torque_z_pct``, ``rel_err_force_pct``, ``rel_err_torque_pct`` and
+        ``passed`` (bool).
+    """
+    names = [f"force_{a}_N" for a in "xyz"] + [f"torque_{a}_Nm" for a in "xyz"]
+    short = [f"force_{a}" for a in "xyz"] + [f"torque_{a}" for a in "xyz"]
+    cmd = cycles.commands
+    dlv = cycles.delivered
+    data: dict[str, np.ndarray] = {}
+    for j, name in enumerate(names):
+        data[f"cmd_{name}"] = cmd[:, j]
+    for j, name in enumerate(names):
+        data[f"del_{name}"] = dlv[:, j]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(cmd != 0.0, 100.0 * (dlv - cmd) / np.abs(cmd), np.nan)
+        for j, name in enumerate(short):
+            data[f"rel_err_{name}_pct"] = rel[:, j]
+        for part, sl in (("force", slice(0, 3)), ("torque", slice(3, 6))):
+            norm = np.linalg.norm(cmd[:, sl], axis=1)
+            err = np.linalg.norm(dlv[:, sl] - cmd[:, sl], axis=1)
+            data[f"rel_err_{part}_pct"] = np.where(norm > 0.0, 100.0 * err / norm, np.nan)
+    frame = pd.DataFrame(data, index=pd.Index(np.arange(1, cycles.n_cycles + 1), name="cycle"))
+    ef = frame["rel_err_force_pct"].to_numpy()
+    et = frame["rel_err_torque_pct"].to_numpy()
+    frame["passed"] = (np.isnan(ef) | (ef < VV_THRESHOLD_PCT)) & (
+        np.isnan(et) | (et < VV_THRESHOLD_PCT)
+    )
+    return frame
+
+
+def rcs_error_summary(cycles: RcsCycles) -> pd.DataFrame:
+    """Mean and maximum relative errors per axis (App. B.1.3, Fig. B.6).
+
+    Parameters
+    ----------
+    cycles : RcsCycles
+        From :func:`rcs_verification`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index (``quantity`` in ``force``/``torque``, ``axis`` in ``X, Y, Z, norm``);
+        columns ``mean_pct`` (mean signed relative error, the bias), ``mean_abs_pct`` and
+        ``max_abs_pct`` (mean and maximum of its magnitude), %, over the cycles with a
+        non-zero command component; ``norm`` is the vector error of the criterion
+        (``rel_err_force_pct`` / ``rel_err_torque_pct`` of :func:`rcs_error_table`).
+        ``frame.attrs["pass_fraction"]`` is the share of cycles meeting the criterion of
+        :func:`rcs_error_table`.
+    """
+    table = rcs_error_table(cycles)
+    rows = {}
+    for quantity in ("force", "torque"):
+        columns = [f"rel_err_{quantity}_{a}_pct" for a in "xyz"] + [f"rel_err_{quantity}_pct"]
+        for axis, col in zip((*_AXES, "norm"), columns, strict=True):
+            e = table[col].dropna().to_numpy()
+            rows[(quantity, axis)] = (
+                (float(e.mean()), float(np.abs(e).mean()), float(np.abs(e).max()))
+                if e.size
+                else (math.nan, math.nan, math.nan)
+            )
+    frame = pd.DataFrame.from_dict(
+        rows, orient="index", columns=["mean_pct", "mean_abs_pct", "max_abs_pct"]
+    )
+    frame.index = pd.MultiIndex.from_tuples(frame.index, names=["quantity", "axis"])
+    frame.attrs["pass_fraction"] = float(table["passed"].mean())
+    return frame
+
+
+# ----------------------------------------------------------------------------------------
+# Figures
+# ----------------------------------------------------------------------------------------
+
+
+def _body_axes_3d(ax: Any, length: float) -> None:
+    """Body axes X, Y, Z from the CoM as black arrows with labels."""
+    for j, name in enumerate(_AXES):
+        e = np.zeros(3)
+        e[j] = length
+        ax.quiver(0, 0, 0, *e, color="k", linewidth=1.5, arrow_length_ratio=0.08)
+        ax.text(*(1.08 * e), f"$\\mathbf{{{name}}}_B$", color="k", fontsize=10)
+
+
+def study_case_layout(case: StudyCase | None = None) -> Figure:
+    """Spacecraft actuator layout in 3-D: thrusters and wheel pyramid (5.2, Table 5.1).
+
+    The thesis has no figure of the layout (its thruster geometry is not given; ours is
+    reconstructed, ``aocs/data/study_case.toml``); the report stem is
+    ``study_case_layout``.
+
+    Parameters
+    ----------
+    case : StudyCase, optional
+        The study case (:func:`aocs.load_case` when omitted).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        (a) the 12 thrusters: positions r_i (markers) and force directions f_i (arrows of
+        0.5 m; the nozzle points the other way), numbered at ``r_i + 0.6 f_i``; (b) the
+        four wheel spin axes m_i (columns of M, 5.2), unit arrows numbered at
+        ``1.15 m_i``; both with the body axes.
+    """
+    case = _case(case)
+    thr = case.thrusters
+    pos = np.asarray(thr.positions_m)
+    dirs = np.asarray(thr.force_directions)
+    fig = plt.figure(figsize=(11, 5.2))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    arrow = 0.5
+    ax.plot(*pos.T, linestyle="none", marker="o", color="C0", label="thruster position")
+    ax.quiver(
+        *pos.T, *(arrow * dirs).T, color="C3", arrow_length_ratio=0.25, label="force direction"
+    )
+    for i in range(thr.count):
+        ax.text(*(pos[i] + 1.2 * arrow * dirs[i]), str(i + 1), fontsize=9, color="C3")
+    _body_axes_3d(ax, 1.0)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_box_aspect(np.ptp(np.vstack([pos, pos + arrow * dirs, np.eye(3)]), axis=0))
+    ax.set_title(f"(a) {thr.count} thrusters, cant {thr.cant_deg:g} deg", fontsize=10)
+    ax.legend(fontsize=8, loc="upper left")
+    axw = fig.add_subplot(1, 2, 2, projection="3d")
+    m = np.asarray(case.wheels.axes)
+    axw.quiver(*np.zeros((3, 4)), *m, color="C2", arrow_length_ratio=0.12, label="spin axis")
+    for i in range(m.shape[1]):
+        axw.text(*(1.15 * m[:, i]), f"RW{i + 1}", fontsize=9, color="C2")
+    _body_axes_3d(axw, 1.0)
+    axw.set_xlabel("x [-]")
+    axw.set_ylabel("y [-]")
+    axw.set_zlabel("z [-]")
+    axw.set_xlim(-1.1, 1.1)
+    axw.set_ylim(-1.1, 1.1)
+    axw.set_zlim(0.0, 1.1)
+    axw.set_box_aspect((2.2, 2.2, 1.1))
+    axw.set_title(f"(b) 4 wheels, pyramid tilt {case.wheels.tilt_deg:g} deg", fontsize=10)
+    axw.legend(fontsize=8, loc="upper left")
+    fig.suptitle("Study-case actuator layout (body frame, origin at the CoM)")
+    fig.tight_layout()
+    return fig
+
+
+def rcs_torque_per_axis(case: StudyCase | None = None) -> Figure:
+    r"""Maximum, minimum and limiting RCS torque per axis (Fig. 5.4).
+
+    Maximum and minimum are the largest positive and most negative pure torque on the
+    axis with zero net force (:func:`aocs.rcs.torque_envelope`, cycle means); the
+    limiting torque is the smaller of the two magnitudes, the torque the AOCS can
+    require in either sense on that axis.
+
+    Parameters
+    ----------
+    case : StudyCase, optional
+        The study case (:func:`aocs.load_case` when omitted).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes: per body axis a bar up to the maximum (hatched ``//``), one down to
+        the minimum (``\\``), and a band ±limiting (``xx``), with the values written.
+    """
+    env = torque_envelope(_case(case).thrusters)
+    pos = env["positive_Nm"].to_numpy()
+    neg = env["negative_Nm"].to_numpy()
+    lim = np.minimum(pos, -neg)
+    x = np.arange(3)
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    w = 0.26
+    ax.bar(x - w, pos, w, label="max positive", color="C0", hatch="//", edgecolor="k")
+    ax.bar(x, neg, w, label="max negative", color="C1", hatch="\\\\", edgecolor="k")
+    ax.bar(
+        x + w,
+        2 * lim,
+        w,
+        bottom=-lim,
+        label="limiting (±)",
+        color="0.8",
+        hatch="xx",
+        edgecolor="k",
+    )
+    for xi, p, n_, li in zip(x, pos, neg, lim, strict=True):
+        ax.text(xi - w, p + 0.05, f"{p:.2f}", ha="center", va="bottom", fontsize=8)
+        ax.text(xi, n_ - 0.05, f"{n_:.2f}", ha="center", va="top", fontsize=8)
+        ax.text(xi + w, li + 0.05, f"±{li:.2f}", ha="center", va="bottom", fontsize=8)
+    ax.axhline(0.0, color="k", linewidth=0.8)
+    ax.set_xticks(x, [f"axis {a}" for a in _AXES])
+    ax.set_ylabel("torque [N m]")
+    ax.set_xlabel("body axis [-]")
+    top = float(max(pos.max(), -neg.min()))
+    ax.set_ylim(-1.25 * top, 1.25 * top)
+    ax.legend(fontsize=8, ncol=3, loc="upper center")
+    ax.set_title("RCS pure torque per axis (zero net force, cycle mean)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def rcs_torque_envelope(case: StudyCase | None = None) -> Figure:
+    """RCS torque envelope in the x-y, x-z and z-y planes (Fig. 5.5).
+
+    Parameters
+    ----------
+    case : StudyCase, optional
+        The study case (:func:`aocs.load_case` when omitted).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels (planes of :data:`PLANES`), each with the closed polygons of
+        :func:`torque_polygons`: zero net force and no torque on the third axis
+        ("isolated plane", solid), zero net force and any third-axis torque ("all axes",
+        dashed), and the thrusters alone with any net force (dotted), plus the per-axis
+        limits of Fig. 5.4 (markers).
+    """
+    case = _case(case)
+    poly = torque_polygons(case.thrusters)
+    env = torque_envelope(case.thrusters)
+    styles = (
+        ("section", "zero force, third axis 0 (isolated plane)", {"color": "C0", "ls": "-"}),
+        (
+            "projection",
+            "zero force, any third-axis torque (all axes)",
+            {"color": "C1", "ls": "--"},
+        ),
+        ("zonotope", "thrusters alone, any net force", {"color": "0.4", "ls": ":"}),
+    )
+    fig, axes = plt.subplots(1, 3, figsize=(13, 5.0))
+    for ax, (name, h, v, _c) in zip(axes, PLANES, strict=True):
+        for key, label, style in styles:
+            p = poly[name][key]
+            closed = np.vstack([p, p[:1]])
+            ax.plot(closed[:, 0], closed[:, 1], label=label, linewidth=1.4, **style)
+        limits = []
+        for j, col in ((h, 0), (v, 1)):
+            for value in env.iloc[j].to_numpy():
+                pt = [0.0, 0.0]
+                pt[col] = value
+                limits.append(pt)
+        lp = np.array(limits)
+        ax.plot(
+            lp[:, 0],
+            lp[:, 1],
+            linestyle="none",
+            marker="D",
+            color="k",
+            markersize=5,
+            label="per-axis limit (Fig. 5.4)",
+        )
+        ax.axhline(0.0, color="k", linewidth=0.5)
+        ax.axvline(0.0, color="k", linewidth=0.5)
+        ax.set_xlabel(f"torque {_AXES[h]} [N m]")
+        ax.set_ylabel(f"torque {_AXES[v]} [N m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{name.upper()} plane", fontsize=10)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=2)
+    fig.suptitle("RCS torque envelope (cycle-mean torque, on-times within [0, 3 s])")
+    fig.tight_layout(rect=(0.0, 0.1, 1.0, 1.0))
+    return fig
+
+
+def guidance_attitude(case: StudyCase | None = None, stride: int = 10) -> Figure:
+    """Reference attitude, rate and Sun angle of the scenario (Fig. 5.6).
+
+    Parameters
+    ----------
+    case : StudyCase, optional
+        The study case (:func:`aocs.load_case` when omitted).
+    stride : int, optional
+        Plot every ``stride``-th sample of the 0.1-s profile (10: one a second; the
+        slews last hundreds of seconds).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels on a common time axis, slew windows shaded grey: (a) intrinsic
+        X-Y-Z Euler angles of the reference attitude [deg] (the thesis' Fig. 5.6), (b) the
+        reference body rates [deg/s], (c) the angle between body +Z and the Sun [deg]
+        with the exclusion limit and its forbidden region hatched.
+
+    Raises
+    ------
+    ValueError
+        If ``stride`` is not a positive integer.
+    """
+    if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
+        raise ValueError(f"stride must be an integer >= 1, got {stride!r}")
+    case = _case(case)
+    profile = guidance_profile(case)
+    t = profile.t_s[::stride]
+    q = np.ascontiguousarray(profile.q_ref[::stride])
+    euler = np.degrees(quats_to_euler_xyz(q))
+    rate = np.degrees(profile.omega_ref[::stride])
+    sun = profile.sun_angle_deg()[::stride]
+    limit = case.guidance.sun_exclusion_deg
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    every = max(1, len(t) // 18)
+    for j, name in enumerate(_AXES):
+        axes[0].plot(t, euler[:, j], label=name, markevery=every, markersize=4, **_AXIS_STYLE[j])
+        axes[1].plot(t, rate[:, j], label=name, markevery=every, markersize=4, **_AXIS_STYLE[j])
+    axes[2].plot(t, sun, color="C4", label="body +Z to Sun")
+    axes[2].axhline(limit, color="C3", linestyle="--", label=f"exclusion limit {limit:g} deg")
+    axes[2].axhspan(0.0, limit, facecolor="none", edgecolor="C3", hatch="//", linewidth=0.0)
+    for ax in axes:
+        for k, (start, end) in enumerate(profile.slew_windows()):
+            ax.axvspan(start, end, label="slew" if k == 0 else None, gid="slew", **_SLEW_SHADE)
+        ax.grid(True, linewidth=0.3)
+    axes[0].set_ylabel("Euler angle [deg]")
+    axes[1].set_ylabel("body rate [deg/s]")
+    axes[2].set_ylabel("Sun angle [deg]")
+    axes[2].set_xlabel("time [s]")
+    axes[2].set_ylim(0.0, 180.0)
+    axes[0].legend(fontsize=8, ncol=4, loc="lower left")
+    axes[1].legend(fontsize=8, ncol=4, loc="lower left")
+    axes[2].legend(fontsize=8, ncol=3, loc="upper right")
+    axes[0].set_title("(a) reference attitude, intrinsic X-Y-Z Euler angles", fontsize=10)
+    axes[1].set_title("(b) reference body rate", fontsize=10)
+    axes[2].set_title("(c) Sun angle of body +Z and its constraint", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def rcs_thruster_forces(cycles: RcsCycles, title: str | None = None) -> Figure:
+    """Delivered force of each thruster at each step (Figs. B.1 single, B.3 multiple).
+
+    Parameters
+    ----------
+    cycles : RcsCycles
+        From :func:`run_rcs_cycles` (one cycle: Fig. B.1; several: Fig. B.3).
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A 4 x 3 grid, panel i the force ``(F_i + η_i) ū_i`` of thruster i over the steps
+        of all cycles (a stair per 0.1-s step, ``ax.stairs``) with its maximum F_i as a
+        dashed red line; cycle boundaries dotted.
+    """
+    n_thr = cycles.thrust_N.shape[2]
+    force = cycles.thrust_N.reshape(-1, n_thr)
+    edges = np.arange(force.shape[0] + 1)
+    rows = int(math.ceil(n_thr / 3))
+    fig, axes = plt.subplots(rows, 3, figsize=(10, 1.9 * rows + 0.8), sharex=True, sharey=True)
+    top = 1.15 * float(cycles.max_thrust_N.max())
+    for i, ax in enumerate(axes.flat):
+        if i >= n_thr:
+            ax.set_visible(False)
+            continue
+        ax.stairs(force[:, i], edges, color="C0", linewidth=1.2, label="delivered")
+        ax.axhline(
+            cycles.max_thrust_N[i], color="C3", linestyle="--", linewidth=1.0, label="F_max"
+        )
+        for b in range(1, cycles.n_cycles):
+            ax.axvline(b * cycles.steps_per_cycle, color="0.6", linestyle=":", linewidth=0.8)
+        ax.set_ylim(0.0, top)
+        ax.set_ylabel(f"thruster {i + 1} [N]")
+        if i >= n_thr - 3:
+            ax.set_xlabel("time step [-]")
+    axes.flat[0].legend(fontsize=8, loc="upper right")
+    n = cycles.n_cycles
+    default = f"Delivered force per thruster, {n} RCS cycle{'s' if n > 1 else ''}"
+    fig.suptitle(title or default)
+    fig.tight_layout()
+    return fig
+
+
+def rcs_cycle_comparison(cycles: RcsCycles, index: int = 0) -> Figure:
+    """Commanded versus delivered force and torque of one RCS cycle (Fig. B.2).
+
+    Parameters
+    ----------
+    cycles : RcsCycles
+        From :func:`run_rcs_cycles`.
+    index : int, optional
+        0-based cycle to show.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels, torque (top) and force (bottom): per axis a commanded bar (plain) and
+        a delivered bar (hatched), the difference written above each pair.
+
+    Raises
+    ------
+    ValueError
+        If ``index`` is not a cycle of ``cycles``.
+    """
+    if not 0 <= index < cycles.n_cycles:
+        raise ValueError(f"index must be in [0, {cycles.n_cycles - 1}], got {index!r}")
+    cmd = cycles.commands[index]
+    dlv = cycles.delivered[index]
+    fig, axes = plt.subplots(2, 1, figsize=(6.5, 6))
+    x = np.arange(3)
+    w = 0.36
+    for ax, sl, label, unit in (
+        (axes[0], slice(3, 6), "torque", "N m"),
+        (axes[1], slice(0, 3), "force", "N"),
+    ):
+        ax.bar(x - w / 2, cmd[sl], w, label=f"commanded {label}", color="C0", edgecolor="k")
+        ax.bar(
+            x + w / 2,
+            dlv[sl],
+            w,
+            label=f"delivered {label}",
+            color="C1",
+            hatch="//",
+            edgecolor="k",
+        )
+        ax.axhline(0.0, color="k", linewidth=0.8)
+        span = max(float(np.abs(np.r_[cmd[sl], dlv[sl]]).max()), 1e-12)
+        for xi, c, d in zip(x, cmd[sl], dlv[sl], strict=True):
+            ax.text(
+                xi,
+                max(c, d, 0.0) + 0.04 * span,
+                f"Δ = {d - c:.1e} {unit}",
+                ha="center",
+                va="bottom",
+                fontsize=8,
+            )
+        ax.set_ylim(-1.3 * span, 1.3 * span)
+        ax.set_xticks(x, [f"axis {a}" for a in _AXES])
+        ax.set_ylabel(f"{label} [{unit}]")
+        ax.legend(fontsize=8, loc="lower right")
+    axes[0].set_title(f"RCS cycle {index + 1}: commanded vs delivered", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def rcs_cycles_comparison(cycles: RcsCycles) -> Figure:
+    """Commanded versus delivered forces and torques over several cycles (Fig. B.4).
+
+    Parameters
+    ----------
+    cycles : RcsCycles
+        From :func:`run_rcs_cycles` with several random commands (the thesis: 10).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A 3 x 2 grid: force (left) and torque (right) about X, Y, Z (rows) against the
+        cycle number; commanded as circles, delivered as crosses.
+    """
+    n = np.arange(1, cycles.n_cycles + 1)
+    fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
+    for j, a in enumerate(_AXES):
+        for col, (off, label, unit) in enumerate(((0, "force", "N"), (3, "torque", "N m"))):
+            ax = axes[j, col]
+            ax.plot(
+                n,
+                cycles.commands[:, off + j],
+                linestyle="-",
+                marker="o",
+                color="C0",
+                label="commanded",
+            )
+            ax.plot(
+                n,
+                cycles.delivered[:, off + j],
+                linestyle="--",
+                marker="x",
+                color="C1",
+                markersize=8,
+                label="delivered",
+            )
+            ax.set_ylabel(f"{label} {a} [{unit}]")
+            ax.grid(True, linewidth=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("RCS cycle [-]")
+    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].set_title("(a) forces", fontsize=10)
+    axes[0, 1].set_title("(b) torques", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def rcs_vv_runs(cycles: RcsCycles) -> Figure:
+    """Commanded versus delivered and relative errors of the V&V runs (Fig. B.5).
+
+    Parameters
+    ----------
+    cycles : RcsCycles
+        From :func:`rcs_verification` (the thesis shows 50 runs).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A 3 x 2 grid, force (left) and torque (right) per axis (rows) against the run
+        number: commanded (circles) and delivered (crosses) on the left scale, the
+        relative error of :func:`rcs_error_table` [%] as triangles on a right-hand twin
+        axis (12 axes in all; ``fig.axes[:6]`` are the main ones, row-major).
+    """
+    table = rcs_error_table(cycles)
+    n = table.index.to_numpy()
+    fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    twins = []
+    for j, a in enumerate(_AXES):
+        for col, (label, unit) in enumerate((("force", "N"), ("torque", "N m"))):
+            ax = axes[j, col]
+            suffix = f"{label}_{a.lower()}_{'N' if label == 'force' else 'Nm'}"
+            ax.plot(
+                n,
+                table[f"cmd_{suffix}"],
+                linestyle="none",
+                marker="o",
+                color="C0",
+                label="commanded",
+            )
+            ax.plot(
+                n,
+                table[f"del_{suffix}"],
+                linestyle="none",
+                marker="x",
+                color="C1",
+                markersize=7,
+                label="delivered",
+            )
+            ax.set_ylabel(f"{label} {a} [{unit}]")
+            tw = ax.twinx()
+            tw.plot(
+                n,
+                table[f"rel_err_{label}_{a.lower()}_pct"],
+                linestyle="none",
+                marker="^",
+                color="C2",
+                markersize=4,
+                label="relative error",
+            )
+            tw.set_ylabel("rel. error [%]", color="C2")
+            twins.append(tw)
+    for ax in axes[-1]:
+        ax.set_xlabel("run [-]")
+    h1, l1 = axes[0, 0].get_legend_handles_labels()
+    h2, l2 = twins[0].get_legend_handles_labels()
+    axes[0, 0].legend(h1 + h2, l1 + l2, fontsize=8, loc="upper right", ncol=3)
+    axes[0, 0].set_title("(a) forces", fontsize=10)
+    axes[0, 1].set_title("(b) torques", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def rcs_vv_errors(cycles: RcsCycles) -> Figure:
+    """Mean and maximum relative errors per axis of the V&V runs (Fig. B.6).
+
+    Parameters
+    ----------
+    cycles : RcsCycles
+        From :func:`rcs_verification`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels, (a) forces and (b) torques: per axis, and for the vector error of
+        the criterion, three bars of :func:`rcs_error_summary`, mean signed error
+        (plain), mean magnitude (``..``) and maximum magnitude (``//``), %, with the 1 %
+        criterion dashed; the title gives the share of runs meeting the criterion.
+    """
+    summary = rcs_error_summary(cycles)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharey=True)
+    x = np.arange(4)
+    w = 0.26
+    bars = (
+        ("mean_pct", "mean", {"color": "C0"}),
+        ("mean_abs_pct", "mean |error|", {"color": "C1", "hatch": ".."}),
+        ("max_abs_pct", "max |error|", {"color": "C3", "hatch": "//"}),
+    )
+    for ax, quantity, tag in zip(axes, ("force", "torque"), ("(a)", "(b)"), strict=True):
+        part = summary.loc[quantity]
+        for k, (col, label, style) in enumerate(bars):
+            ax.bar(x + (k - 1) * w, part[col].to_numpy(), w, label=label, edgecolor="k", **style)
+        ax.axhline(
+            VV_THRESHOLD_PCT,
+            color="k",
+            linestyle="--",
+            linewidth=1.0,
+            label=f"criterion Υ = {VV_THRESHOLD_PCT:g} % (on the vector)",
+        )
+        ax.axhline(0.0, color="k", linewidth=0.6)
+        ax.set_xticks(x, [f"axis {a}" for a in _AXES] + ["vector"])
+        ax.set_xlabel("component [-]")
+        ax.set_title(f"{tag} commanded {quantity}s", fontsize=10)
+    axes[0].set_ylabel("relative error [%]")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=4)
+    frac = summary.attrs["pass_fraction"]
+    fig.suptitle(
+        f"{cycles.n_cycles} random commands: {frac:.2%} within {VV_THRESHOLD_PCT:g} % "
+        f"(thesis: {THESIS_RCS_PASS_FRACTION:.2%} of 10 000)"
+    )
+    fig.tight_layout(rect=(0.0, 0.07, 1.0, 1.0))
+    return fig
+
+
+def report_figures(
+    case: StudyCase | None = None, seed: int = 2019, n_vv_runs: int = 50, n_cycles: int = 10
+) -> dict[str, Figure]:
+    """All report figures of the study case (5.2, Figs. 5.4-5.6, App. B.1).
+
+    Parameters
+    ----------
+    case : StudyCase, optional
+        The study case (:func:`aocs.load_case` when omitted).
+    seed : int, optional
+        Seed of the random commands and thrust noise (:func:`rcs_vv_cycles`).
+    n_vv_runs : int, optional
+        Random commands of Figs. B.5-B.6 (the thesis shows 50).
+    n_cycles : int, optional
+        Cycles of the multiple test, Figs. B.3-B.4 (Table B.1: 10).
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        Keyed by file stem: ``study_case_layout``, ``fig5_4_rcs_torque_per_axis``,
+        ``fig5_5_rcs_torque_envelope``, ``fig5_6_guidance_profile``,
+        ``figB_1_rcs_cycle_forces``, ``figB_2_rcs_cycle_commanded_delivered``,
+        ``figB_3_rcs_cycles_forces``, ``figB_4_rcs_cycles_commanded_delivered``,
+        ``figB_5_rcs_vv_runs``, ``figB_6_rcs_relative_errors``.
+
+    Raises
+    ------
+    ValueError
+        If ``seed``, ``n_vv_runs`` or ``n_cycles`` is not a valid integer.
+    """
+    case = _case(case)
+    tests = rcs_vv_cycles(case, seed=seed, n_vv_runs=n_vv_runs, n_cycles=n_cycles)
+    return {
+        "study_case_layout": study_case_layout(case),
+        "fig5_4_rcs_torque_per_axis": rcs_torque_per_axis(case),
+        "fig5_5_rcs_torque_envelope": rcs_torque_envelope(case),
+        "fig5_6_guidance_profile": guidance_attitude(case),
+        "figB_1_rcs_cycle_forces": rcs_thruster_forces(tests["individual"]),
+        "figB_2_rcs_cycle_commanded_delivered": rcs_cycle_comparison(tests["individual"]),
+        "figB_3_rcs_cycles_forces": rcs_thruster_forces(tests["multiple"]),
+        "figB_4_rcs_cycles_commanded_delivered": rcs_cycles_comparison(tests["multiple"]),
+        "figB_5_rcs_vv_runs": rcs_vv_runs(tests["monte_carlo"]),
+        "figB_6_rcs_relative_errors": rcs_vv_errors(tests["monte_carlo"]),
+    }
