@@ -210,11 +210,15 @@ def rethreshold_rows(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame
       t_f, an alarm between t_f and that opening is counted as a detection, not a false
       alarm (the maxima do not resolve it);
     - *detected*: detectable, no false alarm, and some ``glr_max_after`` >= Υ'; *missed*:
-      detectable and no ``glr_max_after`` >= Υ';
-    - *isolation*: :func:`aocs.isolation.isolate` of the residuals whose
-      ``glr_max_after`` reaches Υ' -- the union over the whole post-fault run, an
-      approximation of the thesis' decision vector shortly after the first alarm (a
-      residual that fires much later joins the union);
+      detectable, no false alarm and no ``glr_max_after`` >= Υ';
+    - *isolation*: :func:`aocs.isolation.isolate` of the residuals the run's isolation
+      used at the calibrated thresholds (``fired``) that still reach Υ' after the
+      fault; if none does, of every residual whose ``glr_max_after`` reaches Υ' (the
+      union over the whole post-fault run, where a residual that fires much later
+      joins). An approximation of the thesis' decision vector shortly after the first
+      alarm: it equals the stored isolation at the calibrated thresholds and drops
+      residuals that no longer fire, but cannot add residuals that would fire early
+      only at lower thresholds;
     - the detection time is not known (``NaN``).
 
     Parameters
@@ -245,12 +249,21 @@ def rethreshold_rows(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame
         fault_free = kind == "none"
         fa = bool(before[i].any() or (fault_free and after[i].any()))
         det = bool(detectable[i] and not fa and after[i].any())
-        fired = after[i] if not fault_free else (before[i] | after[i])
-        label = isolate(fired) if fired.any() else "unknown"
+        reach = after[i] if not fault_free else (before[i] | after[i])
+        # the residuals isolation used at the calibrated thresholds that still fire, else
+        # every residual that reaches its new threshold after the fault
+        stored = _fired_mask(out["fired"].iat[i])
+        kept = stored & reach
+        fired = kept if kept.any() else reach
+        if kept.any() and np.array_equal(kept, stored):
+            label = str(out["isolated_as"].iat[i])  # unchanged (may be the first-symptom rule)
+        else:
+            label = isolate(fired) if fired.any() else "unknown"
         truth = expected_label(_kind_fault(kind, out.iloc[i]))
         cols["false_alarm"][i] = fa
         cols["detected"][i] = det
-        cols["missed"][i] = bool(detectable[i] and not after[i].any())
+        # exclusive as in aocs.outcome: a run with a false alarm is neither detected nor missed
+        cols["missed"][i] = bool(detectable[i] and not fa and not after[i].any())
         cols["detection_time_s"][i] = math.nan
         cols["isolated_as"][i] = label
         cols["equipment_isolated"][i] = bool(
@@ -280,6 +293,12 @@ _RECOMPUTED = (
     "fault_type_isolated",
     "fired",
 )
+
+
+def _fired_mask(fired: object) -> np.ndarray:
+    """Boolean mask of a row's comma-joined ``fired`` residual names."""
+    names = set(str(fired).split(",")) if isinstance(fired, str) and fired else set()
+    return np.array([name in names for name in RESIDUAL_NAMES])
 
 
 def _kind_fault(kind: str, row: pd.Series) -> Fault:
@@ -745,3 +764,197 @@ class SampleRunExplorer:
         }  # fmt: skip
         self.status, self.output = status, out
         return box
+
+
+# --------------------------------------------------------------------------- campaign explorer
+
+#: The indices of Tables 5.4/5.5 the campaign threshold explorer shows (3.2.2).
+EXPLORER_COLUMNS = (
+    "detection_pct",
+    "miss_detection_pct",
+    "false_alarm_pct",
+    "equipment_isolation_pct",
+    "fault_isolation_pct",
+)
+
+
+@dataclass(eq=False)  # rows is a DataFrame: no field-wise ==
+class CampaignThresholdExplorer:
+    """The threshold explorer of the Monte Carlo notebook (5.4.1) over stored campaign rows.
+
+    One scale factor per residual group of :data:`GROUPS` multiplies the calibrated
+    thresholds Υ_i (Table 5.2); for each setting the explorer recomputes the indices of
+    Tables 5.4/5.5 from the GLR maxima the rows keep (:func:`threshold_rates`, with the
+    caveats of :func:`rethreshold_rows`: false alarm and detection exact for faults whose
+    first effect is at t_f, isolation the union approximation, no detection times), puts
+    them beside the same indices at the calibrated thresholds, and draws the ROC curve of
+    each group (:func:`aocs.plotting.campaign.roc_figure`) with the current operating
+    points marked. Nothing is simulated. :meth:`update` is the plain callback that tests
+    call without a browser; :meth:`widget` builds the ipywidgets UI around it.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows with the GLR maxima columns (:func:`aocs.campaign.load`); they
+        must include fault-free runs and detectable faulty runs (ROC).
+    case : StudyCase, optional
+        The study case; the shipped one when omitted.
+    calibration : Calibration, optional
+        The thresholds the scales multiply; the case's default when omitted.
+    kinds : tuple of str, optional
+        Fault kinds of the ROC's detection rate (all faulty kinds when omitted).
+    title : str, optional
+        Title of the ROC figure, e.g. the campaign's name.
+
+    Examples
+    --------
+    >>> rows = aocs.campaign.load("results", seed=2019)         # doctest: +SKIP
+    >>> ex = CampaignThresholdExplorer(rows)                    # doctest: +SKIP
+    >>> table, fig = ex.update({"attitude": 2.0})               # doctest: +SKIP
+    >>> ex.widget()                                             # doctest: +SKIP
+    """
+
+    rows: pd.DataFrame
+    case: StudyCase | None = None
+    calibration: Calibration | None = None
+    kinds: tuple[str, ...] | None = None
+    title: str | None = None
+    reference: pd.DataFrame = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.case = load_case() if self.case is None else self.case
+        if self.calibration is None:
+            self.calibration = default_calibration(self.case)
+        # the rates at scale 1 through the same approximation, so that a difference in
+        # the table is the effect of the new thresholds alone
+        self.reference = threshold_rates(self.rows, self.calibration.thresholds)
+        self.table: pd.DataFrame | None = None
+
+    def thresholds(self, scales: Mapping[str, float] | None = None) -> np.ndarray:
+        """The thresholds Υ' of the scales (:func:`group_thresholds` of the calibration)."""
+        return group_thresholds(self.calibration.thresholds, scales)
+
+    def rates(self, scales: Mapping[str, float] | None = None) -> pd.DataFrame:
+        """The indices at the scales beside those at the calibrated thresholds.
+
+        Parameters
+        ----------
+        scales : Mapping of str to float, optional
+            Threshold scale per group of :data:`GROUPS` (left out: 1).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Rows: the cases and ``average``; columns: a MultiIndex ``(index, source)``
+            with ``source`` ``"current"`` or ``"calibrated"`` for each of
+            :data:`EXPLORER_COLUMNS`, in %.
+        """
+        current = threshold_rates(self.rows, self.thresholds(scales))
+        data = {}
+        for column in EXPLORER_COLUMNS:
+            data[(column, "current")] = current[column].astype(float)
+            data[(column, "calibrated")] = self.reference[column].astype(float)
+        frame = pd.DataFrame(data, index=current.index)
+        frame.columns = pd.MultiIndex.from_tuples(frame.columns, names=["index", "source"])
+        return frame
+
+    def update(self, scales: Mapping[str, float] | None = None):
+        """The callback of the sliders: the rates table and the ROC figure of the scales.
+
+        Parameters
+        ----------
+        scales : Mapping of str to float, optional
+            Threshold scale per group of :data:`GROUPS` (left out: 1).
+
+        Returns
+        -------
+        (pandas.DataFrame, matplotlib.figure.Figure)
+            :meth:`rates` and :func:`aocs.plotting.campaign.roc_figure` with the
+            operating points of the scales marked.
+        """
+        from aocs.plotting.campaign import roc_figure
+
+        scales = dict(scales or {})
+        table = self.rates(scales)
+        fig = roc_figure(
+            self.rows, self.calibration.thresholds, self.kinds, scales=scales, title=self.title
+        )
+        self.table = table
+        return table, fig
+
+    def widget(self):
+        """Build the ipywidgets explorer: one slider per group, the table, the ROC.
+
+        Returns
+        -------
+        ipywidgets.VBox
+            With CSS class ``aocs-campaign-explorer``; threshold sliders
+            ``aocs-threshold`` (0.1-4, applied on release), rates table output
+            ``aocs-rates``, ROC output ``aocs-plot``. ``self.sliders`` maps group to
+            slider, ``self.table_output`` and ``self.plot_output`` are the outputs.
+        """
+        import io
+
+        import ipywidgets as w
+        import matplotlib.pyplot as plt
+        from IPython.display import HTML, Image
+
+        style = {"description_width": "150px"}
+        layout = w.Layout(width="420px")
+        sliders = {}
+        for g in GROUPS:
+            s = w.FloatSlider(
+                value=1.0,
+                min=0.1,
+                max=4.0,
+                step=0.05,
+                description=f"Υ × {g.replace('_', ' ')}",
+                continuous_update=False,
+                style=style,
+                layout=layout,
+            )
+            s.add_class("aocs-threshold")
+            sliders[g] = s
+        reset = w.Button(description="calibrated thresholds")
+        table_out = w.Output()
+        table_out.add_class("aocs-rates")
+        plot_out = w.Output()
+        plot_out.add_class("aocs-plot")
+        busy = {"on": False}
+
+        def draw(_change=None) -> None:
+            if busy["on"]:
+                return
+            table, fig = self.update({g: s.value for g, s in sliders.items()})
+            png = io.BytesIO()
+            fig.savefig(png, format="png", dpi=90)
+            plt.close(fig)
+            # set the outputs directly (not `with out: display(...)`), which works with
+            # and without a kernel, so the callback is testable outside a browser
+            html = table.to_html(float_format=lambda v: f"{v:.2f}", na_rep="-")
+            table_out.outputs = ()
+            table_out.append_display_data(HTML(html))
+            plot_out.outputs = ()
+            plot_out.append_display_data(Image(data=png.getvalue(), format="png"))
+
+        def on_reset(_button) -> None:
+            busy["on"] = True
+            for s in sliders.values():
+                s.value = 1.0
+            busy["on"] = False
+            draw()
+
+        for s in sliders.values():
+            s.observe(draw, names="value")
+        reset.on_click(on_reset)
+        draw()
+        controls = w.VBox(
+            [w.HTML("<b>thresholds (× Table 5.2)</b>"), *sliders.values(), reset]
+        )
+        box = w.VBox([w.HBox([controls, plot_out]), table_out])
+        box.add_class("aocs-campaign-explorer")
+        self.sliders, self.table_output, self.plot_output = sliders, table_out, plot_out
+        return box
+
+
+__all__ += ["EXPLORER_COLUMNS", "CampaignThresholdExplorer"]

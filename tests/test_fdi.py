@@ -5,9 +5,9 @@ import pytest
 from scipy import stats
 
 import aocs
-from aocs import Fault
 from aocs.calibration import CALIBRATION_SEED_BASE, calibrate, default_calibration
 from aocs.core.quaternion import quat_conjugate, quat_multiply
+from aocs.explore import SAMPLE_FAULTS
 from aocs.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
 from aocs.simulation import MEASUREMENT_NAMES
 
@@ -120,23 +120,16 @@ def test_fault_free_runs_raise_no_alarm(case, seed):
     assert np.all(r.fdi.first_cross < 0)
 
 
-SAMPLES = [
-    (Fault("leakage", component=6, magnitude=0.216, t_f_s=3071.6), "thrusters"),
-    (Fault("loe", magnitude=0.105, t_f_s=1468.0), "thrusters"),
-    (Fault("stuck_closed", component=4, t_f_s=1868.0), "thrusters"),
-    (Fault("stuck_open", component=3, t_f_s=1460.0), "thrusters"),
-    (
-        Fault(
-            "rw_friction",
-            component=3,
-            coulomb_magnitude=2.95,
-            viscous_magnitude=14.6,
-            t_f_s=2091.0,
-        ),
-        "rw3_friction",
-    ),
-    (Fault("rw_tachometer", component=1, magnitude=2.743, t_f_s=1447.0), "rw1_tachometer"),
-]
+# the sample runs of 5.3 and what the thesis isolates them as
+EXPECTED_LABELS = {
+    "leakage": "thrusters",
+    "loe": "thrusters",
+    "stuck_closed": "thrusters",
+    "stuck_open": "thrusters",
+    "rw_friction": "rw3_friction",
+    "rw_tachometer": "rw1_tachometer",
+}
+SAMPLES = [(SAMPLE_FAULTS[k], label) for k, label in EXPECTED_LABELS.items()]
 
 
 @pytest.mark.parametrize(("fault", "label"), SAMPLES, ids=[f.kind for f, _ in SAMPLES])

@@ -49,3 +49,27 @@ def test_calibrate_notebook_writes_a_calibration(tmp_path):
 
     cal = load_calibration(out)
     assert cal.provenance["n_runs"] == 2
+
+
+NOTEBOOKS = sorted([*ROOT.glob("notebooks/*.ipynb"), *ROOT.glob("campaigns/*.ipynb")])
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_every_notebook_is_committed_stripped_with_a_parameters_cell(path):
+    import nbformat
+
+    nb = nbformat.read(path, as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert all(not c.outputs and c.execution_count is None for c in code), "outputs not stripped"
+    assert "parameters" in code[0].metadata.get("tags", []), "first code cell is not tagged"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_every_notebook_is_executed_by_some_papermill_test(path):
+    """Each notebook's name appears in a test module that runs papermill."""
+    runners = [
+        p.read_text()
+        for p in Path(__file__).parent.glob("test_*.py")
+        if "execute_notebook" in p.read_text()
+    ]
+    assert any(path.name in text for text in runners), f"no papermill test runs {path.name}"

@@ -14,6 +14,7 @@ from scipy import stats
 
 import aocs
 from aocs.estimator import STATE_NAMES
+from aocs.explore import SAMPLE_FAULTS
 from aocs.isolation import RESIDUAL_NAMES, signature_matrix
 from aocs.plotting import fdi
 
@@ -57,7 +58,7 @@ def recorded():
 
 @pytest.fixture(scope="module")
 def leak():
-    return aocs.simulate(fdi.SAMPLE_LEAKAGE, seed=SEED)
+    return aocs.simulate(SAMPLE_FAULTS["leakage"], seed=SEED)
 
 
 def line(ax, label):

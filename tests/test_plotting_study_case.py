@@ -3,7 +3,10 @@
 Independent truths: LP support functions (``scipy.optimize.linprog``) for the envelope
 polygons, closed-form geometry for the layout, ``scipy.spatial.transform.Rotation`` for
 the guidance figure, and the thrust arithmetic (3.7)-(3.9) redone with numpy from the
-openings and noise for the RCS verification.
+openings and noise for the RCS verification. The envelope polygons and the V&V data come
+from :mod:`aocs.rcs` (``torque_polygons``, ``deliver_cycles``, ``monte_carlo_cycles``,
+``verification_errors``, ``verification_summary``); they are tested here, beside the
+figures they feed, against those independent recomputations.
 """
 
 from __future__ import annotations
@@ -27,31 +30,35 @@ from scipy.spatial.transform import Rotation
 import aocs
 from aocs.guidance import guidance_profile
 from aocs.plotting.study_case import (
-    B1_COMMAND,
-    PLANES,
-    VV_COMMAND_MAX,
-    VV_COMMAND_MIN,
     guidance_attitude,
     parameter_table,
-    random_rcs_commands,
     rcs_cycle_comparison,
     rcs_cycles_comparison,
-    rcs_error_summary,
-    rcs_error_table,
     rcs_thruster_forces,
     rcs_torque_envelope,
     rcs_torque_per_axis,
-    rcs_verification,
     rcs_vv_cycles,
     rcs_vv_errors,
     rcs_vv_runs,
     report_figures,
-    run_rcs_cycles,
     study_case_layout,
     thruster_table,
-    torque_polygons,
 )
-from aocs.rcs import allocate_on_times, thrust_matrix, torque_envelope
+from aocs.rcs import (
+    TORQUE_PLANES,
+    VV_COMMAND_MAX,
+    VV_COMMAND_MIN,
+    VV_INDIVIDUAL_COMMAND,
+    allocate_on_times,
+    deliver_cycles,
+    monte_carlo_cycles,
+    random_commands,
+    thrust_matrix,
+    torque_envelope,
+    torque_polygons,
+    verification_errors,
+    verification_summary,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = aocs.load_case()
@@ -84,7 +91,7 @@ def polygons():
 
 @pytest.fixture(scope="module")
 def vv():
-    return rcs_verification(50, seed=7)
+    return monte_carlo_cycles(50, seed=7)
 
 
 # ----------------------------------------------------------------------------------------
@@ -112,7 +119,7 @@ def test_envelope_polygons_equal_lp_support_values(polygons, kind):
     polygon is the achievable set (a convex polygon is the intersection of its support
     half-planes; the vertices found are attained)."""
     angles = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False) + 0.1
-    for name, h, v, c in PLANES:
+    for name, h, v, c in TORQUE_PLANES:
         poly = polygons[name][kind]
         assert poly.shape[1] == 2 and len(poly) >= 4
         for phi in angles:
@@ -126,7 +133,7 @@ def test_envelope_sets_are_nested(polygons):
     """section (T_c = 0) within the zero-force projection within the zonotope."""
     angles = np.linspace(0.0, 2.0 * np.pi, 72, endpoint=False)
     dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    for name, *_ in PLANES:
+    for name, *_ in TORQUE_PLANES:
         hs = {k: (polygons[name][k] @ dirs.T).max(axis=0) for k in polygons[name]}
         assert np.all(hs["section"] <= hs["projection"] + 1e-9)
         assert np.all(hs["projection"] <= hs["zonotope"] + 1e-9)
@@ -150,7 +157,7 @@ def axis_intercepts(poly, coordinate):
 
 def test_section_axis_intercepts_are_the_per_axis_extremes_of_torque_envelope(polygons):
     env = torque_envelope(THR)
-    for name, h, v, _c in PLANES:
+    for name, h, v, _c in TORQUE_PLANES:
         sec = polygons[name]["section"]
         for coordinate, axis in ((0, h), (1, v)):
             low, high = axis_intercepts(sec, coordinate)
@@ -184,7 +191,7 @@ def test_torque_per_axis_figure_shows_the_lp_extremes():
 def test_torque_envelope_figure_plots_the_polygons(polygons):
     fig = rcs_torque_envelope(CASE)
     assert len(fig.axes) == 3
-    for ax, (name, h, v, _c) in zip(fig.axes, PLANES, strict=True):
+    for ax, (name, h, v, _c) in zip(fig.axes, TORQUE_PLANES, strict=True):
         assert ax.get_xlabel() == f"torque {'XYZ'[h]} [N m]"
         assert ax.get_ylabel() == f"torque {'XYZ'[v]} [N m]"
         lines = ax.get_lines()
@@ -286,20 +293,20 @@ def thrust_arithmetic(cycles):
 
 
 def test_random_commands_are_seeded_and_inside_the_vv_box():
-    a = random_rcs_commands(200, np.random.default_rng(3))
-    b = random_rcs_commands(200, np.random.default_rng(3))
+    a = random_commands(200, np.random.default_rng(3))
+    b = random_commands(200, np.random.default_rng(3))
     np.testing.assert_array_equal(a, b)
     assert np.all(np.abs(a) >= VV_COMMAND_MIN) and np.all(np.abs(a) <= VV_COMMAND_MAX)
     assert np.any(a < 0) and np.any(a > 0)
     with pytest.raises(ValueError, match="n must be an integer >= 1"):
-        random_rcs_commands(0, np.random.default_rng(3))
+        random_commands(0, np.random.default_rng(3))
     with pytest.raises(ValueError, match="rng must be a numpy.random.Generator"):
-        random_rcs_commands(3, 42)
+        random_commands(3, 42)
 
 
 def test_noise_free_cycles_deliver_the_thrust_matrix_impulse():
-    cmds = random_rcs_commands(8, np.random.default_rng(11))
-    cycles = run_rcs_cycles(cmds, CASE)
+    cmds = random_commands(8, np.random.default_rng(11))
+    cycles = deliver_cycles(cmds, CASE)
     for k, c in enumerate(cmds):
         np.testing.assert_allclose(cycles.on_times_s[k], allocate_on_times(c[:3], c[3:], THR))
     np.testing.assert_array_equal(cycles.noise_N, 0.0)
@@ -315,7 +322,7 @@ def test_noise_free_cycles_deliver_the_thrust_matrix_impulse():
 def test_vv_error_table_and_summary_equal_an_independent_recomputation(vv):
     delivered, _ = thrust_arithmetic(vv)
     np.testing.assert_allclose(vv.delivered, delivered, rtol=0, atol=1e-12)
-    table = rcs_error_table(vv)
+    table = verification_errors(vv)
     cmd = vv.commands
     rel = 100.0 * (delivered - cmd) / np.abs(cmd)
     names = [f"force_{a}" for a in "xyz"] + [f"torque_{a}" for a in "xyz"]
@@ -334,7 +341,7 @@ def test_vv_error_table_and_summary_equal_an_independent_recomputation(vv):
     np.testing.assert_allclose(table["rel_err_force_pct"], ef, atol=1e-9)
     np.testing.assert_allclose(table["rel_err_torque_pct"], et, atol=1e-9)
     np.testing.assert_array_equal(table["passed"], (ef < 1.0) & (et < 1.0))
-    summary = rcs_error_summary(vv)
+    summary = verification_summary(vv)
     for j, name in enumerate(names):
         quantity, axis = name.split("_")
         row = summary.loc[(quantity, axis.upper())]
@@ -364,7 +371,7 @@ def test_vv_thrust_noise_has_the_equipment_model_statistics(vv):
 
 
 def test_vv_figures_plot_the_table(vv):
-    table = rcs_error_table(vv)
+    table = verification_errors(vv)
     fig = rcs_vv_runs(vv)
     assert len(fig.axes) == 12  # 6 panels and their relative-error twins
     main, twins = fig.axes[:6], fig.axes[6:]
@@ -410,7 +417,7 @@ def test_vv_figures_plot_the_table(vv):
 
 
 def test_individual_test_figures_b1_b2():
-    cycles = run_rcs_cycles(B1_COMMAND, CASE, rng=np.random.default_rng(5))
+    cycles = deliver_cycles(VV_INDIVIDUAL_COMMAND, CASE, rng=np.random.default_rng(5))
     _, mags = thrust_arithmetic(cycles)
     fig = rcs_thruster_forces(cycles)
     assert len(fig.axes) == 12
@@ -423,7 +430,7 @@ def test_individual_test_figures_b1_b2():
         assert ax.get_lines()[0].get_ydata()[0] == THR.max_thrust_N[i]
     assert fig.axes[-1].get_xlabel() == "time step [-]"
     # Table B.1's command is met within 1 % in torque; the force error is tiny
-    table = rcs_error_table(cycles)
+    table = verification_errors(cycles)
     assert table.loc[1, "rel_err_torque_pct"] < 1.0
     assert np.isnan(table.loc[1, "rel_err_force_pct"]) and bool(table.loc[1, "passed"])
     assert np.abs(cycles.delivered[0, :3]).max() < 0.01
@@ -432,7 +439,7 @@ def test_individual_test_figures_b1_b2():
     assert top.get_ylabel() == "torque [N m]" and bottom.get_ylabel() == "force [N]"
     for ax, sl in ((top, slice(3, 6)), (bottom, slice(0, 3))):
         heights = [p.get_height() for p in ax.patches if isinstance(p, Rectangle)]
-        np.testing.assert_allclose(heights[:3], B1_COMMAND[sl])
+        np.testing.assert_allclose(heights[:3], VV_INDIVIDUAL_COMMAND[sl])
         np.testing.assert_allclose(heights[3:], cycles.delivered[0, sl])
     with pytest.raises(ValueError, match="index must be in"):
         rcs_cycle_comparison(cycles, index=1)
@@ -465,11 +472,11 @@ def test_multiple_test_figures_b3_b4():
 
 def test_bad_inputs_raise():
     with pytest.raises(ValueError, match="outside the RCS envelope"):
-        run_rcs_cycles([0, 0, 0, 3.0, 0, 0], CASE)
+        deliver_cycles([0, 0, 0, 3.0, 0, 0], CASE)
     with pytest.raises(ValueError, match="commands must have shape"):
-        run_rcs_cycles([0, 0, 1.0], CASE)
+        deliver_cycles([0, 0, 1.0], CASE)
     with pytest.raises(ValueError, match="seed must be a non-negative integer"):
-        rcs_verification(3, seed=-1)
+        monte_carlo_cycles(3, seed=-1)
     with pytest.raises(ValueError, match="n_cycles must be an integer >= 1"):
         report_figures(CASE, n_cycles=0)
 
@@ -532,7 +539,7 @@ def test_notebook_runs_and_saves_every_report_figure(tmp_path):
         for o in c.get("outputs", [])
     )
     # the V&V summary of 4 runs beside the thesis' 99.97 %
-    expected = rcs_error_summary(
+    expected = verification_summary(
         rcs_vv_cycles(CASE, seed=5, n_vv_runs=4, n_cycles=2)["monte_carlo"]
     )
     assert f"{expected.attrs['pass_fraction']:.2%}" in text

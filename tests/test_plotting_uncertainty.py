@@ -25,6 +25,7 @@ from aocs.analysis import (
     UNCERTAINTY_COLUMNS,
 )
 from aocs.faults import FAULT_KINDS
+from aocs.figures import save_figures
 from aocs.plotting import uncertainty as fig_unc
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -282,7 +283,7 @@ def test_report_figures_stems_and_saving(tmp_path):
     assert list(figs) == STEMS
     assert all(isinstance(f, matplotlib.figure.Figure) for f in figs.values())
     stem = "fig5_36_inertia_uncertainty_fault_free"
-    written = fig_unc.save_figures({stem: figs[stem]}, tmp_path / "f", formats=("png", "pdf"))
+    written = save_figures({stem: figs[stem]}, tmp_path / "f", formats=("png", "pdf"))
     assert [p.name for p in written] == [f"{stem}.png", f"{stem}.pdf"]
     assert all(p.stat().st_size > 0 for p in written)
 

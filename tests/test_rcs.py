@@ -2,7 +2,10 @@
 
 "Delivered" is always computed with the equipment model
 :func:`aocs.core.thrusters.delivered_force_torque` (3.7)-(3.9), step by step on the 0.1-s
-grid, never with the RCS module's own thrust matrix.
+grid, never with the RCS module's own thrust matrix: through
+:func:`aocs.rcs.deliver_on_times` (cycle openings, then the equipment model at each step;
+``tests/test_plotting_study_case.py`` checks it against the thrust arithmetic redone with
+numpy) or, for the schedule and the thrust matrix, by calling the equipment model here.
 """
 
 from __future__ import annotations
@@ -17,12 +20,17 @@ from scipy.optimize import linprog
 import aocs
 from aocs.core.thrusters import delivered_force_torque
 from aocs.rcs import (
+    VV_COMMAND_MAX,
+    VV_COMMAND_MIN,
     allocate_on_times,
     cycle_openings,
+    deliver_on_times,
     quantise_on_times,
+    random_commands,
     rcs_schedule,
     thrust_matrix,
     torque_envelope,
+    verification_errors,
 )
 
 CASE = aocs.load_case()
@@ -32,28 +40,14 @@ F_MAX = np.ascontiguousarray(THR.max_thrust_N, dtype=float)
 DIRS = np.ascontiguousarray(THR.force_directions, dtype=float)
 POS = np.ascontiguousarray(THR.positions_m, dtype=float)
 
-# V&V command box (App. B.1): |u_j| ~ U[0.1, U_MAX_j] with a random sign per component.
-U_MIN = 0.1
-U_MAX = np.array([0.3, 0.3, 1.5, 0.75, 0.75, 0.75])
+# V&V commands (App. B.1): |u_j| ~ U[VV_COMMAND_MIN, VV_COMMAND_MAX_j], random sign each.
 N_VV = 10_000
 
 
-def delivered_mean(on_times_s, noise, thrusters=THR):
-    """Cycle-mean (force, torque) of the equipment model over one cycle of openings."""
-    u = cycle_openings(on_times_s, DT, thrusters.cycle_s)
-    force = np.zeros(3)
-    torque = np.zeros(3)
-    for k in range(u.shape[0]):
-        f, t, _ = delivered_force_torque(u[k], F_MAX, noise[k], DIRS, POS)
-        force += f
-        torque += t
-    return force / u.shape[0], torque / u.shape[0]
-
-
-def relative_errors(force, torque, cmd):
-    ef = np.linalg.norm(force - cmd[:3]) / np.linalg.norm(cmd[:3])
-    et = np.linalg.norm(torque - cmd[3:]) / np.linalg.norm(cmd[3:])
-    return ef, et
+def worst_relative_error(on_times_s, cmd):
+    """Larger of the force and torque vector relative errors, noise free (fraction)."""
+    table = verification_errors(deliver_on_times(cmd, on_times_s, THR, DT))
+    return max(table.loc[1, "rel_err_force_pct"], table.loc[1, "rel_err_torque_pct"]) / 100.0
 
 
 # ----------------------------------------------------------------------------------------
@@ -65,9 +59,7 @@ def relative_errors(force, torque, cmd):
 def vv():
     """10 000 random commands, their LP on-times (before quantisation) and thrust noise."""
     rng = np.random.default_rng(20240611)
-    mags = rng.uniform(U_MIN, U_MAX, size=(N_VV, 6))
-    signs = rng.choice([-1.0, 1.0], size=(N_VV, 6))
-    cmds = mags * signs
+    cmds = random_commands(N_VV, rng)
     n_cycle = int(round(THR.cycle_s / DT))
     noise = rng.normal(0.0, THR.force_noise_N, size=(N_VV, n_cycle, THR.count))
     t0 = time.perf_counter()
@@ -88,26 +80,28 @@ def vv():
 
 def pass_fraction(vv, thrusters, mode, noisy):
     """Fraction of the V&V commands with both relative errors < 1 % (infeasible = fail)."""
-    ok = 0
-    zero = np.zeros_like(vv["noise"][0])
-    for k, c in enumerate(vv["cmds"]):
-        if vv["infeasible"][k]:
-            continue
-        if mode == "nearest":
-            t = quantise_on_times(vv["raw"][k], thrusters)
-        else:
-            t = quantise_on_times(vv["raw"][k], thrusters, c[:3], c[3:])
-        force, torque = delivered_mean(t, vv["noise"][k] if noisy else zero, thrusters)
-        ef, et = relative_errors(force, torque, c)
-        ok += (ef < 0.01) and (et < 0.01)
-    return ok / len(vv["cmds"])
+    feasible = np.flatnonzero(~vv["infeasible"])
+    cmds = vv["cmds"][feasible]
+    if mode == "nearest":
+        t = [quantise_on_times(vv["raw"][k], thrusters) for k in feasible]
+    else:
+        t = [
+            quantise_on_times(vv["raw"][k], thrusters, c[:3], c[3:])
+            for k, c in zip(feasible, cmds, strict=True)
+        ]
+    noise = vv["noise"][feasible] if noisy else None
+    cycles = deliver_on_times(cmds, np.vstack(t), thrusters, DT, noise)
+    return int(verification_errors(cycles)["passed"].sum()) / len(vv["cmds"])
 
 
 def test_vv_command_box_is_inside_the_envelope():
-    """All 64 corners of the box [-U_MAX, U_MAX] are feasible, hence (the set of feasible
-    commands being convex) every V&V command is: none is expected to be infeasible."""
+    """All 64 corners of the box [-VV_COMMAND_MAX, VV_COMMAND_MAX] are feasible, hence (the
+    set of feasible commands being convex) every V&V command is: none is expected to be
+    infeasible."""
+    assert VV_COMMAND_MIN == 0.1  # u_min of Table B.1
+    np.testing.assert_array_equal(VV_COMMAND_MAX, [0.3, 0.3, 1.5, 0.75, 0.75, 0.75])
     for signs in itertools.product([-1.0, 1.0], repeat=6):
-        c = U_MAX * np.array(signs)
+        c = VV_COMMAND_MAX * np.array(signs)
         t = allocate_on_times(c[:3], c[3:], THR, quantise=False)
         assert np.all(t >= 0.0) and np.all(t <= THR.cycle_s)
 
@@ -116,8 +110,9 @@ def test_vv_monte_carlo(vv):
     """RCS V&V Monte Carlo (App. B.1.3): 10 000 random commands, noisy equipment model.
 
     Command distribution: each of the 6 components (force x, y, z in N; torque x, y, z in
-    N m) has a random sign and a magnitude uniform in [0.1, U_MAX] with
-    U_MAX = (0.3, 0.3, 1.5) N and (0.75, 0.75, 0.75) N m: forces and torques of order 1
+    N m) has a random sign and a magnitude uniform in [VV_COMMAND_MIN, VV_COMMAND_MAX]
+    (:func:`aocs.rcs.random_commands`), from u_min = 0.1 N / N m (Table B.1) to
+    (0.3, 0.3, 1.5) N and (0.75, 0.75, 0.75) N m: forces and torques of order 1
     as in Fig. B.5, shaped to the envelope (the thrusters mostly fire along +-Z: the pure
     force envelope is about +-1.1-1.5 N in X, Y and +4.7/-4.2 N in Z; torques up to the
     guidance's 0.8 N m budget). The box's corners are feasible (previous test), so no
@@ -186,7 +181,8 @@ def test_torque_envelope_is_attained_and_pure():
             cmd = np.zeros(3)
             cmd[j] = env.loc[axis, col] * 0.999
             t = allocate_on_times(np.zeros(3), cmd, THR, quantise=False)
-            force, torque = delivered_mean(t, np.zeros((30, 12)))
+            delivered = deliver_on_times(np.r_[np.zeros(3), cmd], t, THR, DT).delivered[0]
+            force, torque = delivered[:3], delivered[3:]
             np.testing.assert_allclose(torque, cmd, atol=1e-6)
             np.testing.assert_allclose(force, 0.0, atol=1e-6)
             with pytest.raises(ValueError, match="envelope"):
@@ -239,7 +235,7 @@ def test_lp_is_optimal_against_interior_point():
     rng = np.random.default_rng(5)
     a = thrust_matrix(THR)
     for _ in range(20):
-        c = rng.uniform(U_MIN, U_MAX) * rng.choice([-1.0, 1.0], 6)
+        c = random_commands(1, rng)[0]  # the same draws as an (n, 6) call, one at a time
         t = allocate_on_times(c[:3], c[3:], THR, quantise=False)
         ref = linprog(
             np.ones(12),
@@ -260,12 +256,8 @@ def test_quantised_on_times_are_on_the_grid_and_beat_nearest_rounding():
     q = THR.on_time_quantum_s
     n_max = round(THR.cycle_s / q)
 
-    def worst(t, c):
-        force, torque = delivered_mean(t, np.zeros((30, 12)))
-        return max(relative_errors(force, torque, c))
-
     for _ in range(50):
-        c = rng.uniform(U_MIN, U_MAX) * rng.choice([-1.0, 1.0], 6)
+        c = random_commands(1, rng)[0]
         raw = allocate_on_times(c[:3], c[3:], THR, quantise=False)
         nearest = quantise_on_times(raw, THR)
         best = quantise_on_times(raw, THR, c[:3], c[3:])
@@ -275,7 +267,7 @@ def test_quantised_on_times_are_on_the_grid_and_beat_nearest_rounding():
             np.testing.assert_allclose(counts, np.round(counts), atol=1e-9)
             assert counts.min() >= 0 and round(counts.max()) <= n_max
         # nearest rounding is one of the floor/ceil combinations searched
-        assert worst(best, c) <= worst(nearest, c) + 1e-12
+        assert worst_relative_error(best, c) <= worst_relative_error(nearest, c) + 1e-12
     # saturated and tiny on-times stay inside [0, cycle_s]
     t = quantise_on_times(np.r_[THR.cycle_s + 1e-9, -1e-12, np.zeros(10)], THR)
     assert t[0] == pytest.approx(THR.cycle_s) and t[1] == 0.0

@@ -1,16 +1,28 @@
-"""Monte Carlo campaign figures (5.4.1): sampled parameters and influences on detection.
+"""Monte Carlo campaign figures (5.4.1): sampled parameters, influences on detection, ROC.
 
 Every function returns a :class:`matplotlib.figure.Figure` with labelled, unit-carrying
-axes; ``campaigns/mc.ipynb`` and ``python -m aocs.figures`` save them under ``figures/``.
+axes; ``campaigns/mc.ipynb``, ``notebooks/monte_carlo.ipynb`` and ``python -m aocs.figures``
+save them under ``figures/``. The ROC and threshold-sweep figures have no thesis
+counterpart: they show what other thresholds Υ_i (4.37) would have given on the stored
+campaign, from the per-residual GLR maxima of every run (:mod:`aocs.explore`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-__all__ = ["FIGURE_NUMBERS", "sampled_parameters", "detection_influence"]
+__all__ = [
+    "FIGURE_NUMBERS",
+    "sampled_parameters",
+    "detection_influence",
+    "roc_figure",
+    "threshold_rates_figure",
+    "report_figures",
+]
 
 #: Thesis figure numbers of the per-fault campaign figures: (parameters, influences).
 FIGURE_NUMBERS = {
@@ -119,3 +131,234 @@ def detection_influence(rows: pd.DataFrame, kind: str) -> plt.Figure:
     fig.suptitle(f"{kind}: influences on detection ({len(rows)} runs)")
     fig.tight_layout()
     return fig
+
+
+# --------------------------------------------------------------------------- thresholds
+
+#: Line style and marker of each residual group in the ROC and sweep figures, so that the
+#: groups stay apart in grey-scale print.
+_GROUP_STYLE = {
+    "attitude": dict(color="C0", linestyle="-", marker="o"),
+    "rate": dict(color="C1", linestyle="--", marker="s"),
+    "wheel_speed": dict(color="C2", linestyle="-.", marker="^"),
+    "wheel_friction": dict(color="C3", linestyle=":", marker="D"),
+}
+_KIND_MARKERS = ("o", "s", "^", "v", "D", "P", "X")
+
+
+def _operating_point(curve: pd.DataFrame, scale: float) -> tuple[float, float]:
+    """(false-alarm rate, detection rate) of an ROC curve at the threshold scale ``scale``.
+
+    The curve's rates count the statistics ``s >= c``; they are constant between the
+    distinct values of ``s``, so the point at ``scale`` is the curve's row of the smallest
+    listed scale that is still >= ``scale``.
+    """
+    at = curve[curve["scale"] >= scale].iloc[-1]
+    return float(at["false_alarm_rate"]), float(at["detection_rate"])
+
+
+def roc_figure(
+    rows: pd.DataFrame,
+    thresholds: np.ndarray,
+    kinds: Sequence[str] | None = None,
+    *,
+    scales: Mapping[str, float] | None = None,
+    title: str | None = None,
+) -> plt.Figure:
+    """ROC curve of each residual group over a campaign (no thesis figure; 5.2, 5.4.1).
+
+    For each group of :data:`aocs.isolation.RESIDUAL_GROUPS` the curve of
+    :func:`aocs.explore.roc_curve`: the group alone alarms when some of its GLR maxima
+    reaches ``c Υ_i`` (4.37); false-alarm rate over the fault-free stretches against
+    detection rate over the detectable faulty runs as the scale ``c`` falls. The legend
+    gives the area under each curve (:func:`aocs.explore.roc_auc`, the Mann-Whitney
+    probability that a faulty run's statistic exceeds a fault-free one's). Filled marks:
+    the operating point of ``thresholds`` themselves (scale 1, the calibration of
+    Table 5.2); open marks: the points of ``scales`` if given.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows with the GLR maxima columns (:func:`aocs.campaign.load`).
+    thresholds : ndarray, shape (17,)
+        The reference thresholds Υ_i, e.g. ``default_calibration(case).thresholds``.
+    kinds : sequence of str, optional
+        Fault kinds whose runs count for the detection rate (all faulty kinds if omitted).
+    scales : Mapping of str to float, optional
+        A current scale per group (groups left out: 1) to mark as well, e.g. the
+        threshold explorer's sliders.
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes: "false-alarm rate [-]" against "detection rate [-]", one line per group
+        (label ``"<group> (AUC 0.9821)"``), the chance diagonal.
+    """
+    from aocs.explore import GROUPS, roc_auc, roc_curve
+
+    kinds = None if kinds is None else tuple(kinds)
+    fig, ax = plt.subplots(figsize=(5.6, 5.0))
+    ax.plot([0, 1], [0, 1], color="0.6", linewidth=0.8, linestyle="-", label="chance")
+    for group in GROUPS:
+        curve = roc_curve(rows, group, thresholds, kinds)
+        style = _GROUP_STYLE[group]
+        auc = roc_auc(curve)
+        ax.plot(
+            curve["false_alarm_rate"],
+            curve["detection_rate"],
+            color=style["color"],
+            linestyle=style["linestyle"],
+            linewidth=1.4,
+            label=f"{group} (AUC {auc:.4f})",
+            gid=f"roc_{group}",
+        )
+        fa, det = _operating_point(curve, 1.0)
+        ax.plot(fa, det, linestyle="none", marker=style["marker"], markersize=7,
+                color=style["color"], markeredgecolor="k", gid=f"calibrated_{group}")  # fmt: skip
+        if scales is not None:
+            fa, det = _operating_point(curve, float(scales.get(group, 1.0)))
+            ax.plot(fa, det, linestyle="none", marker=style["marker"], markersize=10,
+                    markerfacecolor="none", markeredgecolor=style["color"],
+                    markeredgewidth=1.8, gid=f"current_{group}")  # fmt: skip
+    # legend proxies for the two kinds of marks
+    ax.plot([], [], linestyle="none", marker="o", color="0.4", markeredgecolor="k",
+            label="calibrated Υ (scale 1)")  # fmt: skip
+    if scales is not None:
+        ax.plot([], [], linestyle="none", marker="o", markerfacecolor="none",
+                markeredgecolor="0.2", markeredgewidth=1.8, label="current scales")  # fmt: skip
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_aspect("equal")
+    ax.set_xlabel("false-alarm rate [-]")
+    ax.set_ylabel("detection rate [-]")
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(title or "ROC of each residual group", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+_RATE_PANELS = (
+    ("detection_pct", "detection rate [%]"),
+    ("false_alarm_pct", "false-alarm rate [%]"),
+    ("equipment_isolation_pct", "equipment isolation rate [%]"),
+)
+
+
+def threshold_rates_figure(
+    rows: pd.DataFrame,
+    base_thresholds: np.ndarray,
+    group: str,
+    scales: Sequence[float],
+) -> plt.Figure:
+    """Detection, false-alarm and isolation rates against one group's threshold scale.
+
+    No thesis figure: the indices of Tables 5.4/5.5 (3.2.2) that the stored campaign would
+    have given with the thresholds of ``group`` scaled by each of ``scales`` and the others
+    at ``base_thresholds`` (:func:`aocs.explore.threshold_rates`, with its caveats: the
+    isolation is the union approximation of :func:`aocs.explore.rethreshold_rows`). One
+    line per fault kind and a thick line for the ``average`` row; the false-alarm panel
+    also shows the fault-free case ``none``.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows with the GLR maxima columns.
+    base_thresholds : ndarray, shape (17,)
+        The thresholds Υ_i at scale 1 (Table 5.2).
+    group : str
+        One of :data:`aocs.explore.GROUPS`.
+    scales : sequence of float
+        Scale factors (> 0) of the group's thresholds, the x axis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels (detection, false alarm, equipment isolation, in %) against
+        "threshold scale of <group> [-]"; lines labelled by kind and ``average``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown group, an empty ``scales`` or a scale that is not > 0.
+    """
+    from aocs.explore import group_thresholds, threshold_rates
+
+    x = np.asarray(scales, dtype=float).ravel()
+    if x.size == 0:
+        raise ValueError("scales must hold at least one scale factor")
+    tables = [threshold_rates(rows, group_thresholds(base_thresholds, {group: s})) for s in x]
+    cases = list(tables[0].index)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), sharex=True)
+    for ax, (column, label) in zip(axes, _RATE_PANELS, strict=True):
+        for i, case in enumerate(cases):
+            if case == "none" and column != "false_alarm_pct":
+                continue
+            y = np.array([float(t.loc[case, column]) for t in tables])
+            if case == "average":
+                ax.plot(x, y, color="k", linewidth=2.4, label="average", gid="average")
+            else:
+                ax.plot(x, y, linewidth=1.0, marker=_KIND_MARKERS[i % len(_KIND_MARKERS)],
+                        markersize=4, color=f"C{i}", label=case, gid=case)  # fmt: skip
+        ax.axvline(1.0, color="0.5", linewidth=0.8, linestyle="--")
+        ax.set_xlabel(f"threshold scale of {group} [-]")
+        ax.set_ylabel(label)
+        ax.set_ylim(-3, 103)
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+    axes[1].legend(fontsize=8, loc="best")
+    fig.suptitle(f"rates of the stored campaign against the {group} thresholds (Υ × scale)")
+    fig.tight_layout()
+    return fig
+
+
+def report_figures(
+    rows_nominal: pd.DataFrame,
+    rows_uncertain: pd.DataFrame | None = None,
+    thresholds: np.ndarray | None = None,
+) -> dict[str, plt.Figure]:
+    """The report figures of 5.4.1 from the stored campaign(s).
+
+    Figs. 5.20-5.33 (sampled parameters, influences on detection) of every fault kind
+    present in ``rows_nominal``, under the stems ``campaigns/mc.ipynb`` saves them with,
+    and the ROC figure of the residual groups (:func:`roc_figure`) of each campaign given.
+
+    Parameters
+    ----------
+    rows_nominal : pandas.DataFrame
+        Rows of the campaign without uncertainties (:func:`aocs.campaign.load`).
+    rows_uncertain : pandas.DataFrame, optional
+        Rows of the campaign with uncertainties; adds its ROC figure.
+    thresholds : ndarray, shape (17,), optional
+        Reference thresholds of the ROC figures; the study case's calibrated ones
+        (``aocs.calibration.default_calibration``) when omitted.
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        ``fig5_20_leakage_parameters``, ``fig5_21_leakage_detection``, ... (per kind, in
+        :data:`FIGURE_NUMBERS` order), ``roc_residual_groups`` and, with
+        ``rows_uncertain``, ``roc_residual_groups_uncertainty``.
+    """
+    if thresholds is None:
+        from aocs.calibration import default_calibration
+        from aocs.case import load_case
+
+        thresholds = default_calibration(load_case()).thresholds
+    figures: dict[str, plt.Figure] = {}
+    kinds = set(rows_nominal["kind"].astype(str))
+    for kind, (n_params, n_influence) in FIGURE_NUMBERS.items():
+        if kind not in kinds:
+            continue
+        of_kind = rows_nominal[rows_nominal["kind"] == kind]
+        figures[f"fig{n_params}_{kind}_parameters"] = sampled_parameters(of_kind, kind)
+        figures[f"fig{n_influence}_{kind}_detection"] = detection_influence(of_kind, kind)
+    figures["roc_residual_groups"] = roc_figure(
+        rows_nominal, thresholds, title="ROC of each residual group, without uncertainties"
+    )
+    if rows_uncertain is not None:
+        figures["roc_residual_groups_uncertainty"] = roc_figure(
+            rows_uncertain, thresholds, title="ROC of each residual group, with uncertainties"
+        )
+    return figures

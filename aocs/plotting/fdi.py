@@ -30,7 +30,7 @@ from matplotlib.colors import ListedColormap
 
 from aocs.case import StudyCase, load_case
 from aocs.core.glr import window_length
-from aocs.faults import Fault
+from aocs.explore import SAMPLE_FAULTS
 from aocs.isolation import (
     DECISION_WINDOW_S,
     RESIDUAL_GROUPS,
@@ -42,7 +42,6 @@ from aocs.simulation import RunResult, simulate
 __all__ = [
     "CONSISTENCY_FIGURES",
     "THESIS_CONSISTENCY_PCT",
-    "SAMPLE_LEAKAGE",
     "signature_matrix_figure",
     "consistency_table",
     "consistency_figure",
@@ -50,9 +49,6 @@ __all__ = [
     "fdi_figures",
     "report_figures",
 ]
-
-#: The thesis' leakage sample run (5.3.2, Fig. 5.9): thruster 6, m = 0.216, t_f = 3071.6 s.
-SAMPLE_LEAKAGE = Fault("leakage", component=6, magnitude=0.216, t_f_s=3071.6)
 
 _AXES = "xyz"
 _WHEELS = (1, 2, 3, 4)
@@ -599,7 +595,7 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
     """Report figures of chapter 4 and App. B.2, keyed by file stem.
 
     One fault-free run and one run of the thesis' leakage sample fault
-    (:data:`SAMPLE_LEAKAGE`, 5.3.2), both with the same seed (about 5 s in all).
+    (``aocs.explore.SAMPLE_FAULTS["leakage"]``, 5.3.2), both with the same seed (about 5 s in all).
 
     Parameters
     ----------
@@ -617,5 +613,5 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
         raise ValueError(f"seed must be a non-negative int, got {seed!r}")
     case = load_case() if case is None else case
     fault_free = simulate(seed=int(seed), case=case)
-    faulty = simulate(SAMPLE_LEAKAGE, seed=int(seed), case=case)
+    faulty = simulate(SAMPLE_FAULTS["leakage"], seed=int(seed), case=case)
     return fdi_figures(fault_free, faulty)

@@ -1,71 +1,65 @@
 """Study-case figures (chapter 3, 5.2, App. B.1): layout, RCS envelope, guidance, RCS V&V.
 
 Every figure function returns a :class:`matplotlib.figure.Figure`; :func:`report_figures`
-returns them all keyed by file stem. The data behind the figures come from the package:
+returns them all keyed by file stem. The data behind the figures come from the package
+(this module computes none of the RCS model itself):
 
 - the layout (no thesis figure; stem ``study_case_layout``) from
   :attr:`aocs.StudyCase.thrusters` (positions r_i, force directions f_i) and
   :attr:`aocs.case.Wheels.axes` (pyramid spin axes, the matrix M of 5.2);
 - Fig. 5.4 from :func:`aocs.rcs.torque_envelope`;
-- Fig. 5.5 from :func:`torque_polygons`: the exact polytope of cycle-mean torques of the
-  thruster set with on-times in [0, cycle] (the zonotope of the torque columns of
-  :func:`aocs.rcs.thrust_matrix`), with and without the zero-net-force condition under
-  which the RCS is operated, projected on and cut by the body planes;
+- Fig. 5.5 from :func:`aocs.rcs.torque_polygons`: the exact polytope of cycle-mean
+  torques of the thruster set with on-times in [0, cycle] (the zonotope of the torque
+  columns of :func:`aocs.rcs.thrust_matrix`), with and without the zero-net-force
+  condition under which the RCS is operated, projected on and cut by the body planes;
 - Fig. 5.6 from :func:`aocs.guidance.guidance_profile`;
-- Figs. B.1-B.6 from :func:`run_rcs_cycles`, which drives the RCS command algorithm
-  (:func:`aocs.rcs.allocate_on_times`, LP + quantiser; :func:`aocs.rcs.cycle_openings`)
-  through the thruster equipment model :func:`aocs.core.thrusters.delivered_force_torque`
-  (3.7)-(3.9) step by step, as ``tests/test_rcs.py`` does for the 10 000-command V&V.
+- Figs. B.1-B.6 from :func:`rcs_vv_cycles`, the three tests of Table B.1 built with
+  :func:`aocs.rcs.deliver_cycles` (the RCS command algorithm, LP + quantiser, driven
+  through the thruster equipment model (3.7)-(3.9) step by step) and
+  :func:`aocs.rcs.monte_carlo_cycles`, with the errors of
+  :func:`aocs.rcs.verification_errors` and :func:`aocs.rcs.verification_summary`.
 
 Examples
 --------
->>> from aocs.plotting.study_case import rcs_verification, rcs_error_summary
->>> cycles = rcs_verification(5, seed=1)
->>> cycles.commands.shape, cycles.thrust_N.shape
-((5, 6), (5, 30, 12))
->>> summary = rcs_error_summary(cycles)
->>> bool(summary.loc[("torque", "X"), "max_abs_pct"] < 1.0)
-True
+>>> from aocs.plotting.study_case import rcs_vv_cycles
+>>> tests = rcs_vv_cycles(seed=1, n_vv_runs=5, n_cycles=2)
+>>> {name: cycles.n_cycles for name, cycles in tests.items()}
+{'individual': 1, 'multiple': 2, 'monte_carlo': 5}
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
-from numpy.typing import ArrayLike
-from scipy.spatial import ConvexHull
 
-from aocs.case import StudyCase, Thrusters, load_case
+from aocs.case import StudyCase, load_case
 from aocs.core.quaternion import quats_to_euler_xyz
-from aocs.core.thrusters import delivered_force_torque
 from aocs.guidance import guidance_profile
-from aocs.rcs import allocate_on_times, cycle_openings, thrust_matrix, torque_envelope
+from aocs.rcs import (
+    TORQUE_PLANES,
+    VV_INDIVIDUAL_COMMAND,
+    VV_THRESHOLD_PCT,
+    DeliveredCycles,
+    deliver_cycles,
+    monte_carlo_cycles,
+    random_commands,
+    torque_envelope,
+    torque_polygons,
+    verification_errors,
+    verification_summary,
+)
 
 __all__ = [
-    "B1_COMMAND",
-    "VV_COMMAND_MIN",
-    "VV_COMMAND_MAX",
-    "VV_THRESHOLD_PCT",
     "THESIS_RCS_PASS_FRACTION",
     "THESIS_TORQUE_PER_AXIS_NM",
-    "PLANES",
-    "RcsCycles",
     "parameter_table",
     "thruster_table",
-    "torque_polygons",
-    "random_rcs_commands",
-    "run_rcs_cycles",
-    "rcs_verification",
     "rcs_vv_cycles",
-    "rcs_error_table",
-    "rcs_error_summary",
     "study_case_layout",
     "rcs_torque_per_axis",
     "rcs_torque_envelope",
@@ -78,23 +72,11 @@ __all__ = [
     "report_figures",
 ]
 
-#: Individual-test command of Table B.1: force [0, 0, 0] N, torque [1, 1.1, -0.8] N m.
-B1_COMMAND = np.array([0.0, 0.0, 0.0, 1.0, 1.1, -0.8])
-#: Smallest command component magnitude u_min of Table B.1 (0.1 N / 0.1 N m).
-VV_COMMAND_MIN = 0.1
-#: Largest random command component magnitudes (force x, y, z in N; torque x, y, z in
-#: N m), the box of ``tests/test_rcs.py`` shaped to the RCS envelope (its corners are
-#: feasible); the thesis does not give its upper bounds (its Figs. B.4-B.5 show order 1).
-VV_COMMAND_MAX = np.array([0.3, 0.3, 1.5, 0.75, 0.75, 0.75])
-#: Success criterion Υ of Table B.1: relative error below 1 %.
-VV_THRESHOLD_PCT = 1.0
 #: App. B.1.3: share of the 10 000 random commands that met the criterion in the thesis.
 THESIS_RCS_PASS_FRACTION = 0.9997
 #: Largest pure torques per axis (positive, negative) of the thesis' Fig. 5.4 as the spec
 #: (shared/study-case.md) reads them, N m; the reconstructed layout was chosen to match.
 THESIS_TORQUE_PER_AXIS_NM = {"X": (2.28, -2.52), "Y": (2.32, -2.30), "Z": (1.62, -1.90)}
-#: The body planes of Fig. 5.5 as (name, horizontal axis, vertical axis, third axis).
-PLANES = (("x-y", 0, 1, 2), ("x-z", 0, 2, 1), ("z-y", 2, 1, 0))
 
 _AXES = ("X", "Y", "Z")
 _AXIS_STYLE = (
@@ -254,328 +236,8 @@ def thruster_table(case: StudyCase | None = None) -> pd.DataFrame:
 
 
 # ----------------------------------------------------------------------------------------
-# The RCS torque envelope (5.2, Figs. 5.4-5.5)
+# The RCS V&V tests shown in the report (App. B.1, Table B.1)
 # ----------------------------------------------------------------------------------------
-
-
-def _zero_force_vertices(a: np.ndarray, tol: float = 1e-12) -> np.ndarray:
-    """Vertices (superset) of ``{s in [0,1]^N : A_F s = 0}``, in cycle-mean torque.
-
-    ``a`` is the (6, N) thrust matrix. A vertex of the polytope is a basic feasible
-    solution: three basic fractions ``s_B`` (``A_F[:, B]`` non-singular) and every other
-    fraction at a bound, 0 or 1, with ``s_B = -A_F[:, B]^-1 A_F[:, N] s_N`` in [0, 1]. All
-    ``C(N, 3) 2^(N-3)`` candidates are enumerated (112 640 for N = 12, vectorised).
-    """
-    a_f, a_t = a[:3], a[3:]
-    n = a.shape[1]
-    bits = ((np.arange(2 ** (n - 3))[:, None] >> np.arange(n - 3)) & 1).astype(float)
-    points = []
-    for basis in itertools.combinations(range(n), 3):
-        sub = a_f[:, basis]
-        if abs(np.linalg.det(sub)) < 1e-12:
-            continue
-        rest = [i for i in range(n) if i not in basis]
-        m = -np.linalg.solve(sub, a_f[:, rest])  # (3, N-3)
-        s_b = bits @ m.T  # (2^(N-3), 3)
-        ok = np.all((s_b >= -tol) & (s_b <= 1.0 + tol), axis=1)
-        s = np.zeros((int(ok.sum()), n))
-        s[:, rest] = bits[ok]
-        s[:, list(basis)] = np.clip(s_b[ok], 0.0, 1.0)
-        points.append(s @ a_t.T)
-    return np.unique(np.round(np.vstack(points), 12), axis=0)
-
-
-def _hull_2d(points: np.ndarray) -> np.ndarray:
-    """Counter-clockwise vertices of the convex hull of 2-D points."""
-    hull = ConvexHull(points)
-    return points[hull.vertices]
-
-
-def _section(hull: ConvexHull, axis: int) -> np.ndarray:
-    """Points where the edges of a 3-D hull cross the plane ``T[axis] = 0``."""
-    pts = hull.points
-    out = [pts[hull.vertices][np.abs(pts[hull.vertices, axis]) < 1e-12]]
-    edges = set()
-    for simplex in hull.simplices:
-        for i, j in ((0, 1), (1, 2), (0, 2)):
-            edges.add((min(simplex[i], simplex[j]), max(simplex[i], simplex[j])))
-    e = np.array(sorted(edges))
-    p, q = pts[e[:, 0]], pts[e[:, 1]]
-    cross = p[:, axis] * q[:, axis] < 0.0
-    w = p[cross, axis] / (p[cross, axis] - q[cross, axis])
-    out.append(p[cross] + w[:, None] * (q[cross] - p[cross]))
-    return np.vstack(out)
-
-
-def torque_polygons(thrusters: Thrusters) -> dict[str, dict[str, np.ndarray]]:
-    """RCS torque envelope per body plane (Fig. 5.5), exact polygons.
-
-    The cycle-mean torque of the thrusters with on-time fractions ``s_i = t_i / cycle``
-    in [0, 1] is ``T = sum_i s_i F_i (r_i x f_i)`` (the torque rows of
-    :func:`aocs.rcs.thrust_matrix`). Three sets per plane (a, b) with third axis c:
-
-    - ``"zonotope"``: the thrusters alone, any net force, any ``T_c``: the projection of
-      the zonotope of the 12 torque columns, the convex hull of the 2^12 corner sums
-      projected on the plane;
-    - ``"projection"``: as the RCS operates them (the guidance feeds it torque only,
-      5.2), with zero net force ``sum_i s_i F_i f_i = 0``, any ``T_c`` ("all axes");
-    - ``"section"``: zero net force and ``T_c = 0`` ("isolated" plane); its intersections
-      with the axes are the per-axis limits of :func:`aocs.rcs.torque_envelope`
-      (Fig. 5.4).
-
-    The zero-force polytope is built from its vertices (every basic feasible solution of
-    ``A_F s = 0``, ``0 <= s <= 1``), then hulled in 3-D with ``scipy.spatial.ConvexHull``;
-    the section is the hull's edges cut by the plane.
-
-    Parameters
-    ----------
-    thrusters : Thrusters
-        Thruster set (:attr:`aocs.StudyCase.thrusters`).
-
-    Returns
-    -------
-    dict
-        ``{plane: {"zonotope" | "projection" | "section": ndarray (k, 2)}}`` with plane
-        names of :data:`PLANES` (``"x-y"``, ``"x-z"``, ``"z-y"``), each array the
-        counter-clockwise vertices (in the plane's (horizontal, vertical) axes, N m), not
-        closed.
-
-    Examples
-    --------
-    >>> import aocs
-    >>> from aocs.plotting.study_case import torque_polygons
-    >>> poly = torque_polygons(aocs.load_case().thrusters)
-    >>> sorted(poly["x-y"])
-    ['projection', 'section', 'zonotope']
-    >>> bool(poly["x-y"]["zonotope"][:, 0].max() > poly["x-y"]["projection"][:, 0].max())
-    True
-    """
-    a = thrust_matrix(thrusters)
-    a_t = a[3:]
-    n = a.shape[1]
-    corners = ((np.arange(2**n)[:, None] >> np.arange(n)) & 1).astype(float) @ a_t.T
-    zero_force = _zero_force_vertices(a)
-    hull3 = ConvexHull(zero_force)
-    out: dict[str, dict[str, np.ndarray]] = {}
-    for name, h, v, c in PLANES:
-        section = _section(hull3, c)
-        out[name] = {
-            "zonotope": _hull_2d(corners[:, [h, v]]),
-            "projection": _hull_2d(zero_force[:, [h, v]]),
-            "section": _hull_2d(section[:, [h, v]]),
-        }
-    return out
-
-
-# ----------------------------------------------------------------------------------------
-# RCS verification (App. B.1)
-# ----------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class RcsCycles:
-    """RCS cycles run through the command algorithm and the equipment model (App. B.1).
-
-    Attributes
-    ----------
-    commands : ndarray, shape (n, 6)
-        Cycle-mean commanded force (N, body x, y, z) and torque (N m) of each cycle.
-    on_times_s : ndarray, shape (n, N)
-        Quantised on-times of the thrusters (LP + quantiser, 5.1.3), s.
-    openings : ndarray, shape (n, m, N)
-        Valve openings of the m simulation steps of each cycle (Fig. 5.3).
-    noise_N : ndarray, shape (n, m, N)
-        Thrust noise η of each thruster at each step, N (zeros when noise free).
-    thrust_N : ndarray, shape (n, m, N)
-        Delivered force magnitude ``(F_i + η_i) ū_i`` of each thruster at each step (3.8).
-    delivered : ndarray, shape (n, 6)
-        Cycle-mean delivered force (N) and torque (N m) from the equipment model (3.9).
-    max_thrust_N : ndarray, shape (N,)
-        Maximum thrusts F_i, N.
-    dt_s, cycle_s : float
-        Simulation step and RCS cycle, s.
-    """
-
-    commands: np.ndarray
-    on_times_s: np.ndarray
-    openings: np.ndarray
-    noise_N: np.ndarray
-    thrust_N: np.ndarray
-    delivered: np.ndarray
-    max_thrust_N: np.ndarray
-    dt_s: float
-    cycle_s: float
-
-    @property
-    def n_cycles(self) -> int:
-        """Number of cycles."""
-        return int(self.commands.shape[0])
-
-    @property
-    def steps_per_cycle(self) -> int:
-        """Simulation steps per cycle."""
-        return int(self.openings.shape[1])
-
-
-def random_rcs_commands(n: int, rng: np.random.Generator) -> np.ndarray:
-    """Random V&V commands of App. B.1.2-B.1.3.
-
-    Each of the six components (force x, y, z, N; torque x, y, z, N m) has a random sign
-    and a magnitude uniform in [:data:`VV_COMMAND_MIN`, :data:`VV_COMMAND_MAX`]: at least
-    u_min = 0.1 N / 0.1 N m (Table B.1) so that relative errors are defined, and inside
-    the RCS envelope. The magnitudes are drawn first, then the signs, as in
-    ``tests/test_rcs.py``.
-
-    Parameters
-    ----------
-    n : int
-        Number of commands (>= 1).
-    rng : numpy.random.Generator
-        The seeded generator; the only source of randomness.
-
-    Returns
-    -------
-    ndarray, shape (n, 6)
-        Commands, N and N m.
-
-    Raises
-    ------
-    ValueError
-        If ``n`` is not a positive integer or ``rng`` is not a Generator.
-    """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be an integer >= 1, got {n!r}")
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError("rng must be a numpy.random.Generator (seeded)")
-    mags = rng.uniform(VV_COMMAND_MIN, VV_COMMAND_MAX, size=(int(n), 6))
-    signs = rng.choice([-1.0, 1.0], size=(int(n), 6))
-    return mags * signs
-
-
-def run_rcs_cycles(
-    commands: ArrayLike,
-    case: StudyCase | None = None,
-    *,
-    rng: np.random.Generator | None = None,
-) -> RcsCycles:
-    """Run RCS cycles through the command algorithm and the equipment model (App. B.1).
-
-    For each commanded (force, torque): on-times from :func:`aocs.rcs.allocate_on_times`
-    (minimum-on-time LP and floor/ceil quantiser, 5.1.3), valve openings from
-    :func:`aocs.rcs.cycle_openings` (Fig. 5.3), then at every 0.1-s step the delivered
-    force and torque of :func:`aocs.core.thrusters.delivered_force_torque` (3.7)-(3.9),
-    nominal directions, no fault; the cycle means are the delivered command.
-
-    Parameters
-    ----------
-    commands : array_like, shape (n, 6) or (6,)
-        Cycle-mean commanded force (N) and torque (N m) of each cycle.
-    case : StudyCase, optional
-        The study case (:func:`aocs.load_case` when omitted).
-    rng : numpy.random.Generator, optional
-        Source of the thrust noise η ~ N(0, force_noise_N²) per thruster per step,
-        drawn for all cycles at once (n, m, N); noise free when omitted.
-
-    Returns
-    -------
-    RcsCycles
-        Commands, on-times, openings, noise, per-thruster forces and delivered means.
-
-    Raises
-    ------
-    ValueError
-        If the commands are malformed or a command lies outside the RCS envelope.
-    """
-    case = _case(case)
-    thr = case.thrusters
-    dt = case.simulation.dt_s
-    cmds = np.atleast_2d(np.asarray(commands, dtype=float))
-    if cmds.ndim != 2 or cmds.shape[1] != 6 or cmds.shape[0] < 1:
-        raise ValueError(f"commands must have shape (n, 6), got {np.shape(commands)}")
-    if rng is not None and not isinstance(rng, np.random.Generator):
-        raise ValueError("rng must be None or a numpy.random.Generator")
-    n = cmds.shape[0]
-    m = int(round(thr.cycle_s / dt))
-    f_max = np.ascontiguousarray(thr.max_thrust_N, dtype=float)
-    dirs = np.ascontiguousarray(thr.force_directions, dtype=float)
-    pos = np.ascontiguousarray(thr.positions_m, dtype=float)
-    if rng is None:
-        noise = np.zeros((n, m, thr.count))
-    else:
-        noise = rng.normal(0.0, thr.force_noise_N, size=(n, m, thr.count))
-    on_times = np.zeros((n, thr.count))
-    openings = np.zeros((n, m, thr.count))
-    thrust = np.zeros((n, m, thr.count))
-    delivered = np.zeros((n, 6))
-    for c in range(n):
-        on_times[c] = allocate_on_times(cmds[c, :3], cmds[c, 3:], thr)
-        openings[c] = cycle_openings(on_times[c], dt, thr.cycle_s)
-        for k in range(m):
-            force, torque, mags = delivered_force_torque(
-                np.ascontiguousarray(openings[c, k]), f_max, noise[c, k], dirs, pos
-            )
-            delivered[c, :3] += force
-            delivered[c, 3:] += torque
-            thrust[c, k] = mags
-    delivered /= m
-    return RcsCycles(
-        commands=cmds,
-        on_times_s=on_times,
-        openings=openings,
-        noise_N=noise,
-        thrust_N=thrust,
-        delivered=delivered,
-        max_thrust_N=f_max.copy(),
-        dt_s=float(dt),
-        cycle_s=float(thr.cycle_s),
-    )
-
-
-def rcs_verification(
-    n_runs: int = 50,
-    case: StudyCase | None = None,
-    *,
-    seed: int | np.random.SeedSequence = 2019,
-    noise: bool = True,
-) -> RcsCycles:
-    """Random-command RCS runs of the Monte Carlo test (App. B.1.3, Figs. B.5-B.6).
-
-    One ``numpy.random.default_rng(seed)`` draws the commands
-    (:func:`random_rcs_commands`) and then, if ``noise``, the thrust noise
-    (:func:`run_rcs_cycles`).
-
-    Parameters
-    ----------
-    n_runs : int, optional
-        Number of random commands (the thesis shows 50 of its 10 000).
-    case : StudyCase, optional
-        The study case (:func:`aocs.load_case` when omitted).
-    seed : int or numpy.random.SeedSequence, optional
-        Seed of the generator.
-    noise : bool, optional
-        Include the study case's thrust noise (the thesis' B.1 uses the 5.2 parameters).
-
-    Returns
-    -------
-    RcsCycles
-        The runs.
-
-    Raises
-    ------
-    ValueError
-        If ``n_runs`` is not a positive integer or ``seed`` not a non-negative integer.
-    """
-    _check_seed(seed)
-    rng = np.random.default_rng(seed)
-    commands = random_rcs_commands(n_runs, rng)
-    return run_rcs_cycles(commands, case, rng=rng if noise else None)
-
-
-def _check_seed(seed: Any) -> None:
-    if isinstance(seed, np.random.SeedSequence):
-        return
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
 
 
 def rcs_vv_cycles(
@@ -584,7 +246,7 @@ def rcs_vv_cycles(
     seed: int = 2019,
     n_vv_runs: int = 50,
     n_cycles: int = 10,
-) -> dict[str, RcsCycles]:
+) -> dict[str, DeliveredCycles]:
     """The three RCS V&V tests of App. B.1 (Table B.1), seeded.
 
     ``numpy.random.SeedSequence(seed)`` is spawned into three children, one per test, so
@@ -604,11 +266,12 @@ def rcs_vv_cycles(
 
     Returns
     -------
-    dict of str to RcsCycles
-        ``"individual"`` (B.1.1: the command :data:`B1_COMMAND`, thrust noise from child
-        0), ``"multiple"`` (B.1.2: ``n_cycles`` random commands of
-        :func:`random_rcs_commands` and their noise from child 1), ``"monte_carlo"``
-        (B.1.3: :func:`rcs_verification` of ``n_vv_runs`` with child 2).
+    dict of str to DeliveredCycles
+        ``"individual"`` (B.1.1: the command :data:`aocs.rcs.VV_INDIVIDUAL_COMMAND`
+        through :func:`aocs.rcs.deliver_cycles`, thrust noise from child 0),
+        ``"multiple"`` (B.1.2: ``n_cycles`` commands of :func:`aocs.rcs.random_commands`
+        and their noise from child 1), ``"monte_carlo"`` (B.1.3:
+        :func:`aocs.rcs.monte_carlo_cycles` of ``n_vv_runs`` with child 2).
 
     Raises
     ------
@@ -624,96 +287,12 @@ def rcs_vv_cycles(
     individual, multiple, monte_carlo = np.random.SeedSequence(int(seed)).spawn(3)
     rng = np.random.default_rng(multiple)
     return {
-        "individual": run_rcs_cycles(B1_COMMAND, case, rng=np.random.default_rng(individual)),
-        "multiple": run_rcs_cycles(random_rcs_commands(n_cycles, rng), case, rng=rng),
-        "monte_carlo": rcs_verification(n_vv_runs, case, seed=monte_carlo),
+        "individual": deliver_cycles(
+            VV_INDIVIDUAL_COMMAND, case, rng=np.random.default_rng(individual)
+        ),
+        "multiple": deliver_cycles(random_commands(n_cycles, rng), case, rng=rng),
+        "monte_carlo": monte_carlo_cycles(n_vv_runs, case, seed=monte_carlo),
     }
-
-
-def rcs_error_table(cycles: RcsCycles) -> pd.DataFrame:
-    """Commanded, delivered and relative errors of each cycle (App. B.1, Figs. B.4-B.6).
-
-    Per component j the relative error is ``100 (d_j - u_j) / |u_j|`` %, NaN where the
-    command component is zero (the thesis: "not computable"). The criterion of App. B.1.3
-    uses the vector errors ``100 ||d_F - u_F|| / ||u_F||`` and
-    ``100 ||d_T - u_T|| / ||u_T||`` (as ``tests/test_rcs.py``); a cycle passes when every
-    defined one is below Υ = 1 % (:data:`VV_THRESHOLD_PCT`).
-
-    Parameters
-    ----------
-    cycles : RcsCycles
-        From :func:`run_rcs_cycles` or :func:`rcs_verification`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Index ``cycle`` (1-based); columns ``cmd_force_x_N`` ... ``cmd_torque_z_Nm``,
-        ``del_force_x_N`` ... ``del_torque_z_Nm``, ``rel_err_force_x_pct`` ...
-        ``rel_err_torque_z_pct``, ``rel_err_force_pct``, ``rel_err_torque_pct`` and
-        ``passed`` (bool).
-    """
-    names = [f"force_{a}_N" for a in "xyz"] + [f"torque_{a}_Nm" for a in "xyz"]
-    short = [f"force_{a}" for a in "xyz"] + [f"torque_{a}" for a in "xyz"]
-    cmd = cycles.commands
-    dlv = cycles.delivered
-    data: dict[str, np.ndarray] = {}
-    for j, name in enumerate(names):
-        data[f"cmd_{name}"] = cmd[:, j]
-    for j, name in enumerate(names):
-        data[f"del_{name}"] = dlv[:, j]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(cmd != 0.0, 100.0 * (dlv - cmd) / np.abs(cmd), np.nan)
-        for j, name in enumerate(short):
-            data[f"rel_err_{name}_pct"] = rel[:, j]
-        for part, sl in (("force", slice(0, 3)), ("torque", slice(3, 6))):
-            norm = np.linalg.norm(cmd[:, sl], axis=1)
-            err = np.linalg.norm(dlv[:, sl] - cmd[:, sl], axis=1)
-            data[f"rel_err_{part}_pct"] = np.where(norm > 0.0, 100.0 * err / norm, np.nan)
-    frame = pd.DataFrame(data, index=pd.Index(np.arange(1, cycles.n_cycles + 1), name="cycle"))
-    ef = frame["rel_err_force_pct"].to_numpy()
-    et = frame["rel_err_torque_pct"].to_numpy()
-    frame["passed"] = (np.isnan(ef) | (ef < VV_THRESHOLD_PCT)) & (
-        np.isnan(et) | (et < VV_THRESHOLD_PCT)
-    )
-    return frame
-
-
-def rcs_error_summary(cycles: RcsCycles) -> pd.DataFrame:
-    """Mean and maximum relative errors per axis (App. B.1.3, Fig. B.6).
-
-    Parameters
-    ----------
-    cycles : RcsCycles
-        From :func:`rcs_verification`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Index (``quantity`` in ``force``/``torque``, ``axis`` in ``X, Y, Z, norm``);
-        columns ``mean_pct`` (mean signed relative error, the bias), ``mean_abs_pct`` and
-        ``max_abs_pct`` (mean and maximum of its magnitude), %, over the cycles with a
-        non-zero command component; ``norm`` is the vector error of the criterion
-        (``rel_err_force_pct`` / ``rel_err_torque_pct`` of :func:`rcs_error_table`).
-        ``frame.attrs["pass_fraction"]`` is the share of cycles meeting the criterion of
-        :func:`rcs_error_table`.
-    """
-    table = rcs_error_table(cycles)
-    rows = {}
-    for quantity in ("force", "torque"):
-        columns = [f"rel_err_{quantity}_{a}_pct" for a in "xyz"] + [f"rel_err_{quantity}_pct"]
-        for axis, col in zip((*_AXES, "norm"), columns, strict=True):
-            e = table[col].dropna().to_numpy()
-            rows[(quantity, axis)] = (
-                (float(e.mean()), float(np.abs(e).mean()), float(np.abs(e).max()))
-                if e.size
-                else (math.nan, math.nan, math.nan)
-            )
-    frame = pd.DataFrame.from_dict(
-        rows, orient="index", columns=["mean_pct", "mean_abs_pct", "max_abs_pct"]
-    )
-    frame.index = pd.MultiIndex.from_tuples(frame.index, names=["quantity", "axis"])
-    frame.attrs["pass_fraction"] = float(table["passed"].mean())
-    return frame
 
 
 # ----------------------------------------------------------------------------------------
@@ -855,11 +434,11 @@ def rcs_torque_envelope(case: StudyCase | None = None) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
-        Three panels (planes of :data:`PLANES`), each with the closed polygons of
-        :func:`torque_polygons`: zero net force and no torque on the third axis
-        ("isolated plane", solid), zero net force and any third-axis torque ("all axes",
-        dashed), and the thrusters alone with any net force (dotted), plus the per-axis
-        limits of Fig. 5.4 (markers).
+        Three panels (planes of :data:`aocs.rcs.TORQUE_PLANES`), each with the closed
+        polygons of :func:`aocs.rcs.torque_polygons`: zero net force and no torque on the
+        third axis ("isolated plane", solid), zero net force and any third-axis torque
+        ("all axes", dashed), and the thrusters alone with any net force (dotted), plus
+        the per-axis limits of Fig. 5.4 (markers).
     """
     case = _case(case)
     poly = torque_polygons(case.thrusters)
@@ -874,7 +453,7 @@ def rcs_torque_envelope(case: StudyCase | None = None) -> Figure:
         ("zonotope", "thrusters alone, any net force", {"color": "0.4", "ls": ":"}),
     )
     fig, axes = plt.subplots(1, 3, figsize=(13, 5.0))
-    for ax, (name, h, v, _c) in zip(axes, PLANES, strict=True):
+    for ax, (name, h, v, _c) in zip(axes, TORQUE_PLANES, strict=True):
         for key, label, style in styles:
             p = poly[name][key]
             closed = np.vstack([p, p[:1]])
@@ -969,13 +548,13 @@ def guidance_attitude(case: StudyCase | None = None, stride: int = 10) -> Figure
     return fig
 
 
-def rcs_thruster_forces(cycles: RcsCycles, title: str | None = None) -> Figure:
+def rcs_thruster_forces(cycles: DeliveredCycles, title: str | None = None) -> Figure:
     """Delivered force of each thruster at each step (Figs. B.1 single, B.3 multiple).
 
     Parameters
     ----------
-    cycles : RcsCycles
-        From :func:`run_rcs_cycles` (one cycle: Fig. B.1; several: Fig. B.3).
+    cycles : DeliveredCycles
+        From :func:`aocs.rcs.deliver_cycles` (one cycle: Fig. B.1; several: Fig. B.3).
     title : str, optional
         Figure title.
 
@@ -1014,13 +593,13 @@ def rcs_thruster_forces(cycles: RcsCycles, title: str | None = None) -> Figure:
     return fig
 
 
-def rcs_cycle_comparison(cycles: RcsCycles, index: int = 0) -> Figure:
+def rcs_cycle_comparison(cycles: DeliveredCycles, index: int = 0) -> Figure:
     """Commanded versus delivered force and torque of one RCS cycle (Fig. B.2).
 
     Parameters
     ----------
-    cycles : RcsCycles
-        From :func:`run_rcs_cycles`.
+    cycles : DeliveredCycles
+        From :func:`aocs.rcs.deliver_cycles`.
     index : int, optional
         0-based cycle to show.
 
@@ -1076,13 +655,14 @@ def rcs_cycle_comparison(cycles: RcsCycles, index: int = 0) -> Figure:
     return fig
 
 
-def rcs_cycles_comparison(cycles: RcsCycles) -> Figure:
+def rcs_cycles_comparison(cycles: DeliveredCycles) -> Figure:
     """Commanded versus delivered forces and torques over several cycles (Fig. B.4).
 
     Parameters
     ----------
-    cycles : RcsCycles
-        From :func:`run_rcs_cycles` with several random commands (the thesis: 10).
+    cycles : DeliveredCycles
+        From :func:`aocs.rcs.deliver_cycles` with several random commands (Table B.1:
+        10).
 
     Returns
     -------
@@ -1123,23 +703,24 @@ def rcs_cycles_comparison(cycles: RcsCycles) -> Figure:
     return fig
 
 
-def rcs_vv_runs(cycles: RcsCycles) -> Figure:
+def rcs_vv_runs(cycles: DeliveredCycles) -> Figure:
     """Commanded versus delivered and relative errors of the V&V runs (Fig. B.5).
 
     Parameters
     ----------
-    cycles : RcsCycles
-        From :func:`rcs_verification` (the thesis shows 50 runs).
+    cycles : DeliveredCycles
+        From :func:`aocs.rcs.monte_carlo_cycles` (the thesis shows 50 runs).
 
     Returns
     -------
     matplotlib.figure.Figure
         A 3 x 2 grid, force (left) and torque (right) per axis (rows) against the run
         number: commanded (circles) and delivered (crosses) on the left scale, the
-        relative error of :func:`rcs_error_table` [%] as triangles on a right-hand twin
-        axis (12 axes in all; ``fig.axes[:6]`` are the main ones, row-major).
+        relative error of :func:`aocs.rcs.verification_errors` [%] as triangles on a
+        right-hand twin axis (12 axes in all; ``fig.axes[:6]`` are the main ones,
+        row-major).
     """
-    table = rcs_error_table(cycles)
+    table = verification_errors(cycles)
     n = table.index.to_numpy()
     fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
     twins = []
@@ -1188,23 +769,23 @@ def rcs_vv_runs(cycles: RcsCycles) -> Figure:
     return fig
 
 
-def rcs_vv_errors(cycles: RcsCycles) -> Figure:
+def rcs_vv_errors(cycles: DeliveredCycles) -> Figure:
     """Mean and maximum relative errors per axis of the V&V runs (Fig. B.6).
 
     Parameters
     ----------
-    cycles : RcsCycles
-        From :func:`rcs_verification`.
+    cycles : DeliveredCycles
+        From :func:`aocs.rcs.monte_carlo_cycles`.
 
     Returns
     -------
     matplotlib.figure.Figure
         Two panels, (a) forces and (b) torques: per axis, and for the vector error of
-        the criterion, three bars of :func:`rcs_error_summary`, mean signed error
-        (plain), mean magnitude (``..``) and maximum magnitude (``//``), %, with the 1 %
-        criterion dashed; the title gives the share of runs meeting the criterion.
+        the criterion, three bars of :func:`aocs.rcs.verification_summary`, mean signed
+        error (plain), mean magnitude (``..``) and maximum magnitude (``//``), %, with the
+        1 % criterion dashed; the title gives the share of runs meeting the criterion.
     """
-    summary = rcs_error_summary(cycles)
+    summary = verification_summary(cycles)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharey=True)
     x = np.arange(4)
     w = 0.26

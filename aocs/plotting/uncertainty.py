@@ -13,8 +13,8 @@
 Each of them takes campaign rows (:func:`aocs.campaign.load` with ``uncertain=True``)
 and returns a :class:`matplotlib.figure.Figure`; :func:`report_figures` returns all six by
 file stem, :func:`correlation_heatmap` draws one table on given axes and
-:func:`save_figures` writes figures to a folder. Degenerate data are drawn, not refused:
-an undefined correlation (a constant index, e.g. ``false_alarm`` when every run raised
+:func:`aocs.figures.save_figures` writes figures to a folder. Degenerate data are drawn,
+not refused: an undefined correlation (a constant index, e.g. ``false_alarm`` when every run raised
 one) is a grey hatched blank cell listed in a note, an empty group is said in the panel.
 Inertia errors are drawn in percent of the nominal J(i,i), misalignments in degrees
 (the units of the thesis' Table 5.3).
@@ -23,10 +23,8 @@ Inertia errors are drawn in percent of the nominal J(i,i), misalignments in degr
 from __future__ import annotations
 
 import math
-import os
 import textwrap
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -54,7 +52,6 @@ __all__ = [
     "inertia_pairs_false_alarm",
     "inertia_uncertainty_fault_free",
     "report_figures",
-    "save_figures",
     "uncertainty_correlation",
     "uncertainty_correlation_per_fault",
     "uncertainty_histograms",
@@ -676,44 +673,3 @@ def report_figures(rows: pd.DataFrame) -> dict[str, Figure]:
         "fig5_37_inertia_pairs_false_alarm": inertia_pairs_false_alarm(rows),
         "fig5_38_inertia_false_alarm_distributions": inertia_false_alarm_distributions(rows),
     }
-
-
-def save_figures(
-    figures: Mapping[str, Figure],
-    folder: str | os.PathLike,
-    *,
-    formats: Sequence[str] = ("png",),
-    dpi: int = 150,
-    close: bool = True,
-) -> list[Path]:
-    """Save figures as ``<folder>/<stem>.<format>`` (the uncertainty notebooks' last step).
-
-    Parameters
-    ----------
-    figures : mapping of str to Figure
-        ``stem -> figure``, e.g. :func:`report_figures`' result.
-    folder : str or path
-        Created if missing.
-    formats : sequence of str, default ("png",)
-        File formats (extensions) to write.
-    dpi : int, default 150
-        Resolution of raster formats.
-    close : bool, default True
-        Close each figure after saving (frees memory; a notebook does not show it again).
-
-    Returns
-    -------
-    list of pathlib.Path
-        The files written.
-    """
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    for stem, fig in figures.items():
-        for fmt in formats:
-            path = out / f"{stem}.{fmt}"
-            fig.savefig(path, dpi=dpi)
-            written.append(path)
-        if close:
-            plt.close(fig)
-    return written

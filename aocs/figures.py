@@ -1,0 +1,242 @@
+"""Regenerate every report figure into ``figures/`` (PNG and PDF).
+
+``python -m aocs.figures`` draws the figures of each thesis chapter with the functions of
+:mod:`aocs.plotting` and saves each as ``<stem>.png`` and ``<stem>.pdf``, the stem named
+after the thesis figure it corresponds to (e.g. ``fig5_35_uncertainty_correlation``):
+
+=============  ===========================================  ==============================
+group          figures                                      made from
+=============  ===========================================  ==============================
+study_case     layout, Figs. 5.4-5.6, B.1-B.6               the study case (simulated)
+fdi            Table 4.1, Figs. B.7-B.11, GLR explained     two runs (simulated)
+sample_runs    Figs. 5.7-5.19                               seven runs (simulated)
+campaign       Figs. 5.20-5.33, ROC of the residual groups  the stored campaign results
+uncertainty    Figs. 5.34-5.38, C.4                         the stored uncertain campaign
+=============  ===========================================  ==============================
+
+The campaign figures need the stored study (``python -m aocs.campaign --study``, about
+13 minutes on two cores; not in git); without it those groups are reported as skipped
+and the others are still drawn. An index ``figures/README.md`` lists what was made.
+
+Examples
+--------
+>>> from aocs.figures import regenerate                  # doctest: +SKIP
+>>> regenerate("figures", groups=("study_case",))        # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
+
+__all__ = ["GROUPS", "save_figures", "regenerate", "main"]
+
+#: The figure groups, in drawing order.
+GROUPS = ("study_case", "fdi", "sample_runs", "campaign", "uncertainty")
+
+
+def save_figures(
+    figures: Mapping[str, Figure],
+    folder: str | os.PathLike,
+    *,
+    formats: Sequence[str] = ("png",),
+    dpi: int = 150,
+    close: bool = True,
+) -> list[Path]:
+    """Save figures as ``<folder>/<stem>.<format>`` (notebooks' and this command's last step).
+
+    Parameters
+    ----------
+    figures : mapping of str to Figure
+        ``stem -> figure``, e.g. a ``report_figures`` result of :mod:`aocs.plotting`.
+    folder : str or path
+        Created if missing.
+    formats : sequence of str, default ("png",)
+        File formats (extensions) to write.
+    dpi : int, default 150
+        Resolution of raster formats.
+    close : bool, default True
+        Close each figure after saving (frees memory; a notebook does not show it again).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for stem, fig in figures.items():
+        for fmt in formats:
+            path = out / f"{stem}.{fmt}"
+            fig.savefig(path, dpi=dpi)
+            written.append(path)
+        if close:
+            plt.close(fig)
+    return written
+
+
+def _study_rows(results: Path, seed: int, uncertain: bool):
+    """The stored campaign rows, or None when the study has not been run."""
+    from aocs import campaign
+
+    try:
+        return campaign.load(results, seed=seed, uncertain=uncertain)
+    except FileNotFoundError:
+        return None
+
+
+def _makers(results: Path, seed: int) -> dict[str, Callable[[], dict | str]]:
+    """Per group, a function returning its figures, or a string saying why it is skipped."""
+    from aocs.plotting import campaign, fdi, sample_runs, study_case, uncertainty
+
+    def from_results(draw: Callable, uncertain_only: bool) -> Callable[[], dict | str]:
+        def make() -> dict | str:
+            nominal = None if uncertain_only else _study_rows(results, seed, False)
+            uncertain_rows = _study_rows(results, seed, True)
+            if (nominal is None and not uncertain_only) or (
+                uncertain_only and uncertain_rows is None
+            ):
+                return (
+                    f"no stored study under {results} (seed {seed}); "
+                    "run `python -m aocs.campaign --study` first"
+                )
+            if uncertain_only:
+                return draw(uncertain_rows)
+            return draw(nominal, uncertain_rows)
+
+        return make
+
+    return {
+        "study_case": lambda: study_case.report_figures(),
+        "fdi": lambda: fdi.report_figures(),
+        "sample_runs": lambda: sample_runs.report_figures(),
+        "campaign": from_results(campaign.report_figures, uncertain_only=False),
+        "uncertainty": from_results(uncertainty.report_figures, uncertain_only=True),
+    }
+
+
+def regenerate(
+    out_dir: str | Path = "figures",
+    groups: Iterable[str] = GROUPS,
+    results: str | Path = "results",
+    seed: int = 2019,
+    pdf: bool = True,
+    dpi: int = 150,
+) -> dict[str, list[Path] | str]:
+    """Draw and save the report figures of ``groups``.
+
+    Parameters
+    ----------
+    out_dir : str or Path, default "figures"
+        Where the files go (created if missing).
+    groups : iterable of str, default all of :data:`GROUPS`
+        Which figure groups to draw.
+    results : str or Path, default "results"
+        Folder of the stored campaign study (:func:`aocs.campaign.study`).
+    seed : int, default 2019
+        Campaign seed of the stored study.
+    pdf : bool, default True
+        Also save each figure as PDF.
+    dpi : int, default 150
+        Resolution of the PNG files.
+
+    Returns
+    -------
+    dict
+        Per group, the PNG paths written, or the reason it was skipped.
+
+    Raises
+    ------
+    ValueError
+        Before drawing anything, for an unknown group or a bad ``dpi``.
+    """
+    groups = tuple(groups)
+    unknown = [g for g in groups if g not in GROUPS]
+    if unknown or not groups:
+        raise ValueError(f"unknown figure group(s) {unknown}; allowed: {', '.join(GROUPS)}")
+    if not (isinstance(dpi, int) and dpi > 0):
+        raise ValueError(f"dpi must be a positive integer, got {dpi!r}")
+    matplotlib.use("Agg")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    makers = _makers(Path(results), seed)
+    done: dict[str, list[Path] | str] = {}
+    for group in groups:
+        t0 = time.perf_counter()
+        figures = makers[group]()
+        if isinstance(figures, str):
+            done[group] = figures
+            print(f"{group}: skipped: {figures}", flush=True)
+            continue
+        formats = ("png", "pdf") if pdf else ("png",)
+        written = save_figures(figures, out, formats=formats, dpi=dpi)
+        paths = [p for p in written if p.suffix == ".png"]
+        done[group] = paths
+        print(f"{group}: {len(paths)} figures in {time.perf_counter() - t0:.1f} s", flush=True)
+    _write_index(out, done)
+    return done
+
+
+def _write_index(out: Path, done: dict[str, list[Path] | str]) -> None:
+    """List the figures of this regeneration in ``<out>/README.md`` (merging earlier ones)."""
+    lines = [
+        "# Report figures",
+        "",
+        "Regenerated by `python -m aocs.figures` (see `aocs/figures.py`); PNG committed,",
+        "PDF beside each when made. One line per figure: file, figure group.",
+        "",
+    ]
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    stems = {p.name: g for g, paths in done.items() if not isinstance(paths, str) for p in paths}
+    for name in pngs:
+        lines.append(f"- `{name}` ({stems.get(name, 'earlier run')})")
+    skipped = {g: why for g, why in done.items() if isinstance(why, str)}
+    if skipped:
+        lines += ["", "Skipped in the last regeneration:", ""]
+        lines += [f"- {g}: {why}" for g, why in skipped.items()]
+    (out / "README.md").write_text("\n".join(lines) + "\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: ``python -m aocs.figures [--out DIR] [--groups a,b] [--results DIR]``.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments (``sys.argv[1:]`` when omitted).
+
+    Returns
+    -------
+    int
+        Exit status: 0, or 2 for bad arguments.
+    """
+    parser = argparse.ArgumentParser(
+        prog="python -m aocs.figures", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--out", default="figures", help="output folder (default: figures)")
+    parser.add_argument(
+        "--groups", default="all", help=f"comma-separated of {', '.join(GROUPS)}, or all"
+    )
+    parser.add_argument("--results", default="results", help="stored study folder")
+    parser.add_argument("--seed", type=int, default=2019, help="campaign seed of the study")
+    parser.add_argument("--no-pdf", action="store_true", help="PNG only")
+    args = parser.parse_args(argv)
+    groups = GROUPS if args.groups == "all" else tuple(g.strip() for g in args.groups.split(","))
+    try:
+        regenerate(args.out, groups, args.results, args.seed, pdf=not args.no_pdf)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""Sample-run figures (5.3) show the run's signals, and the notebook runs headless."""
+
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+import papermill as pm
+import pytest
+
+import aocs
+from aocs.explore import SAMPLE_FAULTS, SAMPLE_SEED, group_thresholds
+from aocs.isolation import RESIDUAL_GROUPS
+from aocs.plotting import sample_runs as sp
+
+matplotlib.use("Agg")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def leakage():
+    return aocs.simulate(SAMPLE_FAULTS["leakage"], seed=SAMPLE_SEED, record_every=1)
+
+
+def _lines(ax):
+    return [ln for ln in ax.get_lines() if ln.get_linestyle() == "-" and len(ln.get_xdata()) > 2]
+
+
+def test_residuals_and_glr_plot_the_normalised_glr_and_thresholds(leakage):
+    fig = sp.residuals_and_glr(leakage, zoom_s=(-10.0, 20.0))
+    assert isinstance(fig, matplotlib.figure.Figure) and len(fig.axes) == 8
+    left, right = fig.axes[0::2], fig.axes[1::2]
+    assert [ax.get_ylabel() for ax in left] == ["r [rad]", "r [rad/s]", "r [rad/s]", "r [N m]"]
+    assert {ax.get_ylabel() for ax in right} == {"g / Υ [-]"}
+    assert {ax.get_xlabel() for ax in fig.axes[-2:]} == {"time [s]"}
+    rate_ax = right[1]
+    t = leakage.t_s
+    window = (t >= leakage.fault.t_f_s - 10) & (t <= leakage.fault.t_f_s + 20)
+    thr = leakage.calibration.thresholds
+    rate_y = next(ln for ln in rate_ax.get_lines() if ln.get_label() == "rate_y")
+    expected = np.maximum(leakage.traces.glr[window, 7] / thr[7], 1e-3)
+    np.testing.assert_allclose(
+        rate_y.get_ydata()[: expected.size], expected[: rate_y.get_ydata().size]
+    )
+    dashed = [ln for ln in rate_ax.get_lines() if ln.get_linestyle() == "--"]
+    assert {float(ln.get_ydata()[0]) for ln in dashed} == {1.0}  # Υ/Υ
+
+
+def test_glr_overview_moves_the_threshold_lines_with_the_scale(leakage):
+    thr = group_thresholds(leakage.calibration.thresholds, {"rate": 2.5})
+    fig = sp.glr_overview(leakage, thr)
+    assert len(fig.axes) == 8
+    for row, group in enumerate(RESIDUAL_GROUPS):
+        dashed = [ln for ln in fig.axes[2 * row].get_lines() if ln.get_linestyle() == "--"]
+        assert {float(ln.get_ydata()[0]) for ln in dashed} == {2.5 if group == "rate" else 1.0}
+    # the whole-run panels keep every peak (block maxima): the largest g/Υ is on the plot
+    rate_all = fig.axes[2]
+    top = max(float(np.max(ln.get_ydata())) for ln in _lines(rate_all))
+    assert top == pytest.approx(float((leakage.traces.glr[:, 6:9] / thr[6:9] * 2.5).max()))
+
+
+def test_leaking_thruster_delivers_its_leak_fraction_of_full_thrust(leakage):
+    """Leakage (3.x): a closed valve leaks m of the maximum thrust after t_f (Fig. 5.9)."""
+    fig = sp.faulty_thruster_force(leakage, zoom_s=(-5.0, 20.0))
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "time [s]" and ax.get_ylabel() == "force [N]"
+    commanded, delivered = ax.get_lines()[:2]
+    t = np.asarray(delivered.get_xdata())
+    f = np.asarray(delivered.get_ydata())
+    cmd = np.asarray(commanded.get_ydata())
+    k = SAMPLE_FAULTS["leakage"].component - 1
+    f_max = leakage.case.thrusters.max_thrust_N[k]
+    after = (t > leakage.fault.t_f_s + 0.2) & (cmd == 0)
+    noise = leakage.case.thrusters.force_noise_N
+    assert after.sum() > 100
+    assert np.mean(f[after]) == pytest.approx(0.216 * f_max, abs=4 * noise / np.sqrt(after.sum()))
+    before = t < leakage.fault.t_f_s
+    np.testing.assert_allclose(f[before & (cmd == 0)], 0.0)
+
+
+def test_thruster_forces_has_a_panel_per_thruster(leakage):
+    fig = sp.thruster_forces(leakage)
+    axes = [ax for ax in fig.axes if ax.get_lines()]
+    assert len(axes) == 12 and axes[0].get_ylabel() == "force [N]"
+    peak = max(float(np.max(ln.get_ydata())) for ln in axes[5].get_lines()[:1])
+    assert peak == pytest.approx(float(leakage.traces.thrust_force[:, 5].max()))
+
+
+def test_state_signals_show_true_measured_and_estimated_rates(leakage):
+    fig = sp.state_signals(leakage, "rate")
+    assert len(fig.axes) == 3 and fig.axes[0].get_ylabel() == "axis x [rad/s]"
+    labels = [ln.get_label() for ln in fig.axes[0].get_lines()[:3]]
+    assert labels == ["measured (RMU)", "true", "estimated"]
+    with pytest.raises(ValueError, match="allowed: rate, wheel_speed, wheel_friction"):
+        sp.state_signals(leakage, "speed")
+
+
+def _run(tmp_path, **parameters):
+    return pm.execute_notebook(
+        str(ROOT / "notebooks" / "sample_runs.ipynb"),
+        str(tmp_path / "out.ipynb"),
+        parameters=parameters,
+        cwd=str(tmp_path),
+        kernel_name="python3",
+        progress_bar=False,
+    )
+
+
+def test_sample_runs_notebook_runs_and_saves_the_thesis_figures(tmp_path):
+    _run(tmp_path, kinds="none,leakage", figures_folder=str(tmp_path / "fig"))
+    saved = sorted(p.stem for p in (tmp_path / "fig").glob("*.png"))
+    assert saved == sorted(
+        s for k in ("none", "leakage") for s in sp.SAMPLE_FIGURES[k] if s is not None
+    )
+
+
+def test_sample_runs_notebook_stops_on_a_bad_kind(tmp_path):
+    with pytest.raises(pm.PapermillExecutionError, match="valid values: all, none, leakage"):
+        _run(tmp_path, kinds="leak")
