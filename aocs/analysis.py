@@ -16,8 +16,9 @@ fault kind Appendix C.3, Fig. C.4):
   thesis' (:data:`THESIS_ALARM_FREE_RANGES`).
 * :func:`uncertainty_correlations_per_kind` - Fig. C.4's tables, one per fault kind, and
   :func:`undefined_correlation_reasons` - why a column of a table is undefined (nan).
-* :func:`load_uncertain_campaign` and :func:`check_notebook_parameters` - the shared
-  steps of ``campaigns/correlation.ipynb`` and ``notebooks/uncertainty_analysis.ipynb``.
+* :func:`check_notebook_parameters` - the parameter check of the campaign-result
+  notebooks (``campaigns/correlation.ipynb``, ``notebooks/*.ipynb``).
+
 
 Input ``rows`` is a campaign table as returned by :func:`aocs.campaign.load` (one row per
 run, columns of :func:`aocs.campaign.run_one`).
@@ -28,7 +29,6 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -44,7 +44,6 @@ __all__ = [
     "alarm_free_ranges_vs_thesis",
     "check_notebook_parameters",
     "geometric_mean_groups",
-    "load_uncertain_campaign",
     "point_biserial",
     "undefined_correlation_reasons",
     "uncertainty_correlations",
@@ -539,74 +538,3 @@ def check_notebook_parameters(
     for name, value in optional:
         if value is not None and not is_path(value):
             raise ValueError(f"{name} must be None or a non-empty path string, got {value!r}")
-
-
-def _resolve_results_folder(results_folder: str | os.PathLike) -> Path:
-    """A relative folder: from the working directory if there, else from the repository."""
-    path = Path(results_folder).expanduser()
-    if path.is_absolute() or path.exists():
-        return path
-    # the default "results" names the repository's folder (a clone's layout) when the
-    # notebook runs from another working directory, e.g. papermill's
-    repo = Path(__file__).resolve().parents[1] / path
-    return repo if repo.exists() else path
-
-
-def load_uncertain_campaign(
-    results_folder: str | os.PathLike = "results",
-    seed: int = 2019,
-    n_runs: int = 150,
-    workers: int | None = None,
-    *,
-    progress: bool = False,
-) -> pd.DataFrame:
-    """Rows of the campaign with uncertainties (5.4.2), run or completed only if needed.
-
-    Reads ``<results_folder>/seed<seed>_uncertain`` (:func:`aocs.campaign.load`); if it is
-    missing or some fault kind has fewer than ``n_runs`` runs, runs the missing ones with
-    ``aocs.campaign.run("all", n_runs=n_runs, uncertain=True, seed=seed,
-    out_dir=results_folder, workers=workers)``, which resumes (finished runs are kept).
-
-    Parameters
-    ----------
-    results_folder : str or path, default "results"
-        Root folder of the result files. A relative folder is taken from the working
-        directory if it exists there, else from the repository (the parent of the
-        ``aocs`` package) if it exists there, else from the working directory.
-    seed : int, default 2019
-        Campaign seed.
-    n_runs : int, default 150
-        Runs per fault kind (the thesis: 150).
-    workers : int, optional
-        Local worker processes when runs are computed (default: all cores).
-    progress : bool, default False
-        Show a progress bar while computing runs.
-
-    Returns
-    -------
-    pandas.DataFrame
-        The rows of runs ``0 .. n_runs-1`` of the seven cases.
-    """
-    from aocs import campaign
-    from aocs.faults import FAULT_KINDS
-
-    check_notebook_parameters(results_folder, seed, n_runs, workers)
-    folder = _resolve_results_folder(results_folder)
-    try:
-        rows = campaign.load(folder, seed=seed, uncertain=True)
-        rows = rows[rows["run_index"] < n_runs].reset_index(drop=True)
-        counts = rows.groupby("kind")["run_id"].nunique()
-        complete = all(int(counts.get(k, 0)) >= n_runs for k in FAULT_KINDS)
-    except FileNotFoundError:
-        complete = False
-    if not complete:
-        rows = campaign.run(
-            "all",
-            n_runs=n_runs,
-            uncertain=True,
-            seed=seed,
-            out_dir=folder,
-            workers=workers,
-            progress=progress,
-        )
-    return rows

@@ -54,6 +54,8 @@ __all__ = [
     "SAMPLE_COLUMNS",
     "campaign_name",
     "load",
+    "load_or_run",
+    "resolve_results_folder",
     "run",
     "run_one",
     "study",
@@ -809,3 +811,94 @@ def main(argv: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     main()
+
+
+# --------------------------------------------------------------------------- notebooks
+
+
+def resolve_results_folder(results_folder: str | os.PathLike) -> Path:
+    """A results folder as a notebook means it: cwd-relative if there, else the repository's.
+
+    Parameters
+    ----------
+    results_folder : str or path
+        Absolute, or relative to the working directory if it exists there, else to the
+        repository (the parent of the ``aocs`` package) if it exists there.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder (the working-directory one when neither exists).
+    """
+    path = Path(results_folder).expanduser()
+    if path.is_absolute() or path.exists():
+        return path
+    # the default "results" names the repository's folder (a clone's layout) when a
+    # notebook runs from another working directory, e.g. papermill's
+    repo = Path(__file__).resolve().parents[1] / path
+    return repo if repo.exists() else path
+
+
+def load_or_run(
+    results_folder: str | os.PathLike = "results",
+    seed: int = 2019,
+    n_runs: int = 150,
+    uncertain: bool = False,
+    workers: int | None = None,
+    *,
+    progress: bool = False,
+) -> pd.DataFrame:
+    """Rows of runs ``0 .. n_runs-1`` of all seven cases, computing only what is missing.
+
+    Reads the stored campaign (:func:`load`) from :func:`resolve_results_folder`; if it
+    is missing or some case has fewer than ``n_runs`` runs, calls
+    ``run("all", n_runs=n_runs, uncertain=uncertain, seed=seed, out_dir=folder,
+    workers=workers)``, which resumes (finished runs are kept).
+
+    Parameters
+    ----------
+    results_folder : str or path, default "results"
+        Root folder of the result files (see :func:`resolve_results_folder`).
+    seed : int, default 2019
+        Campaign seed.
+    n_runs : int, default 150
+        Runs per case (the thesis: 150).
+    uncertain : bool, default False
+        The second campaign (uncertainties of 3.1.5).
+    workers : int, optional
+        Local worker processes when runs are computed (default: all cores).
+    progress : bool, default False
+        Show a progress bar while computing runs.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The campaign rows, as :func:`load` returns them.
+
+    Raises
+    ------
+    ValueError
+        Before anything is read or run, for a bad ``seed``, ``n_runs`` or ``workers``.
+    """
+    from aocs.analysis import check_notebook_parameters
+
+    check_notebook_parameters(results_folder, seed, n_runs, workers)
+    folder = resolve_results_folder(results_folder)
+    try:
+        rows = load(folder, seed=seed, uncertain=uncertain)
+        rows = rows[rows["run_index"] < n_runs].reset_index(drop=True)
+        counts = rows.groupby("kind")["run_id"].nunique()
+        complete = all(int(counts.get(k, 0)) >= n_runs for k in FAULT_KINDS)
+    except FileNotFoundError:
+        complete = False
+    if not complete:
+        rows = run(
+            "all",
+            n_runs=n_runs,
+            uncertain=uncertain,
+            seed=seed,
+            out_dir=folder,
+            workers=workers,
+            progress=progress,
+        )
+    return rows

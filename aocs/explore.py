@@ -52,6 +52,7 @@ __all__ = [
     "roc_curve",
     "roc_auc",
     "explorer_fault",
+    "threshold_sliders",
     "SampleRunExplorer",
 ]
 
@@ -494,6 +495,42 @@ def _status_text(outcome: dict) -> str:
     return "no alarm" if not outcome["detectable"] else "not detected"
 
 
+def threshold_sliders(style: dict | None = None, layout=None) -> dict:
+    """One threshold-scale slider per residual group (0.1-4 × Table 5.2), for the explorers.
+
+    Parameters
+    ----------
+    style : dict, optional
+        ipywidgets ``style`` of the sliders.
+    layout : ipywidgets.Layout, optional
+        Their layout.
+
+    Returns
+    -------
+    dict of str to ipywidgets.FloatSlider
+        Keyed by :data:`GROUPS`, each with CSS class ``aocs-threshold``, value 1, updating
+        on release (``continuous_update=False``).
+    """
+    import ipywidgets as w
+
+    extra = {} if layout is None else {"layout": layout}
+    sliders = {}
+    for g in GROUPS:
+        s = w.FloatSlider(
+            value=1.0,
+            min=0.1,
+            max=4.0,
+            step=0.05,
+            description=f"Υ × {g.replace('_', ' ')}",
+            continuous_update=False,
+            style=style or {},
+            **extra,
+        )
+        s.add_class("aocs-threshold")
+        sliders[g] = s
+    return sliders
+
+
 @dataclass
 class SampleRunExplorer:
     """The sample-runs explorer (5.3): simulate one run, move the thresholds, redraw.
@@ -666,20 +703,7 @@ class SampleRunExplorer:
         )
         c_seed = w.IntText(value=int(seed), description="seed", style=style, layout=layout)
         c_unc = w.Checkbox(value=False, description="uncertainties (5.4.2)")
-        sliders = {}
-        for g in GROUPS:
-            s = w.FloatSlider(
-                value=1.0,
-                min=0.1,
-                max=4.0,
-                step=0.05,
-                description=f"Υ × {g.replace('_', ' ')}",
-                continuous_update=False,
-                style=style,
-                layout=layout,
-            )
-            s.add_class("aocs-threshold")
-            sliders[g] = s
+        sliders = threshold_sliders(style, layout)
         status = w.Label(value="")
         status.add_class("aocs-status")
         out = w.Output()
@@ -786,7 +810,7 @@ class CampaignThresholdExplorer:
     thresholds Υ_i (Table 5.2); for each setting the explorer recomputes the indices of
     Tables 5.4/5.5 from the GLR maxima the rows keep (:func:`threshold_rates`, with the
     caveats of :func:`rethreshold_rows`: false alarm and detection exact for faults whose
-    first effect is at t_f, isolation the union approximation, no detection times), puts
+    first effect is at t_f, isolation approximated, no detection times), puts
     them beside the same indices at the calibrated thresholds, and draws the ROC curve of
     each group (:func:`aocs.plotting.campaign.roc_figure`) with the current operating
     points marked. Nothing is simulated. :meth:`update` is the plain callback that tests
@@ -901,20 +925,7 @@ class CampaignThresholdExplorer:
 
         style = {"description_width": "150px"}
         layout = w.Layout(width="420px")
-        sliders = {}
-        for g in GROUPS:
-            s = w.FloatSlider(
-                value=1.0,
-                min=0.1,
-                max=4.0,
-                step=0.05,
-                description=f"Υ × {g.replace('_', ' ')}",
-                continuous_update=False,
-                style=style,
-                layout=layout,
-            )
-            s.add_class("aocs-threshold")
-            sliders[g] = s
+        sliders = threshold_sliders(style, layout)
         reset = w.Button(description="calibrated thresholds")
         table_out = w.Output()
         table_out.add_class("aocs-rates")
@@ -948,9 +959,7 @@ class CampaignThresholdExplorer:
             s.observe(draw, names="value")
         reset.on_click(on_reset)
         draw()
-        controls = w.VBox(
-            [w.HTML("<b>thresholds (× Table 5.2)</b>"), *sliders.values(), reset]
-        )
+        controls = w.VBox([w.HTML("<b>thresholds (× Table 5.2)</b>"), *sliders.values(), reset])
         box = w.VBox([w.HBox([controls, plot_out]), table_out])
         box.add_class("aocs-campaign-explorer")
         self.sliders, self.table_output, self.plot_output = sliders, table_out, plot_out

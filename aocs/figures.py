@@ -89,7 +89,9 @@ def _study_rows(results: Path, seed: int, uncertain: bool):
     from aocs import campaign
 
     try:
-        return campaign.load(results, seed=seed, uncertain=uncertain)
+        return campaign.load(
+            campaign.resolve_results_folder(results), seed=seed, uncertain=uncertain
+        )
     except FileNotFoundError:
         return None
 
@@ -130,7 +132,7 @@ def regenerate(
     results: str | Path = "results",
     seed: int = 2019,
     pdf: bool = True,
-    dpi: int = 150,
+    dpi: int = 120,
 ) -> dict[str, list[Path] | str]:
     """Draw and save the report figures of ``groups``.
 
@@ -146,8 +148,8 @@ def regenerate(
         Campaign seed of the stored study.
     pdf : bool, default True
         Also save each figure as PDF.
-    dpi : int, default 150
-        Resolution of the PNG files.
+    dpi : int, default 120
+        Resolution of the PNG files (the PDFs are vector graphics, for print).
 
     Returns
     -------

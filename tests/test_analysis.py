@@ -325,7 +325,7 @@ def _stored(n: int) -> pd.DataFrame:
     )
 
 
-def test_load_uncertain_campaign_runs_only_when_runs_are_missing(monkeypatch, tmp_path) -> None:
+def test_load_or_run_runs_only_when_runs_are_missing(monkeypatch, tmp_path) -> None:
     from aocs import campaign
 
     calls = []
@@ -346,7 +346,7 @@ def test_load_uncertain_campaign_runs_only_when_runs_are_missing(monkeypatch, tm
     monkeypatch.setattr(campaign, "load", fake_load)
     monkeypatch.chdir(tmp_path)
     # nothing stored: the campaign is run, into the given (cwd-relative) folder
-    rows = analysis.load_uncertain_campaign("res", seed=7, n_runs=2, workers=1)
+    rows = campaign.load_or_run("res", seed=7, n_runs=2, uncertain=True, workers=1)
     assert len(rows) == 14 and len(calls) == 1
     kind, kw = calls[0]
     assert kind == "all" and kw["uncertain"] is True and kw["n_runs"] == 2
@@ -354,11 +354,11 @@ def test_load_uncertain_campaign_runs_only_when_runs_are_missing(monkeypatch, tm
     # 3 runs stored: asking for 2 reads them, no run, and keeps run_index < 2
     stored["rows"] = _stored(3)
     (tmp_path / "res").mkdir()
-    rows = analysis.load_uncertain_campaign("res", seed=7, n_runs=2)
+    rows = campaign.load_or_run("res", uncertain=True, seed=7, n_runs=2)
     assert len(calls) == 1 and len(rows) == 14 and rows["run_index"].max() == 1
     # asking for more than stored resumes the campaign
-    analysis.load_uncertain_campaign("res", seed=7, n_runs=4)
+    campaign.load_or_run("res", uncertain=True, seed=7, n_runs=4)
     assert len(calls) == 2 and calls[1][1]["n_runs"] == 4
     with pytest.raises(ValueError, match="n_runs"):
-        analysis.load_uncertain_campaign("res", seed=7, n_runs=0)
+        campaign.load_or_run("res", uncertain=True, seed=7, n_runs=0)
     assert len(calls) == 2

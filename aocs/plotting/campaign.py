@@ -258,7 +258,7 @@ def threshold_rates_figure(
     No thesis figure: the indices of Tables 5.4/5.5 (3.2.2) that the stored campaign would
     have given with the thresholds of ``group`` scaled by each of ``scales`` and the others
     at ``base_thresholds`` (:func:`aocs.explore.threshold_rates`, with its caveats: the
-    isolation is the union approximation of :func:`aocs.explore.rethreshold_rows`). One
+    isolation is approximated, see :func:`aocs.explore.rethreshold_rows`). One
     line per fault kind and a thick line for the ``average`` row; the false-alarm panel
     also shows the fault-free case ``none``.
 
