@@ -29,6 +29,7 @@ __all__ = [
     "load_calibration",
     "calibrate",
     "CALIBRATION_SEED_BASE",
+    "CALIBRATION_FILES",
 ]
 
 N_RESIDUALS = 17
@@ -163,21 +164,32 @@ def starting_calibration(case: StudyCase) -> Calibration:
     return Calibration(np.zeros(17), sigma, thresholds, {"source": "uncalibrated (Table 5.2)"})
 
 
-def default_calibration(case: StudyCase) -> Calibration:
+#: The shipped calibration files: thresholds from nominal fault-free runs (Table 5.2, the
+#: thesis' choice) and, as an option for the second campaign, from uncertain ones.
+CALIBRATION_FILES = {False: "data/calibration.json", True: "data/calibration_uncertain.json"}
+
+
+def default_calibration(case: StudyCase, uncertain: bool = False) -> Calibration:
     """The shipped calibration of the study case, or the starting point if none fits.
 
     Parameters
     ----------
     case : StudyCase
         The study case; the shipped file is used only if it was made for this case.
+    uncertain : bool, default False
+        The calibration made on fault-free runs *with* the second campaign's
+        uncertainties (``aocs/data/calibration_uncertain.json``) instead of the thesis'
+        nominal one (``aocs/data/calibration.json``).
 
     Returns
     -------
     Calibration
-        ``aocs/data/calibration.json`` when its case fingerprint matches, else
+        The shipped file when its case fingerprint matches, else
         :func:`starting_calibration`.
     """
-    ref = resources.files("aocs").joinpath("data/calibration.json")
+    if not isinstance(uncertain, (bool, np.bool_)):
+        raise ValueError(f"uncertain must be True or False, got {uncertain!r}")
+    ref = resources.files("aocs").joinpath(CALIBRATION_FILES[bool(uncertain)])
     if ref.is_file():
         cal = load_calibration(Path(str(ref)))
         if cal.provenance.get("case_fingerprint") == calibration_key(case):
@@ -290,8 +302,9 @@ def main(argv: list[str] | None = None) -> None:
     Parameters
     ----------
     argv : list of str, optional
-        ``--runs N`` (default 50), ``--margin M``, ``--workers W``, ``--out PATH``
-        (default: the package's ``data/calibration.json``).
+        ``--runs N`` (default 50), ``--margin M``, ``--workers W``, ``--uncertain``,
+        ``--out PATH`` (default: the package's ``data/calibration.json``, or
+        ``data/calibration_uncertain.json`` with ``--uncertain``).
     """
     import argparse
     import time
@@ -301,8 +314,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--margin", type=float, default=DEFAULT_MARGIN)
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--uncertain", action="store_true", help="calibrate on uncertain runs")
-    parser.add_argument("--out", default=str(resources.files("aocs") / "data/calibration.json"))
+    parser.add_argument("--out", default=None, help="default: the package's shipped file")
     args = parser.parse_args(argv)
+    if args.out is None:
+        args.out = str(resources.files("aocs") / CALIBRATION_FILES[args.uncertain])
     # under ``python -m`` this file runs as __main__: use the package's own module so that
     # the Calibration class the workers and simulate() see is the one of aocs.calibration
     from aocs import calibration as module
@@ -312,7 +327,9 @@ def main(argv: list[str] | None = None) -> None:
         n_runs=args.runs, margin=args.margin, workers=args.workers, uncertain=args.uncertain
     )
     cal.provenance["wall_s"] = round(time.perf_counter() - t0, 1)
-    cal.provenance["command"] = f"python -m aocs.calibration --runs {args.runs}"
+    cal.provenance["command"] = f"python -m aocs.calibration --runs {args.runs}" + (
+        " --uncertain" if args.uncertain else ""
+    )
     cal.to_json(args.out)
     print(f"wrote {args.out}: {args.runs} fault-free runs, margin {args.margin}")
 

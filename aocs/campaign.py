@@ -55,6 +55,7 @@ __all__ = [
     "campaign_name",
     "load",
     "load_or_run",
+    "THRESHOLDS",
     "resolve_results_folder",
     "run",
     "run_one",
@@ -839,6 +840,11 @@ def resolve_results_folder(results_folder: str | os.PathLike) -> Path:
     return repo if repo.exists() else path
 
 
+#: The threshold choices of :func:`load_or_run`: the calibration on nominal fault-free
+#: runs (Table 5.2, the thesis'), or on fault-free runs with the uncertainties (3.1.5).
+THRESHOLDS = ("nominal", "uncertain")
+
+
 def load_or_run(
     results_folder: str | os.PathLike = "results",
     seed: int = 2019,
@@ -846,6 +852,7 @@ def load_or_run(
     uncertain: bool = False,
     workers: int | None = None,
     *,
+    thresholds: str = "nominal",
     progress: bool = False,
 ) -> pd.DataFrame:
     """Rows of runs ``0 .. n_runs-1`` of all seven cases, computing only what is missing.
@@ -853,7 +860,7 @@ def load_or_run(
     Reads the stored campaign (:func:`load`) from :func:`resolve_results_folder`; if it
     is missing or some case has fewer than ``n_runs`` runs, calls
     ``run("all", n_runs=n_runs, uncertain=uncertain, seed=seed, out_dir=folder,
-    workers=workers)``, which resumes (finished runs are kept).
+    workers=workers, calibration=...)``, which resumes (finished runs are kept).
 
     Parameters
     ----------
@@ -867,6 +874,11 @@ def load_or_run(
         The second campaign (uncertainties of 3.1.5).
     workers : int, optional
         Local worker processes when runs are computed (default: all cores).
+    thresholds : {"nominal", "uncertain"}, default "nominal"
+        The GLR calibration: the shipped nominal one (the thesis' choice), or the one
+        made on uncertain fault-free runs
+        (``aocs.calibration.default_calibration(case, uncertain=True)``), whose
+        campaigns are kept apart under ``<results_folder>/uncertain_thresholds``.
     progress : bool, default False
         Show a progress bar while computing runs.
 
@@ -878,12 +890,19 @@ def load_or_run(
     Raises
     ------
     ValueError
-        Before anything is read or run, for a bad ``seed``, ``n_runs`` or ``workers``.
+        Before anything is read or run, for a bad ``seed``, ``n_runs``, ``workers`` or
+        ``thresholds``.
     """
     from aocs.analysis import check_notebook_parameters
 
     check_notebook_parameters(results_folder, seed, n_runs, workers)
+    if thresholds not in THRESHOLDS:
+        raise ValueError(f"unknown thresholds {thresholds!r}; allowed: {', '.join(THRESHOLDS)}")
     folder = resolve_results_folder(results_folder)
+    calibration = None
+    if thresholds == "uncertain":
+        folder = folder / "uncertain_thresholds"
+        calibration = default_calibration(load_case(), uncertain=True)
     try:
         rows = load(folder, seed=seed, uncertain=uncertain)
         rows = rows[rows["run_index"] < n_runs].reset_index(drop=True)
@@ -897,6 +916,7 @@ def load_or_run(
             n_runs=n_runs,
             uncertain=uncertain,
             seed=seed,
+            calibration=calibration,
             out_dir=folder,
             workers=workers,
             progress=progress,

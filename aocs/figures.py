@@ -14,6 +14,10 @@ campaign       Figs. 5.20-5.33, ROC of the residual groups  the stored campaign 
 uncertainty    Figs. 5.34-5.38, C.4                         the stored uncertain campaign
 =============  ===========================================  ==============================
 
+The uncertainty figures are also drawn, with the suffix ``_uncertain_thresholds``, from
+the uncertain campaign run with thresholds calibrated on uncertain fault-free runs
+(``aocs.campaign.load_or_run(..., thresholds="uncertain")``) when it is stored.
+
 The campaign figures need the stored study (``python -m aocs.campaign --study``, about
 13 minutes on two cores; not in git); without it those groups are reported as skipped
 and the others are still drawn. An index ``figures/README.md`` lists what was made.
@@ -100,29 +104,35 @@ def _makers(results: Path, seed: int) -> dict[str, Callable[[], dict | str]]:
     """Per group, a function returning its figures, or a string saying why it is skipped."""
     from aocs.plotting import campaign, fdi, sample_runs, study_case, uncertainty
 
-    def from_results(draw: Callable, uncertain_only: bool) -> Callable[[], dict | str]:
-        def make() -> dict | str:
-            nominal = None if uncertain_only else _study_rows(results, seed, False)
-            uncertain_rows = _study_rows(results, seed, True)
-            if (nominal is None and not uncertain_only) or (
-                uncertain_only and uncertain_rows is None
-            ):
-                return (
-                    f"no stored study under {results} (seed {seed}); "
-                    "run `python -m aocs.campaign --study` first"
-                )
-            if uncertain_only:
-                return draw(uncertain_rows)
-            return draw(nominal, uncertain_rows)
+    missing = (
+        f"no stored study under {results} (seed {seed}); "
+        "run `python -m aocs.campaign --study` first"
+    )
 
-        return make
+    def campaign_figures() -> dict | str:
+        nominal = _study_rows(results, seed, False)
+        if nominal is None:
+            return missing
+        return campaign.report_figures(nominal, _study_rows(results, seed, True))
+
+    def uncertainty_figures() -> dict | str:
+        rows = _study_rows(results, seed, True)
+        if rows is None:
+            return missing
+        figures = uncertainty.report_figures(rows)
+        # the option of thresholds calibrated on uncertain runs (aocs.campaign.load_or_run)
+        other = _study_rows(Path(results) / "uncertain_thresholds", seed, True)
+        if other is not None:
+            extra = uncertainty.report_figures(other)
+            figures.update({f"{stem}_uncertain_thresholds": f for stem, f in extra.items()})
+        return figures
 
     return {
         "study_case": lambda: study_case.report_figures(),
         "fdi": lambda: fdi.report_figures(),
         "sample_runs": lambda: sample_runs.report_figures(),
-        "campaign": from_results(campaign.report_figures, uncertain_only=False),
-        "uncertainty": from_results(uncertainty.report_figures, uncertain_only=True),
+        "campaign": campaign_figures,
+        "uncertainty": uncertainty_figures,
     }
 
 

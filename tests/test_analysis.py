@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+import aocs
 from aocs import analysis
 from aocs.analysis import (
     GROUP_COLUMNS,
@@ -361,4 +362,27 @@ def test_load_or_run_runs_only_when_runs_are_missing(monkeypatch, tmp_path) -> N
     assert len(calls) == 2 and calls[1][1]["n_runs"] == 4
     with pytest.raises(ValueError, match="n_runs"):
         campaign.load_or_run("res", uncertain=True, seed=7, n_runs=0)
+    assert len(calls) == 2
+
+
+def test_load_or_run_keeps_uncertain_thresholds_apart(monkeypatch, tmp_path) -> None:
+    from aocs import campaign
+    from aocs.calibration import default_calibration
+
+    calls = []
+    monkeypatch.setattr(campaign, "run", lambda kind, **kw: calls.append(kw) or _stored(1))
+
+    def no_rows(out_dir, seed, uncertain):
+        raise FileNotFoundError(out_dir)
+
+    monkeypatch.setattr(campaign, "load", no_rows)
+    campaign.load_or_run(tmp_path, seed=7, n_runs=1, uncertain=True, thresholds="uncertain")
+    kw = calls[0]
+    assert Path(kw["out_dir"]) == tmp_path / "uncertain_thresholds"
+    expected = default_calibration(aocs.load_case(), uncertain=True)
+    np.testing.assert_array_equal(kw["calibration"].thresholds, expected.thresholds)
+    campaign.load_or_run(tmp_path, seed=7, n_runs=1, uncertain=True)
+    assert calls[1]["calibration"] is None and Path(calls[1]["out_dir"]) == tmp_path
+    with pytest.raises(ValueError, match="allowed: nominal, uncertain"):
+        campaign.load_or_run(tmp_path, thresholds="loose")
     assert len(calls) == 2

@@ -159,11 +159,13 @@ def test_thesis_sample_faults_detected_and_isolated(case, fault, label):
         assert fired - groups["rate"] == {"wheel1_speed", "wheel1_friction"}
 
 
-def test_shipped_calibration_provenance(case):
-    cal = default_calibration(case)
+@pytest.mark.parametrize("uncertain", [False, True])
+def test_shipped_calibration_provenance(case, uncertain):
+    cal = default_calibration(case, uncertain=uncertain)
     prov = cal.provenance
     print({k: v for k, v in prov.items() if k != "max_fault_free_glr"})
     assert prov["source"] == "aocs.calibration.calibrate"
+    assert prov.get("uncertain", False) is uncertain  # files before the switch: nominal
     assert prov["n_runs"] >= 50 and prov["seeds"][0] >= CALIBRATION_SEED_BASE
     g_max = np.array(prov["max_fault_free_glr"])
     np.testing.assert_allclose(cal.thresholds, prov["margin"] * g_max)
@@ -188,3 +190,17 @@ def test_calibration_moments_and_thresholds_recomputed_from_traces(case, uncerta
     np.testing.assert_allclose(cal.mu, res.mean(axis=0), rtol=1e-6, atol=1e-20)
     np.testing.assert_allclose(cal.sigma, res.std(axis=0), rtol=1e-6)
     np.testing.assert_allclose(cal.thresholds, 1.5 * np.max(glr, axis=0), rtol=1e-12)
+
+
+def test_default_calibration_refuses_a_non_boolean_switch(case):
+    with pytest.raises(ValueError, match="uncertain must be True or False"):
+        default_calibration(case, uncertain="yes")
+
+
+def test_uncertain_calibration_keeps_its_own_runs_alarm_free(case):
+    """Thresholds from uncertain fault-free runs: a calibration run of them stays below."""
+    cal = default_calibration(case, uncertain=True)
+    seed = cal.provenance["seeds"][0]
+    r = aocs.simulate(seed=seed, case=case, record_every=0, calibration=cal, uncertain=True)
+    assert np.all(r.fdi.first_cross < 0)
+    assert np.all(r.fdi.glr_max_before <= cal.thresholds / cal.provenance["margin"] * (1 + 1e-12))
