@@ -18,6 +18,10 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
 - ``campaign_runs_per_s`` and ``campaign_peak_rss_mb``: a 150-run leakage campaign through
   ``aocs.campaign.run`` into a temporary folder (``--quick``: 8 runs), with the peak
   resident memory of the whole process tree (sampled every 0.2 s);
+- ``explorer_rerun_s`` and ``explorer_redraw_s``: the sample-run explorer's callbacks
+  (:class:`aocs.explore.SampleRunExplorer`): a simulation control changed (a traced
+  9000-s run) and a threshold slider moved (re-decide and draw the figure, not yet
+  rendered by the browser), medians of 3 after warm-up;
 - ``study_wall_s`` (only with ``--study``): the full two-campaign study, 2100 runs.
 
 Later issues add their figures the same way, as functions registered in ``FIGURES``.
@@ -161,11 +165,35 @@ def _study() -> Iterator[Figure]:
 
 
 #: The benchmark's figure producers, in print order; each takes ``quick``.
+def _explorer(quick: bool) -> Iterator[Figure]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from aocs.explore import SampleRunExplorer
+
+    ex = SampleRunExplorer()
+    ex.simulate("leakage")  # warm-up
+    reruns, redraws = [], []
+    for i in range(3):
+        t0 = time.perf_counter()
+        ex.simulate("leakage", seed=4242 + i)
+        reruns.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        fig, _ = ex.redraw({"rate": 1.0 + 0.5 * i})
+        redraws.append(time.perf_counter() - t0)
+        plt.close(fig)
+    yield "explorer_rerun_s", statistics.median(reruns), "s"
+    yield "explorer_redraw_s", statistics.median(redraws), "s"
+
+
 FIGURES: list[Callable[[bool], Iterator[Figure]]] = [
     _fresh_process,
     _single_run,
     _batch,
     _campaign,
+    _explorer,
 ]
 
 

@@ -49,6 +49,8 @@ __all__ = [
     "rethreshold",
     "rethreshold_rows",
     "threshold_rates",
+    "scale_for_false_alarm_rate",
+    "rethreshold_at_false_alarm_rate",
     "roc_curve",
     "roc_auc",
     "explorer_fault",
@@ -330,6 +332,76 @@ def threshold_rates(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame:
         As :func:`aocs.metrics.case_summary`.
     """
     return case_summary(rethreshold_rows(rows, thresholds), with_times=False)
+
+
+def scale_for_false_alarm_rate(rows: pd.DataFrame, thresholds: np.ndarray, rate: float) -> float:
+    """The uniform threshold scale at which a campaign's fault-free runs alarm at ``rate``.
+
+    A fault-free run alarms at scale c when some residual's armed GLR reaches c Υ_i, i.e.
+    when its statistic ``s = max_i g_i^max / Υ_i`` is >= c. The returned c is the
+    smallest for which at most ``floor(rate × n)`` of the n fault-free runs alarm, so
+    that :func:`rethreshold_rows` at ``c × thresholds`` has exactly that many false
+    alarms among them. Used to compare the uncertainty analysis at the thesis'
+    operating point (25 % false alarms in its fault-free uncertain runs, Table 5.5).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows with the GLR maxima and at least one finished fault-free run.
+    thresholds : ndarray, shape (17,)
+        The thresholds the scale multiplies.
+    rate : float
+        Target fraction of fault-free runs with a false alarm, 0 <= rate < 1.
+
+    Returns
+    -------
+    float
+        The scale factor c.
+
+    Raises
+    ------
+    ValueError
+        For a rate outside [0, 1) or rows without a finished fault-free run.
+    """
+    rate = float(rate)
+    if not (0.0 <= rate < 1.0):
+        raise ValueError(f"rate must be in [0, 1), got {rate!r}")
+    thr = _check_thresholds(thresholds)
+    free = rows[rows["kind"].astype(str).eq("none") & rows["status"].eq("ok")]
+    if free.empty:
+        raise ValueError("rows hold no finished fault-free run")
+    g = np.maximum(_maxima(free, "before"), _maxima(free, "after"))
+    s = np.sort((g / thr).max(axis=1))[::-1]  # descending
+    m = int(math.floor(rate * s.size))
+    # just above the (m+1)-th largest statistic: the m largest alarm, the rest do not (the
+    # relative 1e-12 keeps g_i >= c Υ_i and g_i / Υ_i >= c from differing by a rounding)
+    return float(s[m] * (1.0 + 1e-12))
+
+
+def rethreshold_at_false_alarm_rate(
+    rows: pd.DataFrame, thresholds: np.ndarray, rate: float
+) -> tuple[pd.DataFrame, float]:
+    """Campaign rows re-decided at the uniform scale giving ``rate`` fault-free false alarms.
+
+    :func:`rethreshold_rows` at :func:`scale_for_false_alarm_rate` times ``thresholds``
+    (exact for the fault-free runs; see the caveats of :func:`rethreshold_rows`).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows.
+    thresholds : ndarray, shape (17,)
+        The thresholds the scale multiplies.
+    rate : float
+        Target fraction of fault-free runs with a false alarm, 0 <= rate < 1.
+
+    Returns
+    -------
+    (pandas.DataFrame, float)
+        The re-decided rows and the scale.
+    """
+    scale = scale_for_false_alarm_rate(rows, thresholds, rate)
+    return rethreshold_rows(rows, np.asarray(thresholds, dtype=float) * scale), scale
 
 
 def roc_curve(

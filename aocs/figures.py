@@ -14,8 +14,11 @@ campaign       Figs. 5.20-5.33, ROC of the residual groups  the stored campaign 
 uncertainty    Figs. 5.34-5.38, C.4                         the stored uncertain campaign
 =============  ===========================================  ==============================
 
-The uncertainty figures are also drawn, with the suffix ``_uncertain_thresholds``, from
-the uncertain campaign run with thresholds calibrated on uncertain fault-free runs
+The uncertainty figures are also drawn with the suffix ``_thesis_false_alarm_rate``, from
+the same runs re-decided at the uniform threshold scale that gives the thesis' 25 %
+fault-free false alarms (:func:`aocs.explore.rethreshold_at_false_alarm_rate`), and with
+the suffix ``_uncertain_thresholds`` from the uncertain campaign run with thresholds
+calibrated on uncertain fault-free runs
 (``aocs.campaign.load_or_run(..., thresholds="uncertain")``) when it is stored.
 
 The campaign figures need the stored study (``python -m aocs.campaign --study``, about
@@ -42,6 +45,9 @@ import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
 __all__ = ["GROUPS", "save_figures", "regenerate", "main"]
+
+#: Fraction of the thesis' fault-free uncertain runs with a false alarm (Table 5.5).
+THESIS_FALSE_ALARM_RATE = 0.25
 
 #: The figure groups, in drawing order.
 GROUPS = ("study_case", "fdi", "sample_runs", "campaign", "uncertainty")
@@ -102,6 +108,9 @@ def _study_rows(results: Path, seed: int, uncertain: bool):
 
 def _makers(results: Path, seed: int) -> dict[str, Callable[[], dict | str]]:
     """Per group, a function returning its figures, or a string saying why it is skipped."""
+    from aocs.calibration import default_calibration
+    from aocs.case import load_case
+    from aocs.explore import rethreshold_at_false_alarm_rate
     from aocs.plotting import campaign, fdi, sample_runs, study_case, uncertainty
 
     missing = (
@@ -120,6 +129,15 @@ def _makers(results: Path, seed: int) -> dict[str, Callable[[], dict | str]]:
         if rows is None:
             return missing
         figures = uncertainty.report_figures(rows)
+        # the same runs re-decided at the thesis' 25 % fault-free false alarms (Table 5.5)
+        matched, _ = rethreshold_at_false_alarm_rate(
+            rows, default_calibration(load_case()).thresholds, THESIS_FALSE_ALARM_RATE
+        )
+        for stem, fig in uncertainty.report_figures(matched).items():
+            if stem.startswith("fig5_34"):  # the drawn uncertainties: the same runs
+                plt.close(fig)
+                continue
+            figures[f"{stem}_thesis_false_alarm_rate"] = fig
         # the option of thresholds calibrated on uncertain runs (aocs.campaign.load_or_run)
         other = _study_rows(Path(results) / "uncertain_thresholds", seed, True)
         if other is not None:

@@ -17,6 +17,7 @@ from aocs.explore import (
     rethreshold_rows,
     roc_auc,
     roc_curve,
+    scale_for_false_alarm_rate,
     threshold_rates,
 )
 from aocs.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
@@ -242,3 +243,21 @@ def test_explorer_widget_callbacks_rethreshold_without_rerunning(case):
     assert ex.result is not run and ex.result.fault.kind == "none"
     fig, status = ex.redraw({"rate": 4.0})
     assert status == "no alarm" and len(fig.axes) == 8
+
+
+def test_scale_for_false_alarm_rate_gives_that_many_fault_free_alarms():
+    rng = np.random.default_rng(3)
+    rows = _gaussian_rows(rng, n_free=40, n_fault=5)
+    unit = np.ones(17)
+    for rate in (0.0, 0.1, 0.25, 0.5):
+        scale = scale_for_false_alarm_rate(rows, unit, rate)
+        free = rethreshold_rows(rows, unit * scale)["kind"].eq("none")
+        alarms = rethreshold_rows(rows, unit * scale)["false_alarm"][free]
+        assert int(alarms.sum()) == int(np.floor(rate * 40))
+        # a hair lower and one more fault-free run alarms
+        lower = rethreshold_rows(rows, unit * scale * (1 - 1e-9))["false_alarm"][free]
+        assert int(lower.sum()) == int(np.floor(rate * 40)) + 1
+    with pytest.raises(ValueError, match=r"rate must be in \[0, 1\)"):
+        scale_for_false_alarm_rate(rows, unit, 1.0)
+    with pytest.raises(ValueError, match="no finished fault-free run"):
+        scale_for_false_alarm_rate(rows[rows["kind"] != "none"], unit, 0.25)

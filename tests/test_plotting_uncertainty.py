@@ -19,6 +19,7 @@ from matplotlib.collections import PathCollection
 from matplotlib.patches import Rectangle, StepPatch
 from scipy import stats
 
+import aocs
 from aocs.analysis import (
     GROUP_COLUMNS,
     INDEX_COLUMNS,
@@ -345,6 +346,33 @@ def test_correlation_notebook_tables_figures_and_csv(small_campaign, tmp_path):
     np.testing.assert_allclose(table.to_numpy(), expected_table(rows), rtol=1e-9, equal_nan=True)
 
 
+def test_correlation_notebook_at_a_matched_false_alarm_rate(small_campaign, tmp_path):
+    """-p false_alarm_rate: the tables are those of the runs re-decided at that rate."""
+    from aocs import campaign
+    from aocs.calibration import default_calibration
+    from aocs.explore import rethreshold_at_false_alarm_rate
+
+    csv = tmp_path / "corr.csv"
+    run_notebook(
+        ROOT / "campaigns" / "correlation.ipynb",
+        tmp_path,
+        results_folder=str(small_campaign),
+        n_runs=N_NB,
+        workers=1,
+        correlations_csv=str(csv),
+        false_alarm_rate=0.5,
+    )
+    rows = campaign.load(small_campaign, seed=2019, uncertain=True)
+    base = default_calibration(aocs.load_case()).thresholds
+    redecided, _ = rethreshold_at_false_alarm_rate(rows, base, 0.5)
+    free = redecided["kind"].eq("none")
+    assert int(redecided.loc[free, "false_alarm"].sum()) == N_NB // 2
+    table = pd.read_csv(csv, index_col=0)
+    np.testing.assert_allclose(
+        table.to_numpy(), expected_table(redecided), rtol=1e-9, equal_nan=True
+    )
+
+
 def test_uncertainty_analysis_notebook_runs(small_campaign, tmp_path):
     nb = run_notebook(
         ROOT / "notebooks" / "uncertainty_analysis.ipynb",
@@ -360,13 +388,15 @@ def test_uncertainty_analysis_notebook_runs(small_campaign, tmp_path):
     ref = stats.pointbiserialr([0, 0, 1, 1], [1.0, 2.0, 3.0, 4.0])
     assert f"({ref.statistic:.6f}"[:8] in texts
     n_png = sum("image/png" in o.get("data", {}) for o in outputs)
-    assert n_png == 6  # Figs. 5.34-5.38 and C.4
+    assert n_png == 7  # Figs. 5.34-5.38 and C.4, and 5.37 at the thesis' false-alarm rate
 
 
 @pytest.mark.parametrize(
     ("name", "bad", "message"),
     [
         ("campaigns/correlation.ipynb", {"n_runs": 0}, "n_runs must be an integer >= 1"),
+        ("campaigns/correlation.ipynb", {"false_alarm_rate": 1.5}, "false_alarm_rate must be"),
+        ("campaigns/correlation.ipynb", {"thresholds": "loose"}, "valid values: nominal"),
         ("notebooks/uncertainty_analysis.ipynb", {"seed": -1}, "seed must be a non-negative"),
     ],
 )
