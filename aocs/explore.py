@@ -727,52 +727,18 @@ class SampleRunExplorer:
         faults = self.case.faults
         style = {"description_width": "150px"}
         layout = w.Layout(width="460px")
-        c_kind = w.Dropdown(
-            options=list(FAULT_KINDS),
-            value=kind,
-            description="fault kind",
-            style=style,
-            layout=layout,
-        )
-        c_comp = w.IntSlider(
-            value=1,
-            min=1,
-            max=12,
-            description="component",
-            continuous_update=False,
-            style=style,
-            layout=layout,
-        )
-        c_mag = w.FloatSlider(
-            value=0.2,
-            min=0.01,
-            max=0.5,
-            step=0.005,
-            description="magnitude",
-            continuous_update=False,
-            style=style,
-            layout=layout,
-        )
-        c_visc = w.FloatSlider(
-            value=14.6,
-            min=1.0,
-            max=20.0,
-            step=0.1,
-            description="m_v",
-            continuous_update=False,
-            style=style,
-            layout=layout,
-        )
-        c_tf = w.FloatSlider(
-            value=1000.0,
-            min=float(self.case.fdi.arm_after_s),
-            max=8900.0,
-            step=0.1,
-            description="t_f [s]",
-            continuous_update=False,
-            style=style,
-            layout=layout,
-        )
+
+        def control(cls, description: str, **kw):
+            slider = cls is not w.Dropdown
+            extra = {"continuous_update": False} if slider else {}
+            return cls(description=description, style=style, layout=layout, **extra, **kw)
+
+        c_kind = control(w.Dropdown, "fault kind", options=list(FAULT_KINDS), value=kind)
+        c_comp = control(w.IntSlider, "component", value=1, min=1, max=12)
+        c_mag = control(w.FloatSlider, "magnitude", value=0.2, min=0.01, max=0.5, step=0.005)
+        c_visc = control(w.FloatSlider, "m_v", value=14.6, min=1.0, max=20.0, step=0.1)
+        arm = float(self.case.fdi.arm_after_s)
+        c_tf = control(w.FloatSlider, "t_f [s]", value=1000.0, min=arm, max=8900.0, step=0.1)
         c_seed = w.IntText(value=int(seed), description="seed", style=style, layout=layout)
         c_unc = w.Checkbox(value=False, description="uncertainties (5.4.2)")
         sliders = threshold_sliders(style, layout)
