@@ -31,7 +31,14 @@ from aocs.outcome import first_effect_step, run_outcome
 from aocs.scenario import Scenario, scenario_for
 from aocs.uncertainty import Uncertainty, draw_uncertainty, nominal_uncertainty
 
-__all__ = ["simulate", "RunResult", "COLUMNS", "MEASUREMENT_NAMES", "run_seeds"]
+__all__ = [
+    "simulate",
+    "RunResult",
+    "COLUMNS",
+    "MEASUREMENT_NAMES",
+    "run_seeds",
+    "friction_compensation_limit",
+]
 
 _ARCSEC = math.pi / 180.0 / 3600.0
 #: How long after the first alarm the decision vectors are kept for isolation, s.
@@ -135,6 +142,34 @@ def _draw_noise(case: StudyCase, rng: np.random.Generator) -> LoopNoise:
     )
 
 
+def friction_compensation_limit(case: StudyCase) -> np.ndarray:
+    """Bound of the wheel friction compensation: the worst friction fault (3.23, Table 5.3).
+
+    The on-board software compensates the estimated friction T̂_f (4.1.7), but never by
+    more than friction can be: ``|T̂_f,i| ≤ b_c + b_v |ω_i|^p`` with the Coulomb and
+    viscous coefficients of (3.11) times the largest fault factors of Table 5.3,
+    ``b_c = m_c,max ζ_c`` and ``b_v = m_v,max ζ_v`` (0.045 N m and 2e-4 N m (rad/s)^-0.5
+    for the study case, i.e. 0.05 N m at the speed limit, a quarter of the motor torque).
+
+    Parameters
+    ----------
+    case : StudyCase
+        The study case.
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        ``[b_c, b_v]`` in N m and N m (rad/s)^-p.
+    """
+    w, f = case.wheels, case.faults
+    return np.array(
+        [
+            f.rw_friction_coulomb_magnitude[1] * w.coulomb_friction_Nm,
+            f.rw_friction_viscous_magnitude[1] * w.viscous_friction_Nm,
+        ]
+    )
+
+
 def _loop_params(
     case: StudyCase,
     scenario: Scenario,
@@ -173,6 +208,7 @@ def _loop_params(
         wheel_allocation=np.linalg.pinv(w.axes),
         torque_limit=w.torque_limit_Nm,
         speed_limit=w.speed_limit_rad_s,
+        compensation_limit=friction_compensation_limit(case),
         thrust=np.array(case.thrusters.max_thrust_N),
         thrust_directions=unc.thruster_directions(case),
         thrust_positions=np.array(case.thrusters.positions_m),

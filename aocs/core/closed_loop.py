@@ -64,6 +64,7 @@ class LoopParams(NamedTuple):
     wheel_allocation: np.ndarray  # (4, 3) pseudo-inverse of the nominal axes
     torque_limit: float
     speed_limit: float
+    compensation_limit: np.ndarray  # (2,) bound of the friction compensation (b_c, b_v)
     thrust: np.ndarray  # (12,) F_i
     thrust_directions: np.ndarray  # (12, 3) true unit force directions
     thrust_positions: np.ndarray  # (12, 3)
@@ -363,6 +364,8 @@ def run_closed_loop(
             speed_m,
             p.torque_limit,
             p.speed_limit,
+            p.compensation_limit,
+            p.friction[2],
         )
         saturated = False
         for i in range(4):

@@ -64,14 +64,26 @@ def command_wheels(
     measured_speed: np.ndarray,
     torque_limit: float,
     speed_limit: float,
+    compensation_limit: np.ndarray,
+    viscous_exponent: float,
 ) -> np.ndarray:
     """Motor torque commands that realise a body torque (5.2, 4.1.7).
 
     The wheels' reaction on the body is ``-Σ m_i c_i`` (3.13, 3.17), so the wanted wheel
     torques are ``c_des = -M⁺ T_cmd`` with the minimum-norm pseudo-inverse of the nominal
     M. Each command adds the friction compensation, ``u_i = c_des,i - T̂_f,i``, so that
-    ``u_i + T_f,i ≈ c_des,i`` (3.10); it is saturated at the torque limit, and a wheel at
-    its speed limit is not driven further.
+    ``u_i + T_f,i ≈ c_des,i`` (3.10).
+
+    The limits hold for the whole command, compensation included:
+
+    - the compensation is bounded by the largest friction (3.23) can be at the measured
+      speed, ``|T̂_f,i| ≤ b_c + b_v |ω_i|^p`` with ``b_c = m_c,max ζ_c`` and
+      ``b_v = m_v,max ζ_v`` (the worst friction fault of Table 5.3): an estimate beyond it
+      is not friction (e.g. a body torque the filter has taken into the friction state),
+      and compensating it would drive the wheel;
+    - ``u_i`` is saturated at the motor torque limit;
+    - a wheel whose measured speed is at or above the speed limit gets no torque in its
+      direction of rotation (only friction and noise act on it until it is back below).
 
     Parameters
     ----------
@@ -87,6 +99,11 @@ def command_wheels(
         Motor torque limit, N m.
     speed_limit : float
         Wheel speed limit, rad/s.
+    compensation_limit : ndarray, shape (2,)
+        ``[b_c, b_v]``: Coulomb bound, N m, and viscous bound, N m (rad/s)^-p, of the
+        friction compensation.
+    viscous_exponent : float
+        Viscous exponent p of (3.11).
 
     Returns
     -------
@@ -100,12 +117,11 @@ def command_wheels(
             + allocation[i, 1] * body_torque[1]
             + allocation[i, 2] * body_torque[2]
         )
-        if abs(measured_speed[i]) >= speed_limit and c_des * measured_speed[i] > 0.0:
-            c_des = 0.0
-        ui = c_des - friction_estimate[i]
-        if ui > torque_limit:
-            ui = torque_limit
-        elif ui < -torque_limit:
-            ui = -torque_limit
+        speed = measured_speed[i]
+        bound = compensation_limit[0] + compensation_limit[1] * abs(speed) ** viscous_exponent
+        t_f = min(max(friction_estimate[i], -bound), bound)
+        ui = min(max(c_des - t_f, -torque_limit), torque_limit)
+        if abs(speed) >= speed_limit and ui * speed > 0.0:
+            ui = 0.0
         u[i] = ui
     return u
