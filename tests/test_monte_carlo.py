@@ -25,7 +25,13 @@ from aocs.explore import (
     threshold_rates,
 )
 from aocs.isolation import N_RESIDUALS, RESIDUAL_GROUPS, RESIDUAL_NAMES
-from aocs.plotting.campaign import report_figures, roc_figure, threshold_rates_figure
+from aocs.plotting.campaign import (
+    detection_influence,
+    report_figures,
+    roc_figure,
+    sampled_parameters,
+    threshold_rates_figure,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK = ROOT / "notebooks" / "monte_carlo.ipynb"
@@ -213,6 +219,117 @@ def test_report_figures_have_the_stems_of_mc_notebook(rows, thresholds):
     assert "with uncertainties" in figures["roc_residual_groups_uncertainty"].axes[0].get_title()
 
 
+# --------------------------------------------------------------------------- influence figures
+
+
+def _outcome_rows(kind, n=200, seed=3, components=None):
+    """Hand-made campaign rows of one kind: 70 % detected (times log-uniform in
+    [0.1, 1000] s), 15 % missed, 15 % false alarm; components drawn from ``components``."""
+    rng = np.random.default_rng(seed)
+    if components is None:
+        components = range(1, 5 if kind.startswith("rw_") else 13)
+    u = rng.random(n)
+    detected = u < 0.7
+    return pd.DataFrame(
+        {
+            "kind": kind,
+            "status": "ok",
+            "t_f_s": rng.uniform(0, 7000, n),
+            "component": pd.array(rng.choice(list(components), n), dtype="Int64"),
+            "magnitude": rng.uniform(0, 0.5, n),
+            "coulomb_magnitude": rng.uniform(1, 10, n),
+            "viscous_magnitude": rng.uniform(1, 20, n),
+            "detected": pd.array(detected, dtype="boolean"),
+            "missed": pd.array((u >= 0.7) & (u < 0.85), dtype="boolean"),
+            "false_alarm": pd.array(u >= 0.85, dtype="boolean"),
+            "equipment_isolated": pd.array(detected & (rng.random(n) < 0.8), dtype="boolean"),
+            "detection_time_s": np.where(detected, 10 ** rng.uniform(-1, 3, n), np.nan),
+        }
+    )
+
+
+def _display_points(fig):
+    """Display coordinates (n, 2) of every scatter point and line marker of the figure."""
+    pts = [np.empty((0, 2))]
+    for ax in fig.axes:
+        for c in ax.collections:
+            if len(c.get_offsets()):
+                pts.append(c.get_offset_transform().transform(np.asarray(c.get_offsets())))
+        for line in ax.get_lines():
+            if line.get_marker() not in (None, "None", "", " "):
+                pts.append(line.get_transform().transform(np.asarray(line.get_xydata())))
+    return np.vstack(pts)
+
+
+def _legends(fig):
+    return [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
+
+
+def test_detection_influence_draws_misses_and_false_alarms_apart_from_detections():
+    rows = _outcome_rows("leakage")
+    fig = detection_influence(rows, "leakage")
+    columns = ("t_f_s", "magnitude", "component")
+    assert len(fig.axes) == 2 * len(columns)
+    det = rows["detected"].to_numpy(bool)
+    iso = rows["equipment_isolated"].to_numpy(bool)
+    t = rows["detection_time_s"].to_numpy()
+    for k, col in enumerate(columns):
+        ax, strip = fig.axes[2 * k], fig.axes[2 * k + 1]
+        x = rows[col].to_numpy(float)
+        assert ax.get_yscale() == "log" and strip.get_yscale() == "linear"
+        # the time axis holds the detected runs only, at their own detection times
+        good, bad = ax.collections
+        np.testing.assert_allclose(good.get_offsets(), np.column_stack([x, t])[det & iso])
+        np.testing.assert_allclose(bad.get_offsets(), np.column_stack([x, t])[det & ~iso])
+        # misses and false alarms: their own labelled rows in a strip below the time axis
+        ticks = zip(strip.get_yticklabels(), strip.get_yticks(), strict=True)
+        labels = {tick.get_text(): y for tick, y in ticks}
+        assert set(labels) == {"missed", "false alarm"}
+        missed, alarm = strip.collections
+        for coll, flag in ((missed, "missed"), (alarm, "false_alarm")):
+            mask = rows[flag].to_numpy(bool)
+            name = flag.replace("_", " ")
+            np.testing.assert_allclose(coll.get_offsets()[:, 0], x[mask])
+            assert np.all(coll.get_offsets()[:, 1] == labels[name])
+        fig.canvas.draw()
+        assert strip.get_window_extent().y1 < ax.get_window_extent().y0
+        assert strip.get_shared_x_axes().joined(ax, strip)
+    assert fig.axes[-1].get_xlabel() == "faulty thruster [-]"
+
+
+def test_detection_influence_legend_hides_no_point():
+    fig = detection_influence(_outcome_rows("leakage"), "leakage")  # Fig. 5.21
+    fig.canvas.draw()
+    points = _display_points(fig)
+    assert len(points) == 3 * 200
+    (legend,) = _legends(fig)
+    box = legend.get_window_extent()
+    inside = (points[:, 0] >= box.x0) & (points[:, 0] <= box.x1)
+    inside &= (points[:, 1] >= box.y0) & (points[:, 1] <= box.y1)
+    assert not inside.any()
+    assert not any(box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+    texts = [t.get_text() for t in legend.get_texts()]
+    assert texts[2] == "missed (32)" and texts[3] == "false alarm (24)"
+
+
+@pytest.mark.parametrize(("kind", "count"), [("leakage", 12), ("rw_friction", 4)])
+def test_component_axes_have_integer_ticks_at_every_component(kind, count):
+    # a small campaign that never drew the first and last components
+    rows = _outcome_rows(kind, n=30, components=range(2, count))
+    params = sampled_parameters(rows, kind)
+    influence = detection_influence(rows, kind)
+    label = "faulty wheel [-]" if kind == "rw_friction" else "faulty thruster [-]"
+    for fig in (params, influence):
+        fig.canvas.draw()
+        (ax,) = [a for a in fig.axes if a.get_xlabel() == label]
+        np.testing.assert_array_equal(ax.get_xticks(), np.arange(1, count + 1))
+        assert ax.get_xlim() == (0.5, count + 0.5)
+    # the histograms count runs: integer ticks on their y axes
+    for ax in params.axes:
+        ticks = ax.get_yticks()
+        np.testing.assert_array_equal(ticks, np.round(ticks))
+
+
 # --------------------------------------------------------------------------- explorer
 
 
@@ -317,19 +434,26 @@ def _stream_text(nb):
 def test_monte_carlo_notebook_runs_a_two_run_study(tmp_path):
     results = tmp_path / "results"
     figures = tmp_path / "figures"
+    # seed 7: the shipped reference study (seed 2019) would stand in for seed 2019's runs
     nb = _run_notebook(
-        tmp_path, results_folder=str(results), n_runs=2, workers=1, figures_folder=str(figures)
+        tmp_path,
+        results_folder=str(results),
+        seed=7,
+        n_runs=2,
+        workers=1,
+        figures_folder=str(figures),
     )
     from aocs import campaign
 
     for uncertain in (False, True):
-        stored = campaign.load(results, seed=2019, uncertain=uncertain)
+        stored = campaign.load(results, seed=7, uncertain=uncertain)
         assert stored.groupby("kind").size().to_dict() == dict.fromkeys(
             ["leakage", "loe", "none", "rw_friction", "rw_tachometer", "stuck_closed",
              "stuck_open"], 2
         )  # fmt: skip
     text = _stream_text(nb)
-    nominal = text.split("seed2019_nominal\n")[1].split("seed2019_uncertain")[0]
+    assert "seed7_nominal: computing 14 runs" in text
+    nominal = text.split("seed7_nominal\n")[1].split("seed7_uncertain")[0]
     # at scale 1 the recomputed detection / false alarm equal the stored ones (exact cases)
     for kind in ("none", "leakage", "stuck_open", "rw_friction", "rw_tachometer"):
         assert f"{kind}: agree in false alarm 2/2, detected 2/2, missed 2/2" in nominal

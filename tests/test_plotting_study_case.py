@@ -416,6 +416,38 @@ def test_vv_figures_plot_the_table(vv):
         assert ax.get_lines()[0].get_ydata()[0] == pytest.approx(1.0), quantity
 
 
+def _display_points(fig):
+    """Display coordinates (n, 2) of every scatter point and line marker of the figure."""
+    pts = [np.empty((0, 2))]
+    for ax in fig.axes:
+        for c in ax.collections:
+            if len(c.get_offsets()):
+                pts.append(c.get_offset_transform().transform(np.asarray(c.get_offsets())))
+        for line in ax.get_lines():
+            if line.get_marker() not in (None, "None", "", " "):
+                pts.append(line.get_transform().transform(np.asarray(line.get_xydata())))
+    return np.vstack(pts)
+
+
+def test_vv_runs_legend_hides_no_point(vv):
+    fig = rcs_vv_runs(vv)  # Fig. B.5: 50 runs fill every panel
+    fig.canvas.draw()
+    points = _display_points(fig)
+    assert len(points) == 6 * 3 * vv.n_cycles  # commanded, delivered, error per panel
+    legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
+    assert [t.get_text() for t in legends[0].get_texts()] == [
+        "commanded",
+        "delivered",
+        "relative error",
+    ]
+    for legend in legends:
+        box = legend.get_window_extent()
+        inside = (points[:, 0] >= box.x0) & (points[:, 0] <= box.x1)
+        inside &= (points[:, 1] >= box.y0) & (points[:, 1] <= box.y1)
+        assert not inside.any()
+        assert not any(box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+
+
 def test_individual_test_figures_b1_b2():
     cycles = deliver_cycles(VV_INDIVIDUAL_COMMAND, CASE, rng=np.random.default_rng(5))
     _, mags = thrust_arithmetic(cycles)
@@ -463,6 +495,9 @@ def test_multiple_test_figures_b3_b4():
         np.testing.assert_allclose(cmd_line.get_ydata(), cycles.commands[:, comp])
         np.testing.assert_allclose(del_line.get_ydata(), cycles.delivered[:, comp])
     assert fig4.axes[-1].get_xlabel() == "RCS cycle [-]"
+    fig4.canvas.draw()
+    ticks = fig4.axes[-1].get_xticks()
+    np.testing.assert_array_equal(ticks, np.round(ticks))  # cycle numbers: no 1.5
     # a different size of one test leaves the other tests' draws unchanged
     again = rcs_vv_cycles(CASE, seed=3, n_vv_runs=5, n_cycles=4)
     np.testing.assert_array_equal(again["multiple"].commands, cycles.commands)

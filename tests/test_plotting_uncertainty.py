@@ -79,8 +79,12 @@ def synthetic_rows(seed: int = 11, n: int = N_PER_KIND) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
-def expected_table(rows: pd.DataFrame) -> np.ndarray:
-    """Fig. 5.35's coefficients computed directly with scipy (independent of aocs)."""
+def expected_table(rows: pd.DataFrame, min_runs: int = 0) -> np.ndarray:
+    """Fig. 5.35's coefficients computed directly with scipy (independent of aocs).
+
+    With ``min_runs``, a coefficient from fewer runs is nan (the cells the heat maps do
+    not colour).
+    """
     rows = rows[rows["status"] == "ok"]
     unc = {}
     for c in UNCERTAINTY_COLUMNS:
@@ -95,13 +99,13 @@ def expected_table(rows: pd.DataFrame) -> np.ndarray:
         for j, idx in enumerate(INDEX_COLUMNS):
             if idx == "detection_time_s":
                 t = rows["detection_time_s"].to_numpy(float)[det]
-                if t.size >= 3:
+                if t.size >= max(3, min_runs):
                     out[i, j] = stats.pearsonr(x[det], t).statistic
                 continue
             b = rows[idx]
             keep = b.notna().to_numpy()
             bb = b[keep].astype(int).to_numpy()
-            if bb.size >= 3 and 0 < bb.sum() < bb.size:
+            if bb.size >= max(3, min_runs) and 0 < bb.sum() < bb.size:
                 out[i, j] = stats.pointbiserialr(bb, x[keep]).statistic
     return out
 
@@ -149,7 +153,7 @@ def test_global_heatmap_values_equal_scipy():
     assert len(ticks) == 26
     assert ax.get_xticklabels()[1].get_text().startswith("false alarm\nn=280")
     values = heatmap_values(ax)
-    expected = expected_table(rows)
+    expected = expected_table(rows, fig_unc.MIN_CORRELATION_RUNS)
     np.testing.assert_allclose(values, expected, rtol=1e-9, atol=1e-12, equal_nan=True)
     # the planted correlation: false alarm goes with |δJ_x| (its geometric-mean group)
     r_gm = values[len(UNCERTAINTY_COLUMNS), INDEX_COLUMNS.index("false_alarm")]
@@ -163,7 +167,7 @@ def test_per_fault_heatmaps_equal_scipy_per_kind():
     for ax, kind in zip(fig.axes, FAULT_KINDS, strict=False):
         assert ax.get_title().startswith(f"{kind} ({N_PER_KIND} runs)")
         assert ax.get_xlabel() == "performance index [-]"
-        expected = expected_table(rows[rows["kind"] == kind])
+        expected = expected_table(rows[rows["kind"] == kind], fig_unc.MIN_CORRELATION_RUNS)
         np.testing.assert_allclose(
             heatmap_values(ax), expected, rtol=1e-9, atol=1e-12, equal_nan=True
         )
@@ -172,6 +176,67 @@ def test_per_fault_heatmaps_equal_scipy_per_kind():
     assert np.isnan(np.delete(none, INDEX_COLUMNS.index("false_alarm"), axis=1)).all()
     note = fig.axes[len(FAULT_KINDS)].texts[0].get_text()
     assert "none -- detected: constant (all 0" in note
+
+
+def _noise_exceedance(n: int, r: float) -> float:
+    """P(|r_n| >= r) for uncorrelated normal data: (r_n + 1) / 2 ~ Beta(n/2 - 1, n/2 - 1)."""
+    a = n / 2 - 1
+    return 2 * stats.beta.sf((r + 1) / 2, a, a)
+
+
+@pytest.mark.parametrize(("r", "alpha"), [(0.5, 0.05), (0.3, 0.01)])
+def test_min_correlation_runs_is_where_noise_rarely_reaches_r(r, alpha):
+    n = fig_unc.min_correlation_runs(r, alpha)
+    assert _noise_exceedance(n, r) <= alpha < _noise_exceedance(n - 1, r)
+    # the same on pure noise point-biserial r's, seeded (the 0/1 index of the heat maps)
+    rng = np.random.default_rng(5)
+    rs = [stats.pointbiserialr(np.arange(n) % 2, rng.normal(size=n)).statistic
+          for _ in range(4000)]  # fmt: skip
+    assert np.mean(np.abs(rs) >= r) == pytest.approx(_noise_exceedance(n, r), abs=0.012)
+    with pytest.raises(ValueError, match="must be in"):
+        fig_unc.min_correlation_runs(1.0, alpha)
+
+
+def test_default_minimum_is_16_runs():
+    assert fig_unc.MIN_CORRELATION_RUNS == 16
+    assert _noise_exceedance(15, 0.5) > 0.05 >= _noise_exceedance(16, 0.5)
+
+
+@pytest.mark.parametrize("n_detected", [3, 15, 16])
+def test_cells_from_too_few_runs_are_grey_not_coloured(n_detected):
+    rows = synthetic_rows(n=40)
+    rows = rows[rows["kind"] == "leakage"].reset_index(drop=True)
+    det = np.arange(len(rows)) < n_detected
+    rows["detected"] = pd.array(det, dtype="boolean")
+    rng = np.random.default_rng(2)
+    rows["detection_time_s"] = np.where(det, rng.uniform(1, 50, len(rows)), np.nan)
+    fig = fig_unc.uncertainty_correlation(rows)
+    ax = fig.axes[0]
+    j = INDEX_COLUMNS.index("detection_time_s")
+    values = heatmap_values(ax)
+    few = n_detected < 16
+    # r is defined (>= 3 runs), but only coloured from 16 runs on
+    assert np.isfinite(expected_table(rows)[:, j]).all()
+    assert np.isnan(values[:, j]).all() == few
+    np.testing.assert_allclose(
+        values, expected_table(rows, 16), rtol=1e-9, atol=1e-12, equal_nan=True
+    )
+    greys = [c for c in ax.collections if c.get_gid() == "few_runs"]
+    cell_texts = {(t.get_position(), t.get_text()) for t in ax.texts}
+    if few:
+        (grey,) = greys
+        shown = ~np.ma.getmaskarray(grey.get_array()).reshape(values.shape)
+        expected = np.zeros(values.shape, bool)
+        expected[:, j] = True  # exactly the detection-time column (40 runs elsewhere)
+        np.testing.assert_array_equal(shown, expected)
+        colours = grey.to_rgba(grey.get_array()).reshape(*values.shape, 4)[shown]
+        np.testing.assert_allclose(colours, np.tile(matplotlib.colors.to_rgba("0.72"), (26, 1)))
+        assert ((j + 0.5, 0.5), f"n={n_detected}") in cell_texts
+    else:
+        assert greys == []
+        assert not any(text.startswith("n=") for _, text in cell_texts)
+    # the minimum is stated in the figure
+    assert "fewer than n = 16 runs" in fig._supxlabel.get_text()
 
 
 def test_constant_index_is_blank_with_a_note_not_a_crash():
@@ -257,6 +322,23 @@ def test_pairs_with_alarm_free_box_equal_extent_of_alarm_free_runs():
         ranges = {0: (-7, 7), 1: (-10, 7), 2: (-7, 10)}
         assert thesis.get_xy() == pytest.approx((ranges[i][0], ranges[j][0]))
         assert thesis.get_width() == pytest.approx(ranges[i][1] - ranges[i][0])
+
+
+def test_pairs_legend_hides_no_point():
+    fig = fig_unc.inertia_pairs_false_alarm(synthetic_rows())
+    fig.canvas.draw()
+    points = np.vstack(
+        [c.get_offset_transform().transform(c.get_offsets()) for a in fig.axes
+         for c in a.collections[:2]]
+    )  # fmt: skip
+    assert len(points) == 3 * N_PER_KIND  # every fault-free run in each of the 3 panels
+    legends = [*fig.legends, *(a.get_legend() for a in fig.axes if a.get_legend())]
+    assert len(legends) == 1
+    box = legends[0].get_window_extent()
+    inside = (points[:, 0] >= box.x0) & (points[:, 0] <= box.x1)
+    inside &= (points[:, 1] >= box.y0) & (points[:, 1] <= box.y1)
+    assert not inside.any()
+    assert not any(box.overlaps(a.get_window_extent()) for a in fig.axes)
 
 
 def test_distributions_are_density_histograms_of_each_group():

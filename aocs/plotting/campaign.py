@@ -14,6 +14,10 @@ from collections.abc import Mapping, Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.ticker import FixedLocator, MaxNLocator
+
+from aocs.case import StudyCase, load_case
 
 __all__ = [
     "FIGURE_NUMBERS",
@@ -51,7 +55,22 @@ def _component_label(kind: str) -> str:
     return "faulty wheel [-]" if kind.startswith("rw_") else "faulty thruster [-]"
 
 
-def sampled_parameters(rows: pd.DataFrame, kind: str) -> plt.Figure:
+def _component_axis(ax: Axes, kind: str, case: StudyCase | None) -> None:
+    """Integer ticks at every thruster (1..12) or wheel (1..4) number on the x axis.
+
+    The default locator puts ticks such as 2.5 and 7.5 on this discrete axis; the count is
+    the study case's, so that a component never drawn in a small campaign still has its
+    tick.
+    """
+    case = load_case() if case is None else case
+    count = case.wheels.count if kind.startswith("rw_") else case.thrusters.count
+    ax.xaxis.set_major_locator(FixedLocator(np.arange(1, count + 1)))
+    ax.set_xlim(0.5, count + 0.5)
+
+
+def sampled_parameters(
+    rows: pd.DataFrame, kind: str, *, case: StudyCase | None = None
+) -> plt.Figure:
     """Histograms of a campaign's sampled fault parameters (Figs. 5.20, 5.23, ... 5.32).
 
     Parameters
@@ -60,11 +79,15 @@ def sampled_parameters(rows: pd.DataFrame, kind: str) -> plt.Figure:
         Campaign rows (``aocs.campaign.run``) of one fault kind.
     kind : str
         The fault kind.
+    case : StudyCase, optional
+        Gives the thruster and wheel counts of the component axis (:func:`aocs.load_case`
+        when omitted).
 
     Returns
     -------
     matplotlib.figure.Figure
-        One panel each for t_f, the faulty component (if any) and each magnitude.
+        One panel each for t_f, the faulty component (if any; one bar and one integer tick
+        per component number) and each magnitude.
     """
     panels = [("t_f_s", "fault time t_f [s]")]
     if kind not in ("loe", "none"):
@@ -76,17 +99,26 @@ def sampled_parameters(rows: pd.DataFrame, kind: str) -> plt.Figure:
         if col == "component":
             edges = np.arange(0.5, values.max() + 1.5) if values.size else 10
             ax.hist(values, bins=edges, rwidth=0.8, color="C0")
+            _component_axis(ax, kind, case)
         else:
             ax.hist(values, bins=20, color="C0")
         ax.set_xlabel(label)
         ax.set_ylabel("runs [-]")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts: no 2.5 runs
     fig.suptitle(f"{kind}: sampled parameters ({len(rows)} runs)")
     fig.tight_layout()
     return fig
 
 
-def detection_influence(rows: pd.DataFrame, kind: str) -> plt.Figure:
-    """Detection time against t_f and each magnitude, misses marked (Figs. 5.21 ... 5.33).
+def detection_influence(
+    rows: pd.DataFrame, kind: str, *, case: StudyCase | None = None
+) -> plt.Figure:
+    """Detection time against t_f and each magnitude, misses apart (Figs. 5.21 ... 5.33).
+
+    Each panel is a pair of axes sharing x: on top the time to detection of the detected
+    runs on a log scale, below it a separate strip with one row of missed runs and one of
+    runs with a false alarm. A run without a detection time has no place on a time axis;
+    drawn at its floor it would read as a fast detection.
 
     Parameters
     ----------
@@ -94,42 +126,66 @@ def detection_influence(rows: pd.DataFrame, kind: str) -> plt.Figure:
         Campaign rows of one fault kind, with the outcome columns.
     kind : str
         The fault kind.
+    case : StudyCase, optional
+        Gives the thruster and wheel counts of the component axis (:func:`aocs.load_case`
+        when omitted).
 
     Returns
     -------
     matplotlib.figure.Figure
-        Detection time [s] (log scale) of detected runs, correctly and wrongly isolated
-        in two colours; missed and falsely alarmed runs marked along the bottom.
+        Per sampled parameter (t_f, each magnitude, the faulty component if any) a column
+        of two axes, ``fig.axes[2 k]`` the detection time [s] (log scale) of the detected
+        runs, correctly and wrongly isolated in two colours, and ``fig.axes[2 k + 1]`` the
+        strip of missed (y = 0) and falsely alarmed (y = 1) runs. One figure legend, with
+        the count of each group, below the panels (outside every data area).
     """
     panels = [("t_f_s", "fault time t_f [s]")] + _MAGNITUDES.get(kind, [])
     if kind not in ("loe", "none"):
         panels.append(("component", _component_label(kind)))
-    fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.4), squeeze=False)
+    fig = plt.figure(figsize=(4 * len(panels), 4.4), layout="constrained")
+    grid = fig.add_gridspec(2, len(panels), height_ratios=(4, 1))
     ok = rows["status"].eq("ok")
     detected = rows["detected"].fillna(False).astype(bool) & ok
     isolated = rows["equipment_isolated"].fillna(False).astype(bool)
     missed = rows["missed"].fillna(False).astype(bool) & ok
     false_alarm = rows["false_alarm"].fillna(False).astype(bool) & ok
     t_det = pd.to_numeric(rows["detection_time_s"], errors="coerce")
+    # a detection at the fault instant (0 s) still needs a place on the log axis
     floor = max(float(t_det[detected].min()) if detected.any() else 0.1, 1e-2) / 2
-    for ax, (col, label) in zip(axes[0], panels, strict=True):
+    on_time_axis = (
+        (detected & isolated, dict(color="C0", marker="o"), "detected, isolated"),
+        (detected & ~isolated, dict(color="C1", marker="s"), "detected, miss-isolated"),
+    )
+    in_strip = (
+        (missed, 0, dict(color="C3", marker="x"), "missed"),
+        (false_alarm, 1, dict(color="k", marker="+"), "false alarm"),
+    )
+    for k, (col, label) in enumerate(panels):
+        ax = fig.add_subplot(grid[0, k])
+        strip = fig.add_subplot(grid[1, k], sharex=ax)
         x = pd.to_numeric(rows[col], errors="coerce")
-        for mask, style, name in (
-            (detected & isolated, dict(color="C0", marker="o"), "detected, isolated"),
-            (detected & ~isolated, dict(color="C1", marker="s"), "detected, miss-isolated"),
-        ):
-            ax.scatter(x[mask], np.maximum(t_det[mask], floor), s=14, label=name, **style)
-        for mask, style, name in (
-            (missed, dict(color="C3", marker="x"), "missed"),
-            (false_alarm, dict(color="k", marker="+"), "false alarm"),
-        ):
-            ax.scatter(x[mask], np.full(int(mask.sum()), floor), s=30, label=name, **style)
+        for mask, style, name in on_time_axis:
+            ax.scatter(x[mask], np.maximum(t_det[mask], floor), s=14,
+                       label=f"{name} ({int(mask.sum())})", **style)  # fmt: skip
+        for mask, row, style, name in in_strip:
+            strip.scatter(x[mask], np.full(int(mask.sum()), row), s=30,
+                          label=f"{name} ({int(mask.sum())})", **style)  # fmt: skip
         ax.set_yscale("log")
-        ax.set_xlabel(label)
         ax.set_ylabel("time to detection [s]")
-    axes[0][0].legend(fontsize=7, loc="upper right")
+        ax.tick_params(labelbottom=False)
+        strip.set_ylim(-0.6, 1.6)
+        strip.set_yticks([0, 1], ["missed", "false alarm"])
+        strip.set_ylabel("no detection")
+        strip.set_xlabel(label)
+        if col == "component":
+            _component_axis(strip, kind, case)
+    handles, labels = [], []
+    for a in fig.axes[:2]:
+        h, lab = a.get_legend_handles_labels()
+        handles += h
+        labels += lab
+    fig.legend(handles, labels, loc="outside lower center", ncol=4, fontsize=8)
     fig.suptitle(f"{kind}: influences on detection ({len(rows)} runs)")
-    fig.tight_layout()
     return fig
 
 
@@ -341,19 +397,21 @@ def report_figures(
         :data:`FIGURE_NUMBERS` order), ``roc_residual_groups`` and, with
         ``rows_uncertain``, ``roc_residual_groups_uncertainty``.
     """
+    case = load_case()
     if thresholds is None:
         from aocs.calibration import default_calibration
-        from aocs.case import load_case
 
-        thresholds = default_calibration(load_case()).thresholds
+        thresholds = default_calibration(case).thresholds
     figures: dict[str, plt.Figure] = {}
     kinds = set(rows_nominal["kind"].astype(str))
     for kind, (n_params, n_influence) in FIGURE_NUMBERS.items():
         if kind not in kinds:
             continue
         of_kind = rows_nominal[rows_nominal["kind"] == kind]
-        figures[f"fig{n_params}_{kind}_parameters"] = sampled_parameters(of_kind, kind)
-        figures[f"fig{n_influence}_{kind}_detection"] = detection_influence(of_kind, kind)
+        figures[f"fig{n_params}_{kind}_parameters"] = sampled_parameters(of_kind, kind, case=case)
+        figures[f"fig{n_influence}_{kind}_detection"] = detection_influence(
+            of_kind, kind, case=case
+        )
     figures["roc_residual_groups"] = roc_figure(
         rows_nominal, thresholds, title="ROC of each residual group, without uncertainties"
     )

@@ -36,6 +36,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from aocs.case import StudyCase, load_case
 from aocs.core.quaternion import quats_to_euler_xyz
@@ -696,6 +697,7 @@ def rcs_cycles_comparison(cycles: DeliveredCycles) -> Figure:
             ax.grid(True, linewidth=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("RCS cycle [-]")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # cycle numbers, no 2.5
     axes[0, 0].legend(fontsize=8)
     axes[0, 0].set_title("(a) forces", fontsize=10)
     axes[0, 1].set_title("(b) torques", fontsize=10)
@@ -718,7 +720,7 @@ def rcs_vv_runs(cycles: DeliveredCycles) -> Figure:
         number: commanded (circles) and delivered (crosses) on the left scale, the
         relative error of :func:`aocs.rcs.verification_errors` [%] as triangles on a
         right-hand twin axis (12 axes in all; ``fig.axes[:6]`` are the main ones,
-        row-major).
+        row-major); the legend is the figure's, below the panels.
     """
     table = verification_errors(cycles)
     n = table.index.to_numpy()
@@ -762,10 +764,11 @@ def rcs_vv_runs(cycles: DeliveredCycles) -> Figure:
         ax.set_xlabel("run [-]")
     h1, l1 = axes[0, 0].get_legend_handles_labels()
     h2, l2 = twins[0].get_legend_handles_labels()
-    axes[0, 0].legend(h1 + h2, l1 + l2, fontsize=8, loc="upper right", ncol=3)
+    # below the panels: 50 runs fill every panel, any legend inside would hide some
+    fig.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower center", ncol=3)
     axes[0, 0].set_title("(a) forces", fontsize=10)
     axes[0, 1].set_title("(b) torques", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.05, 1.0, 1.0))
     return fig
 
 

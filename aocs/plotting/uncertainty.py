@@ -15,7 +15,9 @@ and returns a :class:`matplotlib.figure.Figure`; :func:`report_figures` returns 
 file stem, :func:`correlation_heatmap` draws one table on given axes and
 :func:`aocs.figures.save_figures` writes figures to a folder. Degenerate data are drawn,
 not refused: an undefined correlation (a constant index, e.g. ``false_alarm`` when every run raised
-one) is a grey hatched blank cell listed in a note, an empty group is said in the panel.
+one) is a grey hatched blank cell listed in a note, a coefficient from fewer than
+:data:`MIN_CORRELATION_RUNS` runs is a plain grey cell (not coloured: from so few runs
+even uncorrelated data give a large |r|), an empty group is said in the panel.
 Inertia errors are drawn in percent of the nominal J(i,i), misalignments in degrees
 (the units of the thesis' Table 5.3).
 """
@@ -30,6 +32,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from scipy import stats
@@ -46,11 +49,13 @@ from aocs.analysis import (
 
 __all__ = [
     "INDEX_LABELS",
+    "MIN_CORRELATION_RUNS",
     "UNCERTAINTY_LABELS",
     "correlation_heatmap",
     "inertia_false_alarm_distributions",
     "inertia_pairs_false_alarm",
     "inertia_uncertainty_fault_free",
+    "min_correlation_runs",
     "report_figures",
     "uncertainty_correlation",
     "uncertainty_correlation_per_fault",
@@ -214,6 +219,76 @@ def uncertainty_histograms(rows: pd.DataFrame, *, bins: int = 20, case=None) -> 
 # --------------------------------------------------------------------------- Figs. 5.35, C.4
 
 
+def min_correlation_runs(r_noise: float = 0.5, alpha: float = 0.05) -> int:
+    """Fewest runs from which uncorrelated data reach ``|r| >= r_noise`` with ``<= alpha``.
+
+    Without correlation (and a normal uncertainty), ``t = r sqrt((n - 2) / (1 - r^2))``
+    follows Student's t with ``n - 2`` degrees of freedom, for the point-biserial r (it
+    is then the two-sample t statistic) as for Pearson's; so pure noise gives
+    ``|r| >= t_c / sqrt(n - 2 + t_c^2)`` with probability ``alpha``, ``t_c`` the
+    two-sided critical t. That bound falls with n; the answer is the first n at which it
+    is at most ``r_noise``.
+
+    Parameters
+    ----------
+    r_noise : float, default 0.5
+        The |r| that noise should reach only rarely, in (0, 1).
+    alpha : float, default 0.05
+        How rarely: the two-sided probability, in (0, 1).
+
+    Returns
+    -------
+    int
+        The number of runs (16 for the defaults).
+
+    Raises
+    ------
+    ValueError
+        If ``r_noise`` or ``alpha`` is not in (0, 1).
+
+    Examples
+    --------
+    >>> min_correlation_runs()
+    16
+    """
+    if not (0.0 < r_noise < 1.0 and 0.0 < alpha < 1.0):
+        raise ValueError(f"r_noise and alpha must be in (0, 1), got {r_noise!r}, {alpha!r}")
+    n = 3
+    while True:
+        t_c = float(stats.t.ppf(1.0 - alpha / 2.0, n - 2))
+        if t_c / math.sqrt(n - 2 + t_c * t_c) <= r_noise:
+            return n
+        n += 1
+
+
+#: Fewest runs behind a coefficient that the heat maps colour (Figs. 5.35, C.4): below 16
+#: runs, |r| of uncorrelated data exceeds 0.5 with more than 5 % probability
+#: (:func:`min_correlation_runs`), e.g. r = +-1 from 3 runs is common.
+MIN_CORRELATION_RUNS: int = min_correlation_runs()
+
+_FEW_RUNS_GREY = "0.72"
+
+
+def _correlation_counts(rows: pd.DataFrame) -> pd.DataFrame:
+    """Runs behind each coefficient of :func:`aocs.analysis.uncertainty_correlations`.
+
+    The pairs it correlates: finished runs with the index defined and the uncertainty
+    finite; for the detection time only the detected runs. Same layout as the table.
+    """
+    ok = _ok(rows)
+    unc = analysis._uncertainty_table(ok)
+    finite = np.isfinite(unc.to_numpy(dtype=float))
+    out = pd.DataFrame(0, index=unc.columns, columns=INDEX_COLUMNS, dtype=int)
+    for index in INDEX_COLUMNS:
+        if index not in ok.columns:
+            continue
+        used = np.isfinite(_flags(ok[index]))
+        if index == "detection_time_s":
+            used &= _flags(ok["detected"]) == 1.0 if "detected" in ok.columns else False
+        out[index] = (finite & used[:, None]).sum(axis=0)
+    return out
+
+
 def _index_tick(rows: pd.DataFrame, index: str) -> str:
     """Column label with the runs behind it: n, and how many are 1 for a 0/1 index."""
     n, v = analysis._index_support(rows, index)
@@ -224,7 +299,11 @@ def _index_tick(rows: pd.DataFrame, index: str) -> str:
 
 
 def _symmetric_limit(tables: Sequence[pd.DataFrame]) -> float:
-    """Colour limit: the largest |r| rounded up to 0.05 (at least 0.05, at most 1)."""
+    """Colour limit: the largest |r| rounded up to 0.05 (at least 0.05, at most 1).
+
+    Pass the tables with the cells that are not coloured (too few runs) set to nan, so that
+    their noise does not stretch the scale.
+    """
     m = max((float(np.nanmax(np.abs(t.to_numpy()))) for t in tables if t.notna().any().any()),
             default=0.0)  # fmt: skip
     return float(min(1.0, max(0.05, math.ceil(m / 0.05 - 1e-9) * 0.05)))
@@ -238,6 +317,8 @@ def correlation_heatmap(
     column_labels: Sequence[str] | None = None,
     row_labels: bool = True,
     annotate: bool = True,
+    counts: pd.DataFrame | None = None,
+    min_runs: int = MIN_CORRELATION_RUNS,
 ) -> Axes:
     """Draw one correlation table as an annotated heat map (Figs. 5.35, C.4).
 
@@ -248,7 +329,9 @@ def correlation_heatmap(
         :func:`aocs.analysis.uncertainty_correlations`); nan cells are undefined.
     ax : matplotlib.axes.Axes
         Where to draw. The QuadMesh (``ax.collections[0]``) holds the table's values,
-        row-major, nan cells masked.
+        row-major, nan cells and cells from fewer than ``min_runs`` runs masked; those
+        are drawn plain grey by a second QuadMesh (gid ``"few_runs"``, unmasked at
+        exactly them), with their n written in them.
     vmax : float, default 1.0
         Colour limits ``[-vmax, vmax]`` (diverging map centred at 0).
     column_labels : sequence of str, optional
@@ -257,6 +340,10 @@ def correlation_heatmap(
         Show the row tick labels (:data:`UNCERTAINTY_LABELS`).
     annotate : bool, default True
         Write each coefficient in its cell (so that the figure reads without colour).
+    counts : pandas.DataFrame, optional
+        Runs behind each coefficient, the table's layout; none masked when omitted.
+    min_runs : int, default :data:`MIN_CORRELATION_RUNS`
+        Fewest runs behind a coloured coefficient.
 
     Returns
     -------
@@ -264,19 +351,29 @@ def correlation_heatmap(
         ``ax``.
     """
     data = table.to_numpy(dtype=float)
+    n = None if counts is None else counts.reindex_like(table).to_numpy(dtype=float)
+    few = np.zeros(data.shape, bool) if n is None else np.isfinite(data) & (n < min_runs)
     if column_labels is None:
         column_labels = [INDEX_LABELS.get(c, c) for c in table.columns]
     n_rows, n_cols = data.shape
     # a plain pcolormesh (seaborn's heatmap redraws the whole figure per call, which makes
     # the grid of Fig. C.4 quadratic in its panels)
     mesh = ax.pcolormesh(
-        np.ma.masked_invalid(data),
+        np.ma.masked_where(few | ~np.isfinite(data), data),
         cmap="RdBu_r",
         vmin=-vmax,
         vmax=vmax,
         edgecolors="0.85",
         linewidth=0.3,
     )
+    if few.any():
+        ax.pcolormesh(
+            np.ma.masked_where(~few, np.zeros(data.shape)),
+            cmap=ListedColormap([_FEW_RUNS_GREY]),
+            edgecolors="0.85",
+            linewidth=0.3,
+            gid="few_runs",
+        )
     ax.set_xlim(0, n_cols)
     ax.set_ylim(n_rows, 0)  # matrix order: first row on top
     ax.set_xticks(np.arange(n_cols) + 0.5, list(column_labels), rotation=90)
@@ -289,6 +386,10 @@ def correlation_heatmap(
         spine.set_visible(False)
     if annotate:
         for (i, j), v in np.ndenumerate(data):
+            if few[i, j]:
+                ax.text(j + 0.5, i + 0.5, f"n={n[i, j]:.0f}", ha="center", va="center",
+                        fontsize=_FONT - 1, color="0.25")  # fmt: skip
+                continue
             if not np.isfinite(v):
                 continue
             r, g, b, _ = mesh.cmap(mesh.norm(v))
@@ -308,7 +409,10 @@ def correlation_heatmap(
 _BLANK_NOTE = (
     "Point-biserial r for the 0/1 indices, Pearson r for the detection time (correctly "
     "detected runs). Grey hatched cell: r undefined (fewer than 3 runs, or the index or "
-    "the uncertainty constant over the runs)."
+    "the uncertainty constant over the runs). Plain grey cell: r from fewer than "
+    f"n = {MIN_CORRELATION_RUNS} runs (n written in the cell), not coloured: below "
+    f"{MIN_CORRELATION_RUNS} runs uncorrelated data give |r| > 0.5 with more than 5 % "
+    "probability."
 )
 
 
@@ -338,11 +442,16 @@ def uncertainty_correlation(rows: pd.DataFrame) -> Figure:
         One heat map (26 x 6, values in ``axes[0].collections[0]``) and its colour bar.
     """
     table = analysis.uncertainty_correlations(rows)
-    vmax = _symmetric_limit([table])
+    counts = _correlation_counts(rows)
+    vmax = _symmetric_limit([table.where(counts >= MIN_CORRELATION_RUNS)])
     ok = _ok(rows)
     fig, ax = plt.subplots(figsize=(7.5, 11), layout="constrained")
     correlation_heatmap(
-        table, ax, vmax=vmax, column_labels=[_index_tick(ok, c) for c in table.columns]
+        table,
+        ax,
+        vmax=vmax,
+        column_labels=[_index_tick(ok, c) for c in table.columns],
+        counts=counts,
     )
     fig.colorbar(ax.collections[0], ax=ax, shrink=0.5, label="correlation coefficient r [-]")
     ax.set_title(f"Uncertainty correlations, all kinds ({len(ok)} runs)")
@@ -385,7 +494,8 @@ def uncertainty_correlation_per_fault(
         nrows, ncols, figsize=(4.2 * ncols, 8.8 * nrows), layout="constrained", squeeze=False
     )
     flat = list(axes.flat)
-    vmax = _symmetric_limit(list(tables.values()))
+    counts = {k: _correlation_counts(rows[rows["kind"] == k]) for k in kinds}
+    vmax = _symmetric_limit([tables[k].where(counts[k] >= MIN_CORRELATION_RUNS) for k in kinds])
     notes = []
     for i, kind in enumerate(kinds):
         ax = flat[i]
@@ -396,6 +506,7 @@ def uncertainty_correlation_per_fault(
             vmax=vmax,
             column_labels=[_index_tick(of_kind, c) for c in INDEX_COLUMNS],
             row_labels=i % ncols == 0,
+            counts=counts[kind],
         )
         ax.set_title(f"{kind} ({len(of_kind)} runs)", fontsize=_FONT + 2)
         reasons = _reasons_text(of_kind)
@@ -511,7 +622,8 @@ def inertia_pairs_false_alarm(rows: pd.DataFrame) -> Figure:
     -------
     matplotlib.figure.Figure
         Three panels with axes "δJ_ii/J_ii [%]"; per panel the no-alarm scatter
-        (``collections[0]``) and the alarm scatter (``collections[1]``).
+        (``collections[0]``) and the alarm scatter (``collections[1]``); one figure
+        legend below the panels.
     """
     sub, fa = _fault_free(rows)
     e = _inertia_pct(sub)
@@ -576,7 +688,9 @@ def inertia_pairs_false_alarm(rows: pd.DataFrame) -> Figure:
         ax.set_xlabel(rf"$\delta J_{{{ai}{ai}}} / J_{{{ai}{ai}}}$ [%]")
         ax.set_ylabel(rf"$\delta J_{{{aj}{aj}}} / J_{{{aj}{aj}}}$ [%]")
         ax.set_title(f"({tag}) {ai} vs {aj}")
-    axes[0].legend(fontsize=_FONT, loc="upper left")
+    # below the panels: inside, the legend hid the runs of large δJ in panel (a)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=_FONT, loc="outside lower center", ncol=len(labels))
     fig.suptitle(f"Inertia errors and false alarm, fault-free runs ({len(sub)})")
     return fig
 
