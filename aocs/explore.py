@@ -21,8 +21,10 @@ Thresholds are given as one scale factor per residual group of
 
 from __future__ import annotations
 
+import asyncio
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,6 +57,8 @@ __all__ = [
     "roc_auc",
     "explorer_fault",
     "threshold_sliders",
+    "Scheduler",
+    "REDRAW_DELAY_S",
     "SampleRunExplorer",
 ]
 
@@ -603,8 +607,195 @@ def threshold_sliders(style: dict | None = None, layout=None) -> dict:
     return sliders
 
 
+#: A redraw scheduler: called with the redraw callback, runs it later (see
+#: :meth:`SampleRunExplorer.widget`).
+Scheduler = Callable[[Callable[[], None]], object]
+
+#: How long the explorers wait after a widget change before they redraw, s; changes
+#: within it (key repeat, queued messages) are drawn once.
+REDRAW_DELAY_S = 0.05
+
+_STATUS_COLORS = {"error": "#b00020", "warning": "#8a5a00"}
+
+
+def _later_on_running_loop(delay_s: float) -> Scheduler | None:
+    """``call_later`` on the running asyncio loop (a Jupyter kernel's), None without one."""
+    try:
+        loop = asyncio.get_running_loop()
+    except RuntimeError:
+        return None
+    return lambda callback: loop.call_later(delay_s, callback)
+
+
+class _Redraws:
+    """One redraw per burst of widget changes, and its outcome or error in a status line.
+
+    Observers call :meth:`request`. With a scheduler -- by default the running asyncio
+    loop of a Jupyter kernel, :data:`REDRAW_DELAY_S` later -- the redraw is deferred and
+    the requests until it runs merge: it draws the widgets' latest values once, and one
+    more redraw follows if they change while it draws. Without a scheduler or running
+    loop (plain Python, tests) a request redraws at once.
+
+    ``action`` redraws and returns the status text. An exception it raises becomes the
+    status (class ``aocs-error``, ``stale`` appended) until a redraw succeeds; the
+    outputs keep the last good state. :attr:`notes` (e.g. clamped typed values) prefix
+    the next successful status (class ``aocs-warning``).
+    """
+
+    def __init__(
+        self,
+        action: Callable[[], str],
+        status,
+        stale: str,
+        schedule: Scheduler | None = None,
+    ) -> None:
+        self.action, self.status, self.stale, self.schedule = action, status, stale, schedule
+        self.notes: list[str] = []
+        self.error: Exception | None = None  # the last redraw's, for its traceback
+        self.pending = False
+        self._quiet = self._running = self._again = False
+
+    @contextmanager
+    def quiet(self) -> Iterator[None]:
+        """Ignore requests while the widgets are set by the program, not the user."""
+        self._quiet = True
+        try:
+            yield
+        finally:
+            self._quiet = False
+
+    def request(self, _change=None) -> None:
+        """Ask for a redraw with the widgets' values (the widgets' observer)."""
+        if self._quiet:
+            return
+        if self._running:
+            self._again = True
+            return
+        if self.pending:
+            return
+        later = self.schedule or _later_on_running_loop(REDRAW_DELAY_S)
+        if later is None:
+            self.run()
+            return
+        self.pending = True
+        later(self.flush)
+
+    def flush(self) -> None:
+        """Run the pending redraw now (nothing to do when none is pending)."""
+        if self.pending:
+            self.run()
+
+    def run(self) -> None:
+        """Redraw now and show the outcome or the error in the status line."""
+        self.pending = False
+        self._running = True
+        try:
+            text = self.action()
+        except Exception as exc:  # any failure of a callback must reach the user
+            self.error = exc
+            self.show(f"error: {exc} ({self.stale})", "error")
+        else:
+            self.error = None
+            self.show(
+                " — ".join(t for t in (*self.notes, text) if t), "warning" if self.notes else None
+            )
+            self.notes.clear()
+        finally:
+            self._running = False
+        if self._again:  # the widgets changed while drawing: draw their latest values
+            self._again = False
+            self.request()
+
+    def show(self, text: str, kind: str | None = None) -> None:
+        """Set the status line, styled as ``kind`` (``"error"``, ``"warning"`` or None)."""
+        self.status.value = text
+        self.status.style.text_color = _STATUS_COLORS.get(kind)
+        for k in _STATUS_COLORS:
+            (self.status.add_class if k == kind else self.status.remove_class)(f"aocs-{k}")
+
+
+def _typed_entry(slider, name: str, redraws: _Redraws):
+    """The slider (readout hidden) beside an unbounded text box for typed values.
+
+    The sliders' own readout clamps a typed value to min..max in the browser and sends
+    nothing when that is the current value, so the kernel never learns of it; an
+    unbounded ``IntText``/``FloatText`` sends what was typed, and a value outside the
+    range is clamped here with a note in the status line.
+    """
+    import ipywidgets as w
+
+    text = (w.IntText if isinstance(slider, w.IntSlider) else w.FloatText)(
+        value=slider.value, layout=w.Layout(width="80px")
+    )
+    text.add_class("aocs-entry")
+    slider.readout = False
+    w.dlink((slider, "disabled"), (text, "disabled"))
+
+    def from_slider(change) -> None:
+        text.value = change["new"]
+
+    def from_text(change) -> None:
+        value = change["new"]
+        used = min(max(value, slider.min), slider.max)
+        if used == value:
+            slider.value = value  # the slider's observers redraw
+            return
+        with redraws.quiet():
+            slider.value = used
+            text.value = used
+        redraws.notes.append(
+            f"{name} {value:g} is outside {slider.min:g}..{slider.max:g}; using {used:g}"
+        )
+        redraws.request()  # also when the slider was already at the bound
+
+    slider.observe(from_slider, names="value")
+    text.observe(from_text, names="value")
+    return w.HBox([slider, text]), text
+
+
+class _DeferredRedraws:
+    """:meth:`flush` and :attr:`pending` of an explorer whose widget redraws deferred."""
+
+    _redraws: _Redraws | None = None  # the widget's, once built
+
+    def flush(self) -> None:
+        """Redraw the widget now if a change waits for its deferred redraw.
+
+        The synchronous path for Python callers: after setting widget values in a
+        kernel (where redraws are deferred), ``flush()`` draws them at once.
+        """
+        if self._redraws is not None:
+            self._redraws.flush()
+
+    @property
+    def pending(self) -> bool:
+        """Whether a change of the widget waits for its deferred redraw."""
+        return self._redraws is not None and self._redraws.pending
+
+
+def _show_figure(out, fig, dpi: int = 90) -> None:
+    """Replace an ``Output``'s content by the figure (PNG) and close the figure.
+
+    Setting the outputs directly, not ``with out: display(...)``, works with and without
+    a kernel and from a deferred callback, so the callbacks are testable outside a
+    browser.
+    """
+    import io
+
+    import matplotlib.pyplot as plt
+    from IPython.display import Image
+
+    png = io.BytesIO()
+    try:
+        fig.savefig(png, format="png", dpi=dpi)
+    finally:
+        plt.close(fig)
+    out.outputs = ()
+    out.append_display_data(Image(data=png.getvalue(), format="png"))
+
+
 @dataclass
-class SampleRunExplorer:
+class SampleRunExplorer(_DeferredRedraws):
     """The sample-runs explorer (5.3): simulate one run, move the thresholds, redraw.
 
     Simulation controls (fault kind, component, magnitude, viscous factor, t_f, seed,
@@ -613,6 +804,11 @@ class SampleRunExplorer:
     (:func:`rethreshold`). The callbacks :meth:`simulate` and :meth:`redraw` are plain
     methods that tests call without a browser.
 
+    In the widget, a burst of changes (arrow keys on a slider) is drawn once, with the
+    latest values (see :meth:`widget`); an error (e.g. a negative seed) stays in the
+    status line, marked stale, until a redraw succeeds; a typed value outside a slider's
+    range is clamped with a note in the status line.
+
     Parameters
     ----------
     case : StudyCase, optional
@@ -620,7 +816,8 @@ class SampleRunExplorer:
     calibration : Calibration, optional
         The thresholds the scales multiply; the case's default when omitted.
     zoom_s : tuple of float, default (-30, 120)
-        The zoom window around t_f, s.
+        The zoom window around t_f, s (fault free: around the first alarm, or from
+        arming; see :func:`aocs.plotting.sample_runs.glr_overview`).
 
     Examples
     --------
@@ -702,7 +899,9 @@ class SampleRunExplorer:
         fig = glr_overview(self.result, thr, outcome=outcome, zoom_s=self.zoom_s)
         return fig, _status_text(outcome)
 
-    def widget(self, kind: str = "leakage", seed: int = SAMPLE_SEED):
+    def widget(
+        self, kind: str = "leakage", seed: int = SAMPLE_SEED, schedule: Scheduler | None = None
+    ):
         """Build the ipywidgets explorer (simulates the first run).
 
         Parameters
@@ -711,22 +910,28 @@ class SampleRunExplorer:
             Initial fault kind.
         seed : int, default 4242
             Initial seed.
+        schedule : callable, optional
+            Defers a redraw: called with the redraw callback, runs it later. By default
+            :data:`REDRAW_DELAY_S` later on the running asyncio loop (a Jupyter kernel's)
+            and at once where no loop runs (plain Python). Changes until it runs merge
+            into one redraw of the latest values; :meth:`flush` runs it at once.
 
         Returns
         -------
         ipywidgets.VBox
-            With CSS class ``aocs-explorer``; threshold sliders ``aocs-threshold``,
-            status label ``aocs-status``, plot output ``aocs-plot``.
+            With CSS class ``aocs-explorer``; threshold sliders ``aocs-threshold``, an
+            unbounded text box ``aocs-entry`` beside each slider, status label
+            ``aocs-status`` (also ``aocs-error`` after an error, ``aocs-warning`` with a
+            note), plot output ``aocs-plot``. ``self.controls`` maps names to the
+            controls, ``self.entries`` slider names to their text boxes.
         """
         import ipywidgets as w
-        import matplotlib.pyplot as plt
-        from IPython.display import display
 
         if kind not in SAMPLE_FAULTS:
             raise ValueError(f"unknown fault kind {kind!r}; allowed: {', '.join(FAULT_KINDS)}")
         faults = self.case.faults
         style = {"description_width": "150px"}
-        layout = w.Layout(width="460px")
+        layout = w.Layout(width="400px")
 
         def control(cls, description: str, **kw):
             slider = cls is not w.Dropdown
@@ -746,10 +951,9 @@ class SampleRunExplorer:
         status.add_class("aocs-status")
         out = w.Output()
         out.add_class("aocs-plot")
-        busy = {"on": False}
+        kept = {"params": None}  # the simulation controls of the kept run
 
         def set_ranges(kind: str) -> None:
-            busy["on"] = True
             sample = SAMPLE_FAULTS[kind]
             c_comp.disabled = kind in ("none", "loe")
             c_comp.max = 4 if kind in WHEEL_FAULTS else self.case.thrusters.count
@@ -774,48 +978,52 @@ class SampleRunExplorer:
             c_tf.disabled = kind == "none"
             if kind != "none":
                 c_tf.value = sample.t_f_s
-            busy["on"] = False
 
-        def draw() -> None:
-            # inside the Output, so that an exception shows under the plot, not in a log
-            with out:
-                fig, text = self.redraw({g: s.value for g, s in sliders.items()})
-                status.value = text
-                out.clear_output(wait=True)
-                display(fig)
-                plt.close(fig)
+        def wanted() -> dict:
+            return {
+                "kind": c_kind.value,
+                "component": None if c_comp.disabled else c_comp.value,
+                "magnitude": None if c_mag.disabled else c_mag.value,
+                "t_f_s": None if c_tf.disabled else c_tf.value,
+                "seed": c_seed.value,
+                "uncertain": c_unc.value,
+                "viscous_magnitude": None if c_visc.disabled else c_visc.value,
+            }
 
-        def rerun(_change=None) -> None:
-            if busy["on"]:
-                return
-            status.value = "simulating ..."
-            with out:
-                self.simulate(
-                    c_kind.value,
-                    component=None if c_comp.disabled else c_comp.value,
-                    magnitude=None if c_mag.disabled else c_mag.value,
-                    t_f_s=None if c_tf.disabled else c_tf.value,
-                    seed=c_seed.value,
-                    uncertain=c_unc.value,
-                    viscous_magnitude=None if c_visc.disabled else c_visc.value,
-                )
-            draw()
+        def draw() -> str:
+            # the controls' latest values: rerun only if a simulation control changed
+            params = wanted()
+            if self.result is None or params != kept["params"]:
+                redraws.show("simulating ...")
+                self.simulate(**params)
+                kept["params"] = params
+            fig, text = self.redraw({g: s.value for g, s in sliders.items()})
+            _show_figure(out, fig, dpi=100)
+            return text
+
+        redraws = _Redraws(draw, status, "the plot is stale: it shows the last good run", schedule)
 
         def on_kind(change) -> None:
-            set_ranges(change["new"])
-            rerun()
+            with redraws.quiet():
+                set_ranges(change["new"])
+            redraws.request()
 
-        set_ranges(kind)
+        typed = {"component": c_comp, "magnitude": c_mag, "viscous": c_visc, "t_f_s": c_tf}
+        rows, entries = {}, {}
+        for name, slider in {**typed, **sliders}.items():
+            label = slider.description.replace(" [s]", "")
+            rows[name], entries[name] = _typed_entry(slider, label, redraws)
+        with redraws.quiet():
+            set_ranges(kind)
         c_kind.observe(on_kind, names="value")
-        for c in (c_comp, c_mag, c_visc, c_tf, c_seed, c_unc):
-            c.observe(rerun, names="value")
-        for s in sliders.values():
-            s.observe(lambda _c: draw(), names="value")
-        rerun()
+        for c in (*typed.values(), c_seed, c_unc, *sliders.values()):
+            c.observe(redraws.request, names="value")
+        self._redraws = redraws
+        redraws.run()
         controls = w.HBox(
             [
-                w.VBox([c_kind, c_comp, c_mag, c_visc, c_tf, c_seed, c_unc]),
-                w.VBox([w.HTML("<b>thresholds (× Table 5.2)</b>"), *sliders.values()]),
+                w.VBox([c_kind, *(rows[n] for n in typed), c_seed, c_unc]),
+                w.VBox([w.HTML("<b>thresholds (× Table 5.2)</b>"), *(rows[g] for g in sliders)]),
             ]
         )
         box = w.VBox([controls, status, out])
@@ -824,6 +1032,7 @@ class SampleRunExplorer:
             "kind": c_kind, "component": c_comp, "magnitude": c_mag, "viscous": c_visc,
             "t_f_s": c_tf, "seed": c_seed, "uncertain": c_unc, **sliders,
         }  # fmt: skip
+        self.entries = entries
         self.status, self.output = status, out
         return box
 
@@ -841,7 +1050,7 @@ EXPLORER_COLUMNS = (
 
 
 @dataclass(eq=False)  # rows is a DataFrame: no field-wise ==
-class CampaignThresholdExplorer:
+class CampaignThresholdExplorer(_DeferredRedraws):
     """The threshold explorer of the Monte Carlo notebook (5.4.1) over stored campaign rows.
 
     One scale factor per residual group of :data:`GROUPS` multiplies the calibrated
@@ -944,63 +1153,71 @@ class CampaignThresholdExplorer:
         self.table = table
         return table, fig
 
-    def widget(self):
+    def widget(self, schedule: Scheduler | None = None):
         """Build the ipywidgets explorer: one slider per group, the table, the ROC.
+
+        Parameters
+        ----------
+        schedule : callable, optional
+            Defers a redraw, as in :meth:`SampleRunExplorer.widget`: by default
+            :data:`REDRAW_DELAY_S` later on a running asyncio loop (a Jupyter kernel's),
+            at once without one; changes until it runs merge into one redraw of the
+            latest values; :meth:`flush` runs it at once.
 
         Returns
         -------
         ipywidgets.VBox
             With CSS class ``aocs-campaign-explorer``; threshold sliders
-            ``aocs-threshold`` (0.1-4, applied on release), rates table output
-            ``aocs-rates``, ROC output ``aocs-plot``. ``self.sliders`` maps group to
-            slider, ``self.table_output`` and ``self.plot_output`` are the outputs.
+            ``aocs-threshold`` (0.1-4, applied on release) with an unbounded text box
+            ``aocs-entry`` each, status label ``aocs-status`` (errors, clamped typed
+            values), rates table output ``aocs-rates``, ROC output ``aocs-plot``.
+            ``self.sliders`` maps group to slider, ``self.entries`` group to text box,
+            ``self.status``, ``self.table_output`` and ``self.plot_output`` are the
+            status and the outputs.
         """
-        import io
-
         import ipywidgets as w
-        import matplotlib.pyplot as plt
-        from IPython.display import HTML, Image
+        from IPython.display import HTML
 
         style = {"description_width": "150px"}
-        layout = w.Layout(width="420px")
+        layout = w.Layout(width="360px")
         sliders = threshold_sliders(style, layout)
         reset = w.Button(description="calibrated thresholds")
+        status = w.Label(value="")
+        status.add_class("aocs-status")
         table_out = w.Output()
         table_out.add_class("aocs-rates")
         plot_out = w.Output()
         plot_out.add_class("aocs-plot")
-        busy = {"on": False}
 
-        def draw(_change=None) -> None:
-            if busy["on"]:
-                return
+        def draw() -> str:
             table, fig = self.update({g: s.value for g, s in sliders.items()})
-            png = io.BytesIO()
-            fig.savefig(png, format="png", dpi=90)
-            plt.close(fig)
-            # set the outputs directly (not `with out: display(...)`), which works with
-            # and without a kernel, so the callback is testable outside a browser
             html = table.to_html(float_format=lambda v: f"{v:.2f}", na_rep="-")
             table_out.outputs = ()
             table_out.append_display_data(HTML(html))
-            plot_out.outputs = ()
-            plot_out.append_display_data(Image(data=png.getvalue(), format="png"))
+            _show_figure(plot_out, fig)
+            return ""
+
+        stale = "the table and the ROC are stale: they show the last good thresholds"
+        redraws = _Redraws(draw, status, stale, schedule)
 
         def on_reset(_button) -> None:
-            busy["on"] = True
-            for s in sliders.values():
-                s.value = 1.0
-            busy["on"] = False
-            draw()
+            with redraws.quiet():
+                for s in sliders.values():
+                    s.value = 1.0
+            redraws.request()
 
-        for s in sliders.values():
-            s.observe(draw, names="value")
+        rows, entries = {}, {}
+        for g, s in sliders.items():
+            rows[g], entries[g] = _typed_entry(s, s.description, redraws)
+            s.observe(redraws.request, names="value")
         reset.on_click(on_reset)
-        draw()
-        controls = w.VBox([w.HTML("<b>thresholds (× Table 5.2)</b>"), *sliders.values(), reset])
-        box = w.VBox([w.HBox([controls, plot_out]), table_out])
+        self._redraws = redraws
+        redraws.run()
+        controls = w.VBox([w.HTML("<b>thresholds (× Table 5.2)</b>"), *rows.values(), reset])
+        box = w.VBox([w.HBox([controls, plot_out]), status, table_out])
         box.add_class("aocs-campaign-explorer")
-        self.sliders, self.table_output, self.plot_output = sliders, table_out, plot_out
+        self.sliders, self.entries, self.status = sliders, entries, status
+        self.table_output, self.plot_output = table_out, plot_out
         return box
 
 

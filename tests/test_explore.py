@@ -1,5 +1,8 @@
 """Threshold callbacks of the explorers: new thresholds change the outcomes as defined."""
 
+import asyncio
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -10,6 +13,7 @@ from aocs.campaign import run_one
 from aocs.explore import (
     SAMPLE_FAULTS,
     SAMPLE_SEED,
+    CampaignThresholdExplorer,
     SampleRunExplorer,
     explorer_fault,
     group_thresholds,
@@ -261,3 +265,127 @@ def test_scale_for_false_alarm_rate_gives_that_many_fault_free_alarms():
         scale_for_false_alarm_rate(rows, unit, 1.0)
     with pytest.raises(ValueError, match="no finished fault-free run"):
         scale_for_false_alarm_rate(rows[rows["kind"] != "none"], unit, 0.25)
+
+
+# --------------------------------------------------------------------------- widget behaviour
+
+
+def _counting(explorer, method, during=None):
+    """Wrap an explorer's drawing method: record each call's scales, and run
+    ``during[i]()`` inside the i-th call (0-based)."""
+    calls = []
+    real = getattr(explorer, method)
+    during = dict(during or {})
+
+    def wrapper(scales=None):
+        calls.append(dict(scales or {}))
+        during.pop(len(calls) - 1, lambda: None)()
+        return real(scales)
+
+    setattr(explorer, method, wrapper)
+    return calls
+
+
+def test_explorer_error_stays_in_the_status_until_a_redraw_succeeds(case):
+    pytest.importorskip("ipywidgets")
+    ex = SampleRunExplorer(case=case)
+    ex.widget(kind="none")
+    run, plot = ex.result, ex.output.outputs
+    ex.controls["seed"].value = -5  # numpy seeds must be >= 0
+    status = ex.status.value
+    assert status.startswith("error:") and "seed" in status and "-5" in status
+    assert "stale" in status and "aocs-error" in ex.status._dom_classes
+    assert ex.result is run and ex.output.outputs == plot  # the last good plot stays
+    ex.controls["rate"].value = 2.0  # the seed is still bad: the error stays
+    assert "-5" in ex.status.value and "aocs-error" in ex.status._dom_classes
+    ex.controls["seed"].value = 7
+    assert ex.result is not run and ex.result.seed == 7
+    expected = rethreshold(ex.result, group_thresholds(ex.calibration.thresholds, {"rate": 2.0}))
+    assert not expected["false_alarm"] and np.isnan(expected["first_alarm_s"])
+    assert ex.status.value == "no alarm" and "aocs-error" not in ex.status._dom_classes
+    assert ex.output.outputs != plot
+
+
+def test_explorer_says_when_a_typed_value_is_clamped(case):
+    pytest.importorskip("ipywidgets")
+    ex = SampleRunExplorer(case=case)
+    ex.widget(kind="leakage")
+    lo, hi = case.faults.leakage_magnitude
+    low = lo + (hi - lo) / 100  # the slider's minimum (the explorer's ranges)
+    ex.entries["magnitude"].value = 7.0
+    assert ex.status.value.startswith(f"magnitude 7 is outside {low:g}..{hi:g}; using {hi:g}")
+    assert "aocs-warning" in ex.status._dom_classes
+    assert ex.controls["magnitude"].value == hi and ex.entries["magnitude"].value == hi
+    assert ex.result.fault.magnitude == hi  # the run is the clamped value's
+    at_bound = ex.result
+    ex.entries["magnitude"].value = 9.0  # the slider is already at the bound: still said
+    assert ex.status.value.startswith(f"magnitude 9 is outside {low:g}..{hi:g}; using {hi:g}")
+    assert ex.result is at_bound  # same simulation controls: no rerun
+    ex.entries["rate"].value = 0.01
+    assert ex.status.value.startswith("Υ × rate 0.01 is outside 0.1..4; using 0.1")
+    assert ex.controls["rate"].value == 0.1
+    ex.entries["rate"].value = 2.0  # in range: taken as typed, no note
+    assert ex.controls["rate"].value == 2.0
+    assert ex.status.value.startswith("detected") and "aocs-warning" not in ex.status._dom_classes
+    ex.controls["component"].value = 3  # the text boxes follow the sliders
+    assert ex.entries["component"].value == 3
+
+
+def test_explorer_draws_a_burst_of_slider_moves_once_with_the_last_value(case):
+    pytest.importorskip("ipywidgets")
+    queue = []  # the injected scheduler: the test decides when deferred redraws run
+    ex = SampleRunExplorer(case=case)
+    ex.widget(kind="none", schedule=queue.append)
+    # the second redraw sees a change arrive while it draws
+    later_change = {1: lambda: setattr(ex.controls["attitude"], "value", 2.0)}
+    drawn = _counting(ex, "redraw", during=later_change)
+    values = [1.0 + 0.05 * i for i in range(1, 11)]  # ten arrow-key presses
+    for v in values:
+        ex.controls["rate"].value = v
+    assert drawn == [] and len(queue) == 1 and ex.pending
+    queue.pop()()
+    assert [d["rate"] for d in drawn] == [values[-1]] and not ex.pending
+    # a change while drawing is drawn once more afterwards, with its value
+    ex.controls["rate"].value = 3.0
+    queue.pop()()
+    assert len(queue) == 1 and ex.pending
+    queue.pop()()
+    assert [(d["rate"], d["attitude"]) for d in drawn[1:]] == [(3.0, 1.0), (3.0, 2.0)]
+    # flush() is the synchronous path; the redraw it ran is not repeated
+    ex.controls["rate"].value = 0.5
+    ex.flush()
+    assert drawn[-1]["rate"] == 0.5 and not ex.pending
+    queue.pop()()
+    assert len(drawn) == 4
+
+
+def test_campaign_explorer_coalesces_slider_moves_on_the_asyncio_loop(case):
+    """In a kernel, changes arrive as separate callbacks of the running asyncio loop."""
+    pytest.importorskip("ipywidgets")
+    rows = _gaussian_rows(np.random.default_rng(5), 30, 30)
+    unit = dataclasses.replace(aocs.calibration.default_calibration(case), thresholds=np.ones(17))
+    ex = CampaignThresholdExplorer(rows, case=case, calibration=unit)
+    ex.widget()  # no loop runs here: drawn at once
+    assert ex.table.equals(ex.rates({}))
+    drawn = _counting(ex, "update")
+    values = [1.0 + 0.1 * i for i in range(1, 11)]
+
+    async def burst():
+        loop = asyncio.get_running_loop()
+        for v in values:  # one comm message each, all queued before the redraw is due
+            loop.call_soon(setattr, ex.sliders["rate"], "value", v)
+        for _ in range(200):  # until the deferred redraw has run (bounded)
+            await asyncio.sleep(0.01)
+            if drawn and not ex.pending:
+                break
+
+    asyncio.run(burst())
+    assert [d["rate"] for d in drawn] == [values[-1]]
+    assert ex.table.equals(ex.rates({g: s.value for g, s in ex.sliders.items()}))
+    (shown,) = ex.table_output.outputs
+    leak = ex.table.loc["leakage", ("detection_pct", "current")]
+    assert f"{leak:.2f}" in shown["data"]["text/html"]
+    # and the campaign explorer reports clamped typed thresholds too
+    ex.entries["attitude"].value = 9.0
+    assert ex.status.value == "Υ × attitude 9 is outside 0.1..4; using 4"
+    assert drawn[-1]["attitude"] == 4.0

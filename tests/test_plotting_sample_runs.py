@@ -8,7 +8,7 @@ import papermill as pm
 import pytest
 
 import aocs
-from aocs.explore import SAMPLE_FAULTS, SAMPLE_SEED, group_thresholds
+from aocs.explore import SAMPLE_FAULTS, SAMPLE_SEED, group_thresholds, rethreshold
 from aocs.isolation import RESIDUAL_GROUPS
 from aocs.plotting import sample_runs as sp
 
@@ -19,6 +19,11 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def leakage():
     return aocs.simulate(SAMPLE_FAULTS["leakage"], seed=SAMPLE_SEED, record_every=1)
+
+
+@pytest.fixture(scope="module")
+def fault_free():
+    return aocs.simulate(SAMPLE_FAULTS["none"], seed=SAMPLE_SEED, record_every=1)
 
 
 def _lines(ax):
@@ -56,6 +61,51 @@ def test_glr_overview_moves_the_threshold_lines_with_the_scale(leakage):
     rate_all = fig.axes[2]
     top = max(float(np.max(ln.get_ydata())) for ln in _lines(rate_all))
     assert top == pytest.approx(float((leakage.traces.glr[:, 6:9] / thr[6:9] * 2.5).max()))
+
+
+def _zoom_extent(ax):
+    """The x range of an axis' data lines (not of the vertical marks)."""
+    xs = np.concatenate([ln.get_xdata() for ln in ax.get_lines() if len(ln.get_xdata()) > 2])
+    return float(xs.min()), float(xs.max())
+
+
+def test_fault_free_zoom_is_the_window_after_arming_without_an_alarm(fault_free):
+    outcome = fault_free.outcome()
+    assert np.isnan(outcome["first_alarm_s"])  # the sample run has no false alarm
+    arm, dt = fault_free.case.fdi.arm_after_s, fault_free.case.simulation.dt_s
+    figures = {
+        "glr_overview": sp.glr_overview(
+            fault_free, fault_free.calibration.thresholds, outcome=outcome
+        ).axes[1::2],
+        "residuals_and_glr": sp.residuals_and_glr(fault_free, zoom_s=(-30.0, 120.0)).axes,
+    }
+    for name, axes in figures.items():
+        for ax in axes:
+            lo, hi = ax.get_xlim()
+            data_lo, data_hi = _zoom_extent(ax)
+            assert lo <= data_lo and data_hi <= hi, name  # the data is on the panel
+            assert lo == pytest.approx(arm, abs=2 * dt)  # the window starts at arming
+            assert hi == pytest.approx(arm + 150, abs=2 * dt)  # and is as wide as zoom_s
+
+
+def test_fault_free_zoom_follows_a_false_alarm(fault_free):
+    base = fault_free.calibration.thresholds
+    arm = int(round(fault_free.case.fdi.arm_after_s / fault_free.case.simulation.dt_s))
+    peak = float((fault_free.traces.glr[arm:] / base).max())  # largest armed g/Υ
+    thr = base * 0.999 * peak  # every residual 0.1 % below it: one false alarm at least
+    outcome = rethreshold(fault_free, thr)
+    alarm = outcome["first_alarm_s"]
+    assert outcome["false_alarm"] and alarm > fault_free.case.fdi.arm_after_s + 150
+    fig = sp.glr_overview(fault_free, thr, outcome=outcome, zoom_s=(-30.0, 120.0))
+    dt = fault_free.case.simulation.dt_s
+    for ax in fig.axes[1::2]:
+        lo, hi = ax.get_xlim()
+        data_lo, data_hi = _zoom_extent(ax)
+        assert lo <= data_lo and data_hi <= hi
+        assert lo == pytest.approx(alarm - 30, abs=2 * dt)
+        assert hi == pytest.approx(alarm + 120, abs=2 * dt)
+        marks = [ln for ln in ax.get_lines() if ln.get_color() == "k"]
+        assert [float(ln.get_xdata()[0]) for ln in marks] == [alarm]  # the alarm is shown
 
 
 def test_leaking_thruster_delivers_its_leak_fraction_of_full_thrust(leakage):

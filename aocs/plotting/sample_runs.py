@@ -51,14 +51,33 @@ SAMPLE_FIGURES = {
 }
 
 
-def _window(result, zoom_s: tuple[float, float] | None) -> slice:
-    """Index slice of the traces within ``t_f + zoom_s`` (all of the run when None)."""
+def _window(result, zoom_s: tuple[float, float] | None, outcome: dict | None = None) -> slice:
+    """Index slice of the traces within the zoom window (all of the run when None).
+
+    The window is ``t_f + zoom_s``; a fault-free run has no t_f, so it is ``zoom_s``
+    around the first alarm of ``outcome`` (the run's own when None) if there is one,
+    else as wide as ``zoom_s`` from the arming of the FDI system, where the decisions
+    start.
+    """
     t = result.t_s
     if zoom_s is None:
         return slice(0, t.size)
-    t0 = result.fault.t_f_s if result.fault.kind != "none" else 0.0
-    lo, hi = np.searchsorted(t, [t0 + zoom_s[0], t0 + zoom_s[1]])
+    before, after = zoom_s
+    if result.fault.kind != "none":
+        t0 = result.fault.t_f_s
+    else:
+        alarm = (result.outcome() if outcome is None else outcome).get("first_alarm_s")
+        if alarm is not None and np.isfinite(alarm):
+            t0 = float(alarm)
+        else:
+            t0 = float(result.case.fdi.arm_after_s) - before
+    lo, hi = np.searchsorted(t, [t0 + before, t0 + after])
     return slice(int(lo), int(max(hi, lo + 2)))
+
+
+def _fit_x(ax, t: np.ndarray) -> None:
+    """Limit the x axis to the plotted times (a mark outside would widen it)."""
+    ax.set_xlim(float(t[0]), float(t[-1]))
 
 
 def _block_max(t: np.ndarray, y: np.ndarray, n: int = 3000) -> tuple[np.ndarray, np.ndarray]:
@@ -127,7 +146,9 @@ def residuals_and_glr(
         Thresholds drawn (dashed, normalised by the calibrated ones); the run's own when
         omitted.
     zoom_s : tuple of float, optional
-        Window relative to t_f, s (e.g. ``(-30, 120)``); the whole run when omitted.
+        Window relative to t_f, s (e.g. ``(-30, 120)``); fault free, relative to the
+        first alarm, or as wide from arming if there is none; the whole run when
+        omitted.
     outcome : dict, optional
         The run's outcome (:meth:`RunResult.outcome` or :func:`aocs.explore.rethreshold`)
         to mark the first alarm.
@@ -140,7 +161,7 @@ def residuals_and_glr(
     """
     thr = result.calibration.thresholds if thresholds is None else np.asarray(thresholds)
     outcome = result.outcome() if outcome is None else outcome
-    sl = _window(result, zoom_s)
+    sl = _window(result, zoom_s, outcome)
     fig, axes = plt.subplots(4, 2, figsize=(11, 9), sharex=True)
     for row, group in enumerate(RESIDUAL_GROUPS):
         _residual_panel(axes[row, 0], result, group, sl, decimate=zoom_s is None)
@@ -150,6 +171,8 @@ def residuals_and_glr(
         axes[row, 1].legend(fontsize=7, loc="upper left", ncol=3)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
+    if zoom_s is not None:
+        _fit_x(axes[0, 0], result.t_s[sl])
     fig.suptitle(_run_title(result))
     fig.tight_layout()
     return fig
@@ -173,7 +196,8 @@ def glr_overview(
         Outcome for these thresholds (:func:`aocs.explore.rethreshold`), to mark the
         first alarm and title the figure.
     zoom_s : tuple of float, default (-30, 120)
-        Zoom window relative to t_f, s (the first 150 s after arming when fault free).
+        Zoom window relative to t_f, s. Fault free: relative to the first alarm of
+        ``outcome``, or as wide from arming if there is none.
 
     Returns
     -------
@@ -183,11 +207,7 @@ def glr_overview(
     thr = np.asarray(thresholds, dtype=float)
     fig, axes = plt.subplots(4, 2, figsize=(11, 8.5), sharex="col")
     whole = slice(0, result.t_s.size)
-    if result.fault.kind == "none":
-        arm = result.case.fdi.arm_after_s
-        zoom = slice(*np.searchsorted(result.t_s, [arm, arm + zoom_s[1] - zoom_s[0]]))
-    else:
-        zoom = _window(result, zoom_s)
+    zoom = _window(result, zoom_s, {} if outcome is None else outcome)  # the marked alarm
     for row, group in enumerate(RESIDUAL_GROUPS):
         _glr_panel(axes[row, 0], result, thr, group, whole, outcome, decimate=True)
         _glr_panel(axes[row, 1], result, thr, group, zoom, outcome, decimate=False)
@@ -196,6 +216,7 @@ def glr_overview(
         axes[row, 0].legend(fontsize=7, loc="upper left", ncol=3)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
+    _fit_x(axes[0, 1], result.t_s[zoom])  # the zoom column shares its x axis
     fig.suptitle(_run_title(result))
     fig.tight_layout()
     return fig
