@@ -12,6 +12,10 @@ File layout (``name`` = :func:`campaign_name`, e.g. ``seed2019_nominal``)::
 
     <out_dir>/<name>/<kind>.parquet            consolidated rows, sorted by run_index
     <out_dir>/<name>/<kind>.parts/<run_id>.parquet   one row per run finished since
+    <out_dir>/<name>/quarantine/                     unreadable files, moved aside
+
+An unreadable (e.g. truncated) file is moved to ``quarantine/`` with a warning, and its
+runs are computed again.
 
 A run's sampled fault (:func:`aocs.sampling.sample_runs`) and its seed
 (:func:`aocs.sampling.run_seed`) depend only on the campaign seed, the kind and the run
@@ -29,21 +33,29 @@ Examples
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
+import ctypes.util
 import hashlib
 import math
 import os
+import signal
+import sys
+import threading
 import time
 import traceback
 import uuid
-from collections.abc import Iterable, Mapping
+import warnings
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 import aocs
 from aocs import sampling
+from aocs._validate import check_bool, check_int
 from aocs.calibration import Calibration, default_calibration
 from aocs.case import StudyCase, load_case
 from aocs.faults import FAULT_KINDS
@@ -141,14 +153,15 @@ def _parts_dir(root: Path, kind: str) -> Path:
 # --------------------------------------------------------------------------- validation
 
 
-def _check_seed(seed: Any) -> None:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+# aocs._validate: numpy scalars accepted, bool refused where an int is meant
 
 
-def _check_bool(name: str, value: Any) -> None:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
+def _check_seed(seed: Any) -> int:
+    return check_int("seed", seed, 0)
+
+
+def _check_bool(name: str, value: Any) -> bool:
+    return check_bool(name, value)
 
 
 def _kinds(kind: Any) -> tuple[str, ...]:
@@ -351,16 +364,64 @@ def _write_part(root: Path, row: Mapping[str, Any]) -> None:
     _atomic_parquet(df, _parts_dir(root, row["kind"]) / f"{row['run_id']}.parquet")
 
 
+def _quarantine_dir(root: Path) -> Path:
+    return root / "quarantine"
+
+
+def _quarantine(path: Path, root: Path, exc: BaseException) -> None:
+    """Move an unreadable result file to ``<root>/quarantine/`` and warn.
+
+    The file is kept (renamed ``<name>.corrupt-<timestamp>``) for inspection; the runs
+    it held are then simply missing, so that :func:`run` computes them again.
+    """
+    folder = _quarantine_dir(root)
+    folder.mkdir(parents=True, exist_ok=True)
+    stamp = time.strftime("%Y%m%dT%H%M%S")
+    dest = folder / f"{path.name}.corrupt-{stamp}"
+    i = 1
+    while dest.exists():  # the same file name quarantined twice within a second
+        dest = folder / f"{path.name}.corrupt-{stamp}-{i}"
+        i += 1
+    try:
+        os.replace(path, dest)
+    except FileNotFoundError:  # another process quarantined it meanwhile
+        return
+    warnings.warn(
+        f"unreadable campaign file {path} ({type(exc).__name__}: {exc}); moved to {dest}. "
+        "The runs it held (unless another file holds them) are missing and are computed "
+        "again by aocs.campaign.run.",
+        RuntimeWarning,
+        stacklevel=4,
+    )
+
+
+def _read_result_file(path: Path, root: Path) -> pd.DataFrame | None:
+    """Rows of a part or consolidated file; None if it is corrupt (then quarantined)."""
+    try:
+        return pd.read_parquet(path)
+    except (pa.ArrowInvalid, OSError) as exc:
+        # pyarrow reports a damaged file as ArrowInvalid (truncated: no footer) or as an
+        # OSError without errno (e.g. "Couldn't deserialize thrift"); an OSError with an
+        # errno (missing file, permission, I/O) is the system's, not the file's: raise it
+        if isinstance(exc, OSError) and exc.errno is not None:
+            raise
+        _quarantine(path, root, exc)
+        return None
+
+
 def _read_kind(root: Path, kind: str) -> pd.DataFrame | None:
-    """Consolidated rows plus parts of one kind (parts win), or None if there are none."""
+    """Consolidated rows plus parts of one kind (parts win), or None if there are none.
+
+    An unreadable file is quarantined (:func:`_quarantine`) and its runs count as missing.
+    """
     frames = []
     path = _result_path(root, kind)
     if path.is_file():
-        frames.append(pd.read_parquet(path))
+        frames.append(_read_result_file(path, root))
     parts = _parts_dir(root, kind)
     if parts.is_dir():
-        frames += [pd.read_parquet(p) for p in sorted(parts.glob("*.parquet"))]
-    frames = [f for f in frames if len(f)]
+        frames += [_read_result_file(p, root) for p in sorted(parts.glob("*.parquet"))]
+    frames = [f for f in frames if f is not None and len(f)]
     if not frames:
         return None
     reference = _reference_columns(frames)
@@ -519,7 +580,11 @@ def run(
     out_dir : str or Path, default "results"
         Root directory of the campaign files.
     progress : bool, default True
-        Show a ``tqdm`` progress bar.
+        Show progress: a ``tqdm`` bar (the notebook widget in Jupyter, in a terminal
+        a text bar) and plain lines such as ``campaign runs: 37/150 (24 %), 41 s
+        elapsed, ~2 min left`` at the start, at most every 10 s and at the end, on the
+        process' stderr: in Jupyter the kernel's own stderr, which is the terminal of
+        ``papermill`` (also without ``--log-output``) or of ``jupyter lab``, not the cell.
     retry_failed : bool, default False
         Recompute stored runs whose ``status`` is ``"failed"``.
 
@@ -547,8 +612,7 @@ def run(
     >>> df.groupby("kind")[["detected", "false_alarm"]].mean()          # doctest: +SKIP
     """
     kinds = _kinds(kind)
-    if isinstance(n_runs, bool) or not isinstance(n_runs, (int, np.integer)) or n_runs < 1:
-        raise ValueError(f"n_runs must be an int >= 1, got {n_runs!r}")
+    check_int("n_runs", n_runs, 1)
     _check_bool("uncertain", uncertain)
     _check_seed(seed)
     _check_bool("progress", progress)
@@ -563,10 +627,8 @@ def run(
         raise ValueError(f"scheduler must be a dask scheduler address string, got {scheduler!r}")
     if executor is not None and scheduler is not None:
         raise ValueError("give either executor or scheduler, not both")
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1
-    ):
-        raise ValueError(f"workers must be an int >= 1 or None, got {workers!r}")
+    if workers is not None:
+        check_int("workers", workers, 1)
     if not isinstance(out_dir, (str, os.PathLike)):
         raise ValueError(f"out_dir must be a path, got {out_dir!r}")
 
@@ -574,6 +636,7 @@ def run(
 
     n_runs = int(n_runs)
     seed = int(seed)
+    workers = None if workers is None else int(workers)  # a numpy integer too
     case = load_case() if case is None else case
     case_fp = case.fingerprint()[:16]
     cal_fp = _fingerprint_calibration(
@@ -631,6 +694,207 @@ def _failed_row(kind: str, row: Mapping[str, Any], uncertain: bool, exc: BaseExc
     return out
 
 
+# --------------------------------------------------------------------------- local pool
+
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+#: Seconds between two checks of a pool worker that its parent process is still there.
+_PARENT_POLL_S = 1.0
+
+
+def _set_parent_death_signal() -> None:
+    """Ask Linux to send SIGTERM to this process when its parent dies (no-op elsewhere).
+
+    Linux sends it when the parent *thread* that forked the worker ends; the campaign's
+    pool is created, used and shut down within one call in one thread (:func:`_execute`).
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    except (OSError, AttributeError):  # no usable libc: the polling thread still works
+        pass
+
+
+def _watch_parent(ppid: int) -> None:
+    while True:
+        time.sleep(_PARENT_POLL_S)
+        if os.getppid() != ppid:  # reparented: the parent has died
+            os._exit(1)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, another user's
+        return True
+    return True
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Initializer of the local pool's workers: exit when the campaign process dies.
+
+    A worker of a killed (SIGKILL) parent would otherwise wait for tasks forever (about
+    300 MB each). Linux sends it SIGTERM when its parent dies (``PR_SET_PDEATHSIG``); as a
+    portable fallback, a daemon thread exits the process once ``os.getppid()`` changes.
+
+    Parameters
+    ----------
+    parent_pid : int
+        Process id of the campaign process that created the pool.
+    """
+    _set_parent_death_signal()
+    ppid = os.getppid()
+    # the parent may have died before the death signal was set; under "forkserver" the
+    # parent is the fork server (which exits with the campaign process), not parent_pid
+    if ppid != parent_pid and not _pid_alive(parent_pid):
+        os._exit(1)
+    threading.Thread(
+        target=_watch_parent, args=(ppid,), name="aocs-parent-watch", daemon=True
+    ).start()
+
+
+def _local_pool(workers: int | None) -> cf.ProcessPoolExecutor:
+    """The campaign's own process pool, whose workers exit if this process is killed."""
+    return cf.ProcessPoolExecutor(
+        max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),)
+    )
+
+
+# --------------------------------------------------------------------------- progress
+
+#: Least number of seconds between two plain-text progress lines (the last is always
+#: written).
+_PROGRESS_INTERVAL_S = 10.0
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 90 * 60:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def _progress_line(desc: str, n: int, total: int, elapsed_s: float) -> str:
+    """One plain progress line.
+
+    E.g. ``campaign runs: 37/150 (24 %), 41 s elapsed, ~2 min left``; the percentage is
+    rounded down, so that 100 % means done.
+    """
+    pct = 100 * n // total if total else 100
+    line = f"{desc}: {n}/{total} ({pct} %), {_duration(elapsed_s)} elapsed"
+    if 0 < n < total:
+        line += f", ~{_duration(elapsed_s / n * (total - n))} left"
+    return line
+
+
+class _ProgressLines:
+    """Newline-terminated progress lines, throttled.
+
+    Written at the start, at most every ``interval_s`` seconds and at the end, for the
+    logs and terminals where a bar redrawn in place does not show (papermill's terminal,
+    a redirected ``python -m aocs.campaign``).
+    """
+
+    def __init__(
+        self,
+        total: int,
+        write: Callable[[str], None],
+        desc: str = "campaign runs",
+        interval_s: float | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ):
+        self.total, self.write, self.desc, self.clock = total, write, desc, clock
+        self.interval_s = _PROGRESS_INTERVAL_S if interval_s is None else interval_s
+        self.n = 0
+        self.t0 = clock()
+        self._last_n: int | None = None
+        self._emit(self.t0)
+
+    def _emit(self, now: float, suffix: str = "") -> None:
+        self._last_t, self._last_n = now, self.n
+        self.write(_progress_line(self.desc, self.n, self.total, now - self.t0) + suffix)
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+        now = self.clock()
+        if now - self._last_t >= self.interval_s:
+            self._emit(now)
+
+    def close(self) -> None:
+        if self.n != self._last_n:
+            self._emit(self.clock(), "" if self.n >= self.total else ", stopped")
+
+
+def _in_kernel(stream: Any) -> bool:
+    return type(stream).__module__.startswith("ipykernel.")
+
+
+def _kernel_terminal_writer() -> Callable[[str], None] | None:
+    """A writer to the Jupyter kernel process' own stderr, which is not the cell's output.
+
+    ipykernel (>= 6, Linux and macOS) redirects file descriptor 2 into a pipe whose data
+    it shows in the cell as well as on the real stderr, so ``sys.__stderr__`` lands in
+    the cell too; ``sys.stderr.fileno()`` is its copy of the real stderr: papermill's
+    terminal, or the terminal of ``jupyter lab``. Without that redirection
+    ``sys.__stderr__`` is the real stderr.
+    """
+    for stream in (sys.stderr, sys.__stderr__):
+        try:
+            fd = stream.fileno()
+        except (AttributeError, OSError, ValueError):  # io.UnsupportedOperation
+            continue
+
+        def write(line: str, fd: int = fd) -> None:
+            try:
+                os.write(fd, (line + "\n").encode(errors="replace"))
+            except OSError:  # the terminal has gone: progress is not worth a failure
+                pass
+
+        return write
+    return None
+
+
+def _progress(total: int, progress: bool) -> tuple[Any, _ProgressLines | None]:
+    """The progress bar and the plain progress lines of a campaign of ``total`` runs.
+
+    In a Jupyter kernel: the tqdm notebook widget in the cell, and plain lines to the
+    kernel process' stderr (the terminal of papermill or of ``jupyter lab``), which keeps
+    the cell to one bar. Elsewhere: a tqdm bar if stderr is a terminal, and the plain
+    lines on stderr (above the bar), so that a log shows them when stderr is redirected.
+    """
+    from tqdm.auto import tqdm
+
+    kernel = _in_kernel(sys.stderr)
+    tty = not kernel and bool(getattr(sys.stderr, "isatty", lambda: False)())
+    bar = tqdm(
+        total=total,
+        disable=not progress or not (kernel or tty),
+        desc="campaign runs",
+        unit="run",
+    )
+    if not progress or sys.stderr is None:  # None: no console (pythonw)
+        return bar, None
+    if kernel:
+        write = _kernel_terminal_writer()
+    elif tty:
+
+        def write(line: str) -> None:
+            tqdm.write(line, file=sys.stderr)
+
+    else:
+
+        def write(line: str) -> None:
+            sys.stderr.write(line + "\n")
+            sys.stderr.flush()
+
+    return bar, None if write is None else _ProgressLines(total, write)
+
+
 def _execute(
     todo: list[tuple[str, dict[str, Any]]],
     seed: int,
@@ -644,15 +908,19 @@ def _execute(
     finish,
 ) -> None:
     """Run the tasks, calling ``finish(row)`` for each as soon as it completes."""
-    from tqdm.auto import tqdm
+    bar, lines = _progress(len(todo), progress)
 
-    bar = tqdm(total=len(todo), disable=not progress, desc="campaign runs", unit="run")
+    def done(row: dict[str, Any]) -> None:
+        finish(row)
+        bar.update()
+        if lines is not None:
+            lines.update()
+
     args = [(k, int(r["run_index"]), seed, bool(uncertain), r, case, calibration) for k, r in todo]
     try:
         if executor is None and scheduler is None and workers == 1:
             for a in args:  # in the calling process (debugging, monkeypatching)
-                finish(run_one(*a))
-                bar.update()
+                done(run_one(*a))
             return
         own = None
         client = None
@@ -668,7 +936,7 @@ def _execute(
             client = Client(scheduler)
             pool = client.get_executor()
         else:
-            own = pool = cf.ProcessPoolExecutor(max_workers=workers)
+            own = pool = _local_pool(workers)
         futures: dict[cf.Future, tuple] = {}
         try:
             for a in args:
@@ -683,8 +951,7 @@ def _execute(
                     continue
                 except Exception as exc:  # the task itself failed (e.g. pickling, killed)
                     row = _failed_row(a[0], a[4], uncertain, exc)
-                finish(row)
-                bar.update()
+                done(row)
             if broken is not None:
                 raise RuntimeError(
                     f"the executor broke ({type(broken).__name__}: {broken}); the finished "
@@ -698,11 +965,18 @@ def _execute(
                 # an interrupt: keep the runs that were running and have finished since
                 for fut in futures:
                     if fut.done() and not fut.cancelled() and fut.exception() is None:
-                        finish(fut.result())
+                        done(fut.result())
             if client is not None:
                 client.close()
     finally:
         bar.close()
+        if lines is not None:
+            lines.close()
+
+
+#: The reference study: the thesis' seed-2019, 150-runs-per-case study, whose rows are
+#: shipped (:mod:`aocs.reference_study`) and whose summaries are committed.
+REFERENCE_SEED, REFERENCE_RUNS = 2019, 150
 
 
 def study(
@@ -713,6 +987,8 @@ def study(
     out_dir: str | Path = "results",
     summary_dir: str | Path | None = None,
     progress: bool = True,
+    uncertain_thresholds: bool = True,
+    refresh_reference: bool = False,
 ) -> dict[str, pd.DataFrame]:
     """Run the thesis' full study: both campaigns, all 7 cases (3.2.1, 5.4).
 
@@ -730,34 +1006,98 @@ def study(
         If given, the summary tables are written there as ``summary_no_uncertainty.csv``,
         ``summary_uncertainty.csv`` and ``summary_difference.csv`` (Tables 5.4-5.6).
     progress : bool, default True
-        Show progress bars.
+        Show progress.
+    uncertain_thresholds : bool, default True
+        Also run the uncertain campaign with thresholds calibrated on uncertain fault-free
+        runs (``load_or_run(..., thresholds="uncertain")``, 1050 more runs), kept under
+        ``<out_dir>/uncertain_thresholds``; the report figures ``*_uncertain_thresholds``
+        are drawn from it.
+    refresh_reference : bool, default False
+        Replace the shipped rows (:mod:`aocs.reference_study`) with this study's. Only the
+        reference study (seed :data:`REFERENCE_SEED`, :data:`REFERENCE_RUNS` runs, with
+        ``uncertain_thresholds``) may: anything else raises before running.
 
     Returns
     -------
     dict of pandas.DataFrame
         ``no_uncertainty``, ``uncertainty`` (Tables 5.4, 5.5) and ``difference`` (5.6).
+
+    Raises
+    ------
+    ValueError
+        For ``refresh_reference`` with another seed, run count or without
+        ``uncertain_thresholds``.
     """
+    from aocs import reference_study
     from aocs.metrics import campaign_difference, case_summary
 
-    tables = {}
-    for label, uncertain in (("no_uncertainty", False), ("uncertainty", True)):
+    _check_bool("uncertain_thresholds", uncertain_thresholds)
+    _check_bool("refresh_reference", refresh_reference)
+    if refresh_reference and (
+        int(seed) != REFERENCE_SEED or int(n_runs) != REFERENCE_RUNS or not uncertain_thresholds
+    ):
+        raise ValueError(
+            f"only the reference study (seed {REFERENCE_SEED}, {REFERENCE_RUNS} runs per case, "
+            f"with uncertain_thresholds) refreshes the shipped rows; got seed {seed}, "
+            f"n_runs {n_runs}, uncertain_thresholds {uncertain_thresholds}"
+        )
+    out = Path(out_dir)
+    plan = [("no_uncertainty", False, None, out)]
+    plan.append(("uncertainty", True, None, out))
+    if uncertain_thresholds:
+        cal = default_calibration(load_case(), uncertain=True)
+        plan.append(("uncertain_thresholds", True, cal, out / "uncertain_thresholds"))
+    tables, walls = {}, {}
+    for label, uncertain, calibration, root in plan:
+        t0 = time.perf_counter()
         rows = run(
             "all",
             n_runs=n_runs,
             uncertain=uncertain,
             seed=seed,
+            calibration=calibration,
             workers=workers,
-            out_dir=out_dir,
+            out_dir=root,
             progress=progress,
         )
-        tables[label] = case_summary(rows)
+        walls[(root / campaign_name(seed, uncertain)).relative_to(out).as_posix()] = (
+            time.perf_counter() - t0
+        )
+        if label != "uncertain_thresholds":
+            tables[label] = case_summary(rows)
     tables["difference"] = campaign_difference(tables["no_uncertainty"], tables["uncertainty"])
     if summary_dir is not None:
         folder = Path(summary_dir)
         folder.mkdir(parents=True, exist_ok=True)
         for label, table in tables.items():
             table.to_csv(folder / f"summary_{label}.csv", float_format="%.4g")
+    if refresh_reference:
+        path = reference_study.write(
+            out, seed, n_runs, walls, command="python -m aocs.campaign --study"
+        )
+        print(f"shipped reference study refreshed: {path.parent}", flush=True)
     return tables
+
+
+# shown verbatim (RawDescriptionHelpFormatter): lines kept under 80 characters
+_CLI_DESCRIPTION = """\
+Monte Carlo campaigns of the study case (thesis 3.2.1, 5.4): one campaign of
+the given fault kind(s), or --study for both campaigns of all seven cases.
+Every finished run is stored at once, so a campaign run again resumes where
+it stopped, or grows to more runs.
+"""
+
+_CLI_EPILOG = """\
+examples:
+  python -m aocs.campaign --kind leakage --runs 150 --out results
+  python -m aocs.campaign --kind all --runs 150 --uncertain --workers 2
+  python -m aocs.campaign --study --runs 150
+
+files (<name> is seed<S>_nominal or seed<S>_uncertain):
+  <out>/<name>/<kind>.parquet                 consolidated rows, sorted by run_index
+  <out>/<name>/<kind>.parts/<run_id>.parquet  one row per run finished since
+  <out>/<name>/quarantine/                    unreadable files, moved aside
+"""
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -773,27 +1113,57 @@ def main(argv: list[str] | None = None) -> None:
     import argparse
     import time
 
-    parser = argparse.ArgumentParser(prog="python -m aocs.campaign", description=__doc__)
-    parser.add_argument("--kind", default="all", choices=CAMPAIGN_KINDS)
-    parser.add_argument("--runs", type=int, default=150)
-    parser.add_argument("--uncertain", action="store_true")
-    parser.add_argument("--seed", type=int, default=2019)
-    parser.add_argument("--workers", type=int, default=None)
-    parser.add_argument("--out", default="results")
+    # argparse reflows a description: the module docstring (reST, a file layout block)
+    # came out garbled, so a plain first paragraph and a verbatim epilog
+    parser = argparse.ArgumentParser(
+        prog="python -m aocs.campaign",
+        description=_CLI_DESCRIPTION,
+        epilog=_CLI_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--kind",
+        default="all",
+        choices=CAMPAIGN_KINDS,
+        help="fault kind of the campaign, or all seven cases (default: all)",
+    )
+    parser.add_argument("--runs", type=int, default=150, help="runs per case (default: 150)")
+    parser.add_argument(
+        "--uncertain", action="store_true", help="draw the uncertain parameters (3.1.5)"
+    )
+    parser.add_argument("--seed", type=int, default=2019, help="campaign seed (default: 2019)")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="worker processes (default: all cores)"
+    )
+    parser.add_argument(
+        "--out", default="results", help="root folder of the result files (default: results)"
+    )
     parser.add_argument("--study", action="store_true", help="both campaigns, all cases")
-    parser.add_argument("--summary-dir", default="campaigns")
+    parser.add_argument(
+        "--summary-dir",
+        default=None,
+        help="where --study writes its summary CSVs (default: campaigns/ for the reference "
+        "study, which also refreshes the shipped rows; <out>/summaries otherwise)",
+    )
     args = parser.parse_args(argv)
     from aocs import campaign as module  # the package's module, also under python -m
     from aocs.metrics import case_summary
 
     t0 = time.perf_counter()
     if args.study:
+        # only the reference study (seed 2019, 150 runs) replaces the committed summaries
+        # and the shipped rows; any other study writes next to its results
+        is_reference = (args.seed, args.runs) == (REFERENCE_SEED, REFERENCE_RUNS)
+        summary_dir = args.summary_dir
+        if summary_dir is None:
+            summary_dir = "campaigns" if is_reference else str(Path(args.out) / "summaries")
         tables = module.study(
             args.runs,
             args.seed,
             workers=args.workers,
             out_dir=args.out,
-            summary_dir=args.summary_dir,
+            summary_dir=summary_dir,
+            refresh_reference=is_reference,
         )
         for label, table in tables.items():
             print(f"\n{label}\n{table.filter(like='_pct').round(2).to_string()}")
@@ -853,14 +1223,23 @@ def load_or_run(
     workers: int | None = None,
     *,
     thresholds: str = "nominal",
-    progress: bool = False,
+    progress: bool = True,
+    reference: bool = True,
 ) -> pd.DataFrame:
     """Rows of runs ``0 .. n_runs-1`` of all seven cases, computing only what is missing.
 
-    Reads the stored campaign (:func:`load`) from :func:`resolve_results_folder`; if it
-    is missing or some case has fewer than ``n_runs`` runs, calls
-    ``run("all", n_runs=n_runs, uncertain=uncertain, seed=seed, out_dir=folder,
-    workers=workers, calibration=...)``, which resumes (finished runs are kept).
+    In this order:
+
+    1. the campaign stored under :func:`resolve_results_folder` (:func:`load`), if it holds
+       every case with ``n_runs`` runs;
+    2. else the shipped reference study (:mod:`aocs.reference_study`), if ``reference``,
+       it holds the campaign with as many runs and its manifest matches the installed
+       code, study case and calibration (:func:`aocs.reference_study.status`);
+    3. else ``run("all", n_runs=n_runs, uncertain=uncertain, seed=seed, out_dir=folder,
+       workers=workers, calibration=...)``, which resumes (finished runs are kept), after
+       saying how many runs it is about to compute and about how long that takes.
+
+    One line says which of them was used (and, for 3, why not the reference).
 
     Parameters
     ----------
@@ -879,8 +1258,11 @@ def load_or_run(
         made on uncertain fault-free runs
         (``aocs.calibration.default_calibration(case, uncertain=True)``), whose
         campaigns are kept apart under ``<results_folder>/uncertain_thresholds``.
-    progress : bool, default False
-        Show a progress bar while computing runs.
+    progress : bool, default True
+        Show progress while computing runs (a bar in a notebook, plain lines on the
+        terminal).
+    reference : bool, default True
+        Allow the shipped reference study to stand in for a missing campaign.
 
     Returns
     -------
@@ -890,35 +1272,75 @@ def load_or_run(
     Raises
     ------
     ValueError
-        Before anything is read or run, for a bad ``seed``, ``n_runs``, ``workers`` or
-        ``thresholds``.
+        Before anything is read or run, for a bad ``seed``, ``n_runs``, ``workers``,
+        ``thresholds`` or switch.
     """
+    from aocs import reference_study
     from aocs.analysis import check_notebook_parameters
 
     check_notebook_parameters(results_folder, seed, n_runs, workers)
     if thresholds not in THRESHOLDS:
         raise ValueError(f"unknown thresholds {thresholds!r}; allowed: {', '.join(THRESHOLDS)}")
+    _check_bool("uncertain", uncertain)
+    _check_bool("progress", progress)
+    _check_bool("reference", reference)
+    n_runs = int(n_runs)
+    name = campaign_name(seed, uncertain)
+    other_thresholds = thresholds == "uncertain"
     folder = resolve_results_folder(results_folder)
     calibration = None
-    if thresholds == "uncertain":
+    if other_thresholds:
         folder = folder / "uncertain_thresholds"
         calibration = default_calibration(load_case(), uncertain=True)
-    try:
-        rows = load(folder, seed=seed, uncertain=uncertain)
+    label = f"{name}{' (uncertain thresholds)' if other_thresholds else ''}"
+
+    def complete(root: Path) -> pd.DataFrame | None:
+        try:
+            rows = load(root, seed=seed, uncertain=uncertain)
+        except FileNotFoundError:
+            return None
         rows = rows[rows["run_index"] < n_runs].reset_index(drop=True)
         counts = rows.groupby("kind")["run_id"].nunique()
-        complete = all(int(counts.get(k, 0)) >= n_runs for k in FAULT_KINDS)
+        return rows if all(int(counts.get(k, 0)) >= n_runs for k in FAULT_KINDS) else None
+
+    rows = complete(folder)
+    if rows is not None:
+        print(f"{label}: {len(rows)} runs stored under {folder}")
+        return rows
+    why_not = "not asked for (reference=False)"
+    if reference:
+        state = reference_study.status()
+        shipped = state.manifest or {}
+        if not state.matches:
+            why_not = state.reason
+        elif int(shipped["seed"]) != int(seed) or int(shipped["n_runs"]) < n_runs:
+            why_not = (
+                f"the shipped reference study has seed {shipped['seed']} and "
+                f"{shipped['n_runs']} runs per case"
+            )
+        else:
+            rows = complete(reference_study.campaign_folder(other_thresholds))
+            if rows is not None:
+                print(f"{label}: {len(rows)} runs from the {state.reason}")
+                return rows
+            why_not = "the shipped reference study does not hold this campaign"
+    try:
+        stored = len(load(folder, seed=seed, uncertain=uncertain).query("run_index < @n_runs"))
     except FileNotFoundError:
-        complete = False
-    if not complete:
-        rows = run(
-            "all",
-            n_runs=n_runs,
-            uncertain=uncertain,
-            seed=seed,
-            calibration=calibration,
-            out_dir=folder,
-            workers=workers,
-            progress=progress,
-        )
-    return rows
+        stored = 0
+    missing = len(FAULT_KINDS) * n_runs - stored
+    minutes = missing * reference_study.seconds_per_run_two_cores() / 60.0
+    print(
+        f"{label}: computing {missing} runs into {folder} ({why_not}); about "
+        f"{minutes:.0f} min on two cores"
+    )
+    return run(
+        "all",
+        n_runs=n_runs,
+        uncertain=uncertain,
+        seed=seed,
+        calibration=calibration,
+        out_dir=folder,
+        workers=workers,
+        progress=progress,
+    )

@@ -139,7 +139,8 @@ def rethreshold(result, thresholds: np.ndarray) -> dict:
     Re-decides every step from the run's recorded GLR statistics g(k), exactly as the
     closed-loop kernel does: λ_i(k) = [g_i(k) >= Υ_i] from the arming step on, the first
     crossing of each residual, the decision log of ``aocs.simulation.ISOLATION_LOG_S``
-    from the first alarm after the fault's first effect, and the indices of
+    from the first crossing after the fault's first effect (before arming, for a fault
+    that acts before it, on the rate and wheel residuals only), and the indices of
     :func:`aocs.outcome.run_outcome`. The thresholds do not act back on the loop (the
     FDI system only observes), so the result is exact.
 
@@ -171,20 +172,29 @@ def rethreshold(result, thresholds: np.ndarray) -> dict:
     dt = case.simulation.dt_s
     g = result.traces.glr
     arm = int(round(case.fdi.arm_after_s / dt))
-    lam = g >= thr
-    lam[:arm] = False
+    crossed = g >= thr
+    lam = crossed.copy()
+    lam[:arm] = False  # alarms are held until the filter has converged
     fired_any = lam.any(axis=0)
     first = np.where(fired_any, lam.argmax(axis=0), -1).astype(np.int64)
     schedule = result._scenario.schedule
     effect = first_effect_step(result.fault, schedule, dt)
     start_from = 0 if effect is None else int(effect)
-    alarm_steps = np.flatnonzero(lam[start_from:].any(axis=1))
+    # the kernel's isolation log: it opens at the first crossing from the fault's first
+    # effect on, before arming too once the fault acts, but then only on the rate and
+    # wheel residuals; its rows are the unheld crossings
+    fault_step = result.fault.kernel_values(dt, case.simulation.n_steps)[4]
+    k = np.arange(crossed.shape[0])
+    may_open = (k >= start_from) & ((k >= arm) | (k >= fault_step))
+    opening = crossed.copy()
+    opening[:arm, list(RESIDUAL_GROUPS["attitude"])] = False
+    open_steps = np.flatnonzero(may_open & opening.any(axis=1))
     log = None
-    if alarm_steps.size:
-        s = start_from + int(alarm_steps[0])
+    if open_steps.size:
+        s = int(open_steps[0])
         n_log = decision_window_steps(dt, ISOLATION_LOG_S)
         log = np.zeros((n_log, N_RESIDUALS), dtype=bool)
-        chunk = lam[s : s + n_log]
+        chunk = crossed[s : s + n_log]
         log[: chunk.shape[0]] = chunk
     out = run_outcome(
         result.fault, schedule, dt, first, decision_window_steps(dt), decision_log=log

@@ -10,8 +10,8 @@ group          figures                                      made from
 study_case     layout, Figs. 5.4-5.6, B.1-B.6               the study case (simulated)
 fdi            Table 4.1, Figs. B.7-B.11, GLR explained     two runs (simulated)
 sample_runs    Figs. 5.7-5.19                               seven runs (simulated)
-campaign       Figs. 5.20-5.33, ROC of the residual groups  the stored campaign results
-uncertainty    Figs. 5.34-5.38, C.4                         the stored uncertain campaign
+campaign       Figs. 5.20-5.33, ROC of the residual groups  the reference study's rows
+uncertainty    Figs. 5.34-5.38, C.4                         its uncertain campaigns
 =============  ===========================================  ==============================
 
 The uncertainty figures are also drawn with the suffix ``_thesis_false_alarm_rate``, from
@@ -21,9 +21,12 @@ the suffix ``_uncertain_thresholds`` from the uncertain campaign run with thresh
 calibrated on uncertain fault-free runs
 (``aocs.campaign.load_or_run(..., thresholds="uncertain")``) when it is stored.
 
-The campaign figures need the stored study (``python -m aocs.campaign --study``, about
-13 minutes on two cores; not in git); without it those groups are reported as skipped
-and the others are still drawn. An index ``figures/README.md`` lists what was made.
+The campaign figures are drawn from the shipped reference study
+(:mod:`aocs.reference_study`, refreshed by ``python -m aocs.campaign --study``, about
+25 minutes on two cores), and only when it was made by the installed code, case and
+calibration; otherwise, or with ``--results DIR`` for another stored study, those groups
+are reported as skipped and the others are still drawn. An index ``figures/README.md``
+lists every figure with its group; a regeneration of some groups keeps the others' lines.
 
 Examples
 --------
@@ -35,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -94,40 +98,52 @@ def save_figures(
     return written
 
 
-def _study_rows(results: Path, seed: int, uncertain: bool):
-    """The stored campaign rows, or None when the study has not been run."""
-    from aocs import campaign
+def _study_rows(results: Path | None, seed: int, uncertain: bool, other_thresholds: bool = False):
+    """The stored campaign rows, or a string saying why there are none.
 
+    ``results`` None means the shipped reference study (:mod:`aocs.reference_study`),
+    used only when it was made by the installed code, case and calibration.
+    """
+    from aocs import campaign, reference_study
+
+    if results is None:
+        state = reference_study.status()
+        if not state.matches:
+            return f"{state.reason}; run `python -m aocs.campaign --study` first"
+        if int(state.manifest["seed"]) != int(seed):
+            return f"the shipped reference study has seed {state.manifest['seed']}, not {seed}"
+        root = reference_study.campaign_folder(other_thresholds)
+    else:
+        root = campaign.resolve_results_folder(results)
+        if other_thresholds:
+            root = root / "uncertain_thresholds"
     try:
-        return campaign.load(
-            campaign.resolve_results_folder(results), seed=seed, uncertain=uncertain
-        )
+        return campaign.load(root, seed=seed, uncertain=uncertain)
     except FileNotFoundError:
-        return None
+        return (
+            f"no stored campaign under {root} (seed {seed}); run `python -m aocs.campaign "
+            f"--study --out {results}` first"
+        )
 
 
-def _makers(results: Path, seed: int) -> dict[str, Callable[[], dict | str]]:
+def _makers(results: Path | None, seed: int) -> dict[str, Callable[[], dict | str]]:
     """Per group, a function returning its figures, or a string saying why it is skipped."""
     from aocs.calibration import default_calibration
     from aocs.case import load_case
     from aocs.explore import rethreshold_at_false_alarm_rate
     from aocs.plotting import campaign, fdi, sample_runs, study_case, uncertainty
 
-    missing = (
-        f"no stored study under {results} (seed {seed}); "
-        "run `python -m aocs.campaign --study` first"
-    )
-
     def campaign_figures() -> dict | str:
         nominal = _study_rows(results, seed, False)
-        if nominal is None:
-            return missing
-        return campaign.report_figures(nominal, _study_rows(results, seed, True))
+        if isinstance(nominal, str):
+            return nominal
+        uncertain = _study_rows(results, seed, True)
+        return campaign.report_figures(nominal, None if isinstance(uncertain, str) else uncertain)
 
     def uncertainty_figures() -> dict | str:
         rows = _study_rows(results, seed, True)
-        if rows is None:
-            return missing
+        if isinstance(rows, str):
+            return rows
         figures = uncertainty.report_figures(rows)
         # the same runs re-decided at the thesis' 25 % fault-free false alarms (Table 5.5)
         matched, _ = rethreshold_at_false_alarm_rate(
@@ -139,8 +155,8 @@ def _makers(results: Path, seed: int) -> dict[str, Callable[[], dict | str]]:
                 continue
             figures[f"{stem}_thesis_false_alarm_rate"] = fig
         # the option of thresholds calibrated on uncertain runs (aocs.campaign.load_or_run)
-        other = _study_rows(Path(results) / "uncertain_thresholds", seed, True)
-        if other is not None:
+        other = _study_rows(results, seed, True, other_thresholds=True)
+        if not isinstance(other, str):
             extra = uncertainty.report_figures(other)
             figures.update({f"{stem}_uncertain_thresholds": f for stem, f in extra.items()})
         return figures
@@ -157,7 +173,7 @@ def _makers(results: Path, seed: int) -> dict[str, Callable[[], dict | str]]:
 def regenerate(
     out_dir: str | Path = "figures",
     groups: Iterable[str] = GROUPS,
-    results: str | Path = "results",
+    results: str | Path | None = None,
     seed: int = 2019,
     pdf: bool = True,
     dpi: int = 120,
@@ -170,8 +186,10 @@ def regenerate(
         Where the files go (created if missing).
     groups : iterable of str, default all of :data:`GROUPS`
         Which figure groups to draw.
-    results : str or Path, default "results"
-        Folder of the stored campaign study (:func:`aocs.campaign.study`).
+    results : str or Path, optional
+        Folder of a stored campaign study (:func:`aocs.campaign.study`) to draw the
+        campaign figures from; by default the shipped reference study
+        (:mod:`aocs.reference_study`), the only source of the committed report figures.
     seed : int, default 2019
         Campaign seed of the stored study.
     pdf : bool, default True
@@ -198,7 +216,7 @@ def regenerate(
     matplotlib.use("Agg")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    makers = _makers(Path(results), seed)
+    makers = _makers(None if results is None else Path(results), seed)
     done: dict[str, list[Path] | str] = {}
     for group in groups:
         t0 = time.perf_counter()
@@ -217,7 +235,20 @@ def regenerate(
 
 
 def _write_index(out: Path, done: dict[str, list[Path] | str]) -> None:
-    """List the figures of this regeneration in ``<out>/README.md`` (merging earlier ones)."""
+    """List every figure in ``<out>/README.md`` with its group.
+
+    Figures of the groups drawn now get their group; the others keep the group the
+    index gave them before, so a regeneration of some groups leaves the rest of the
+    index as it was.
+    """
+    index = out / "README.md"
+    earlier: dict[str, str] = {}
+    if index.is_file():
+        for line in index.read_text().splitlines():
+            match = re.fullmatch(r"- `([^`]+)` \((\w+)\)", line.strip())
+            if match and match.group(2) in GROUPS:
+                earlier[match.group(1)] = match.group(2)
+    groups = {p.name: g for g, paths in done.items() if not isinstance(paths, str) for p in paths}
     lines = [
         "# Report figures",
         "",
@@ -225,15 +256,13 @@ def _write_index(out: Path, done: dict[str, list[Path] | str]) -> None:
         "PDF beside each when made. One line per figure: file, figure group.",
         "",
     ]
-    pngs = sorted(p.name for p in out.glob("*.png"))
-    stems = {p.name: g for g, paths in done.items() if not isinstance(paths, str) for p in paths}
-    for name in pngs:
-        lines.append(f"- `{name}` ({stems.get(name, 'earlier run')})")
+    for name in sorted(p.name for p in out.glob("*.png")):
+        lines.append(f"- `{name}` ({groups.get(name) or earlier.get(name, 'unknown group')})")
     skipped = {g: why for g, why in done.items() if isinstance(why, str)}
     if skipped:
         lines += ["", "Skipped in the last regeneration:", ""]
         lines += [f"- {g}: {why}" for g, why in skipped.items()]
-    (out / "README.md").write_text("\n".join(lines) + "\n")
+    index.write_text("\n".join(lines) + "\n")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -256,7 +285,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--groups", default="all", help=f"comma-separated of {', '.join(GROUPS)}, or all"
     )
-    parser.add_argument("--results", default="results", help="stored study folder")
+    parser.add_argument(
+        "--results",
+        default=None,
+        help="a stored study folder to draw the campaign figures from (default: the shipped "
+        "reference study)",
+    )
     parser.add_argument("--seed", type=int, default=2019, help="campaign seed of the study")
     parser.add_argument("--no-pdf", action="store_true", help="PNG only")
     args = parser.parse_args(argv)

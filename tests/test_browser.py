@@ -354,3 +354,102 @@ def test_sample_runs_explorer_redraws_when_a_threshold_slider_moves(lab, page):
         assert _saved_errors(_save_and_read(page, lab, NOTEBOOK)) == []
     finally:
         _screenshot(page, ARTIFACTS / "sample_runs.png")
+
+
+# ---------------------------------------------------------------- the Monte Carlo notebook
+
+CAMPAIGN_EXPLORER = ".aocs-campaign-explorer"
+CAMPAIGN_HANDLE = ".aocs-campaign-explorer .aocs-threshold .noUi-handle"
+RATES_TABLE = ".aocs-campaign-explorer .aocs-rates table"
+OUTPUT_TEXT = ".jp-OutputArea-output"
+# tqdm's notebook bar: an ipywidgets HBox holding a progress bar and its text
+PROGRESS_BAR = ".jp-OutputArea-output .widget-hprogress"
+
+
+def _with_parameters(path: Path, **values) -> None:
+    """Set values in a notebook's parameters cell, as a user editing it would."""
+    nb = nbformat.read(path, as_version=4)
+    cell = next(c for c in nb.cells if "parameters" in c.metadata.get("tags", []))
+    for name, value in values.items():
+        cell.source, n = re.subn(rf"(?m)^{name} = .*$", f"{name} = {value!r}", cell.source)
+        assert n == 1, name
+    nb.metadata["kernelspec"] = dict(KERNELSPEC)
+    nbformat.write(nb, path)
+
+
+def test_monte_carlo_notebook_on_a_fresh_checkout_reads_the_shipped_study(lab, page, tmp_path):
+    """A new user opens the chapter notebook: tables at once, a slider changes the table."""
+    from playwright.sync_api import expect
+
+    from aocs import reference_study
+
+    state = reference_study.status()
+    if not state.matches:  # it would start the 2100 runs; test_reference_study says why
+        pytest.fail(f"the shipped reference study cannot be used: {state.reason}")
+    name = "monte_carlo.ipynb"
+    # a fresh checkout has no results folder: point the notebook at an empty one
+    _with_parameters(lab.root / name, results_folder=str(tmp_path / "no_results"))
+    try:
+        _open_and_run_all(page, lab, name)
+        errors = page.locator(STDERR_OUTPUT).filter(has_text=TRACEBACK)
+        page.locator(RATES_TABLE).or_(errors).first.wait_for(timeout=RUN_ALL_TIMEOUT_MS)
+        _wait_until_executed(page)
+        assert _error_outputs(page) == []
+        said = " ".join(page.locator(OUTPUT_TEXT).all_text_contents())
+        assert said.count("from the shipped reference study") == 2, said[:2000]
+        assert "computing" not in said
+        assert not (tmp_path / "no_results").exists()  # nothing was run
+
+        table = page.locator(RATES_TABLE)
+        before = table.text_content()
+        handle = page.locator(CAMPAIGN_HANDLE).nth(1)  # the rate residuals' scale
+        value = handle.get_attribute("aria-valuenow")
+        handle.scroll_into_view_if_needed()
+        handle.focus()
+        for _ in range(10):  # a keyboard user: ten presses, one redraw of the last value
+            handle.press("ArrowLeft")
+        expect(handle).not_to_have_attribute("aria-valuenow", value)
+        page.wait_for_function(
+            "([sel, old]) => { const t = document.querySelector(sel);"
+            " return t && t.textContent != old; }",
+            arg=[RATES_TABLE, before],
+            timeout=REDRAW_TIMEOUT_MS,
+        )
+        _wait_until_executed(page)
+        assert _error_outputs(page) == []
+        assert _saved_errors(_save_and_read(page, lab, name)) == []
+    finally:
+        _screenshot(page, ARTIFACTS / "monte_carlo.png")
+
+
+def test_a_campaign_run_from_a_notebook_shows_a_live_progress_bar(lab, page, tmp_path):
+    """When runs must be computed, the notebook shows tqdm's bar moving, then complete."""
+    name = "progress.ipynb"
+    nb = nbformat.v4.new_notebook(metadata={"kernelspec": dict(KERNELSPEC)})
+    nb.cells = [
+        nbformat.v4.new_code_cell(
+            "from aocs import campaign\n"
+            f"rows = campaign.load_or_run({str(tmp_path / 'results')!r}, seed=7, n_runs=2,"
+            " workers=1)\n"
+            "len(rows)"
+        )
+    ]
+    nbformat.write(nb, lab.root / name)
+    try:
+        _open_and_run_all(page, lab, name)
+        bar = page.locator(PROGRESS_BAR)
+        bar.first.wait_for(timeout=RUN_ALL_TIMEOUT_MS)
+        # live: a count between the first and the last run shows while the cell runs
+        page.wait_for_function(
+            "() => [...document.querySelectorAll('.jp-OutputArea-output')].some("
+            "e => /\\b([1-9]|1[0-3])\\/14\\b/.test(e.textContent))",
+            timeout=RUN_ALL_TIMEOUT_MS,
+        )
+        assert page.locator(CODE_PROMPT, has_text="[*]").count() == 1  # still running
+        _wait_until_executed(page)
+        said = " ".join(page.locator(OUTPUT_TEXT).all_text_contents())
+        assert "14/14" in said and "computing 14 runs" in said
+        assert _error_outputs(page) == []
+    finally:
+        _screenshot(page, ARTIFACTS / "progress.png")
+        (lab.root / name).unlink(missing_ok=True)

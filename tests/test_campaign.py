@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import psutil
 import pytest
 
 import aocs
@@ -65,7 +69,7 @@ class Counter:
 def test_campaign_name():
     assert campaign.campaign_name(2019, False) == "seed2019_nominal"
     assert campaign.campaign_name(7, True) == "seed7_uncertain"
-    with pytest.raises(ValueError, match="non-negative"):
+    with pytest.raises(ValueError, match=r"seed must be an int >= 0, got -1"):
         campaign.campaign_name(-1, False)
 
 
@@ -76,12 +80,19 @@ def test_campaign_name():
         ({"kind": None}, "allowed:"),
         ({"n_runs": 0}, "n_runs must be an int >= 1"),
         ({"n_runs": 2.5}, "n_runs must be an int >= 1"),
-        ({"seed": -3}, "seed must be a non-negative int"),
-        ({"seed": True}, "seed must be a non-negative int"),
+        ({"seed": -3}, "seed must be an int >= 0"),
+        ({"seed": True}, "seed must be an int >= 0"),
         ({"uncertain": "yes"}, "uncertain must be True or False"),
         ({"scheduler": 8786}, "scheduler must be a dask scheduler address"),
         ({"scheduler": "  "}, "scheduler must be a dask scheduler address"),
         ({"workers": 0}, "workers must be an int >= 1"),
+        ({"workers": True}, "workers must be an int >= 1"),
+        ({"workers": np.float64(2.0)}, "workers must be an int >= 1"),
+        ({"n_runs": True}, "n_runs must be an int >= 1"),
+        ({"n_runs": np.True_}, "n_runs must be an int >= 1"),
+        ({"seed": np.float64(3.0)}, "seed must be an int >= 0"),
+        ({"n_runs": np.int64(0)}, r"n_runs must be an int >= 1, got 0$"),
+        ({"progress": 1}, "progress must be True or False"),
         ({"executor": "pool"}, "executor must be a concurrent.futures.Executor"),
         (
             {"executor": cf.ThreadPoolExecutor(1), "scheduler": "tcp://127.0.0.1:1"},
@@ -99,6 +110,22 @@ def test_bad_input_raises_before_running(tmp_path, monkeypatch, kwargs, match):
     with pytest.raises(ValueError, match=match):
         campaign.run(**{"n_runs": 1, "workers": 1, "out_dir": tmp_path, **kwargs})
     assert not any(tmp_path.iterdir())
+
+
+def test_numpy_scalars_are_accepted(ref_leak):
+    leak, out = ref_leak
+    # the stored runs are returned, nothing is computed: the checks and conversions pass
+    df = campaign.run(
+        "leakage",
+        n_runs=np.int64(2),
+        uncertain=np.bool_(False),
+        seed=np.int64(SEED),
+        workers=np.int32(1),
+        out_dir=out,
+        progress=np.bool_(False),
+    )
+    assert_same_rows(df, leak.iloc[:2])
+    assert campaign.campaign_name(np.uint16(SEED), np.False_) == NAME
 
 
 def test_load_missing_and_bad_kind(tmp_path):
@@ -314,3 +341,177 @@ def test_other_case_in_same_dir_is_refused(ref_leak, tmp_path):
     other = aocs.load_case().with_values({"wheels.torque_noise_Nm": 0.0})
     with pytest.raises(ValueError, match="another study case"):
         campaign.run("none", n_runs=1, workers=1, case=other, out_dir=tmp_path, progress=False)
+
+
+# ----------------------------------------------------------------------------- corrupt files
+
+
+def _truncate(path: Path) -> bytes:
+    """Cut a file to half its size (a writer killed mid-write); return what is left."""
+    data = path.read_bytes()[: path.stat().st_size // 2]
+    path.write_bytes(data)
+    return data
+
+
+def test_corrupt_part_is_quarantined_and_recomputed(ref_leak, tmp_path, monkeypatch):
+    leak, out = ref_leak
+    root = tmp_path / NAME
+    # a campaign killed before its consolidation: the parts of both runs are on disk
+    monkeypatch.setattr(campaign, "_consolidate", lambda root, kind: None)
+    campaign.run("leakage", n_runs=2, workers=1, out_dir=tmp_path, progress=False)
+    monkeypatch.undo()
+    part = root / "leakage.parts" / "leakage-00001.parquet"
+    left = _truncate(part)
+
+    counter = Counter(aocs.simulate)
+    monkeypatch.setattr(aocs, "simulate", counter)
+    with pytest.warns(RuntimeWarning, match="unreadable campaign file") as record:
+        df = campaign.run("leakage", n_runs=2, workers=1, out_dir=tmp_path, progress=False)
+    assert counter.calls == 1  # only the run of the corrupt part
+    assert_same_rows(df, leak.iloc[:2])
+    message = str(record[0].message)
+    assert str(part) in message and "computed again" in message
+    kept = list((root / "quarantine").iterdir())
+    assert [p.name.split(".corrupt-")[0] for p in kept] == ["leakage-00001.parquet"]
+    assert kept[0].read_bytes() == left
+    assert str(kept[0]) in message
+    assert not (root / "leakage.parts").exists()
+    assert_same_rows(_file(tmp_path, "leakage").astype(object), leak.iloc[:2].astype(object))
+
+
+def test_corrupt_consolidated_file_keeps_the_runs_of_parts(ref_leak, tmp_path, monkeypatch):
+    leak, out = ref_leak
+    root = tmp_path / NAME
+    root.mkdir()
+    consolidated = root / "leakage.parquet"
+    consolidated.write_bytes((out / NAME / "leakage.parquet").read_bytes())  # runs 0-3
+    left = _truncate(consolidated)
+    (root / "leakage.parts").mkdir()
+    leak.iloc[[2]].to_parquet(root / "leakage.parts" / "leakage-00002.parquet")
+
+    # load: the unreadable file is moved aside, the part's run is still there
+    with pytest.warns(RuntimeWarning, match="leakage.parquet"):
+        partial = campaign.load(tmp_path, kind="leakage")
+    assert_same_rows(partial, leak.iloc[[2]])
+    (kept,) = (root / "quarantine").iterdir()
+    assert kept.name.startswith("leakage.parquet.corrupt-") and kept.read_bytes() == left
+
+    counter = Counter(aocs.simulate)
+    monkeypatch.setattr(aocs, "simulate", counter)
+    df = campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
+    assert counter.calls == 3  # runs 0, 1, 3; run 2 comes from its part
+    assert_same_rows(df, leak)
+    assert_same_rows(_file(tmp_path, "leakage"), _file(out, "leakage"))
+
+
+def test_damaged_footer_is_quarantined(ref_leak, tmp_path):
+    # a damaged footer is an OSError from pyarrow (no errno), not ArrowInvalid
+    leak, out = ref_leak
+    parts = tmp_path / NAME / "leakage.parts"
+    parts.mkdir(parents=True)
+    for i in (0, 1):
+        leak.iloc[[i]].to_parquet(parts / f"leakage-{i:05d}.parquet")
+    bad = parts / "leakage-00001.parquet"
+    data = bytearray(bad.read_bytes())
+    data[-30:-10] = b"x" * 20
+    bad.write_bytes(bytes(data))
+    with pytest.warns(RuntimeWarning, match="leakage-00001.parquet"):
+        df = campaign.load(tmp_path, kind="leakage")
+    assert_same_rows(df, leak.iloc[[0]])
+    assert [p.name for p in parts.iterdir()] == ["leakage-00000.parquet"]
+    (kept,) = (tmp_path / NAME / "quarantine").iterdir()
+    assert kept.read_bytes() == bytes(data)
+
+
+def test_unreadable_for_the_system_is_not_quarantined(tmp_path, monkeypatch):
+    # a missing file or a permission error is not the file's fault: raised, nothing moved
+    root = tmp_path / NAME
+    (root / "leakage.parts").mkdir(parents=True)
+    part = root / "leakage.parts" / "leakage-00000.parquet"
+    part.write_bytes(b"whatever")
+
+    def denied(path, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(pd, "read_parquet", denied)
+    with pytest.raises(PermissionError):
+        campaign.load(tmp_path, kind="leakage")
+    assert part.read_bytes() == b"whatever" and not (root / "quarantine").exists()
+
+
+# ----------------------------------------------------------------------------- pool workers
+
+# the campaign's pool (campaign._local_pool) with one busy and one idle worker
+_POOL_SCRIPT = """
+import os, time
+from aocs import campaign
+pool = campaign._local_pool(2)
+busy = pool.submit(time.sleep, 600)
+pool.submit(os.getpid).result()  # runs on a second worker, idle afterwards
+print("ready", flush=True)
+time.sleep(600)
+"""
+
+
+def _running(proc: psutil.Process) -> bool:
+    try:
+        return proc.status() != psutil.STATUS_ZOMBIE  # a zombie has exited
+    except psutil.NoSuchProcess:
+        return False
+
+
+def test_pool_workers_exit_when_the_parent_is_killed():
+    parent = subprocess.Popen(
+        [sys.executable, "-c", _POOL_SCRIPT], stdout=subprocess.PIPE, text=True
+    )
+    workers: list[psutil.Process] = []
+    try:
+        assert parent.stdout.readline().strip() == "ready"
+        workers = psutil.Process(parent.pid).children(recursive=True)
+        assert len(workers) >= 2
+        parent.kill()  # SIGKILL: no cleanup of any kind in the parent
+        parent.wait()
+        deadline = time.monotonic() + 20  # a bound for a busy machine, not a timing check
+        while any(_running(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not [w.pid for w in workers if _running(w)]
+    finally:
+        parent.kill()
+        for w in workers:  # only if the test failed: the orphans of this test
+            if _running(w):
+                w.kill()
+
+
+def test_worker_init_exits_once_reparented(monkeypatch):
+    # the portable fallback: the watcher thread exits when getppid() changes
+    exits = []
+    ppids = iter([100, 100, 1])
+    monkeypatch.setattr(campaign, "_PARENT_POLL_S", 0.0)
+    monkeypatch.setattr(campaign.os, "getppid", lambda: next(ppids))
+
+    def fake_exit(code):
+        exits.append(code)
+        raise SystemExit  # ends the loop
+
+    monkeypatch.setattr(campaign.os, "_exit", fake_exit)
+    with pytest.raises(SystemExit):
+        campaign._watch_parent(100)
+    assert exits == [1]
+
+
+# ----------------------------------------------------------------------------- command line
+
+
+def test_help_is_readable(capsys):
+    with pytest.raises(SystemExit) as stop:
+        campaign.main(["--help"])
+    assert stop.value.code == 0
+    text = capsys.readouterr().out
+    for option in ("--kind", "--runs", "--uncertain", "--seed", "--workers", "--out"):
+        assert option in text
+    assert "--study" in text and "--summary-dir" in text
+    for markup in (":func:", ":class:", ":data:", "``", ">>>", "doctest"):
+        assert markup not in text
+    # the examples are kept as written, one command a line
+    assert "\n  python -m aocs.campaign --kind leakage --runs 150 --out results\n" in text
+    assert max(len(line) for line in text.splitlines() if not line.startswith(" ")) <= 80

@@ -389,3 +389,22 @@ def test_campaign_explorer_coalesces_slider_moves_on_the_asyncio_loop(case):
     ex.entries["attitude"].value = 9.0
     assert ex.status.value == "Υ × attitude 9 is outside 0.1..4; using 4"
     assert drawn[-1]["attitude"] == 4.0
+
+
+@pytest.mark.parametrize(
+    "fault",
+    [
+        aocs.Fault("stuck_open", component=3, t_f_s=30.0),
+        aocs.Fault("rw_tachometer", component=1, magnitude=1.5, t_f_s=20.0),
+    ],
+    ids=["stuck_open", "rw_tachometer"],
+)
+def test_rethreshold_equals_the_kernel_for_a_fault_before_arming(fault):
+    # the kernel's isolation log opens before arming for a fault acting by then
+    run = aocs.simulate(fault, seed=90210, record_every=1)
+    assert fault.t_f_s < run.case.fdi.arm_after_s
+    again = rethreshold(run, run.calibration.thresholds)
+    stored = run.outcome()
+    for key in ("detected", "false_alarm", "isolated_as", "fired", "equipment_isolated"):
+        assert again[key] == stored[key], key
+    assert again["isolated_as"] != "unknown"

@@ -19,6 +19,30 @@ def test_study_case_figures_are_written_as_png_and_pdf(tmp_path):
     assert study_case.report_figures.__module__ == "aocs.plotting.study_case"
 
 
+def test_a_partial_regeneration_keeps_the_other_groups_in_the_index(tmp_path, monkeypatch):
+    from aocs import figures
+    from aocs.plotting import fdi
+
+    drawn = {"study_case": ["fig_a", "fig_b"], "fdi": ["fig_c"]}
+
+    def fake_makers(results, seed):
+        import matplotlib.pyplot as plt
+
+        def make(group):
+            return lambda: {stem: plt.figure() for stem in drawn[group]}
+
+        return {g: make(g) for g in drawn}
+
+    monkeypatch.setattr(figures, "_makers", fake_makers)
+    regenerate(tmp_path, groups=("study_case",), pdf=False)
+    regenerate(tmp_path, groups=("fdi",), pdf=False)
+    index = (tmp_path / "README.md").read_text()
+    for stem, group in (("fig_a", "study_case"), ("fig_b", "study_case"), ("fig_c", "fdi")):
+        assert f"- `{stem}.png` ({group})" in index
+    assert "earlier run" not in index and "unknown group" not in index
+    assert fdi.report_figures.__module__ == "aocs.plotting.fdi"
+
+
 def test_campaign_groups_are_skipped_without_a_stored_study(tmp_path):
     done = regenerate(tmp_path / "f", groups=("campaign", "uncertainty"), results=tmp_path)
     assert all("python -m aocs.campaign --study" in why for why in done.values())

@@ -4,7 +4,6 @@ After a thruster fault the filter takes unmodelled body torque into its friction
 the friction compensation must not turn that into wheel torque past the speed limit.
 """
 
-import numpy as np
 import pytest
 
 import aocs

@@ -1,0 +1,328 @@
+"""The reference study shipped with the package: the rows behind the committed summaries.
+
+``python -m aocs.campaign --study`` runs the thesis' two campaigns (2 × 7 cases × 150
+runs) and the uncertain campaign with thresholds calibrated on uncertain runs, writes the
+summary tables under ``campaigns/`` and refreshes the copy of their rows kept here, in
+``aocs/data/reference_study/`` (the same layout as a results folder, about 0.15 MB per
+150-run case), with a manifest of what made them: the fingerprints of the code that
+produces a row, of the study case and of both calibrations, and the wall time.
+
+The chapter notebooks read campaigns with :func:`aocs.campaign.load_or_run`, which takes
+these rows when no complete campaign is stored in the results folder and the manifest
+matches the installed code, study case and calibration (:func:`status`), so that a fresh
+clone shows Tables 5.4-5.6 at once instead of running 2100 runs.
+
+The code fingerprint hashes the tokens of the modules a row depends on, without comments,
+docstrings or layout, so a reformatted or re-documented module keeps the shipped rows;
+any change of code that could change a number does not.
+
+Examples
+--------
+>>> from aocs import reference_study
+>>> reference_study.status().matches                       # doctest: +SKIP
+True
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import inspect
+import io
+import json
+import shutil
+import textwrap
+import tokenize
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import aocs
+from aocs import campaign
+from aocs.calibration import default_calibration
+from aocs.case import load_case
+
+__all__ = [
+    "REFERENCE_DIR",
+    "RESULT_MODULES",
+    "ReferenceStatus",
+    "campaign_folder",
+    "code_fingerprint",
+    "manifest",
+    "seconds_per_run_two_cores",
+    "status",
+    "write",
+]
+
+#: Where the shipped rows live (inside the package, so any install has them).
+REFERENCE_DIR = Path(__file__).resolve().parent / "data" / "reference_study"
+
+#: The modules (paths below the package) whose code makes a campaign row; with them the
+#: row-making function :func:`aocs.campaign.run_one`.
+RESULT_MODULES = (
+    "core/*.py",
+    "case.py",
+    "faults.py",
+    "uncertainty.py",
+    "guidance.py",
+    "rcs.py",
+    "controller.py",
+    "scenario.py",
+    "estimator.py",
+    "isolation.py",
+    "outcome.py",
+    "calibration.py",
+    "simulation.py",
+    "sampling.py",
+)
+
+_MANIFEST = "manifest.json"
+_SKIP_TOKENS = frozenset(
+    {tokenize.COMMENT, tokenize.NL, tokenize.NEWLINE, tokenize.INDENT, tokenize.DEDENT}
+)
+
+
+def _code_tokens(source: str) -> str:
+    """The code of ``source`` without comments, docstrings and layout, as one string.
+
+    Tokens are joined without separators, which gives the same text for an f-string
+    whether the tokenizer splits it (Python ≥ 3.12) or not.
+    """
+    source = textwrap.dedent(source)
+    docstring_lines: set[int] = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
+            first = node.body[0] if node.body else None
+            if (
+                isinstance(first, ast.Expr)
+                and isinstance(first.value, ast.Constant)
+                and isinstance(first.value.value, str)
+            ):
+                docstring_lines.update(range(first.lineno, first.end_lineno + 1))
+    parts = [
+        tok.string
+        for tok in tokenize.generate_tokens(io.StringIO(source).readline)
+        if tok.type not in _SKIP_TOKENS and tok.start[0] not in docstring_lines
+    ]
+    return "".join(parts)
+
+
+def code_fingerprint() -> str:
+    """Fingerprint of the code that makes a campaign row.
+
+    Returns
+    -------
+    str
+        16 hex digits of the SHA-256 over the code tokens (:data:`RESULT_MODULES` and
+        :func:`aocs.campaign.run_one`), blind to comments, docstrings and formatting.
+    """
+    package = Path(aocs.__file__).resolve().parent
+    h = hashlib.sha256()
+    for pattern in RESULT_MODULES:
+        for path in sorted(package.glob(pattern)):
+            h.update(path.relative_to(package).as_posix().encode())
+            h.update(_code_tokens(path.read_text()).encode())
+    h.update(_code_tokens(inspect.getsource(campaign.run_one)).encode())
+    return h.hexdigest()[:16]
+
+
+def _current_fingerprints() -> dict[str, str]:
+    case = load_case()
+    fingerprint_calibration = campaign._fingerprint_calibration
+    return {
+        "code": code_fingerprint(),
+        "case": case.fingerprint()[:16],
+        "calibration_nominal": fingerprint_calibration(default_calibration(case)),
+        "calibration_uncertain": fingerprint_calibration(
+            default_calibration(case, uncertain=True)
+        ),
+    }
+
+
+def manifest(folder: str | Path = REFERENCE_DIR) -> dict[str, Any] | None:
+    """The manifest of a reference study folder, or None when there is none.
+
+    Parameters
+    ----------
+    folder : str or Path, default :data:`REFERENCE_DIR`
+        The folder.
+
+    Returns
+    -------
+    dict or None
+        ``created``, ``command``, ``seed``, ``n_runs``, ``fingerprints`` (``code``,
+        ``case``, ``calibration_nominal``, ``calibration_uncertain``), ``campaigns``
+        (relative folder -> runs, wall seconds), ``machine``.
+    """
+    path = Path(folder) / _MANIFEST
+    if not path.is_file():
+        return None
+    return json.loads(path.read_text())
+
+
+@dataclass(frozen=True)
+class ReferenceStatus:
+    """Whether the shipped rows can stand for a fresh campaign of the installed code.
+
+    Attributes
+    ----------
+    matches : bool
+        True when every fingerprint of the manifest equals the installed one.
+    reason : str
+        One line for a notebook: what is used, or why not.
+    manifest : dict or None
+        The manifest read.
+    """
+
+    matches: bool
+    reason: str
+    manifest: dict[str, Any] | None
+
+
+def status(folder: str | Path = REFERENCE_DIR) -> ReferenceStatus:
+    """Compare the shipped rows' fingerprints with the installed code, case, calibration.
+
+    Parameters
+    ----------
+    folder : str or Path, default :data:`REFERENCE_DIR`
+        The reference folder.
+
+    Returns
+    -------
+    ReferenceStatus
+    """
+    found = manifest(folder)
+    if found is None:
+        return ReferenceStatus(False, f"no reference study under {folder}", None)
+    now = _current_fingerprints()
+    stale = [k for k, v in now.items() if found.get("fingerprints", {}).get(k) != v]
+    if stale:
+        what = ", ".join(k.replace("_", " ") for k in stale)
+        return ReferenceStatus(
+            False,
+            f"the shipped reference study ({found['created']}) was made with another {what}",
+            found,
+        )
+    return ReferenceStatus(
+        True,
+        f"shipped reference study of {found['created']} (seed {found['seed']}, "
+        f"{found['n_runs']} runs per case), made by this code, study case and calibration",
+        found,
+    )
+
+
+#: Wall time per run of the study on the 2-core development machine when no manifest
+#: says otherwise (2100 runs in 789.6 s, campaigns/README.md of 2026-12-13).
+_SECONDS_PER_RUN_TWO_CORES = 789.6 / 2100
+
+
+def seconds_per_run_two_cores(folder: str | Path = REFERENCE_DIR) -> float:
+    """Wall seconds per campaign run on two cores, as the last reference study took.
+
+    Parameters
+    ----------
+    folder : str or Path, default :data:`REFERENCE_DIR`
+        The reference folder whose manifest holds the measured wall times.
+
+    Returns
+    -------
+    float
+        Total wall time over total runs of the manifest's campaigns, or the 2026-12-13
+        study's figure when there is no manifest.
+    """
+    found = manifest(folder)
+    if not found:
+        return _SECONDS_PER_RUN_TWO_CORES
+    runs = sum(len(c["kinds"]) * int(found["n_runs"]) for c in found["campaigns"].values())
+    wall = sum(float(c["wall_s"]) for c in found["campaigns"].values())
+    return wall / runs if runs else _SECONDS_PER_RUN_TWO_CORES
+
+
+def campaign_folder(uncertain_thresholds: bool, folder: str | Path = REFERENCE_DIR) -> Path:
+    """The root of a shipped campaign: the results-folder layout :func:`aocs.campaign.load` reads.
+
+    Parameters
+    ----------
+    uncertain_thresholds : bool
+        The campaign with thresholds calibrated on uncertain runs (kept apart, as in
+        :func:`aocs.campaign.load_or_run`).
+    folder : str or Path, default :data:`REFERENCE_DIR`
+        The reference folder.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    root = Path(folder)
+    return root / "uncertain_thresholds" if uncertain_thresholds else root
+
+
+def write(
+    results: str | Path,
+    seed: int,
+    n_runs: int,
+    campaigns: dict[str, float],
+    *,
+    command: str,
+    folder: str | Path = REFERENCE_DIR,
+) -> Path:
+    """Replace the reference study with the consolidated campaigns of a results folder.
+
+    Parameters
+    ----------
+    results : str or Path
+        The results folder of the study (``out_dir`` of :func:`aocs.campaign.study`).
+    seed : int
+        The campaign seed.
+    n_runs : int
+        Runs per case.
+    campaigns : dict of str to float
+        Campaign folder relative to ``results`` (e.g. ``seed2019_nominal``,
+        ``uncertain_thresholds/seed2019_uncertain``) -> its wall time, s.
+    command : str
+        The command that made them, for the manifest.
+    folder : str or Path, default :data:`REFERENCE_DIR`
+        The reference folder (emptied first).
+
+    Returns
+    -------
+    pathlib.Path
+        The manifest written.
+
+    Raises
+    ------
+    FileNotFoundError
+        If a campaign has no consolidated rows, or a run is still in a part file.
+    """
+    import datetime
+    import os
+    import platform
+
+    results, folder = Path(results), Path(folder)
+    for rel in campaigns:
+        src = results / rel
+        if not list(src.glob("*.parquet")) or list(src.glob("*.parts/*.parquet")):
+            raise FileNotFoundError(f"{src} holds no finished, consolidated campaign")
+    staging = folder.with_name(folder.name + ".new")
+    shutil.rmtree(staging, ignore_errors=True)
+    entries = {}
+    for rel, wall_s in campaigns.items():
+        (staging / rel).mkdir(parents=True)
+        files = sorted((results / rel).glob("*.parquet"))
+        for f in files:
+            shutil.copy2(f, staging / rel / f.name)
+        entries[rel] = {"kinds": [f.stem for f in files], "wall_s": round(float(wall_s), 1)}
+    record = {
+        "created": datetime.date.today().isoformat(),
+        "command": command,
+        "seed": int(seed),
+        "n_runs": int(n_runs),
+        "fingerprints": _current_fingerprints(),
+        "campaigns": entries,
+        "machine": f"{os.cpu_count()} cores, {platform.machine()}, Python "
+        f"{platform.python_version()}",
+    }
+    (staging / _MANIFEST).write_text(json.dumps(record, indent=2) + "\n")
+    shutil.rmtree(folder, ignore_errors=True)
+    staging.rename(folder)
+    return folder / _MANIFEST

@@ -1,0 +1,204 @@
+"""The shipped reference study (aocs.reference_study) and its use by load_or_run."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import aocs
+from aocs import campaign, reference_study
+from aocs.faults import FAULT_KINDS
+from aocs.metrics import case_summary
+from aocs.sampling import row_fault, run_seed
+
+REPO = Path(__file__).resolve().parents[1]
+SHIPPED = reference_study.manifest()
+needs_shipped = pytest.mark.skipif(SHIPPED is None, reason="no shipped reference study")
+
+# ------------------------------------------------------------------ the code fingerprint
+
+SOURCE = '''"""Module docstring."""
+
+def f(x, y=2):
+    """Docstring."""
+    # a comment
+    return x * y + len(f"{x} and {y}")
+'''
+
+
+def test_code_tokens_ignore_comments_docstrings_and_layout():
+    same = (
+        '"""Another module docstring,\n\non two paragraphs."""\n\n\n'
+        "def f(x,\n      y=2):\n    '''Other docstring.'''\n"
+        '    return (x * y\n            + len(f"{x} and {y}"))  # why\n'
+    )
+    assert reference_study._code_tokens(SOURCE) == reference_study._code_tokens(same)
+
+
+@pytest.mark.parametrize(
+    "changed",
+    [
+        SOURCE.replace("y=2", "y=3"),
+        SOURCE.replace("x * y", "x * x"),
+        SOURCE.replace("and", "or"),  # inside the f-string: a printed value changes
+        SOURCE + "\nZ = 1\n",
+    ],
+)
+def test_code_tokens_see_every_code_change(changed):
+    assert reference_study._code_tokens(SOURCE) != reference_study._code_tokens(changed)
+
+
+def test_code_fingerprint_covers_the_kernels_and_the_row_maker(monkeypatch, tmp_path):
+    package = Path(aocs.__file__).resolve().parent
+    covered = {
+        p.relative_to(package).as_posix()
+        for pattern in reference_study.RESULT_MODULES
+        for p in package.glob(pattern)
+    }
+    # every module a run's numbers come from
+    for module in ("core/closed_loop.py", "core/wheels.py", "simulation.py", "outcome.py"):
+        assert module in covered
+    # and a change to the row-making function changes it
+    before = reference_study.code_fingerprint()
+    real = reference_study.inspect.getsource
+
+    def patched(obj):
+        text = real(obj)
+        return text + "    x = 1\n" if obj is campaign.run_one else text
+
+    monkeypatch.setattr(reference_study.inspect, "getsource", patched)
+    assert reference_study.code_fingerprint() != before
+
+
+# ------------------------------------------------------------------ the shipped rows
+
+
+@needs_shipped
+def test_shipped_rows_were_made_by_the_installed_code():
+    state = reference_study.status()
+    assert state.matches, (
+        f"{state.reason}: run `python -m aocs.campaign --study` to refresh the shipped rows "
+        "(aocs/data/reference_study), the summaries and the report figures"
+    )
+
+
+def _shipped(uncertain: bool, other_thresholds: bool = False) -> pd.DataFrame:
+    root = reference_study.campaign_folder(other_thresholds)
+    return campaign.load(root, seed=SHIPPED["seed"], uncertain=uncertain)
+
+
+@needs_shipped
+@pytest.mark.parametrize(
+    ("uncertain", "csv"),
+    [(False, "summary_no_uncertainty.csv"), (True, "summary_uncertainty.csv")],
+)
+def test_shipped_rows_summarise_to_the_committed_summary(uncertain, csv):
+    rows = _shipped(uncertain)
+    assert (rows["status"] == "ok").all()
+    counts = rows.groupby("kind")["run_id"].nunique()
+    assert all(counts[k] == SHIPPED["n_runs"] for k in FAULT_KINDS)
+    # the committed CSV is the summary written with 4 significant digits: write ours so
+    ours = pd.read_csv(io.StringIO(case_summary(rows).to_csv(float_format="%.4g")), index_col=0)
+    committed = pd.read_csv(REPO / "campaigns" / csv, index_col=0)
+    pd.testing.assert_frame_equal(ours, committed, check_dtype=False)
+
+
+@needs_shipped
+def test_shipped_uncertain_threshold_campaign_is_complete():
+    rows = _shipped(True, other_thresholds=True)
+    counts = rows.groupby("kind")["run_id"].nunique()
+    assert all(counts[k] == SHIPPED["n_runs"] for k in FAULT_KINDS)
+    cal = aocs.calibration.default_calibration(aocs.load_case(), uncertain=True)
+    assert set(rows["calibration_fingerprint"]) == {campaign._fingerprint_calibration(cal)}
+
+
+OUTCOME = [
+    "detectable",
+    "false_alarm",
+    "detected",
+    "missed",
+    "detection_time_s",
+    "isolated_as",
+    "fired",
+    "max_wheel_speed_rad_s",
+]
+
+
+@needs_shipped
+@pytest.mark.parametrize("uncertain", [False, True])
+def test_shipped_rows_are_what_a_fresh_simulation_gives(uncertain):
+    # an independent check of the fingerprint: re-simulate one drawn run of every case
+    rows = _shipped(uncertain)
+    pick = np.random.default_rng(20261214 + uncertain)
+    for kind in FAULT_KINDS:
+        of_kind = rows[rows["kind"] == kind].reset_index(drop=True)
+        row = of_kind.iloc[int(pick.integers(len(of_kind)))]
+        seed = run_seed(int(row["campaign_seed"]), kind, int(row["run_index"]))
+        result = aocs.simulate(row_fault(row.to_dict(), None), seed=seed, uncertain=uncertain)
+        again = {**result.outcome(), "max_wheel_speed_rad_s": result.max_wheel_speed_rad_s}
+        for col in OUTCOME:
+            stored, fresh = row[col], again[col]
+            if isinstance(fresh, float) and np.isnan(fresh):
+                assert pd.isna(stored), (kind, col)
+            elif isinstance(fresh, float):
+                assert stored == pytest.approx(fresh, rel=1e-12), (kind, col)
+            else:
+                assert (None if pd.isna(stored) else stored) == fresh, (kind, col)
+
+
+@needs_shipped
+def test_shipped_rows_hold_the_wheel_speed_limit():
+    # issue 9: the largest wheel speed of every run is recorded and within the limit
+    w = aocs.load_case().wheels
+    for uncertain in (False, True):
+        speeds = _shipped(uncertain)["max_wheel_speed_rad_s"]
+        assert speeds.notna().all()
+        assert speeds.max() <= w.speed_limit_rad_s + 2.0
+
+
+# ------------------------------------------------------------------ load_or_run
+
+
+@needs_shipped
+def test_load_or_run_uses_the_shipped_rows_and_says_so(tmp_path, capsys, monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("must not run")
+
+    monkeypatch.setattr(campaign, "run", refuse)
+    rows = campaign.load_or_run(tmp_path / "empty", seed=SHIPPED["seed"], n_runs=10)
+    line = capsys.readouterr().out.strip()
+    assert len(line.splitlines()) == 1 and "shipped reference study" in line
+    assert len(rows) == 10 * len(FAULT_KINDS)
+    assert set(rows["run_index"]) == set(range(10))
+
+
+def test_load_or_run_says_what_it_runs_when_the_reference_does_not_match(
+    tmp_path, capsys, monkeypatch
+):
+    calls = []
+
+    def fake_run(kind, **kwargs):
+        calls.append((kind, kwargs))
+        return pd.DataFrame()
+
+    monkeypatch.setattr(campaign, "run", fake_run)
+    monkeypatch.setattr(
+        reference_study,
+        "status",
+        lambda folder=None: reference_study.ReferenceStatus(False, "made with another code", {}),
+    )
+    campaign.load_or_run(tmp_path / "empty", seed=7, n_runs=3, workers=1)
+    out = capsys.readouterr().out
+    assert "computing 21 runs" in out and "made with another code" in out
+    assert "min on two cores" in out
+    (kind, kwargs) = calls[0]
+    assert kind == "all" and kwargs["n_runs"] == 3 and kwargs["progress"] is True
+
+
+def test_load_or_run_refuses_a_bad_switch(tmp_path):
+    with pytest.raises(ValueError, match="reference"):
+        campaign.load_or_run(tmp_path, reference="yes")
