@@ -187,9 +187,10 @@ def test_running_a_notebook_in_place_leaves_git_clean_with_nbstripout(tmp_path):
     cell.execution_count = 1
     cell.outputs = [nbformat.v4.new_output("stream", name="stdout", text="ran\n")]
     nbformat.write(nb, tmp_path / "nb.ipynb")
-    assert "outputs" in (tmp_path / "nb.ipynb").read_text() and "ran" in (
-        tmp_path / "nb.ipynb"
-    ).read_text()
+    assert (
+        "outputs" in (tmp_path / "nb.ipynb").read_text()
+        and "ran" in (tmp_path / "nb.ipynb").read_text()
+    )
     # nothing to see and nothing to commit (git status may list the file until it is
     # added, since its size changed: git add then stages nothing)
     assert git("diff") == ""

@@ -66,9 +66,7 @@ def test_commanding_saturates_and_respects_speed_limit():
     speeds = np.array([629.6, 0, 0, 0])
     c_des = -alloc @ np.array([-1e-2, 0, 0])
     assert c_des[0] > 0
-    u = command_wheels(
-        np.array([-1e-2, 0, 0]), alloc, np.zeros(4), speeds, 0.2, 629.6, BOUND, 0.5
-    )
+    u = command_wheels(np.array([-1e-2, 0, 0]), alloc, np.zeros(4), speeds, 0.2, 629.6, BOUND, 0.5)
     assert u[0] == 0.0 and u[2] == pytest.approx(c_des[2])
 
 
