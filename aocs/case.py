@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from aocs._validate import check_float, check_int, plain
+
 __all__ = [
     "Simulation",
     "Spacecraft",
@@ -435,7 +437,14 @@ uncertainty, fdi
         Raises
         ------
         ValueError
-            If a key does not name a parameter; the message lists the allowed keys.
+            If a key does not name a parameter (the message lists the allowed keys), or a
+            value lies outside its physical domain (the message names the key, the
+            domain and the value): noises, frictions and uncertainty sigmas finite and
+            >= 0; masses, inertias, limits, steps, thrusts and thresholds finite and > 0;
+            the inertia matrix symmetric positive definite; ``t_end_s`` a multiple of
+            ``dt_s``; ranges ``[low, high]`` with ``low < high``; angles finite; unit
+            quaternion and Sun direction; two star trackers. Numpy scalars and arrays are
+            accepted as values; ``bool`` and strings where a number is meant are not.
         """
         d = self.to_dict()
         for key, value in changes.items():
@@ -480,11 +489,284 @@ def _directions(rows: list[list[Any]], cant_deg: float) -> np.ndarray:
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
+# ---------------------------------------------------------------------- value domains
+#
+# Every value is checked against its physical domain before a StudyCase is built, both
+# when the TOML file is loaded and in StudyCase.with_values: a NaN or negative noise, a
+# zero mass or a non-definite inertia would otherwise run and give NaN pointing with no
+# alarm. Domains as (low, high, low_open, high_open) for aocs._validate.check_float.
+
+_POSITIVE = (0.0, None, True, False)
+_NON_NEGATIVE = (0.0, None, False, False)
+_FINITE = (None, None, False, False)
+_ANGLE_0_180 = (0.0, 180.0, False, True)
+
+#: Scalar parameters and their domains.
+_SCALARS: dict[str, tuple[float | None, float | None, bool, bool]] = {
+    "simulation.dt_s": _POSITIVE,
+    "simulation.t_end_s": _POSITIVE,
+    "spacecraft.mass_kg": _POSITIVE,
+    "wheels.tilt_deg": (0.0, 90.0, True, True),  # 0 or 90 deg: the axes span no 3-D space
+    "wheels.inertia_kg_m2": _POSITIVE,
+    "wheels.torque_limit_Nm": _POSITIVE,
+    "wheels.speed_limit_rad_s": _POSITIVE,
+    "wheels.torque_noise_Nm": _NON_NEGATIVE,
+    "wheels.coulomb_friction_Nm": _NON_NEGATIVE,
+    "wheels.viscous_friction_Nm": _NON_NEGATIVE,
+    "wheels.viscous_exponent": _POSITIVE,
+    "thrusters.cant_deg": _FINITE,
+    "thrusters.force_noise_N": _NON_NEGATIVE,
+    "thrusters.cycle_s": _POSITIVE,
+    "thrusters.on_time_quantum_s": _POSITIVE,
+    "sensors.rmu_noise_rad_s": _NON_NEGATIVE,
+    "sensors.tachometer_noise_rad_s": _NON_NEGATIVE,
+    "guidance.torque_budget_Nm": _POSITIVE,
+    "guidance.sun_exclusion_deg": _ANGLE_0_180,
+    "controller.crossover_rad_s": _POSITIVE,
+    "controller.min_phase_margin_deg": _ANGLE_0_180,
+    "controller.settling_s": _NON_NEGATIVE,
+    "uncertainty.inertia_rel_sigma": _NON_NEGATIVE,
+    "uncertainty.star_tracker_misalignment_deg": _NON_NEGATIVE,
+    "uncertainty.rmu_misalignment_deg": _NON_NEGATIVE,
+    "uncertainty.wheel_misalignment_deg": _NON_NEGATIVE,
+    "uncertainty.thruster_misalignment_deg": _NON_NEGATIVE,
+    "fdi.star_tracker_variance_divisor": _POSITIVE,
+    "fdi.attitude_process_psd": _NON_NEGATIVE,
+    "fdi.friction_random_walk_Nm": _NON_NEGATIVE,
+    "fdi.friction_sign_threshold_Nms": _NON_NEGATIVE,
+    "fdi.initial_friction_sigma_Nm": _POSITIVE,
+    "fdi.glr_window_s": _POSITIVE,
+    "fdi.arm_after_s": _NON_NEGATIVE,
+    "fdi.threshold_attitude": _POSITIVE,
+    "fdi.threshold_wheel_speed": _POSITIVE,
+    "fdi.threshold_wheel_friction": _POSITIVE,
+}
+
+#: Array parameters: shape (``"n"`` is the thruster count) and the domain of each entry.
+_ARRAYS: dict[str, tuple[tuple[int | str, ...], tuple[float | None, float | None, bool, bool]]] = {
+    "spacecraft.inertia_kg_m2": ((3, 3), _FINITE),
+    "spacecraft.disturbance_torque_Nm": ((3,), _FINITE),
+    "spacecraft.initial_quaternion": ((4,), _FINITE),
+    "spacecraft.initial_rate_rad_s": ((3,), _FINITE),
+    "wheels.initial_speed_rad_s": ((4,), _FINITE),
+    "thrusters.max_thrust_N": (("n",), _POSITIVE),
+    "thrusters.positions_m": (("n", 3), _FINITE),
+    "sensors.star_tracker_noise_rad": ((3,), _NON_NEGATIVE),
+    "guidance.sun_direction_inertial": ((3,), _FINITE),
+    "fdi.threshold_rate": ((3,), _POSITIVE),
+}
+
+#: Fault ranges ``[low, high]`` (Table 5.3) and the domain both ends must lie in.
+_RANGES: dict[str, tuple[float, float | None]] = {
+    "faults.leakage_magnitude": (0.0, 1.0),  # an opening
+    "faults.loe_magnitude": (0.0, 1.0),  # a lost fraction
+    "faults.rw_friction_viscous_magnitude": (0.0, None),  # factors of (3.23)
+    "faults.rw_friction_coulomb_magnitude": (0.0, None),
+    "faults.rw_tachometer_magnitude": (0.0, None),  # a scale of (3.22)
+    "faults.t_f_s": (0.0, None),
+}
+
+_SECTIONS = {
+    "simulation": Simulation,
+    "spacecraft": Spacecraft,
+    "wheels": Wheels,
+    "thrusters": Thrusters,
+    "sensors": Sensors,
+    "guidance": Guidance,
+    "controller": ControllerSpec,
+    "faults": FaultRanges,
+    "uncertainty": UncertaintySpec,
+    "fdi": FdiSpec,
+}
+
+# the star trackers the kernel and the 17 residuals of (4.35) are written for
+_STAR_TRACKERS = 2
+_UNIT_TOLERANCE = 1e-6
+
+
+def _check_array(
+    key: str, value: Any, shape: tuple[int, ...], domain: tuple[Any, ...]
+) -> np.ndarray:
+    """Check the shape and every entry of an array parameter; return it as floats."""
+    try:
+        obj = np.asarray(value, dtype=object)
+    except ValueError:  # ragged nested lists
+        obj = None
+    if obj is None or obj.shape != shape:
+        raise ValueError(f"{key} must be an array of shape {shape}, got {plain(value)}")
+    out = np.empty(shape)
+    low, high, low_open, high_open = domain
+    for idx in np.ndindex(*shape):
+        name = key + "".join(f"[{i}]" for i in idx)
+        out[idx] = check_float(name, obj[idx], low, high, low_open=low_open, high_open=high_open)
+    return out
+
+
+def _check_sections(d: Mapping[str, Any]) -> None:
+    """Every section and key present, none unknown."""
+    unknown = sorted(set(d) - set(_SECTIONS))
+    if unknown:
+        raise ValueError(
+            f"unknown study case section {unknown[0]!r}; allowed: {', '.join(_SECTIONS)}"
+        )
+    for section, cls in _SECTIONS.items():
+        if section not in d or not isinstance(d[section], Mapping):
+            raise ValueError(f"the study case lacks the section [{section}]")
+        names = [f.name for f in dataclasses.fields(cls)]
+        for name in d[section]:
+            if name not in names:
+                raise ValueError(
+                    f"unknown parameter '{section}.{name}'; allowed in [{section}]: "
+                    f"{', '.join(names)}"
+                )
+        for name in names:
+            if name not in d[section]:
+                raise ValueError(f"the study case lacks '{section}.{name}'")
+
+
+def _check_directions(rows: Any, n: int) -> None:
+    """Force directions: n rows of 3 entries, numbers or ``"s"``/``"-s"``, none all zero."""
+    key = "thrusters.force_directions"
+    if not isinstance(rows, (list, tuple)) or len(rows) != n:
+        raise ValueError(f"{key} must be {n} rows, one per thruster, got {plain(rows)}")
+    for i, row in enumerate(rows):
+        if not isinstance(row, (list, tuple)) or len(row) != 3:
+            raise ValueError(f"{key}[{i}] must be 3 entries, got {plain(row)}")
+        nonzero = False
+        for j, v in enumerate(row):
+            if isinstance(v, str):
+                if v not in ("s", "-s"):
+                    raise ValueError(
+                        f"{key}[{i}][{j}] must be a finite number, 's' or '-s', got {v!r}"
+                    )
+                nonzero = True  # a direction along sin(cant) alone still needs cant != 0
+            else:
+                nonzero |= check_float(f"{key}[{i}][{j}]", v) != 0.0
+        if not nonzero:
+            raise ValueError(f"{key}[{i}] must be a non-zero direction, got {plain(row)}")
+
+
+def _check_slews(slews: Any) -> None:
+    """Each slew: start_s >= 0, axes letters from XYZ, one finite angle per axis."""
+    key = "guidance.slews"
+    if not isinstance(slews, (list, tuple)):
+        raise ValueError(f"{key} must be a list of slew tables, got {plain(slews)}")
+    fields = [f.name for f in dataclasses.fields(Slew)]
+    for i, sl in enumerate(slews):
+        name = f"{key}[{i}]"
+        if not isinstance(sl, Mapping) or sorted(sl) != sorted(fields):
+            raise ValueError(f"{name} must be a table with keys {', '.join(fields)}, got {sl!r}")
+        check_float(f"{name}.start_s", sl["start_s"], *_NON_NEGATIVE[:2])
+        axes = sl["axes"]
+        if not isinstance(axes, str) or not axes or set(axes) - set("XYZ"):
+            raise ValueError(
+                f"{name}.axes must be a non-empty string of the letters X, Y, Z, got {axes!r}"
+            )
+        angles = sl["angles_deg"]
+        if not isinstance(angles, (list, tuple)) or len(angles) != len(axes):
+            raise ValueError(
+                f"{name}.angles_deg must be one angle per axis letter ({len(axes)}), "
+                f"got {plain(angles)}"
+            )
+        for j, a in enumerate(angles):
+            check_float(f"{name}.angles_deg[{j}]", a)
+
+
+def _check_values(d: Mapping[str, Any], reconstructed: Mapping[str, Any]) -> None:
+    """Check every value of a nested plain case against its domain, before any use.
+
+    Raises
+    ------
+    ValueError
+        Naming the key (``"section.key"``, with ``[i]`` for an entry), the allowed domain
+        and the value given.
+    """
+    _check_sections(d)
+    for key, (low, high, low_open, high_open) in _SCALARS.items():
+        section, name = key.split(".")
+        check_float(key, d[section][name], low, high, low_open=low_open, high_open=high_open)
+    n_thr = d["thrusters"]["max_thrust_N"]
+    n_thr = len(n_thr) if isinstance(n_thr, (list, tuple)) and len(n_thr) > 0 else None
+    if n_thr is None:
+        raise ValueError(
+            f"thrusters.max_thrust_N must be a non-empty list of thrusts, got "
+            f"{plain(d['thrusters']['max_thrust_N'])}"
+        )
+    t = d["thrusters"]
+    counts = [
+        len(v) if isinstance(v, (list, tuple)) else None
+        for v in (t["max_thrust_N"], t["positions_m"], t["force_directions"])
+    ]
+    if len(set(counts)) != 1:
+        raise ValueError(
+            "thrusters.max_thrust_N, thrusters.positions_m and thrusters.force_directions "
+            f"must have one entry per thruster, got {counts[0]}, {counts[1]} and {counts[2]}"
+        )
+    arrays = {}
+    for key, (shape, domain) in _ARRAYS.items():
+        section, name = key.split(".")
+        real_shape = tuple(n_thr if s == "n" else s for s in shape)
+        arrays[key] = _check_array(key, d[section][name], real_shape, domain)
+    _check_directions(d["thrusters"]["force_directions"], n_thr)
+    _check_slews(d["guidance"]["slews"])
+    for key, (low, high) in _RANGES.items():
+        section, name = key.split(".")
+        lo, hi = _check_array(key, d[section][name], (2,), (low, high, False, False)).tolist()
+        if not lo < hi:
+            raise ValueError(f"{key} must be [low, high] with low < high, got {[lo, hi]}")
+    count = d["sensors"]["star_tracker_count"]
+    if check_int("sensors.star_tracker_count", count, 1) != _STAR_TRACKERS:
+        raise ValueError(
+            f"sensors.star_tracker_count must be {_STAR_TRACKERS} (the FDI system's residuals "
+            f"(4.35) are written for two trackers), got {plain(count)}"
+        )
+    # relations within a section
+    sim = d["simulation"]
+    steps = sim["t_end_s"] / sim["dt_s"]
+    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
+        raise ValueError(
+            f"simulation.t_end_s must be a positive multiple of simulation.dt_s "
+            f"({plain(sim['dt_s'])} s), got {plain(sim['t_end_s'])}"
+        )
+    j = arrays["spacecraft.inertia_kg_m2"]
+    if not np.allclose(j, j.T, rtol=0.0, atol=1e-9 * np.abs(j).max()) or not np.all(
+        np.linalg.eigvalsh(j) > 0.0
+    ):
+        raise ValueError(
+            "spacecraft.inertia_kg_m2 must be a symmetric positive definite 3x3 matrix, "
+            f"got {j.tolist()}"
+        )
+    for key in ("spacecraft.initial_quaternion", "guidance.sun_direction_inertial"):
+        if abs(np.linalg.norm(arrays[key]) - 1.0) > _UNIT_TOLERANCE:
+            raise ValueError(
+                f"{key} must have unit norm (within {_UNIT_TOLERANCE:g}), "
+                f"got {arrays[key].tolist()} of norm {np.linalg.norm(arrays[key]):.9g}"
+            )
+    w = d["wheels"]
+    speeds = arrays["wheels.initial_speed_rad_s"]
+    if np.any(np.abs(speeds) > w["speed_limit_rad_s"]):
+        raise ValueError(
+            f"wheels.initial_speed_rad_s must be within +-wheels.speed_limit_rad_s "
+            f"({plain(w['speed_limit_rad_s'])} rad/s), got {speeds.tolist()}"
+        )
+    if t["on_time_quantum_s"] > t["cycle_s"]:
+        raise ValueError(
+            f"thrusters.on_time_quantum_s must be at most thrusters.cycle_s "
+            f"({plain(t['cycle_s'])} s), got {plain(t['on_time_quantum_s'])}"
+        )
+    for key, reason in reconstructed.items():
+        section, _, name = str(key).partition(".")
+        if section not in d or name not in d[section] or not isinstance(reason, str):
+            raise ValueError(
+                f'[reconstructed] entries must be \'"section.key" = "reason"\' naming a '
+                f"parameter, got {key!r} = {reason!r}"
+            )
+
+
 def _build(d: dict[str, Any], reconstructed: dict[str, str]) -> StudyCase:
     """Build a validated StudyCase from nested plain values."""
+    _check_values(d, reconstructed)
     sim = Simulation(**{k: float(v) for k, v in d["simulation"].items()})
-    if not (sim.dt_s > 0 and sim.t_end_s > 0):
-        raise ValueError("simulation.dt_s and simulation.t_end_s must be positive")
     sc = d["spacecraft"]
     spacecraft = Spacecraft(
         inertia_kg_m2=_array(sc["inertia_kg_m2"], (3, 3)),
@@ -493,8 +775,6 @@ def _build(d: dict[str, Any], reconstructed: dict[str, str]) -> StudyCase:
         initial_quaternion=_array(sc["initial_quaternion"], (4,)),
         initial_rate_rad_s=_array(sc["initial_rate_rad_s"], (3,)),
     )
-    if not np.all(np.linalg.eigvalsh(spacecraft.inertia_kg_m2) > 0):
-        raise ValueError("spacecraft.inertia_kg_m2 must be positive definite")
     w = dict(d["wheels"])
     w["initial_speed_rad_s"] = _array(w["initial_speed_rad_s"], (4,))
     wheels = Wheels(**{k: (v if isinstance(v, np.ndarray) else float(v)) for k, v in w.items()})
@@ -533,9 +813,6 @@ def _build(d: dict[str, Any], reconstructed: dict[str, str]) -> StudyCase:
         )
         for sl in g["slews"]
     )
-    for sl in slews:
-        if len(sl.axes) != len(sl.angles_deg) or set(sl.axes) - set("XYZ"):
-            raise ValueError("each slew needs one angle per axis letter, axes from 'XYZ'")
     guidance = Guidance(
         torque_budget_Nm=float(g["torque_budget_Nm"]),
         slews=slews,
@@ -549,8 +826,6 @@ def _build(d: dict[str, Any], reconstructed: dict[str, str]) -> StudyCase:
     uncertainty = UncertaintySpec(**{k: float(v) for k, v in d["uncertainty"].items()})
     fd = dict(d["fdi"])
     fd["threshold_rate"] = tuple(float(v) for v in fd["threshold_rate"])
-    if len(fd["threshold_rate"]) != 3:
-        raise ValueError("fdi.threshold_rate needs three values (x, y, z)")
     fdi = FdiSpec(**{k: (v if isinstance(v, tuple) else float(v)) for k, v in fd.items()})
     return StudyCase(
         simulation=sim,
@@ -580,6 +855,13 @@ def load_case(path: str | Path | None = None) -> StudyCase:
     -------
     StudyCase
         The frozen, validated parameters.
+
+    Raises
+    ------
+    ValueError
+        For a missing or unknown section or key, or a value outside its physical domain,
+        naming the key, the allowed domain and the value (see
+        :meth:`StudyCase.with_values`).
 
     Examples
     --------

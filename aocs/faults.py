@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from aocs._validate import check_choice, check_float, check_int, plain
 from aocs.case import StudyCase
 from aocs.core import thrusters as _thr
 
@@ -64,6 +65,12 @@ _MAGNITUDES = {
 class Fault:
     """One fault injected at ``t_f_s`` (3.1.4, 3.21-3.23).
 
+    Construction checks what needs no study case: the kind, that the component is an
+    integer and that the numbers are finite reals (numpy scalars such as ``np.int64(7)``
+    or ``np.float32(2.0)``, as read back from a campaign table, are accepted and stored as
+    Python ``int`` and ``float``; ``bool``, strings, NaN and infinities are refused).
+    :meth:`validate` checks the rest against the case.
+
     Parameters
     ----------
     kind : str
@@ -77,7 +84,22 @@ class Fault:
     coulomb_magnitude, viscous_magnitude : float, optional
         Friction factors m_c and m_v of (3.23) (``rw_friction``).
     t_f_s : float, optional
-        Fault time, s, in ``(0, t_end]``; none for ``none``.
+        Fault time, s; none for ``none``. Accepted: ``0 < t_f <= t_end - dt`` (8999.9 s for
+        the study case), i.e. the fault acts from a step of the run, the first step k with
+        ``k dt >= t_f`` (:meth:`kernel_values`). A later ``t_f``, ``t_end`` itself included,
+        never acts: the run would be fault free while labelled faulty, so it is refused.
+
+    Notes
+    -----
+    A fault before the FDI system is armed (``t_f < case.fdi.arm_after_s``, 60 s) is
+    accepted: the campaign draws ``t_f ~ U(0, 7000]`` s (Table 5.3), so about 1 % of its
+    runs have one. For such a fault the alarm is held until arming, so the first alarm and
+    the detection time count from ``t_f`` to the arming step at the earliest; isolation
+    reads the decision vectors from the fault's own first crossing of a rate or wheel
+    residual (which may precede arming), not from the arming step, where the fault has had
+    time to spread to nearly every residual (:mod:`aocs.core.closed_loop`). A fault in the
+    first seconds, while the friction estimates still converge from zero (4.30), may be
+    taken up by them and isolated to a wheel.
     """
 
     kind: str = "none"
@@ -88,14 +110,16 @@ class Fault:
     t_f_s: float | None = None
 
     def __post_init__(self) -> None:
-        if self.kind not in FAULT_KINDS:
-            raise ValueError(
-                f"unknown fault kind {self.kind!r}; allowed: {', '.join(FAULT_KINDS)}"
+        # frozen: the checked plain values replace numpy scalars through object.__setattr__
+        object.__setattr__(self, "kind", check_choice("fault kind", self.kind, FAULT_KINDS))
+        if self.component is not None:
+            object.__setattr__(
+                self, "component", check_int(f"fault component ({self.kind})", self.component)
             )
         for name in ("magnitude", "coulomb_magnitude", "viscous_magnitude", "t_f_s"):
             v = getattr(self, name)
-            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):
-                raise ValueError(f"fault {name} must be a finite number, got {v!r}")
+            if v is not None:
+                object.__setattr__(self, name, check_float(f"fault {name}", v))
 
     @property
     def code(self) -> int:
@@ -123,22 +147,19 @@ class Fault:
         ------
         ValueError
             Naming the allowed values, for a component out of range, a missing or extra
-            magnitude, a magnitude outside its range, or ``t_f`` outside ``(0, t_end]``.
+            magnitude, a magnitude outside its range, or a ``t_f`` outside
+            ``(0, t_end - dt]``, at which the fault would never act (see :class:`Fault`).
         """
         what = self.component_count_name
         if what:
             count = case.thrusters.count if what == "thruster" else case.wheels.count
-            if (
-                not isinstance(self.component, int)
-                or isinstance(self.component, bool)
-                or not 1 <= self.component <= count
-            ):
+            if self.component is None:
                 raise ValueError(
-                    f"{self.kind} needs a {what} number component in 1..{count}, "
-                    f"got {self.component!r}"
+                    f"{self.kind} needs a {what} number component in 1..{count}, got None"
                 )
+            check_int(f"{self.kind} component (a {what} number)", self.component, 1, count)
         elif self.component is not None:
-            raise ValueError(f"{self.kind} takes no component, got {self.component!r}")
+            raise ValueError(f"{self.kind} takes no component, got {plain(self.component)}")
         wanted = _MAGNITUDES[self.kind]
         for name in ("magnitude", "coulomb_magnitude", "viscous_magnitude"):
             value = getattr(self, name)
@@ -148,17 +169,27 @@ class Fault:
                     raise ValueError(f"{self.kind} takes {takes}; {name} was given")
                 continue
             low, high = getattr(case.faults, wanted[name])
-            if value is None or not (low < value <= high):
+            if value is None:
                 raise ValueError(
-                    f"{self.kind} {name} must be in ({low:g}, {high:g}] (Table 5.3), got {value!r}"
+                    f"{self.kind} {name} must be in ({low:g}, {high:g}] (Table 5.3), got None"
                 )
-        t_end = case.simulation.t_end_s
+            check_float(f"{self.kind} {name} (Table 5.3)", value, low, high, low_open=True)
         if self.kind == "none":
             if self.t_f_s is not None:
                 raise ValueError("fault kind 'none' takes no t_f_s")
             return
-        if self.t_f_s is None or not (0.0 < self.t_f_s <= t_end):
-            raise ValueError(f"t_f_s must be in (0, {t_end:g}] s, got {self.t_f_s!r}")
+        sim = case.simulation
+        # the last step of the run starts at t_end - dt: a later t_f never acts
+        t_last = (sim.n_steps - 1) * sim.dt_s
+        if (
+            self.t_f_s is None
+            or not self.t_f_s > 0.0
+            or self.kernel_values(sim.dt_s, sim.n_steps)[4] >= sim.n_steps
+        ):
+            raise ValueError(
+                f"t_f_s must be in (0, {t_last:g}] s so that the fault acts within the run "
+                f"(t_end = {sim.t_end_s:g} s, last step at t_end - dt), got {plain(self.t_f_s)}"
+            )
 
     def kernel_values(self, dt_s: float, n_steps: int) -> tuple[int, int, float, float, int]:
         """Return ``(code, index0, m1, m2, first_step)`` for the run kernel.

@@ -181,6 +181,10 @@ def isolate_sequence(decision_log: np.ndarray) -> tuple[str, np.ndarray]:
     ``friction`` if only its friction residual is (Table 4.1: a friction fault never
     moves the speed residual).
 
+    For a fault that acts before the FDI system is armed, the kernel's log holds the
+    unheld decisions from the fault's first rate or wheel crossing instead, which may
+    precede the first alarm (:mod:`aocs.outcome`, faults before arming).
+
     Parameters
     ----------
     decision_log : ndarray of bool, shape (m, 17)

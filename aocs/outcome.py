@@ -33,6 +33,13 @@ never acts):
   window after the first alarm (:func:`aocs.isolation.gather_decisions`) are matched to
   Table 4.1 (:func:`aocs.isolation.isolate`). Equipment level: thrusters or the faulty
   wheel; fault-type level (wheel faults only): the exact label, wheel and type.
+* **faults before arming** (``t_f`` before ``fdi.arm_after_s``; Table 5.3 draws t_f on
+  (0, 7000] s, so about 1 % of a campaign's runs): decisions are held at 0 until arming,
+  so such a fault is detected at the arming step at the earliest and its time to
+  detection includes the wait. Its isolation reads the kernel's decision log, which opens
+  at the fault's own first rate or wheel crossing after its effect, before arming if it
+  comes earlier (:mod:`aocs.core.closed_loop`); the decisions at the arming step itself,
+  where the fault has spread to nearly every residual, match no signature.
 """
 
 from __future__ import annotations
@@ -156,7 +163,9 @@ def run_outcome(
     decision_log : ndarray of bool, shape (m, 17), optional
         The decision vectors λ(k) of the m steps from the first alarm after the fault's
         first effect (or the run's first alarm when it has none), as the closed-loop
-        kernel logs them. When given, the isolation is
+        kernel logs them; for a fault acting before arming, the unheld decisions
+        ``g >= Υ`` from its first rate or wheel crossing, which may precede the first
+        alarm (module docstring). When given, the isolation is
         :func:`aocs.isolation.isolate_sequence` of it (the first λ(k) that matches a
         signature of Table 4.1, else the first symptoms) instead of the union gathered
         over ``window_steps``.

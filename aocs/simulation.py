@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from aocs._validate import check_bool, check_int
 from aocs.calibration import Calibration, default_calibration
 from aocs.case import StudyCase, load_case
 from aocs.core.closed_loop import LoopNoise, LoopParams, LoopSummary, LoopTraces, run_closed_loop
@@ -118,10 +119,11 @@ def run_seeds(seed: int | np.random.SeedSequence) -> tuple[np.random.SeedSequenc
     """
     if isinstance(seed, np.random.SeedSequence):
         root = seed
-    elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0:
-        root = np.random.SeedSequence(int(seed))
     else:
-        raise ValueError(f"seed must be a non-negative int or a SeedSequence, got {seed!r}")
+        try:
+            root = np.random.SeedSequence(check_int("seed", seed, 0))
+        except ValueError as err:
+            raise ValueError(f"{err} (or give a numpy.random.SeedSequence)") from None
     key = tuple(root.spawn_key)
     return tuple(
         np.random.SeedSequence(root.entropy, spawn_key=(*key, i), pool_size=root.pool_size)
@@ -488,7 +490,12 @@ def simulate(
     Raises
     ------
     ValueError
-        Before any computation, for a bad fault, seed or ``record_every``.
+        Before any computation, naming the argument and what it allows: a fault the case
+        rejects (:meth:`aocs.faults.Fault.validate`, e.g. a ``t_f_s`` at or after the end
+        of the run), a seed that is not an int >= 0 or a SeedSequence, a
+        ``record_every`` that is not an int >= 0, a switch that is not True or False, a
+        case or calibration of the wrong type. Numpy integers and ``np.bool_`` are
+        accepted where an int or a bool is meant.
 
     Examples
     --------
@@ -498,18 +505,22 @@ def simulate(
     (9000, 124)
     """
     case = load_case() if case is None else case
+    if not isinstance(case, StudyCase):
+        raise ValueError(f"case must be an aocs.StudyCase, got {type(case).__name__}")
     fault = Fault() if fault is None else fault
     if not isinstance(fault, Fault):
         raise ValueError(f"fault must be an aocs.Fault, got {type(fault).__name__}")
+    # the fault time is checked here, where the case gives the end of the run
     fault.validate(case)
-    if not isinstance(uncertain, (bool, np.bool_)):
-        raise ValueError(f"uncertain must be True or False, got {uncertain!r}")
-    if not isinstance(record_every, (int, np.integer)) or record_every < 0:
-        raise ValueError(f"record_every must be an int >= 0, got {record_every!r}")
-    if not isinstance(fdi, (bool, np.bool_)):
-        raise ValueError(f"fdi must be True or False, got {fdi!r}")
+    uncertain = check_bool("uncertain", uncertain)
+    record_every = check_int("record_every", record_every, 0)
+    record_covariance = check_bool("record_covariance", record_covariance)
+    fdi = check_bool("fdi", fdi)
     if calibration is not None and not isinstance(calibration, Calibration):
-        raise ValueError("calibration must be an aocs.calibration.Calibration")
+        raise ValueError(
+            "calibration must be an aocs.calibration.Calibration or None, got "
+            f"{type(calibration).__name__}"
+        )
     noise_seed, unc_seed = run_seeds(seed)
     cal = default_calibration(case) if calibration is None else calibration
     scenario = scenario_for(case)

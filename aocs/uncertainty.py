@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from aocs._validate import check_float, plain
 from aocs.case import StudyCase
 from aocs.core.quaternion import axis_angle_quat, rotate_about_axis
 
@@ -56,6 +57,39 @@ class Uncertainty:
     wheel_rotation_axes: np.ndarray
     thruster_angles_rad: np.ndarray
     thruster_rotation_axes: np.ndarray
+
+    def __post_init__(self) -> None:
+        # frozen: the checked values (float arrays, a Python float) replace the given ones
+        object.__setattr__(
+            self, "rmu_angle_rad", check_float("Uncertainty.rmu_angle_rad", self.rmu_angle_rad)
+        )
+        pairs = {
+            "star_tracker": ("star_tracker_angles_rad", "star_tracker_axes"),
+            "wheel": ("wheel_angles_rad", "wheel_rotation_axes"),
+            "thruster": ("thruster_angles_rad", "thruster_rotation_axes"),
+        }
+        arrays = {"inertia_rel_error": (3,), "rmu_axis": (3,)}
+        for angles, axes in pairs.values():
+            n = np.shape(getattr(self, angles))[0] if np.ndim(getattr(self, angles)) == 1 else -1
+            arrays[angles] = (n,)
+            arrays[axes] = (n, 3)
+        for name, shape in arrays.items():
+            value = getattr(self, name)
+            try:
+                arr = np.array(value, dtype=float)
+            except (TypeError, ValueError):
+                arr = None
+            if arr is None or arr.shape != shape or not np.all(np.isfinite(arr)):
+                raise ValueError(
+                    f"Uncertainty.{name} must be a finite array of shape "
+                    f"{shape if shape[0] >= 0 else '(n,)'}, got {plain(value)}"
+                )
+            object.__setattr__(self, name, arr)
+        if np.any(self.inertia_rel_error <= -1.0):
+            raise ValueError(
+                "Uncertainty.inertia_rel_error must be > -1 (a positive true inertia), got "
+                f"{self.inertia_rel_error.tolist()}"
+            )
 
     def inertia(self, case: StudyCase) -> np.ndarray:
         """True inertia: the nominal one with its diagonal scaled, kg m^2 (3.1.5)."""
@@ -188,6 +222,8 @@ def draw_uncertainty(case: StudyCase, rng: np.random.Generator) -> Uncertainty:
     >>> u.inertia_rel_error.shape
     (3,)
     """
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
     spec = case.uncertainty
     deg = math.pi / 180.0
     n_str = case.sensors.star_tracker_count

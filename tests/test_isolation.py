@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 
+import aocs
+from aocs.explore import SAMPLE_FAULTS, SAMPLE_SEED
 from aocs.isolation import (
     DECISION_WINDOW_S,
     LABELS,
@@ -161,3 +163,83 @@ def test_isolate_sequence_falls_back_to_the_first_symptoms():
     log = _log(["att1_x"], ["wheel3_friction", "wheel1_friction"])
     assert isolate_sequence(log)[0] == "unknown"  # two wheels at once: no single wheel
     assert isolate_sequence(_log(["att1_x"], ["att2_y"]))[0] == "unknown"
+
+
+# ------------------------------------------------------------- faults before arming (9.3)
+# These run the closed loop: the decision log is kept by the kernel (aocs.core.closed_loop).
+
+ARM_FAULTS = [
+    (aocs.Fault("stuck_open", component=3, t_f_s=30.0), "thrusters"),
+    (aocs.Fault("leakage", component=6, magnitude=0.216, t_f_s=30.0), "thrusters"),
+    (aocs.Fault("rw_tachometer", component=1, magnitude=2.743, t_f_s=30.0), "rw1_tachometer"),
+]
+
+
+@pytest.fixture(scope="module")
+def case():
+    return aocs.load_case()
+
+
+@pytest.mark.parametrize(("fault", "label"), ARM_FAULTS, ids=[f.kind for f, _ in ARM_FAULTS])
+def test_fault_before_arming_is_isolated_from_its_own_first_crossing(case, fault, label):
+    """A fault at 30 s, before the 60-s arming: alarm held until arming, isolation from the
+    fault's first rate/wheel crossing, not from the arming step (where it matches nothing)."""
+    run = aocs.simulate(fault, seed=SAMPLE_SEED, case=case, record_every=1)
+    out = run.outcome()
+    dt = case.simulation.dt_s
+    arm = round(case.fdi.arm_after_s / dt)
+    effect = round(out["first_effect_s"] / dt)
+    assert effect == 300 < arm
+    # detection is unchanged: the alarm is raised at arming, no decision before it
+    assert out["detected"] and out["first_alarm_s"] == pytest.approx(case.fdi.arm_after_s)
+    assert not run.traces.decision[:arm].any()
+    # the reason for the change: at arming the fault has spread to several wheels' residuals
+    at_arm = run.traces.decision[arm] > 0.5
+    assert isolate(at_arm) == "unknown"
+    assert at_arm[list(RESIDUAL_GROUPS["wheel_speed"])].sum() >= 2
+    # the log, rebuilt from the recorded GLRs: unheld decisions g >= Υ, opened by the first
+    # rate or wheel crossing at or after the fault's effect
+    raw = run.traces.glr >= run.calibration.thresholds
+    start = effect + int(np.flatnonzero(raw[effect:arm, 6:].any(axis=1))[0])
+    assert int(run.fdi.log_start[0]) == start < arm
+    n = run.fdi.decision_log.shape[0]
+    np.testing.assert_array_equal(run.fdi.decision_log > 0.5, raw[start : start + n])
+    print(f"\n{fault.kind} at 30 s: log from {start * dt:.1f} s, isolated as {out['isolated_as']}")
+    assert out["isolated_as"] == label and out["equipment_isolated"]
+
+
+def test_fault_after_arming_log_opens_at_its_first_alarm(case):
+    """Unchanged for a fault after arming: the log is the armed decisions from its first alarm."""
+    run = aocs.simulate(SAMPLE_FAULTS["stuck_open"], seed=SAMPLE_SEED, case=case, record_every=1)
+    out = run.outcome()
+    dt = case.simulation.dt_s
+    effect = round(out["first_effect_s"] / dt)
+    assert effect > round(case.fdi.arm_after_s / dt)
+    lam = run.traces.decision > 0.5
+    start = effect + int(np.flatnonzero(lam[effect:].any(axis=1))[0])
+    assert int(run.fdi.log_start[0]) == start == round(out["first_alarm_s"] / dt)
+    n = run.fdi.decision_log.shape[0]
+    np.testing.assert_array_equal(run.fdi.decision_log > 0.5, lam[start : start + n])
+    assert out["isolated_as"] == "thrusters"
+
+
+def test_fault_in_the_first_seconds_may_be_taken_up_by_the_friction_estimates(case):
+    """Stated property (aocs.faults.Fault): while the friction estimates converge from zero
+    (4.30), a thruster leak in the first seconds is taken up by a wheel's friction state, and
+    its friction residual crosses first; from a few seconds on it is isolated right."""
+    early = aocs.Fault("leakage", component=2, magnitude=0.05, t_f_s=0.1)
+    run = aocs.simulate(early, seed=SAMPLE_SEED, case=case, record_every=1)
+    free = aocs.simulate(seed=SAMPLE_SEED, case=case, record_every=1)
+    out = run.outcome()
+    assert out["detected"] and out["isolated_as"] == "rw1_friction"
+    assert out["fired"] == "wheel1_friction" and not out["equipment_isolated"]
+    start = int(run.fdi.log_start[0])
+    shift = run.traces.estimate[start, 10:14] - free.traces.estimate[start, 10:14]
+    # wheel 1's friction estimate moved by several times the Coulomb friction (5 mN m)
+    assert abs(shift[0]) > 2 * case.wheels.coulomb_friction_Nm
+    assert np.argmax(np.abs(shift)) == 0
+    later = aocs.Fault("leakage", component=2, magnitude=0.05, t_f_s=10.0)
+    assert (
+        aocs.simulate(later, seed=SAMPLE_SEED, case=case, record_every=0).outcome()["isolated_as"]
+        == "thrusters"
+    )

@@ -172,3 +172,21 @@ def test_fault_after_end_of_run_and_bad_input():
     assert out["false_alarm"] and out["alarm_before_t_f"] and not out["detectable"]
     with pytest.raises(ValueError):
         run_outcome(fault, zeros_schedule(), DT, np.full(16, -1), W)
+
+
+def test_fault_before_arming_scored_from_the_logged_first_symptoms():
+    """A fault at 30 s, armed at 60 s: every residual first crosses at arming, the kernel's
+    log opened at the fault's own first crossing (33 s, rate residuals only)."""
+    arm = 600
+    fault = Fault("stuck_open", component=3, t_f_s=30.0)
+    names = [n for n in RESIDUAL_NAMES if not n.startswith("att")]
+    first = crossings(**dict.fromkeys(names, arm))
+    log = np.zeros((100, 17), dtype=bool)
+    log[:, [RESIDUAL_NAMES.index("rate_x"), RESIDUAL_NAMES.index("rate_z")]] = True
+    out = run_outcome(fault, zeros_schedule(), DT, first, W, decision_log=log)
+    assert out["detected"] and out["detection_time_s"] == pytest.approx(30.0)
+    assert out["isolated_as"] == "thrusters" and out["equipment_isolated"]
+    assert out["fired"] == "rate_x,rate_z"
+    # from the first crossings alone (the decisions at arming) the fault matches nothing
+    assert run_outcome(fault, zeros_schedule(), DT, first, W)["isolated_as"] == "unknown"
+    check_partition(out)

@@ -97,7 +97,9 @@ class LoopParams(NamedTuple):
     glr_sigma: np.ndarray  # (17,) fault-free residual standard deviations
     thresholds: np.ndarray  # (17,) decision thresholds
     arm_step: int  # decisions, GLR maxima and residual moments count from this step on
-    isolation_from_step: int  # the decision log starts at the first alarm from this step on
+    # the decision log starts at the first crossing g >= Υ from this step on; before
+    # arm_step only once the fault acts (the alarm is held, the crossing kept for isolation)
+    isolation_from_step: int
     log_steps: int  # length of the decision log (4.38), steps
     record_covariance: bool  # also record the full P with the traces (NEES checks)
     fdi_enabled: bool  # False: no FDI system; friction compensation from the model (3.11)
@@ -272,6 +274,7 @@ def run_closed_loop(
     res = np.empty(17)
     g = np.empty(17)
     lam = np.zeros(17)
+    lam_log = np.zeros(17)  # unheld decisions for the isolation log
     glr_buffer = np.zeros((17, p.glr_length))
     glr_sums = np.zeros(17)
     u_rw = np.zeros(4)
@@ -325,16 +328,25 @@ def run_closed_loop(
         if armed:
             decisions(g, p.thresholds, lam)
             record_first_crossings(lam, k, summary.first_cross)
-            # the decision vectors after the first alarm, for isolation (4.38)
+        # the decision vectors from the first crossing after the fault's effect, for
+        # isolation (4.38). A fault acting before arming is logged from its own first
+        # crossing, not from the arming step: by then its effect has spread to nearly every
+        # residual at once and matches no signature. Before arming no alarm is raised, so
+        # only the residuals Table 4.1 isolates with (rate, wheel: 6..16) open the log; a
+        # misalignment bias of the attitude residuals would only use it up. Once armed,
+        # lam_log is lam and any alarm opens the log, as before.
+        if p.fdi_enabled and k >= p.isolation_from_step and (armed or active):
+            decisions(g, p.thresholds, lam_log)
             start = summary.log_start[0]
-            if start < 0 and k >= p.isolation_from_step:
-                for i in range(17):
-                    if lam[i] > 0.0:
+            if start < 0:
+                for i in range(0 if armed else 6, 17):
+                    if lam_log[i] > 0.0:
                         summary.log_start[0] = k
                         start = k
                         break
             if start >= 0 and k - start < p.log_steps:
-                summary.decision_log[k - start] = lam
+                summary.decision_log[k - start] = lam_log
+        if armed:
             for i in range(17):
                 if active:
                     summary.glr_max_after[i] = max(summary.glr_max_after[i], g[i])
