@@ -1041,6 +1041,8 @@ def study(
             f"with uncertain_thresholds) refreshes the shipped rows; got seed {seed}, "
             f"n_runs {n_runs}, uncertain_thresholds {uncertain_thresholds}"
         )
+    # what made the rows is what was installed when they started
+    fingerprints = reference_study.current_fingerprints() if refresh_reference else None
     out = Path(out_dir)
     plan = [("no_uncertainty", False, None, out)]
     plan.append(("uncertainty", True, None, out))
@@ -1073,7 +1075,12 @@ def study(
             table.to_csv(folder / f"summary_{label}.csv", float_format="%.4g")
     if refresh_reference:
         path = reference_study.write(
-            out, seed, n_runs, walls, command="python -m aocs.campaign --study"
+            out,
+            seed,
+            n_runs,
+            walls,
+            command="python -m aocs.campaign --study",
+            fingerprints=fingerprints,
         )
         print(f"shipped reference study refreshed: {path.parent}", flush=True)
     return tables
@@ -1138,7 +1145,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--out", default="results", help="root folder of the result files (default: results)"
     )
-    parser.add_argument("--study", action="store_true", help="both campaigns, all cases")
+    parser.add_argument(
+        "--study",
+        action="store_true",
+        help="both campaigns of all cases and the uncertain campaign with thresholds "
+        "calibrated on uncertain runs; at seed 2019 and 150 runs the reference study",
+    )
     parser.add_argument(
         "--summary-dir",
         default=None,

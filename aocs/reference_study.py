@@ -48,6 +48,7 @@ __all__ = [
     "ReferenceStatus",
     "campaign_folder",
     "code_fingerprint",
+    "current_fingerprints",
     "manifest",
     "seconds_per_run_two_cores",
     "status",
@@ -126,7 +127,15 @@ def code_fingerprint() -> str:
     return h.hexdigest()[:16]
 
 
-def _current_fingerprints() -> dict[str, str]:
+def current_fingerprints() -> dict[str, str]:
+    """The fingerprints of the installed code, study case and both calibrations.
+
+    Returns
+    -------
+    dict of str to str
+        ``code`` (:func:`code_fingerprint`), ``case``, ``calibration_nominal``,
+        ``calibration_uncertain`` (16 hex digits each).
+    """
     case = load_case()
     fingerprint_calibration = campaign._fingerprint_calibration
     return {
@@ -194,7 +203,7 @@ def status(folder: str | Path = REFERENCE_DIR) -> ReferenceStatus:
     found = manifest(folder)
     if found is None:
         return ReferenceStatus(False, f"no reference study under {folder}", None)
-    now = _current_fingerprints()
+    now = current_fingerprints()
     stale = [k for k, v in now.items() if found.get("fingerprints", {}).get(k) != v]
     if stale:
         what = ", ".join(k.replace("_", " ") for k in stale)
@@ -264,6 +273,7 @@ def write(
     campaigns: dict[str, float],
     *,
     command: str,
+    fingerprints: dict[str, str] | None = None,
     folder: str | Path = REFERENCE_DIR,
 ) -> Path:
     """Replace the reference study with the consolidated campaigns of a results folder.
@@ -281,6 +291,9 @@ def write(
         ``uncertain_thresholds/seed2019_uncertain``) -> its wall time, s.
     command : str
         The command that made them, for the manifest.
+    fingerprints : dict of str to str, optional
+        The fingerprints taken when the study started (:func:`current_fingerprints`); the
+        installed ones when omitted.
     folder : str or Path, default :data:`REFERENCE_DIR`
         The reference folder (emptied first).
 
@@ -293,11 +306,20 @@ def write(
     ------
     FileNotFoundError
         If a campaign has no consolidated rows, or a run is still in a part file.
+    RuntimeError
+        If the installed code, case or calibration changed since ``fingerprints`` were
+        taken: the rows would be credited to code that did not make them.
     """
     import datetime
     import os
     import platform
 
+    now = current_fingerprints()
+    if fingerprints is not None and fingerprints != now:
+        changed = ", ".join(k for k in now if now[k] != fingerprints.get(k))
+        raise RuntimeError(
+            f"the {changed} changed while the study ran; the shipped rows were not replaced"
+        )
     results, folder = Path(results), Path(folder)
     for rel in campaigns:
         src = results / rel
@@ -317,7 +339,7 @@ def write(
         "command": command,
         "seed": int(seed),
         "n_runs": int(n_runs),
-        "fingerprints": _current_fingerprints(),
+        "fingerprints": now,
         "campaigns": entries,
         "machine": f"{os.cpu_count()} cores, {platform.machine()}, Python "
         f"{platform.python_version()}",

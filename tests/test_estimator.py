@@ -760,3 +760,32 @@ def test_mekf_reset_composes_the_gibbs_error_on_the_left_and_zeroes_it(model):
     np.testing.assert_allclose(est.attitude_measurement(q_new, q_prior), dg, rtol=1e-10)
     # the other states do not move (no cross covariance, zero innovations)
     np.testing.assert_array_equal(x[3:10], np.r_[[1e-4, 2e-4, -1e-4], [40.0, -45.0, 50.0, -55.0]])
+
+
+def test_friction_sign_logic_leaves_estimates_beyond_physical_friction_alone(model):
+    """An estimate above the sign limit (not friction) gets the plain Kalman update."""
+    jw, gamma = model.wheel_inertia, model.gamma
+    w_prior = np.array([50.0, -60.0, 50.0, -60.0])
+    # wheels 1, 2: sign already right; wheels 3, 4: the sign logic would flip them
+    tf_prior = np.array([-0.002, 0.004, 0.9, -0.9])
+    nu = np.array([0.1, -0.05, 0.2, -0.15])
+    p_w, p_t, c = 0.01, 1e-6, 5e-5
+    x = np.zeros(14)
+    x[6:10] = w_prior
+    x[10:14] = tf_prior
+    p = np.diag(np.r_[[1e-12] * 3, [1e-14] * 3, [p_w] * 4, [p_t] * 4])
+    for i in range(4):
+        p[6 + i, 10 + i] = p[10 + i, 6 + i] = c
+    z = np.r_[np.zeros(9), w_prior + nu]
+    args = (model.r_diag, np.zeros(4), jw, gamma, np.zeros(13), np.zeros(13))
+    inc = c / (p_w + model.r_diag[9:13]) * nu  # the Kalman increment of each T_f,i
+    limited, thesis = x.copy(), x.copy()
+    est.measurement_update(limited, p.copy(), np.array([0, 0, 0, 1.0]), z, *args, 0.05)
+    est.measurement_update(thesis, p.copy(), np.array([0, 0, 0, 1.0]), z, *args)
+    # within the limit: (4.27)-(4.29), the same as without a limit
+    thesis_form = -np.sign(w_prior[:2]) * np.abs(tf_prior[:2]) + inc[:2]  # (4.27)-(4.29)
+    np.testing.assert_allclose(limited[10:12], thesis_form)
+    np.testing.assert_array_equal(limited[10:12], thesis[10:12])
+    # beyond it: no sign flip, T̂_f⁻ + ΔT̂_f; without the limit the sign flips
+    np.testing.assert_allclose(limited[12:14], tf_prior[2:] + inc[2:], rtol=1e-14)
+    np.testing.assert_array_equal(np.sign(thesis[12:14]), -np.sign(w_prior[2:]))

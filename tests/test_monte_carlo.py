@@ -12,6 +12,8 @@ import numpy as np
 import pandas as pd
 import papermill as pm
 import pytest
+from figure_checks import assert_legends_hide_no_point, display_points, legends
+from notebook_runner import execute
 from scipy import stats
 
 from aocs.calibration import default_calibration
@@ -248,23 +250,6 @@ def _outcome_rows(kind, n=200, seed=3, components=None):
     )
 
 
-def _display_points(fig):
-    """Display coordinates (n, 2) of every scatter point and line marker of the figure."""
-    pts = [np.empty((0, 2))]
-    for ax in fig.axes:
-        for c in ax.collections:
-            if len(c.get_offsets()):
-                pts.append(c.get_offset_transform().transform(np.asarray(c.get_offsets())))
-        for line in ax.get_lines():
-            if line.get_marker() not in (None, "None", "", " "):
-                pts.append(line.get_transform().transform(np.asarray(line.get_xydata())))
-    return np.vstack(pts)
-
-
-def _legends(fig):
-    return [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
-
-
 def test_detection_influence_draws_misses_and_false_alarms_apart_from_detections():
     rows = _outcome_rows("leakage")
     fig = detection_influence(rows, "leakage")
@@ -300,14 +285,9 @@ def test_detection_influence_draws_misses_and_false_alarms_apart_from_detections
 def test_detection_influence_legend_hides_no_point():
     fig = detection_influence(_outcome_rows("leakage"), "leakage")  # Fig. 5.21
     fig.canvas.draw()
-    points = _display_points(fig)
-    assert len(points) == 3 * 200
-    (legend,) = _legends(fig)
-    box = legend.get_window_extent()
-    inside = (points[:, 0] >= box.x0) & (points[:, 0] <= box.x1)
-    inside &= (points[:, 1] >= box.y0) & (points[:, 1] <= box.y1)
-    assert not inside.any()
-    assert not any(box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+    assert len(display_points(fig)) == 3 * 200
+    (legend,) = legends(fig)
+    assert_legends_hide_no_point(fig)
     texts = [t.get_text() for t in legend.get_texts()]
     assert texts[2] == "missed (32)" and texts[3] == "false alarm (24)"
 
@@ -411,14 +391,7 @@ def test_explorer_widget_builds_and_a_slider_updates_the_table(explorer):
 
 
 def _run_notebook(tmp_path, **parameters):
-    return pm.execute_notebook(
-        str(NOTEBOOK),
-        str(tmp_path / "out_monte_carlo.ipynb"),
-        parameters=parameters,
-        cwd=str(tmp_path),
-        kernel_name="python3",
-        progress_bar=False,
-    )
+    return execute(NOTEBOOK, tmp_path, **parameters)
 
 
 def _stream_text(nb):

@@ -4,19 +4,13 @@ from pathlib import Path
 
 import papermill as pm
 import pytest
+from notebook_runner import execute
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_notebook(name, tmp_path, **parameters):
-    return pm.execute_notebook(
-        str(ROOT / "campaigns" / name),
-        str(tmp_path / f"out_{name}"),
-        parameters=parameters,
-        cwd=str(tmp_path),
-        kernel_name="python3",
-        progress_bar=False,
-    )
+    return execute(ROOT / "campaigns" / name, tmp_path, **parameters)
 
 
 def test_mc_notebook_runs_a_small_leakage_campaign(tmp_path):
@@ -79,7 +73,7 @@ def test_every_notebook_is_executed_by_some_papermill_test(path):
     runners = [
         p.read_text()
         for p in Path(__file__).parent.glob("test_*.py")
-        if "execute_notebook" in p.read_text()
+        if "execute_notebook" in p.read_text() or "from notebook_runner import" in p.read_text()
     ]
     assert any(path.name in text for text in runners), f"no papermill test runs {path.name}"
 

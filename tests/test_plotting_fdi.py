@@ -9,6 +9,7 @@ import pandas as pd
 import papermill as pm
 import pytest
 from matplotlib.colors import to_rgba
+from notebook_runner import execute
 from numpy.lib.stride_tricks import sliding_window_view
 from scipy import stats
 
@@ -323,14 +324,7 @@ def test_report_figures_returns_every_stem():
 
 
 def run_notebook(tmp_path, **parameters):
-    return pm.execute_notebook(
-        str(ROOT / "notebooks" / "fdi_strategy.ipynb"),
-        str(tmp_path / "out_fdi_strategy.ipynb"),
-        parameters=parameters,
-        cwd=str(tmp_path),
-        kernel_name="python3",
-        progress_bar=False,
-    )
+    return execute(ROOT / "notebooks" / "fdi_strategy.ipynb", tmp_path, **parameters)
 
 
 def notebook_text(nb):

@@ -6,6 +6,7 @@ import matplotlib
 import numpy as np
 import papermill as pm
 import pytest
+from notebook_runner import execute
 
 import aocs
 from aocs.explore import SAMPLE_FAULTS, SAMPLE_SEED, group_thresholds, rethreshold
@@ -145,14 +146,7 @@ def test_state_signals_show_true_measured_and_estimated_rates(leakage):
 
 
 def _run(tmp_path, **parameters):
-    return pm.execute_notebook(
-        str(ROOT / "notebooks" / "sample_runs.ipynb"),
-        str(tmp_path / "out.ipynb"),
-        parameters=parameters,
-        cwd=str(tmp_path),
-        kernel_name="python3",
-        progress_bar=False,
-    )
+    return execute(ROOT / "notebooks" / "sample_runs.ipynb", tmp_path, "out.ipynb", **parameters)
 
 
 def test_sample_runs_notebook_runs_and_saves_the_thesis_figures(tmp_path):

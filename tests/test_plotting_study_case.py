@@ -22,8 +22,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import papermill as pm
 import pytest
+from figure_checks import assert_legends_hide_no_point, display_points, legends
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle, StepPatch
+from notebook_runner import execute
 from scipy.optimize import linprog
 from scipy.spatial.transform import Rotation
 
@@ -416,36 +418,16 @@ def test_vv_figures_plot_the_table(vv):
         assert ax.get_lines()[0].get_ydata()[0] == pytest.approx(1.0), quantity
 
 
-def _display_points(fig):
-    """Display coordinates (n, 2) of every scatter point and line marker of the figure."""
-    pts = [np.empty((0, 2))]
-    for ax in fig.axes:
-        for c in ax.collections:
-            if len(c.get_offsets()):
-                pts.append(c.get_offset_transform().transform(np.asarray(c.get_offsets())))
-        for line in ax.get_lines():
-            if line.get_marker() not in (None, "None", "", " "):
-                pts.append(line.get_transform().transform(np.asarray(line.get_xydata())))
-    return np.vstack(pts)
-
-
 def test_vv_runs_legend_hides_no_point(vv):
     fig = rcs_vv_runs(vv)  # Fig. B.5: 50 runs fill every panel
     fig.canvas.draw()
-    points = _display_points(fig)
-    assert len(points) == 6 * 3 * vv.n_cycles  # commanded, delivered, error per panel
-    legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
-    assert [t.get_text() for t in legends[0].get_texts()] == [
+    assert len(display_points(fig)) == 6 * 3 * vv.n_cycles  # commanded, delivered, error
+    assert [t.get_text() for t in legends(fig)[0].get_texts()] == [
         "commanded",
         "delivered",
         "relative error",
     ]
-    for legend in legends:
-        box = legend.get_window_extent()
-        inside = (points[:, 0] >= box.x0) & (points[:, 0] <= box.x1)
-        inside &= (points[:, 1] >= box.y0) & (points[:, 1] <= box.y1)
-        assert not inside.any()
-        assert not any(box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+    assert_legends_hide_no_point(fig)
 
 
 def test_individual_test_figures_b1_b2():
@@ -553,14 +535,7 @@ def test_parameter_tables_mark_the_reconstructed_values():
 
 
 def run_notebook(tmp_path, **parameters):
-    return pm.execute_notebook(
-        str(ROOT / "notebooks" / "study_case.ipynb"),
-        str(tmp_path / "out_study_case.ipynb"),
-        parameters=parameters,
-        cwd=str(tmp_path),
-        kernel_name="python3",
-        progress_bar=False,
-    )
+    return execute(ROOT / "notebooks" / "study_case.ipynb", tmp_path, **parameters)
 
 
 def test_notebook_runs_and_saves_every_report_figure(tmp_path):

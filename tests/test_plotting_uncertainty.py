@@ -15,8 +15,10 @@ import numpy as np
 import pandas as pd
 import papermill as pm
 import pytest
+from figure_checks import assert_legends_hide_no_point, legends
 from matplotlib.collections import PathCollection
 from matplotlib.patches import Rectangle, StepPatch
+from notebook_runner import execute
 from scipy import stats
 
 import aocs
@@ -332,13 +334,8 @@ def test_pairs_legend_hides_no_point():
          for c in a.collections[:2]]
     )  # fmt: skip
     assert len(points) == 3 * N_PER_KIND  # every fault-free run in each of the 3 panels
-    legends = [*fig.legends, *(a.get_legend() for a in fig.axes if a.get_legend())]
-    assert len(legends) == 1
-    box = legends[0].get_window_extent()
-    inside = (points[:, 0] >= box.x0) & (points[:, 0] <= box.x1)
-    inside &= (points[:, 1] >= box.y0) & (points[:, 1] <= box.y1)
-    assert not inside.any()
-    assert not any(box.overlaps(a.get_window_extent()) for a in fig.axes)
+    assert len(legends(fig)) == 1
+    assert_legends_hide_no_point(fig, points)
 
 
 def test_distributions_are_density_histograms_of_each_group():
@@ -390,14 +387,7 @@ def small_campaign(tmp_path_factory):
 
 
 def run_notebook(path: Path, tmp_path: Path, **parameters):
-    return pm.execute_notebook(
-        str(path),
-        str(tmp_path / f"out_{path.name}"),
-        parameters=parameters,
-        cwd=str(tmp_path),
-        kernel_name="python3",
-        progress_bar=False,
-    )
+    return execute(path, tmp_path, **parameters)
 
 
 def _stored_files(folder: Path) -> dict[str, float]:

@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from test_wheel_limits import one_step_margin
 
 import aocs
 from aocs import campaign, reference_study
+from aocs.calibration import default_calibration
 from aocs.faults import FAULT_KINDS
 from aocs.metrics import case_summary
 from aocs.sampling import row_fault, run_seed
@@ -34,7 +36,7 @@ def test_code_tokens_ignore_comments_docstrings_and_layout():
     same = (
         '"""Another module docstring,\n\non two paragraphs."""\n\n\n'
         "def f(x,\n      y=2):\n    '''Other docstring.'''\n"
-        '    return (x * y\n            + len(f"{x} and {y}"))  # why\n'
+        '    return x * y \\\n        + len(f"{x} and {y}")  # why\n'
     )
     assert reference_study._code_tokens(SOURCE) == reference_study._code_tokens(same)
 
@@ -112,7 +114,7 @@ def test_shipped_uncertain_threshold_campaign_is_complete():
     rows = _shipped(True, other_thresholds=True)
     counts = rows.groupby("kind")["run_id"].nunique()
     assert all(counts[k] == SHIPPED["n_runs"] for k in FAULT_KINDS)
-    cal = aocs.calibration.default_calibration(aocs.load_case(), uncertain=True)
+    cal = default_calibration(aocs.load_case(), uncertain=True)
     assert set(rows["calibration_fingerprint"]) == {campaign._fingerprint_calibration(cal)}
 
 
@@ -157,7 +159,7 @@ def test_shipped_rows_hold_the_wheel_speed_limit():
     for uncertain in (False, True):
         speeds = _shipped(uncertain)["max_wheel_speed_rad_s"]
         assert speeds.notna().all()
-        assert speeds.max() <= w.speed_limit_rad_s + 2.0
+        assert speeds.max() <= w.speed_limit_rad_s + one_step_margin()
 
 
 # ------------------------------------------------------------------ load_or_run
@@ -202,3 +204,33 @@ def test_load_or_run_says_what_it_runs_when_the_reference_does_not_match(
 def test_load_or_run_refuses_a_bad_switch(tmp_path):
     with pytest.raises(ValueError, match="reference"):
         campaign.load_or_run(tmp_path, reference="yes")
+
+
+def test_write_keeps_rows_with_the_fingerprints_they_were_made_with(tmp_path):
+    results = tmp_path / "results"
+    (results / "seed5_nominal").mkdir(parents=True)
+    pd.DataFrame({"run_id": ["none-00000"], "run_index": [0]}).to_parquet(
+        results / "seed5_nominal" / "none.parquet"
+    )
+    target = tmp_path / "reference"
+    taken = reference_study.current_fingerprints()
+    reference_study.write(
+        results, 5, 1, {"seed5_nominal": 1.0}, command="test", fingerprints=taken, folder=target
+    )
+    written = reference_study.manifest(target)
+    assert written["fingerprints"] == taken and written["seed"] == 5
+    assert (target / "seed5_nominal" / "none.parquet").is_file()
+    assert reference_study.status(target).matches
+    assert reference_study.seconds_per_run_two_cores(target) == pytest.approx(1.0)
+    # the code changed while the study ran: the old reference stays
+    stale = {**taken, "code": "0" * 16}
+    with pytest.raises(RuntimeError, match="code changed while the study ran"):
+        reference_study.write(
+            results, 5, 1, {"seed5_nominal": 9.0}, command="t", fingerprints=stale, folder=target
+        )
+    assert reference_study.manifest(target)["campaigns"]["seed5_nominal"]["wall_s"] == 1.0
+    # a campaign still in part files is not finished
+    (results / "seed5_nominal" / "loe.parts").mkdir()
+    (results / "seed5_nominal" / "loe.parts" / "x.parquet").write_bytes(b"")
+    with pytest.raises(FileNotFoundError, match="no finished, consolidated campaign"):
+        reference_study.write(results, 5, 1, {"seed5_nominal": 1.0}, command="t", folder=target)

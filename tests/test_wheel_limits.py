@@ -13,7 +13,7 @@ CASE = aocs.load_case()
 W = CASE.wheels
 
 
-def _one_step_margin() -> float:
+def one_step_margin() -> float:
     """How far past the limit a wheel can be when the limiter acts, rad/s.
 
     The limiter sees the measured speed: the true speed may be above the limit by the
@@ -32,7 +32,7 @@ def _one_step_margin() -> float:
 def test_margin_is_a_small_fraction_of_the_limit():
     # the bound of the test below is tight: under 0.3 % of the limit (faults drove wheels
     # to 6-22 times the limit before the fix)
-    assert _one_step_margin() < 0.003 * W.speed_limit_rad_s
+    assert one_step_margin() < 0.003 * W.speed_limit_rad_s
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +44,7 @@ def stuck_open_runs():
 
 
 def test_no_wheel_exceeds_its_speed_limit_after_stuck_open_thrusters(stuck_open_runs):
-    limit = W.speed_limit_rad_s + _one_step_margin()
+    limit = W.speed_limit_rad_s + one_step_margin()
     for i, run in stuck_open_runs.items():
         assert run.max_wheel_speed_rad_s <= limit, f"thruster {i}"
         assert run.max_wheel_command_Nm <= W.torque_limit_Nm
@@ -59,5 +59,20 @@ def test_no_wheel_exceeds_its_speed_limit_after_the_worst_half_leak(stuck_open_r
         aocs.Fault("leakage", component=worst, magnitude=0.5, t_f_s=2000.0), seed=20261214
     )
     assert run.outcome()["detected"]
-    assert run.max_wheel_speed_rad_s <= W.speed_limit_rad_s + _one_step_margin()
+    assert run.max_wheel_speed_rad_s <= W.speed_limit_rad_s + one_step_margin()
     assert run.max_wheel_command_Nm <= W.torque_limit_Nm
+
+
+def test_filter_stays_bounded_when_a_wheel_crosses_zero_with_a_large_friction_estimate():
+    # a study run (leakage, seed 2019 run 138) in which three wheels ride their limit and
+    # the fourth crosses zero with T̂_f ≈ 5 N m taken up from the body torque: the sign
+    # logic (4.28) flipping that estimate made the filter diverge (ZeroDivisionError)
+    from aocs.sampling import run_seed
+
+    fault = aocs.Fault("leakage", component=4, magnitude=0.27418548298614126, t_f_s=3956.28)
+    run = aocs.simulate(fault, seed=run_seed(2019, "leakage", 138), record_every=100)
+    df = run.to_frame()
+    for i in range(1, 5):
+        err = (df[f"wheel{i}_speed_rad_s"] - df[f"est_wheel{i}_speed"]).abs()
+        assert err.max() < 50.0, f"wheel {i}"
+    assert run.max_wheel_speed_rad_s <= W.speed_limit_rad_s + one_step_margin()

@@ -280,6 +280,10 @@ def run_closed_loop(
     u_rw = np.zeros(4)
     thr_torque_cmd = np.empty(3)
     wheel_inertia = p.wheel_inertia
+    # the largest friction (3.23) at any reachable speed: the sign logic's limit (4.28)
+    friction_sign_limit = (
+        p.compensation_limit[0] + p.compensation_limit[1] * p.speed_limit ** p.friction[2]
+    )
     for k in range(n):
         active = k >= p.fault_step
         if active and fault_wheel:
@@ -314,7 +318,17 @@ def run_closed_loop(
             z[6:9] = rate_m
             z[9:13] = speed_m
             qh = measurement_update(
-                xh, ph, qh, z, p.r_diag, u_rw, wheel_inertia, p.gamma, innov, innov_var
+                xh,
+                ph,
+                qh,
+                z,
+                p.r_diag,
+                u_rw,
+                wheel_inertia,
+                p.gamma,
+                innov,
+                innov_var,
+                friction_sign_limit,
             )
         # ... residuals (4.31)-(4.35) and the GLR test (4.36)-(4.37) ...
         if p.fdi_enabled:

@@ -330,6 +330,7 @@ def measurement_update(
     gamma: float,
     innovation: np.ndarray,
     innovation_var: np.ndarray,
+    friction_sign_limit: float = math.inf,
 ) -> np.ndarray:
     """Measurement update (4.23)-(4.24), MEKF reset (4.25)-(4.26) and friction sign (4.27)-(4.29).
 
@@ -338,7 +339,11 @@ def measurement_update(
     ``K = P[:, s] / S``, ``x ← x + K (z_j - x_s)``, ``P ← P - K Kᵀ S``. Afterwards
     ``q̂ ← δq(δg) ⊗ q̂`` and ``δg ← 0``; each friction estimate takes the sign of (4.28),
     ``-sign(ĉ_i)`` with ``ĉ_i = u_i + T̂_f,i`` when the wheel momentum ``|J_w ω̂_w,i|`` is
-    below γ, else ``-sign(ω̂_w,i)``, and the magnitude ``|T̂_f,i⁻| + sign · ΔT̂_f,i`` (4.29).
+    below γ, else ``-sign(ω̂_w,i)``, and the magnitude ``|T̂_f,i⁻| + sign · ΔT̂_f,i`` (4.29),
+    as long as ``|T̂_f,i⁻|`` is within ``friction_sign_limit``, the largest friction can
+    be: beyond it the estimate is not friction but a body torque the state has taken up,
+    and flipping its sign (a jump of twice its size that P does not know of) makes the
+    filter diverge; such an estimate keeps its plain update ``T̂_f,i⁻ + ΔT̂_f,i``.
 
     Parameters
     ----------
@@ -360,6 +365,8 @@ def measurement_update(
         Momentum threshold γ of (4.28), N m s.
     innovation, innovation_var : ndarray, shape (13,)
         Output: innovations ``z - H x̂⁻`` and their variances ``diag(H P⁻ Hᵀ + R)``.
+    friction_sign_limit : float, default inf
+        Largest friction estimate magnitude the sign logic (4.28) acts on, N m.
 
     Returns
     -------
@@ -398,5 +405,6 @@ def measurement_update(
             sgn = -math.copysign(1.0, c_hat)
         else:
             sgn = -math.copysign(1.0, x[6 + i])
-        x[10 + i] = sgn * abs(tf_prior[i]) + delta
+        if abs(tf_prior[i]) <= friction_sign_limit:
+            x[10 + i] = sgn * abs(tf_prior[i]) + delta
     return q_new
