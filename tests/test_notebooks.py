@@ -14,18 +14,26 @@ def run_notebook(name, tmp_path, **parameters):
 
 
 def test_mc_notebook_runs_a_small_leakage_campaign(tmp_path):
-    run_notebook(
+    nb = run_notebook(
         "mc.ipynb",
         tmp_path,
         fault="leakage",
         n_runs=2,
         workers=1,
         output_folder=str(tmp_path / "results"),
-        figures_folder=str(tmp_path / "figures"),
     )
     assert (tmp_path / "results" / "seed2019_nominal" / "leakage.parquet").exists()
-    saved = sorted(p.name for p in (tmp_path / "figures").glob("*.png"))
+    # the default figures folder is relative to the working directory, not figures/
+    saved = sorted(p.name for p in (tmp_path / "mc_figures").glob("*.png"))
     assert saved == ["fig5_20_leakage_parameters.png", "fig5_21_leakage_detection.png"]
+    images = [
+        o["data"]["image/png"]
+        for c in nb.cells
+        if c.cell_type == "code"
+        for o in c.outputs
+        if "image/png" in o.get("data", {})
+    ]
+    assert len(images) == 2  # each figure shown once (run_notebook checks for repeats)
 
 
 def test_mc_notebook_stops_in_its_first_cell_on_an_unknown_fault(tmp_path):
@@ -127,31 +135,6 @@ def test_figures_folder_is_never_the_committed_report_figures(tmp_path):
             check_figures_folder(bad)
     with pytest.raises(ValueError, match="None or a folder path"):
         check_figures_folder(3)
-
-
-def test_mc_notebook_shows_each_figure_once_and_saves_outside_figures(tmp_path):
-    import nbformat
-
-    run_notebook(
-        "mc.ipynb",
-        tmp_path,
-        fault="leakage",
-        n_runs=2,
-        workers=1,
-        output_folder=str(tmp_path / "results"),
-    )
-    # the default figures folder is relative to the working directory, not figures/
-    saved = sorted(p.name for p in (tmp_path / "mc_figures").glob("*.png"))
-    assert saved == ["fig5_20_leakage_parameters.png", "fig5_21_leakage_detection.png"]
-    out = nbformat.read(tmp_path / "out_mc.ipynb", as_version=4)
-    images = [
-        o["data"]["image/png"]
-        for c in out.cells
-        if c.cell_type == "code"
-        for o in c.outputs
-        if "image/png" in o.get("data", {})
-    ]
-    assert len(images) == 2 and images[0] != images[1]
 
 
 def test_running_a_notebook_in_place_leaves_git_clean_with_nbstripout(tmp_path):
