@@ -5,11 +5,10 @@
 >>> run.to_frame()                                                   # doctest: +SKIP
 """
 
-from aocs.case import StudyCase, load_case
-from aocs.faults import FAULT_KINDS, Fault
+from aocs._version import __version__
+from aocs.model.case import StudyCase, load_case
+from aocs.model.faults import FAULT_KINDS, Fault
 from aocs.simulation import COLUMNS, RunResult, simulate
-
-__version__ = "0.1.0"
 
 __all__ = [
     "COLUMNS",

@@ -16,7 +16,7 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
 - ``fdi_batch150_wall_s``: 150 FDI runs on all cores (``--quick``: 12 runs, scaled to
   150 and reported as ``fdi_batch150_estimate_wall_s``);
 - ``campaign_runs_per_s`` and ``campaign_peak_rss_mb``: a 150-run leakage campaign through
-  ``aocs.campaign.run`` into a temporary folder (``--quick``: 8 runs), with the peak
+  ``aocs.montecarlo.campaign.run`` into a temporary folder (``--quick``: 8 runs), with the peak
   resident memory of the whole process tree (sampled every 0.2 s);
 - ``explorer_rerun_s`` and ``explorer_redraw_s``: the sample-run explorer's callbacks
   (:class:`aocs.explore.SampleRunExplorer`): a simulation control changed (a traced
@@ -41,6 +41,10 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import aocs
+from aocs.explore import SampleRunExplorer
+from aocs.montecarlo import campaign, study
+
 __all__ = ["main", "FIGURES"]
 
 Figure = tuple[str, float, str]
@@ -61,7 +65,6 @@ def _fresh_process(_: bool) -> Iterator[Figure]:
 
 
 def _run_once(seed: int, record_every: int = 0, fdi: bool = True) -> float:
-    import aocs
 
     t0 = time.perf_counter()
     run = aocs.simulate(seed=seed, record_every=record_every, fdi=fdi)
@@ -140,8 +143,6 @@ class _PeakRss:
 def _campaign(quick: bool) -> Iterator[Figure]:
     import tempfile
 
-    from aocs import campaign
-
     n = 8 if quick else 150
     with tempfile.TemporaryDirectory() as tmp, _PeakRss() as rss:
         t0 = time.perf_counter()
@@ -156,11 +157,9 @@ def _campaign(quick: bool) -> Iterator[Figure]:
 def _study() -> Iterator[Figure]:
     import tempfile
 
-    from aocs import campaign
-
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        campaign.study(150, out_dir=tmp, progress=False)
+        study.study(150, out_dir=tmp, progress=False)
         yield "study_wall_s", time.perf_counter() - t0, "s"
 
 
@@ -170,8 +169,6 @@ def _explorer(quick: bool) -> Iterator[Figure]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from aocs.explore import SampleRunExplorer
 
     ex = SampleRunExplorer()
     ex.simulate("leakage")  # warm-up
@@ -205,7 +202,7 @@ def main(argv: list[str] | None = None) -> None:
     argv : list of str, optional
         Command-line arguments (``--quick`` for the reduced version of the test suite).
     """
-    parser = argparse.ArgumentParser(prog="python -m aocs.bench", description=__doc__)
+    parser = argparse.ArgumentParser(prog="aocs bench", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="reduced repeats and batch")
     parser.add_argument("--study", action="store_true", help="also time the full study")
     args = parser.parse_args(argv)

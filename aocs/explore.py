@@ -1,22 +1,13 @@
-"""Interactive exploration: new thresholds on a run or a campaign, and the notebook explorer.
+"""The notebooks' widgets: the sample-run explorer and the campaign threshold explorer.
 
-The callbacks of the notebooks' widgets are the plain functions of this module, so that
-they are tested without a browser:
+The widgets' callbacks are plain methods, so that they are tested without a browser:
 
-- :func:`rethreshold` -- the outcome of one *traced* run (``record_every=1``) for other
-  thresholds, exactly as the closed-loop kernel would have decided (4.37, 4.38), from
-  the run's recorded GLR statistics;
-- :func:`rethreshold_rows` and :func:`threshold_rates` -- the indices of Tables 5.4/5.5
-  of a stored campaign for other thresholds, without rerunning, from the per-residual
-  GLR maxima every campaign row keeps (see the caveats there);
-- :func:`roc_curve` -- the ROC curve of one residual group over a campaign;
 - :class:`SampleRunExplorer` -- the ipywidgets explorer of the sample-runs notebook
   (5.3): fault kind, component, magnitude, t_f, seed, uncertainty switch and one
-  threshold-scale slider per residual group.
-
-Thresholds are given as one scale factor per residual group of
-:data:`aocs.isolation.RESIDUAL_GROUPS` applied to the calibrated thresholds Υ_i (Table
-5.2): ``{"rate": 0.5}`` halves the three rate thresholds and keeps the others.
+  threshold-scale slider per residual group (re-deciding with
+  :func:`aocs.fdi.redecide.rethreshold`);
+- :class:`CampaignThresholdExplorer` -- the threshold explorer of the Monte Carlo notebook
+  (5.4.1), on a stored campaign (:mod:`aocs.montecarlo.thresholds`).
 """
 
 from __future__ import annotations
@@ -30,480 +21,23 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from aocs.calibration import Calibration, default_calibration
-from aocs.case import StudyCase, load_case
-from aocs.faults import FAULT_KINDS, WHEEL_FAULTS, Fault
-from aocs.isolation import (
-    N_RESIDUALS,
-    RESIDUAL_GROUPS,
-    RESIDUAL_NAMES,
-    decision_window_steps,
-    equipment_of,
-    isolate,
-)
-from aocs.metrics import case_summary
-from aocs.outcome import expected_label, run_outcome
+from aocs.fdi.calibration import Calibration, default_calibration
+from aocs.fdi.redecide import GROUPS, group_thresholds, rethreshold
+from aocs.model.case import StudyCase, load_case
+from aocs.model.faults import FAULT_KINDS, WHEEL_FAULTS, Fault
+from aocs.montecarlo.thresholds import threshold_rates
+from aocs.plotting.campaign import roc_figure
+from aocs.plotting.sample_runs import glr_overview
+from aocs.simulation import simulate
+from aocs.thesis import SAMPLE_FAULTS, SAMPLE_SEED
 
 __all__ = [
-    "GROUPS",
-    "SAMPLE_FAULTS",
-    "group_thresholds",
-    "rethreshold",
-    "rethreshold_rows",
-    "threshold_rates",
-    "scale_for_false_alarm_rate",
-    "rethreshold_at_false_alarm_rate",
-    "roc_curve",
-    "roc_auc",
     "explorer_fault",
     "threshold_sliders",
     "Scheduler",
     "REDRAW_DELAY_S",
     "SampleRunExplorer",
 ]
-
-#: The residual groups that get one threshold-scale slider each.
-GROUPS = tuple(RESIDUAL_GROUPS)
-
-#: The sample runs of the thesis' 5.3 (Figs. 5.7-5.19): one fault of each kind, with the
-#: components, magnitudes and fault times printed there; run them with seed 4242.
-SAMPLE_FAULTS: dict[str, Fault] = {
-    "none": Fault(),
-    "leakage": Fault("leakage", component=6, magnitude=0.216, t_f_s=3071.6),
-    "loe": Fault("loe", magnitude=0.105, t_f_s=1468.0),
-    "stuck_closed": Fault("stuck_closed", component=4, t_f_s=1868.0),
-    "stuck_open": Fault("stuck_open", component=3, t_f_s=1460.0),
-    "rw_friction": Fault(
-        "rw_friction", component=3, coulomb_magnitude=2.95, viscous_magnitude=14.6, t_f_s=2091.0
-    ),
-    "rw_tachometer": Fault("rw_tachometer", component=1, magnitude=2.743, t_f_s=1447.0),
-}
-
-#: Seed of the sample runs.
-SAMPLE_SEED = 4242
-
-
-# --------------------------------------------------------------------------- thresholds
-
-
-def group_thresholds(base: np.ndarray, scales: Mapping[str, float] | None = None) -> np.ndarray:
-    """Thresholds Υ_i (4.37) with each residual group's scaled.
-
-    Parameters
-    ----------
-    base : ndarray, shape (17,)
-        Calibrated thresholds (Table 5.2), e.g. ``calibration.thresholds``.
-    scales : Mapping of str to float, optional
-        Scale factor per group of :data:`GROUPS`; groups left out keep scale 1.
-
-    Returns
-    -------
-    ndarray, shape (17,)
-        The scaled thresholds.
-
-    Raises
-    ------
-    ValueError
-        For an unknown group or a scale that is not a finite positive number.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> group_thresholds(np.ones(17), {"rate": 0.5})[6:9]
-    array([0.5, 0.5, 0.5])
-    """
-    base = np.asarray(base, dtype=float)
-    if base.shape != (N_RESIDUALS,):
-        raise ValueError(f"base thresholds must have shape ({N_RESIDUALS},), got {base.shape}")
-    out = base.copy()
-    for group, scale in (scales or {}).items():
-        if group not in RESIDUAL_GROUPS:
-            raise ValueError(f"unknown residual group {group!r}; allowed: {', '.join(GROUPS)}")
-        s = float(scale)
-        if not (math.isfinite(s) and s > 0):
-            raise ValueError(f"scale of {group!r} must be a finite number > 0, got {scale!r}")
-        out[list(RESIDUAL_GROUPS[group])] *= s
-    return out
-
-
-def _check_thresholds(thresholds: np.ndarray) -> np.ndarray:
-    thr = np.asarray(thresholds, dtype=float)
-    if thr.shape != (N_RESIDUALS,) or not np.all(np.isfinite(thr) & (thr > 0)):
-        raise ValueError(f"thresholds must be {N_RESIDUALS} finite numbers > 0")
-    return thr
-
-
-def rethreshold(result, thresholds: np.ndarray) -> dict:
-    """Outcome of a traced run had its thresholds been ``thresholds`` (4.37, 4.38).
-
-    Re-decides every step from the run's recorded GLR statistics g(k), exactly as the
-    closed-loop kernel does: λ_i(k) = [g_i(k) >= Υ_i] from the arming step on, the first
-    crossing of each residual, the decision log of ``aocs.simulation.ISOLATION_LOG_S``
-    from the first crossing after the fault's first effect (before arming, for a fault
-    that acts before it, on the rate and wheel residuals only), and the indices of
-    :func:`aocs.outcome.run_outcome`. The thresholds do not act back on the loop (the
-    FDI system only observes), so the result is exact.
-
-    Parameters
-    ----------
-    result : aocs.simulation.RunResult
-        A run simulated with ``record_every=1`` and the FDI system on.
-    thresholds : ndarray, shape (17,)
-        The thresholds Υ_i, e.g. :func:`group_thresholds` of ``result.calibration``.
-
-    Returns
-    -------
-    dict
-        As :meth:`aocs.simulation.RunResult.outcome`, plus ``first_cross_s`` (ndarray,
-        shape (17,), NaN where a residual never fires).
-
-    Raises
-    ------
-    ValueError
-        If the run was not traced at every step, or for bad thresholds.
-    """
-    from aocs.outcome import first_effect_step
-    from aocs.simulation import ISOLATION_LOG_S
-
-    if result.record_every != 1:
-        raise ValueError("rethreshold needs a run simulated with record_every=1")
-    thr = _check_thresholds(thresholds)
-    case = result.case
-    dt = case.simulation.dt_s
-    g = result.traces.glr
-    arm = int(round(case.fdi.arm_after_s / dt))
-    crossed = g >= thr
-    lam = crossed.copy()
-    lam[:arm] = False  # alarms are held until the filter has converged
-    fired_any = lam.any(axis=0)
-    first = np.where(fired_any, lam.argmax(axis=0), -1).astype(np.int64)
-    schedule = result._scenario.schedule
-    effect = first_effect_step(result.fault, schedule, dt)
-    start_from = 0 if effect is None else int(effect)
-    # the kernel's isolation log: it opens at the first crossing from the fault's first
-    # effect on, before arming too once the fault acts, but then only on the rate and
-    # wheel residuals; its rows are the unheld crossings
-    fault_step = result.fault.kernel_values(dt, case.simulation.n_steps)[4]
-    k = np.arange(crossed.shape[0])
-    may_open = (k >= start_from) & ((k >= arm) | (k >= fault_step))
-    opening = crossed.copy()
-    opening[:arm, list(RESIDUAL_GROUPS["attitude"])] = False
-    open_steps = np.flatnonzero(may_open & opening.any(axis=1))
-    log = None
-    if open_steps.size:
-        s = int(open_steps[0])
-        n_log = decision_window_steps(dt, ISOLATION_LOG_S)
-        log = np.zeros((n_log, N_RESIDUALS), dtype=bool)
-        chunk = crossed[s : s + n_log]
-        log[: chunk.shape[0]] = chunk
-    out = run_outcome(
-        result.fault, schedule, dt, first, decision_window_steps(dt), decision_log=log
-    )
-    out["first_cross_s"] = np.where(first >= 0, first * dt, np.nan)
-    return out
-
-
-# --------------------------------------------------------------------------- campaigns
-
-
-def _maxima(rows: pd.DataFrame, which: str) -> np.ndarray:
-    cols = [f"glr_max_{which}_{name}" for name in RESIDUAL_NAMES]
-    missing = [c for c in cols if c not in rows.columns]
-    if missing:
-        raise ValueError(f"rows lack the GLR maxima columns, e.g. {missing[0]!r}")
-    return rows[cols].to_numpy(dtype=float)
-
-
-def rethreshold_rows(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame:
-    """Campaign rows with their outcome recomputed for other thresholds, without rerunning.
-
-    Every campaign row keeps, per residual, the largest GLR of the armed run before the
-    fault step (``glr_max_before_<r>``) and from it on (``glr_max_after_<r>``). For new
-    thresholds Υ' (4.37):
-
-    - *false alarm*: some ``glr_max_before`` >= Υ' (in a fault-free run: anywhere).
-      Exact for faults whose first effect is at t_f (leakage, stuck-open, wheel faults);
-      for LOE and stuck-closed, whose first effect is the first faulty opening after
-      t_f, an alarm between t_f and that opening is counted as a detection, not a false
-      alarm (the maxima do not resolve it);
-    - *detected*: detectable, no false alarm, and some ``glr_max_after`` >= Υ'; *missed*:
-      detectable, no false alarm and no ``glr_max_after`` >= Υ';
-    - *isolation*: :func:`aocs.isolation.isolate` of the residuals the run's isolation
-      used at the calibrated thresholds (``fired``) that still reach Υ' after the
-      fault; if none does, of every residual whose ``glr_max_after`` reaches Υ' (the
-      union over the whole post-fault run, where a residual that fires much later
-      joins). An approximation of the thesis' decision vector shortly after the first
-      alarm: it equals the stored isolation at the calibrated thresholds and drops
-      residuals that no longer fire, but cannot add residuals that would fire early
-      only at lower thresholds;
-    - the detection time is not known (``NaN``).
-
-    Parameters
-    ----------
-    rows : pandas.DataFrame
-        Campaign rows (:func:`aocs.campaign.run` / :func:`aocs.campaign.load`).
-    thresholds : ndarray, shape (17,)
-        The new thresholds Υ'.
-
-    Returns
-    -------
-    pandas.DataFrame
-        A copy of ``rows`` with ``false_alarm``, ``detected``, ``missed``,
-        ``detection_time_s``, ``isolated_as``, ``equipment_isolated``,
-        ``fault_type_isolated`` and ``fired`` recomputed (failed runs untouched).
-    """
-    thr = _check_thresholds(thresholds)
-    before = _maxima(rows, "before") >= thr
-    after = _maxima(rows, "after") >= thr
-    out = rows.copy()
-    ok = out["status"].eq("ok").to_numpy()
-    kinds = out["kind"].astype(str).to_numpy()
-    detectable = out["detectable"].astype(object).where(out["detectable"].notna(), False)
-    detectable = detectable.astype(bool).to_numpy()
-    cols = {c: out[c].astype(object).to_numpy().copy() for c in _RECOMPUTED}
-    for i in np.flatnonzero(ok):
-        kind = kinds[i]
-        fault_free = kind == "none"
-        fa = bool(before[i].any() or (fault_free and after[i].any()))
-        det = bool(detectable[i] and not fa and after[i].any())
-        reach = after[i] if not fault_free else (before[i] | after[i])
-        # the residuals isolation used at the calibrated thresholds that still fire, else
-        # every residual that reaches its new threshold after the fault
-        stored = _fired_mask(out["fired"].iat[i])
-        kept = stored & reach
-        fired = kept if kept.any() else reach
-        if kept.any() and np.array_equal(kept, stored):
-            label = str(out["isolated_as"].iat[i])  # unchanged (may be the first-symptom rule)
-        else:
-            label = isolate(fired) if fired.any() else "unknown"
-        truth = expected_label(_kind_fault(kind, out.iloc[i]))
-        cols["false_alarm"][i] = fa
-        cols["detected"][i] = det
-        # exclusive as in aocs.outcome: a run with a false alarm is neither detected nor missed
-        cols["missed"][i] = bool(detectable[i] and not fa and not after[i].any())
-        cols["detection_time_s"][i] = math.nan
-        cols["isolated_as"][i] = label
-        cols["equipment_isolated"][i] = bool(
-            det and truth is not None and equipment_of(label) == equipment_of(truth)
-        )
-        cols["fault_type_isolated"][i] = (
-            bool(det and label == truth) if kind in WHEEL_FAULTS else None
-        )
-        cols["fired"][i] = ",".join(n for n, f in zip(RESIDUAL_NAMES, fired, strict=True) if f)
-    for c, values in cols.items():
-        out[c] = values
-    for c in ("false_alarm", "detected", "missed", "equipment_isolated", "fault_type_isolated"):
-        out[c] = pd.array(
-            [None if v is None or v is pd.NA else bool(v) for v in out[c]], dtype="boolean"
-        )
-    out["detection_time_s"] = pd.to_numeric(out["detection_time_s"], errors="coerce")
-    return out
-
-
-_RECOMPUTED = (
-    "false_alarm",
-    "detected",
-    "missed",
-    "detection_time_s",
-    "isolated_as",
-    "equipment_isolated",
-    "fault_type_isolated",
-    "fired",
-)
-
-
-def _fired_mask(fired: object) -> np.ndarray:
-    """Boolean mask of a row's comma-joined ``fired`` residual names."""
-    names = set(str(fired).split(",")) if isinstance(fired, str) and fired else set()
-    return np.array([name in names for name in RESIDUAL_NAMES])
-
-
-def _kind_fault(kind: str, row: pd.Series) -> Fault:
-    """A Fault of the row's kind and component, enough for :func:`expected_label`."""
-    if kind == "none":
-        return Fault()
-    component = row.get("component")
-    comp = None if component is None or pd.isna(component) else int(component)
-    return Fault(kind, component=comp) if kind not in ("loe",) else Fault(kind)
-
-
-def threshold_rates(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame:
-    """The indices of Tables 5.4/5.5 of a stored campaign for other thresholds.
-
-    :func:`aocs.metrics.case_summary` of :func:`rethreshold_rows` (see its caveats);
-    the detection-time columns are NaN.
-
-    Parameters
-    ----------
-    rows : pandas.DataFrame
-        Campaign rows.
-    thresholds : ndarray, shape (17,)
-        The new thresholds Υ'.
-
-    Returns
-    -------
-    pandas.DataFrame
-        As :func:`aocs.metrics.case_summary`.
-    """
-    return case_summary(rethreshold_rows(rows, thresholds), with_times=False)
-
-
-def scale_for_false_alarm_rate(rows: pd.DataFrame, thresholds: np.ndarray, rate: float) -> float:
-    """The uniform threshold scale at which a campaign's fault-free runs alarm at ``rate``.
-
-    A fault-free run alarms at scale c when some residual's armed GLR reaches c Υ_i, i.e.
-    when its statistic ``s = max_i g_i^max / Υ_i`` is >= c. The returned c is the
-    smallest for which at most ``floor(rate × n)`` of the n fault-free runs alarm, so
-    that :func:`rethreshold_rows` at ``c × thresholds`` has exactly that many false
-    alarms among them. Used to compare the uncertainty analysis at the thesis'
-    operating point (25 % false alarms in its fault-free uncertain runs, Table 5.5).
-
-    Parameters
-    ----------
-    rows : pandas.DataFrame
-        Campaign rows with the GLR maxima and at least one finished fault-free run.
-    thresholds : ndarray, shape (17,)
-        The thresholds the scale multiplies.
-    rate : float
-        Target fraction of fault-free runs with a false alarm, 0 <= rate < 1.
-
-    Returns
-    -------
-    float
-        The scale factor c.
-
-    Raises
-    ------
-    ValueError
-        For a rate outside [0, 1) or rows without a finished fault-free run.
-    """
-    rate = float(rate)
-    if not (0.0 <= rate < 1.0):
-        raise ValueError(f"rate must be in [0, 1), got {rate!r}")
-    thr = _check_thresholds(thresholds)
-    free = rows[rows["kind"].astype(str).eq("none") & rows["status"].eq("ok")]
-    if free.empty:
-        raise ValueError("rows hold no finished fault-free run")
-    g = np.maximum(_maxima(free, "before"), _maxima(free, "after"))
-    s = np.sort((g / thr).max(axis=1))[::-1]  # descending
-    m = int(math.floor(rate * s.size))
-    # just above the (m+1)-th largest statistic: the m largest alarm, the rest do not (the
-    # relative 1e-12 keeps g_i >= c Υ_i and g_i / Υ_i >= c from differing by a rounding)
-    return float(s[m] * (1.0 + 1e-12))
-
-
-def rethreshold_at_false_alarm_rate(
-    rows: pd.DataFrame, thresholds: np.ndarray, rate: float
-) -> tuple[pd.DataFrame, float]:
-    """Campaign rows re-decided at the uniform scale giving ``rate`` fault-free false alarms.
-
-    :func:`rethreshold_rows` at :func:`scale_for_false_alarm_rate` times ``thresholds``
-    (exact for the fault-free runs; see the caveats of :func:`rethreshold_rows`).
-
-    Parameters
-    ----------
-    rows : pandas.DataFrame
-        Campaign rows.
-    thresholds : ndarray, shape (17,)
-        The thresholds the scale multiplies.
-    rate : float
-        Target fraction of fault-free runs with a false alarm, 0 <= rate < 1.
-
-    Returns
-    -------
-    (pandas.DataFrame, float)
-        The re-decided rows and the scale.
-    """
-    scale = scale_for_false_alarm_rate(rows, thresholds, rate)
-    return rethreshold_rows(rows, np.asarray(thresholds, dtype=float) * scale), scale
-
-
-def roc_curve(
-    rows: pd.DataFrame,
-    group: str,
-    thresholds: np.ndarray,
-    kinds: tuple[str, ...] | None = None,
-) -> pd.DataFrame:
-    """Empirical ROC curve of one residual group over a campaign.
-
-    The group's detector statistic of a run is ``s = max_i g_i^max / Υ_i`` over the
-    group's residuals: it alarms at scale factor ``c`` when ``s >= c``. The *false-alarm
-    rate* at ``c`` is the fraction of fault-free stretches -- the whole of each
-    fault-free run and the part before t_f of each faulty run -- whose ``s_before >= c``;
-    the *detection rate* is the fraction of detectable faulty runs of ``kinds`` whose
-    post-fault statistic ``s_after >= c``. Every distinct value of the statistics is a
-    point of the curve, so the curve is exact for this campaign.
-
-    Parameters
-    ----------
-    rows : pandas.DataFrame
-        Campaign rows with the GLR maxima columns.
-    group : str
-        One of :data:`GROUPS`.
-    thresholds : ndarray, shape (17,)
-        The reference thresholds Υ_i the scale factor multiplies (Table 5.2).
-    kinds : tuple of str, optional
-        Fault kinds whose runs count for the detection rate; all faulty kinds when
-        omitted.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Columns ``scale`` (decreasing), ``false_alarm_rate``, ``detection_rate`` (0-1),
-        starting at (0, 0) and ending at (1, 1).
-
-    Raises
-    ------
-    ValueError
-        For an unknown group or kind, or rows with no run on either side.
-    """
-    if group not in RESIDUAL_GROUPS:
-        raise ValueError(f"unknown residual group {group!r}; allowed: {', '.join(GROUPS)}")
-    faulty = tuple(k for k in FAULT_KINDS if k != "none")
-    kinds = faulty if kinds is None else tuple(kinds)
-    bad = [k for k in kinds if k not in faulty]
-    if bad:
-        raise ValueError(f"unknown fault kind(s) {bad}; allowed: {', '.join(faulty)}")
-    thr = _check_thresholds(thresholds)
-    idx = list(RESIDUAL_GROUPS[group])
-    ok = rows[rows["status"].eq("ok")]
-    s_before = (_maxima(ok, "before")[:, idx] / thr[idx]).max(axis=1)
-    s_after = (_maxima(ok, "after")[:, idx] / thr[idx]).max(axis=1)
-    kind = ok["kind"].astype(str).to_numpy()
-    free = kind == "none"
-    negatives = np.concatenate([np.maximum(s_before[free], s_after[free]), s_before[~free]])
-    detectable = ok["detectable"].astype(object).where(ok["detectable"].notna(), False)
-    pos_mask = np.isin(kind, kinds) & detectable.astype(bool).to_numpy()
-    positives = s_after[pos_mask]
-    if negatives.size == 0 or positives.size == 0:
-        raise ValueError("ROC needs fault-free stretches and detectable faulty runs")
-    scales = np.unique(np.concatenate([negatives, positives]))[::-1]
-    fa = (negatives[None, :] >= scales[:, None]).mean(axis=1)
-    det = (positives[None, :] >= scales[:, None]).mean(axis=1)
-    return pd.DataFrame(
-        {
-            "scale": np.concatenate([[np.inf], scales, [0.0]]),
-            "false_alarm_rate": np.concatenate([[0.0], fa, [1.0]]),
-            "detection_rate": np.concatenate([[0.0], det, [1.0]]),
-        }
-    )
-
-
-def roc_auc(curve: pd.DataFrame) -> float:
-    """Area under an ROC curve of :func:`roc_curve` (trapezoidal rule).
-
-    Parameters
-    ----------
-    curve : pandas.DataFrame
-        Output of :func:`roc_curve`.
-
-    Returns
-    -------
-    float
-        The area, 0-1; equals the Mann-Whitney probability P(s_fault > s_free) + ½ P(=).
-    """
-    return float(np.trapezoid(curve["detection_rate"], curve["false_alarm_rate"]))
-
 
 # --------------------------------------------------------------------------- explorer
 
@@ -873,8 +407,6 @@ class SampleRunExplorer(_DeferredRedraws):
         aocs.simulation.RunResult
             The run.
         """
-        from aocs.simulation import simulate
-
         fault = explorer_fault(kind, component, magnitude, t_f_s, viscous_magnitude)
         self.result = simulate(
             fault,
@@ -900,8 +432,6 @@ class SampleRunExplorer(_DeferredRedraws):
             The figure of :func:`aocs.plotting.sample_runs.glr_overview` and a one-line
             status (detected / isolated as / false alarm / missed).
         """
-        from aocs.plotting.sample_runs import glr_overview
-
         if self.result is None:
             raise ValueError("simulate a run first")
         thr = group_thresholds(self.calibration.thresholds, scales)
@@ -1076,7 +606,7 @@ class CampaignThresholdExplorer(_DeferredRedraws):
     Parameters
     ----------
     rows : pandas.DataFrame
-        Campaign rows with the GLR maxima columns (:func:`aocs.campaign.load`); they
+        Campaign rows with the GLR maxima columns (:func:`aocs.montecarlo.campaign.load`); they
         must include fault-free runs and detectable faulty runs (ROC).
     case : StudyCase, optional
         The study case; the shipped one when omitted.
@@ -1089,7 +619,7 @@ class CampaignThresholdExplorer(_DeferredRedraws):
 
     Examples
     --------
-    >>> rows = aocs.campaign.load("results", seed=2019)         # doctest: +SKIP
+    >>> rows = aocs.montecarlo.campaign.load("results", seed=2019)         # doctest: +SKIP
     >>> ex = CampaignThresholdExplorer(rows)                    # doctest: +SKIP
     >>> table, fig = ex.update({"attitude": 2.0})               # doctest: +SKIP
     >>> ex.widget()                                             # doctest: +SKIP
@@ -1153,8 +683,6 @@ class CampaignThresholdExplorer(_DeferredRedraws):
             :meth:`rates` and :func:`aocs.plotting.campaign.roc_figure` with the
             operating points of the scales marked.
         """
-        from aocs.plotting.campaign import roc_figure
-
         scales = dict(scales or {})
         table = self.rates(scales)
         fig = roc_figure(

@@ -16,13 +16,14 @@ uncertainty    Figs. 5.34-5.38, C.4                         its uncertain campai
 
 The uncertainty figures are also drawn with the suffix ``_thesis_false_alarm_rate``, from
 the same runs re-decided at the uniform threshold scale that gives the thesis' 25 %
-fault-free false alarms (:func:`aocs.explore.rethreshold_at_false_alarm_rate`), and with
+fault-free false alarms (:func:`aocs.montecarlo.thresholds.rethreshold_at_false_alarm_rate`), and
+with
 the suffix ``_uncertain_thresholds`` from the uncertain campaign run with thresholds
 calibrated on uncertain fault-free runs
-(``aocs.campaign.load_or_run(..., thresholds="uncertain")``) when it is stored.
+(``aocs.montecarlo.study.load_or_run(..., thresholds="uncertain")``) when it is stored.
 
 The campaign figures are drawn from the shipped reference study
-(:mod:`aocs.reference_study`, refreshed by ``python -m aocs.campaign --study``, about
+(:mod:`aocs.montecarlo.reference_study`, refreshed by ``python -m aocs campaign --study``, about
 25 minutes on two cores), and only when it was made by the installed code, case and
 calibration; otherwise, or with ``--results DIR`` for another stored study, those groups
 are reported as skipped and the others are still drawn. An index ``figures/README.md``
@@ -48,10 +49,16 @@ import matplotlib
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
-__all__ = ["GROUPS", "save_figures", "regenerate", "main"]
+from aocs import thesis
+from aocs.fdi.calibration import default_calibration
+from aocs.model.case import load_case
+from aocs.montecarlo import reference_study
+from aocs.montecarlo.campaign import load as load_campaign
+from aocs.montecarlo.study import resolve_results_folder
+from aocs.montecarlo.thresholds import rethreshold_at_false_alarm_rate
+from aocs.plotting import campaign, fdi, sample_runs, study_case, uncertainty
 
-#: Fraction of the thesis' fault-free uncertain runs with a false alarm (Table 5.5).
-THESIS_FALSE_ALARM_RATE = 0.25
+__all__ = ["GROUPS", "save_figures", "regenerate", "main"]
 
 #: The figure groups, in drawing order.
 GROUPS = ("study_case", "fdi", "sample_runs", "campaign", "uncertainty")
@@ -101,37 +108,31 @@ def save_figures(
 def _study_rows(results: Path | None, seed: int, uncertain: bool, other_thresholds: bool = False):
     """The stored campaign rows, or a string saying why there are none.
 
-    ``results`` None means the shipped reference study (:mod:`aocs.reference_study`),
+    ``results`` None means the shipped reference study (:mod:`aocs.montecarlo.reference_study`),
     used only when it was made by the installed code, case and calibration.
     """
-    from aocs import campaign, reference_study
-
     if results is None:
         state = reference_study.status()
         if not state.matches:
-            return f"{state.reason}; run `python -m aocs.campaign --study` first"
+            return f"{state.reason}; run `python -m aocs campaign --study` first"
         if int(state.manifest["seed"]) != int(seed):
             return f"the shipped reference study has seed {state.manifest['seed']}, not {seed}"
         root = reference_study.campaign_folder(other_thresholds)
     else:
-        root = campaign.resolve_results_folder(results)
+        root = resolve_results_folder(results)
         if other_thresholds:
             root = root / "uncertain_thresholds"
     try:
-        return campaign.load(root, seed=seed, uncertain=uncertain)
+        return load_campaign(root, seed=seed, uncertain=uncertain)
     except FileNotFoundError:
         return (
-            f"no stored campaign under {root} (seed {seed}); run `python -m aocs.campaign "
+            f"no stored campaign under {root} (seed {seed}); run `python -m aocs campaign "
             f"--study --out {results}` first"
         )
 
 
 def _makers(results: Path | None, seed: int) -> dict[str, Callable[[], dict | str]]:
     """Per group, a function returning its figures, or a string saying why it is skipped."""
-    from aocs.calibration import default_calibration
-    from aocs.case import load_case
-    from aocs.explore import rethreshold_at_false_alarm_rate
-    from aocs.plotting import campaign, fdi, sample_runs, study_case, uncertainty
 
     def campaign_figures() -> dict | str:
         nominal = _study_rows(results, seed, False)
@@ -147,14 +148,14 @@ def _makers(results: Path | None, seed: int) -> dict[str, Callable[[], dict | st
         figures = uncertainty.report_figures(rows)
         # the same runs re-decided at the thesis' 25 % fault-free false alarms (Table 5.5)
         matched, _ = rethreshold_at_false_alarm_rate(
-            rows, default_calibration(load_case()).thresholds, THESIS_FALSE_ALARM_RATE
+            rows, default_calibration(load_case()).thresholds, thesis.FALSE_ALARM_RATE_UNCERTAIN
         )
         for stem, fig in uncertainty.report_figures(matched).items():
             if stem.startswith("fig5_34"):  # the drawn uncertainties: the same runs
                 plt.close(fig)
                 continue
             figures[f"{stem}_thesis_false_alarm_rate"] = fig
-        # the option of thresholds calibrated on uncertain runs (aocs.campaign.load_or_run)
+        # the option of thresholds calibrated on uncertain runs (aocs.montecarlo.study.load_or_run)
         other = _study_rows(results, seed, True, other_thresholds=True)
         if not isinstance(other, str):
             extra = uncertainty.report_figures(other)
@@ -187,9 +188,9 @@ def regenerate(
     groups : iterable of str, default all of :data:`GROUPS`
         Which figure groups to draw.
     results : str or Path, optional
-        Folder of a stored campaign study (:func:`aocs.campaign.study`) to draw the
+        Folder of a stored campaign study (:func:`aocs.montecarlo.study.study`) to draw the
         campaign figures from; by default the shipped reference study
-        (:mod:`aocs.reference_study`), the only source of the committed report figures.
+        (:mod:`aocs.montecarlo.reference_study`), the only source of the committed report figures.
     seed : int, default 2019
         Campaign seed of the stored study.
     pdf : bool, default True
@@ -278,9 +279,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         Exit status: 0, or 2 for bad arguments.
     """
-    parser = argparse.ArgumentParser(
-        prog="python -m aocs.figures", description=__doc__.split("\n")[0]
-    )
+    parser = argparse.ArgumentParser(prog="aocs figures", description=__doc__.split("\n")[0])
     parser.add_argument("--out", default="figures", help="output folder (default: figures)")
     parser.add_argument(
         "--groups", default="all", help=f"comma-separated of {', '.join(GROUPS)}, or all"

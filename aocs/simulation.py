@@ -20,17 +20,17 @@ import numpy as np
 import pandas as pd
 
 from aocs._validate import check_bool, check_int
-from aocs.calibration import Calibration, default_calibration
-from aocs.case import StudyCase, load_case
 from aocs.core.closed_loop import LoopNoise, LoopParams, LoopSummary, LoopTraces, run_closed_loop
 from aocs.core.glr import window_length
 from aocs.core.quaternion import error_angles_xyz, quats_to_euler_xyz
-from aocs.estimator import STATE_NAMES, estimator_model
-from aocs.faults import Fault
-from aocs.isolation import RESIDUAL_NAMES, decision_window_steps
-from aocs.outcome import first_effect_step, run_outcome
-from aocs.scenario import Scenario, scenario_for
-from aocs.uncertainty import Uncertainty, draw_uncertainty, nominal_uncertainty
+from aocs.fdi.calibration import Calibration, default_calibration
+from aocs.fdi.estimator import STATE_NAMES, estimator_model
+from aocs.fdi.isolation import ISOLATION_LOG_S, RESIDUAL_NAMES, decision_window_steps
+from aocs.fdi.outcome import first_effect_step, run_outcome
+from aocs.model.case import StudyCase, load_case
+from aocs.model.faults import Fault
+from aocs.model.scenario import Scenario, scenario_for
+from aocs.model.uncertainty import Uncertainty, draw_uncertainty, nominal_uncertainty
 
 __all__ = [
     "simulate",
@@ -42,8 +42,6 @@ __all__ = [
 ]
 
 _ARCSEC = math.pi / 180.0 / 3600.0
-#: How long after the first alarm the decision vectors are kept for isolation, s.
-ISOLATION_LOG_S = 10.0
 
 
 #: The 13 scalar measurements of the filter (4.21): Gibbs attitude errors of both
@@ -310,7 +308,7 @@ class RunResult:
         Returns
         -------
         dict
-            See :func:`aocs.outcome.run_outcome`; isolation uses the first logged decision
+            See :func:`aocs.fdi.outcome.run_outcome`; isolation uses the first logged decision
             vector after the first alarm that matches a signature of Table 4.1.
         """
         start = int(self.fdi.log_start[0])
@@ -473,7 +471,7 @@ def simulate(
         what a campaign wants.
     calibration : Calibration, optional
         GLR means, deviations and thresholds; the shipped default of the case when
-        omitted (:func:`aocs.calibration.default_calibration`).
+        omitted (:func:`aocs.fdi.calibration.default_calibration`).
     record_covariance : bool, default False
         Also keep the full filter covariance with the traces (``traces.covariance``,
         shape (m, 14, 14)); for consistency checks such as the NEES.
@@ -491,7 +489,7 @@ def simulate(
     ------
     ValueError
         Before any computation, naming the argument and what it allows: a fault the case
-        rejects (:meth:`aocs.faults.Fault.validate`, e.g. a ``t_f_s`` at or after the end
+        rejects (:meth:`aocs.model.faults.Fault.validate`, e.g. a ``t_f_s`` at or after the end
         of the run), a seed that is not an int >= 0 or a SeedSequence, a
         ``record_every`` that is not an int >= 0, a switch that is not True or False, a
         case or calibration of the wrong type. Numpy integers and ``np.bool_`` are
@@ -518,7 +516,7 @@ def simulate(
     fdi = check_bool("fdi", fdi)
     if calibration is not None and not isinstance(calibration, Calibration):
         raise ValueError(
-            "calibration must be an aocs.calibration.Calibration or None, got "
+            "calibration must be an aocs.fdi.calibration.Calibration or None, got "
             f"{type(calibration).__name__}"
         )
     noise_seed, unc_seed = run_seeds(seed)

@@ -1,4 +1,4 @@
-"""Tests of aocs.analysis against independent truth (scipy, numpy, hand examples)."""
+"""Tests of aocs.montecarlo.analysis against independent truth (scipy, numpy, hand examples)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,9 @@ import pytest
 from scipy import stats
 
 import aocs
-from aocs import analysis
-from aocs.analysis import (
+from aocs import thesis
+from aocs.montecarlo import analysis
+from aocs.montecarlo.analysis import (
     GROUP_COLUMNS,
     INDEX_COLUMNS,
     UNCERTAINTY_COLUMNS,
@@ -243,7 +244,7 @@ def test_alarm_free_ranges_vs_thesis_columns_and_inside_flags() -> None:
     out = analysis.alarm_free_ranges_vs_thesis(df)
     assert out.loc["y", "thesis_min"] == -0.10 and out.loc["z", "thesis_max"] == 0.10
     assert out["within_thesis"].tolist() == [True, False, True]
-    assert analysis.THESIS_ALARM_FREE_RANGES == {
+    assert thesis.ALARM_FREE_RANGES == {
         "x": (-0.07, 0.07),
         "y": (-0.10, 0.07),
         "z": (-0.07, 0.10),
@@ -315,7 +316,7 @@ def test_check_notebook_parameters_accepts_defaults() -> None:
 
 
 def _stored(n: int) -> pd.DataFrame:
-    from aocs.faults import FAULT_KINDS
+    from aocs.model.faults import FAULT_KINDS
 
     return pd.DataFrame(
         [
@@ -327,7 +328,7 @@ def _stored(n: int) -> pd.DataFrame:
 
 
 def test_load_or_run_runs_only_when_runs_are_missing(monkeypatch, tmp_path) -> None:
-    from aocs import campaign
+    from aocs.montecarlo import campaign, study
 
     calls = []
 
@@ -347,7 +348,7 @@ def test_load_or_run_runs_only_when_runs_are_missing(monkeypatch, tmp_path) -> N
     monkeypatch.setattr(campaign, "load", fake_load)
     monkeypatch.chdir(tmp_path)
     # nothing stored: the campaign is run, into the given (cwd-relative) folder
-    rows = campaign.load_or_run("res", seed=7, n_runs=2, uncertain=True, workers=1)
+    rows = study.load_or_run("res", seed=7, n_runs=2, uncertain=True, workers=1)
     assert len(rows) == 14 and len(calls) == 1
     kind, kw = calls[0]
     assert kind == "all" and kw["uncertain"] is True and kw["n_runs"] == 2
@@ -355,19 +356,19 @@ def test_load_or_run_runs_only_when_runs_are_missing(monkeypatch, tmp_path) -> N
     # 3 runs stored: asking for 2 reads them, no run, and keeps run_index < 2
     stored["rows"] = _stored(3)
     (tmp_path / "res").mkdir()
-    rows = campaign.load_or_run("res", uncertain=True, seed=7, n_runs=2)
+    rows = study.load_or_run("res", uncertain=True, seed=7, n_runs=2)
     assert len(calls) == 1 and len(rows) == 14 and rows["run_index"].max() == 1
     # asking for more than stored resumes the campaign
-    campaign.load_or_run("res", uncertain=True, seed=7, n_runs=4)
+    study.load_or_run("res", uncertain=True, seed=7, n_runs=4)
     assert len(calls) == 2 and calls[1][1]["n_runs"] == 4
     with pytest.raises(ValueError, match="n_runs"):
-        campaign.load_or_run("res", uncertain=True, seed=7, n_runs=0)
+        study.load_or_run("res", uncertain=True, seed=7, n_runs=0)
     assert len(calls) == 2
 
 
 def test_load_or_run_keeps_uncertain_thresholds_apart(monkeypatch, tmp_path) -> None:
-    from aocs import campaign
-    from aocs.calibration import default_calibration
+    from aocs.fdi.calibration import default_calibration
+    from aocs.montecarlo import campaign, study
 
     calls = []
     monkeypatch.setattr(campaign, "run", lambda kind, **kw: calls.append(kw) or _stored(1))
@@ -376,13 +377,13 @@ def test_load_or_run_keeps_uncertain_thresholds_apart(monkeypatch, tmp_path) -> 
         raise FileNotFoundError(out_dir)
 
     monkeypatch.setattr(campaign, "load", no_rows)
-    campaign.load_or_run(tmp_path, seed=7, n_runs=1, uncertain=True, thresholds="uncertain")
+    study.load_or_run(tmp_path, seed=7, n_runs=1, uncertain=True, thresholds="uncertain")
     kw = calls[0]
     assert Path(kw["out_dir"]) == tmp_path / "uncertain_thresholds"
     expected = default_calibration(aocs.load_case(), uncertain=True)
     np.testing.assert_array_equal(kw["calibration"].thresholds, expected.thresholds)
-    campaign.load_or_run(tmp_path, seed=7, n_runs=1, uncertain=True)
+    study.load_or_run(tmp_path, seed=7, n_runs=1, uncertain=True)
     assert calls[1]["calibration"] is None and Path(calls[1]["out_dir"]) == tmp_path
     with pytest.raises(ValueError, match="allowed: nominal, uncertain"):
-        campaign.load_or_run(tmp_path, thresholds="loose")
+        study.load_or_run(tmp_path, thresholds="loose")
     assert len(calls) == 2

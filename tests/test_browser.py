@@ -381,7 +381,7 @@ def test_monte_carlo_notebook_on_a_fresh_checkout_reads_the_shipped_study(lab, p
     """A new user opens the chapter notebook: tables at once, a slider changes the table."""
     from playwright.sync_api import expect
 
-    from aocs import reference_study
+    from aocs.montecarlo import reference_study
 
     state = reference_study.status()
     if not state.matches:  # it would start the 2100 runs; test_reference_study says why
@@ -428,8 +428,8 @@ def test_a_campaign_run_from_a_notebook_shows_a_live_progress_bar(lab, page, tmp
     nb = nbformat.v4.new_notebook(metadata={"kernelspec": dict(KERNELSPEC)})
     nb.cells = [
         nbformat.v4.new_code_cell(
-            "from aocs import campaign\n"
-            f"rows = campaign.load_or_run({str(tmp_path / 'results')!r}, seed=7, n_runs=2,"
+            "from aocs.montecarlo import study\n"
+            f"rows = study.load_or_run({str(tmp_path / 'results')!r}, seed=7, n_runs=2,"
             " workers=1)\n"
             "len(rows)"
         )

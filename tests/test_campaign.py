@@ -1,4 +1,4 @@
-"""Tests of the Monte Carlo campaign runner (aocs.campaign)."""
+"""Tests of the Monte Carlo campaign runner (aocs.montecarlo.campaign)."""
 
 from __future__ import annotations
 
@@ -14,10 +14,10 @@ import psutil
 import pytest
 
 import aocs
-from aocs import campaign
-from aocs.isolation import RESIDUAL_NAMES
+from aocs.fdi.isolation import RESIDUAL_NAMES
+from aocs.montecarlo import campaign, study
 
-pytest.importorskip("aocs.sampling")
+pytest.importorskip("aocs.montecarlo.sampling")
 
 SEED = 2019
 NAME = campaign.campaign_name(SEED, False)
@@ -106,7 +106,7 @@ def test_bad_input_raises_before_running(tmp_path, monkeypatch, kwargs, match):
     def fail(*args, **kwargs):  # pragma: no cover - must not be reached
         raise AssertionError("simulate was called")
 
-    monkeypatch.setattr(aocs, "simulate", fail)
+    monkeypatch.setattr(campaign, "simulate", fail)
     with pytest.raises(ValueError, match=match):
         campaign.run(**{"n_runs": 1, "workers": 1, "out_dir": tmp_path, **kwargs})
     assert not any(tmp_path.iterdir())
@@ -192,7 +192,9 @@ def _fault_kwargs(row: pd.Series) -> dict:
 
 def test_fewer_runs_than_stored_returns_requested(ref_leak, monkeypatch):
     leak, out = ref_leak
-    monkeypatch.setattr(aocs, "simulate", Counter(aocs.simulate, raise_on=1, exc=AssertionError()))
+    monkeypatch.setattr(
+        campaign, "simulate", Counter(aocs.simulate, raise_on=1, exc=AssertionError())
+    )
     df = campaign.run("leakage", n_runs=2, workers=1, out_dir=out, progress=False)
     assert_same_rows(df, leak.iloc[:2])
     assert len(campaign.load(out, kind="leakage")) == 4
@@ -232,7 +234,7 @@ def test_dask_cluster_same_rows(ref_all, tmp_path):
 def test_resume_grows_to_same_file(ref_leak, tmp_path, monkeypatch):
     leak, out = ref_leak
     counter = Counter(aocs.simulate)
-    monkeypatch.setattr(aocs, "simulate", counter)
+    monkeypatch.setattr(campaign, "simulate", counter)
     campaign.run("leakage", n_runs=2, workers=1, out_dir=tmp_path, progress=False)
     assert counter.calls == 2
     df = campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
@@ -299,7 +301,7 @@ def test_interrupt_with_pool_loses_no_finished_run(ref_leak, tmp_path, monkeypat
 def test_failed_run_is_a_row_and_not_retried(ref_leak, tmp_path, monkeypatch):
     leak, out = ref_leak
     counter = Counter(aocs.simulate, raise_on=2, exc=RuntimeError("boom in the kernel"))
-    monkeypatch.setattr(aocs, "simulate", counter)
+    monkeypatch.setattr(campaign, "simulate", counter)
     df = campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
     assert list(df["status"]) == ["ok", "failed", "ok", "ok"]
     bad = df.iloc[1]
@@ -364,7 +366,7 @@ def test_corrupt_part_is_quarantined_and_recomputed(ref_leak, tmp_path, monkeypa
     left = _truncate(part)
 
     counter = Counter(aocs.simulate)
-    monkeypatch.setattr(aocs, "simulate", counter)
+    monkeypatch.setattr(campaign, "simulate", counter)
     with pytest.warns(RuntimeWarning, match="unreadable campaign file") as record:
         df = campaign.run("leakage", n_runs=2, workers=1, out_dir=tmp_path, progress=False)
     assert counter.calls == 1  # only the run of the corrupt part
@@ -397,7 +399,7 @@ def test_corrupt_consolidated_file_keeps_the_runs_of_parts(ref_leak, tmp_path, m
     assert kept.name.startswith("leakage.parquet.corrupt-") and kept.read_bytes() == left
 
     counter = Counter(aocs.simulate)
-    monkeypatch.setattr(aocs, "simulate", counter)
+    monkeypatch.setattr(campaign, "simulate", counter)
     df = campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
     assert counter.calls == 3  # runs 0, 1, 3; run 2 comes from its part
     assert_same_rows(df, leak)
@@ -444,7 +446,7 @@ def test_unreadable_for_the_system_is_not_quarantined(tmp_path, monkeypatch):
 # the campaign's pool (campaign._local_pool) with one busy and one idle worker
 _POOL_SCRIPT = """
 import os, time
-from aocs import campaign
+from aocs.montecarlo import campaign
 pool = campaign._local_pool(2)
 busy = pool.submit(time.sleep, 600)
 pool.submit(os.getpid).result()  # runs on a second worker, idle afterwards
@@ -504,7 +506,7 @@ def test_worker_init_exits_once_reparented(monkeypatch):
 
 def test_help_is_readable(capsys):
     with pytest.raises(SystemExit) as stop:
-        campaign.main(["--help"])
+        study.main(["--help"])
     assert stop.value.code == 0
     text = capsys.readouterr().out
     for option in ("--kind", "--runs", "--uncertain", "--seed", "--workers", "--out"):
@@ -513,5 +515,5 @@ def test_help_is_readable(capsys):
     for markup in (":func:", ":class:", ":data:", "``", ">>>", "doctest"):
         assert markup not in text
     # the examples are kept as written, one command a line
-    assert "\n  python -m aocs.campaign --kind leakage --runs 150 --out results\n" in text
+    assert "\n  python -m aocs campaign --kind leakage --runs 150 --out results\n" in text
     assert max(len(line) for line in text.splitlines() if not line.startswith(" ")) <= 80

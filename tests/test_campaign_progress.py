@@ -10,7 +10,7 @@ import sys
 import nbformat
 import pytest
 
-from aocs import campaign
+from aocs.montecarlo import campaign
 
 LINE = re.compile(r"^campaign runs: (\d+)/(\d+) \((\d+) %\), .* elapsed.*$", re.MULTILINE)
 
@@ -84,7 +84,7 @@ def test_papermill_terminal_shows_progress_lines(tmp_path):
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3"}
     nb.cells = [
         nbformat.v4.new_code_cell(
-            "from aocs import campaign\n"
+            "from aocs.montecarlo import campaign\n"
             f"rows = campaign.run('leakage', n_runs=4, workers=1, out_dir={str(out)!r})\n"
             "print(len(rows), 'rows')"
         )

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import aocs
-from aocs.case import load_case
+from aocs.model.case import load_case
 
 
 @pytest.fixture(scope="module")

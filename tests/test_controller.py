@@ -1,4 +1,4 @@
-"""Tests of aocs.controller against independently built discrete loops (thesis 5.1.3)."""
+"""Tests of aocs.model.controller against independently built discrete loops (thesis 5.1.3)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import aocs
-from aocs.controller import (
+from aocs.model.controller import (
     AttitudeController,
     AxisController,
     design_attitude_controller,

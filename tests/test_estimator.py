@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 import aocs
 from aocs.core import estimator as est
 from aocs.core.dynamics import state_derivative
-from aocs.estimator import estimator_model
+from aocs.fdi.estimator import estimator_model
 
 SEED = 7
 K0 = 6000  # 600 s, the start of the first slew: the rates are not zero

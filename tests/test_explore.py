@@ -9,23 +9,19 @@ import pytest
 from scipy import stats
 
 import aocs
-from aocs.campaign import run_one
-from aocs.explore import (
-    SAMPLE_FAULTS,
-    SAMPLE_SEED,
-    CampaignThresholdExplorer,
-    SampleRunExplorer,
-    explorer_fault,
-    group_thresholds,
-    rethreshold,
+from aocs.explore import CampaignThresholdExplorer, SampleRunExplorer, explorer_fault
+from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
+from aocs.fdi.redecide import group_thresholds, rethreshold
+from aocs.montecarlo.campaign import run_one
+from aocs.montecarlo.sampling import sample_runs
+from aocs.montecarlo.thresholds import (
     rethreshold_rows,
     roc_auc,
     roc_curve,
     scale_for_false_alarm_rate,
     threshold_rates,
 )
-from aocs.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
-from aocs.sampling import sample_runs
+from aocs.thesis import SAMPLE_FAULTS, SAMPLE_SEED
 
 
 @pytest.fixture(scope="module")
@@ -164,7 +160,7 @@ def test_threshold_rates_at_scale_one_agree_with_the_stored_campaign_rows(case):
         for i, row in sample_runs(kind, n, 2019, case).iterrows():
             rows.append(run_one(kind, int(i), 2019, False, row.to_dict(), case))
     rows = pd.DataFrame(rows)
-    again = rethreshold_rows(rows, aocs.calibration.default_calibration(case).thresholds)
+    again = rethreshold_rows(rows, aocs.fdi.calibration.default_calibration(case).thresholds)
     for col in ("false_alarm", "detected", "missed", "equipment_isolated"):
         assert list(again[col].astype(bool)) == list(rows[col].astype(bool)), col
 
@@ -363,7 +359,9 @@ def test_campaign_explorer_coalesces_slider_moves_on_the_asyncio_loop(case):
     """In a kernel, changes arrive as separate callbacks of the running asyncio loop."""
     pytest.importorskip("ipywidgets")
     rows = _gaussian_rows(np.random.default_rng(5), 30, 30)
-    unit = dataclasses.replace(aocs.calibration.default_calibration(case), thresholds=np.ones(17))
+    unit = dataclasses.replace(
+        aocs.fdi.calibration.default_calibration(case), thresholds=np.ones(17)
+    )
     ex = CampaignThresholdExplorer(rows, case=case, calibration=unit)
     ex.widget()  # no loop runs here: drawn at once
     assert ex.table.equals(ex.rates({}))

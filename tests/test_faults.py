@@ -157,7 +157,7 @@ def test_numpy_scalars_out_of_range_are_shown_plainly(case):
 
 def test_a_stored_campaign_row_resimulates_its_fault(case):
     """The row's own numpy values go straight into Fault (issue 9.3)."""
-    from aocs.sampling import sample_runs
+    from aocs.montecarlo.sampling import sample_runs
 
     row = sample_runs("rw_tachometer", 1, 2019, case).iloc[0]
     assert isinstance(row["component"], np.integer)  # what the user had in hand

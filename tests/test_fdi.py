@@ -5,11 +5,12 @@ import pytest
 from scipy import stats
 
 import aocs
-from aocs.calibration import CALIBRATION_SEED_BASE, calibrate, default_calibration
 from aocs.core.quaternion import quat_conjugate, quat_multiply
-from aocs.explore import SAMPLE_FAULTS
-from aocs.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
+from aocs.fdi.calibration import default_calibration
+from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
+from aocs.montecarlo.calibrate import CALIBRATION_SEED_BASE, calibrate
 from aocs.simulation import MEASUREMENT_NAMES
+from aocs.thesis import SAMPLE_FAULTS
 
 ARCSEC = np.pi / 180 / 3600
 SEED = 4242
@@ -164,7 +165,7 @@ def test_shipped_calibration_provenance(case, uncertain):
     cal = default_calibration(case, uncertain=uncertain)
     prov = cal.provenance
     print({k: v for k, v in prov.items() if k != "max_fault_free_glr"})
-    assert prov["source"] == "aocs.calibration.calibrate"
+    assert prov["source"] == "aocs.montecarlo.calibrate.calibrate"
     assert prov.get("uncertain", False) is uncertain  # files before the switch: nominal
     assert prov["n_runs"] >= 50 and prov["seeds"][0] >= CALIBRATION_SEED_BASE
     g_max = np.array(prov["max_fault_free_glr"])

@@ -2,8 +2,8 @@
 
 import pytest
 
-from aocs import campaign
 from aocs.figures import GROUPS, main, regenerate
+from aocs.montecarlo import campaign
 from aocs.plotting import study_case
 
 
@@ -45,7 +45,7 @@ def test_a_partial_regeneration_keeps_the_other_groups_in_the_index(tmp_path, mo
 
 def test_campaign_groups_are_skipped_without_a_stored_study(tmp_path):
     done = regenerate(tmp_path / "f", groups=("campaign", "uncertainty"), results=tmp_path)
-    assert all("python -m aocs.campaign --study" in why for why in done.values())
+    assert all("python -m aocs campaign --study" in why for why in done.values())
     assert not list((tmp_path / "f").glob("*.png"))
 
 

@@ -1,4 +1,4 @@
-"""Tests of aocs.guidance and aocs.core.reference against independent truths.
+"""Tests of aocs.model.guidance and aocs.core.reference against independent truths.
 
 Convention used for the independent truth (aocs.core.quaternion docstring):
 ``Rotation.from_quat(q)`` turns the inertial axes into the body axes, and
@@ -21,9 +21,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import aocs
-from aocs.case import Slew
 from aocs.core.reference import integrate_reference
-from aocs.guidance import GuidanceProfile, Manoeuvre, guidance_profile, plan_manoeuvres
+from aocs.model.case import Slew
+from aocs.model.guidance import GuidanceProfile, Manoeuvre, guidance_profile, plan_manoeuvres
 
 E = np.eye(3)
 AX = {"X": 0, "Y": 1, "Z": 2}

@@ -2,8 +2,7 @@ import numpy as np
 import pytest
 
 import aocs
-from aocs.explore import SAMPLE_FAULTS, SAMPLE_SEED
-from aocs.isolation import (
+from aocs.fdi.isolation import (
     DECISION_WINDOW_S,
     LABELS,
     RESIDUAL_GROUPS,
@@ -15,6 +14,7 @@ from aocs.isolation import (
     isolate,
     signature_matrix,
 )
+from aocs.thesis import SAMPLE_FAULTS, SAMPLE_SEED
 
 
 def fired_of(*names):
@@ -146,7 +146,7 @@ def _log(*rows):
 
 
 def test_isolate_sequence_takes_the_first_matching_decision_vector():
-    from aocs.isolation import isolate_sequence
+    from aocs.fdi.isolation import isolate_sequence
 
     log = _log(["rate_x"], ["rate_x", "wheel1_speed", "wheel3_friction"])
     assert isolate_sequence(log)[0] == "thrusters"
@@ -155,7 +155,7 @@ def test_isolate_sequence_takes_the_first_matching_decision_vector():
 
 
 def test_isolate_sequence_falls_back_to_the_first_symptoms():
-    from aocs.isolation import isolate_sequence
+    from aocs.fdi.isolation import isolate_sequence
 
     # a tachometer fault whose coupling reaches wheel 4 before wheel 2's friction residual
     log = _log(["wheel2_speed"], ["wheel2_speed", "rate_y"], ["wheel2_speed", "wheel4_speed"])
@@ -224,7 +224,7 @@ def test_fault_after_arming_log_opens_at_its_first_alarm(case):
 
 
 def test_fault_in_the_first_seconds_may_be_taken_up_by_the_friction_estimates(case):
-    """Stated property (aocs.faults.Fault): while the friction estimates converge from zero
+    """Stated property (aocs.model.faults.Fault): while the friction estimates converge from zero
     (4.30), a thruster leak in the first seconds is taken up by a wheel's friction state, and
     its friction residual crosses first; from a few seconds on it is isolated right."""
     early = aocs.Fault("leakage", component=2, magnitude=0.05, t_f_s=0.1)

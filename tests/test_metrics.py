@@ -6,15 +6,15 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from aocs.metrics import (
-    INDEX_COLUMNS,
+from aocs.montecarlo.metrics import (
     PCT_COLUMNS,
     campaign_difference,
     case_summary,
     side_by_side,
-    thesis_reference,
     wilson_interval,
 )
+from aocs.thesis import INDEX_COLUMNS
+from aocs.thesis import result_tables as thesis_reference
 
 Z95 = 1.959963984540054  # the 97.5 % normal quantile
 SHARED_CSV = Path(__file__).resolve().parents[2] / "shared" / "reference" / "thesis_results.csv"

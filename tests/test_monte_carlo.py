@@ -16,17 +16,12 @@ from figure_checks import assert_legends_hide_no_point, display_points, legends
 from notebook_runner import execute
 from scipy import stats
 
-from aocs.calibration import default_calibration
-from aocs.case import load_case
-from aocs.explore import (
-    GROUPS,
-    CampaignThresholdExplorer,
-    group_thresholds,
-    rethreshold_rows,
-    roc_curve,
-    threshold_rates,
-)
-from aocs.isolation import N_RESIDUALS, RESIDUAL_GROUPS, RESIDUAL_NAMES
+from aocs.explore import CampaignThresholdExplorer
+from aocs.fdi.calibration import default_calibration
+from aocs.fdi.isolation import N_RESIDUALS, RESIDUAL_GROUPS, RESIDUAL_NAMES
+from aocs.fdi.redecide import GROUPS, group_thresholds
+from aocs.model.case import load_case
+from aocs.montecarlo.thresholds import rethreshold_rows, roc_curve, threshold_rates
 from aocs.plotting.campaign import (
     detection_influence,
     report_figures,
@@ -416,7 +411,7 @@ def test_monte_carlo_notebook_runs_a_two_run_study(tmp_path):
         workers=1,
         figures_folder=str(figures),
     )
-    from aocs import campaign
+    from aocs.montecarlo import campaign
 
     for uncertain in (False, True):
         stored = campaign.load(results, seed=7, uncertain=uncertain)

@@ -47,7 +47,7 @@ def test_mc_notebook_stops_in_its_first_cell_on_an_unknown_fault(tmp_path):
 def test_calibrate_notebook_writes_a_calibration(tmp_path):
     out = tmp_path / "cal.json"
     run_notebook("calibrate.ipynb", tmp_path, n_runs=2, workers=1, output=str(out))
-    from aocs.calibration import load_calibration
+    from aocs.fdi.calibration import load_calibration
 
     cal = load_calibration(out)
     assert cal.provenance["n_runs"] == 2

@@ -3,9 +3,9 @@ import math
 import numpy as np
 import pytest
 
-from aocs.faults import Fault
-from aocs.isolation import RESIDUAL_NAMES
-from aocs.outcome import expected_label, first_effect_step, run_outcome
+from aocs.fdi.isolation import RESIDUAL_NAMES
+from aocs.fdi.outcome import expected_label, first_effect_step, run_outcome
+from aocs.model.faults import Fault
 
 DT = 0.1
 N = 1000

@@ -14,10 +14,12 @@ from numpy.lib.stride_tricks import sliding_window_view
 from scipy import stats
 
 import aocs
-from aocs.estimator import STATE_NAMES
-from aocs.explore import SAMPLE_FAULTS
-from aocs.isolation import RESIDUAL_NAMES, signature_matrix
+from aocs import thesis
+from aocs.fdi.consistency import consistency_table
+from aocs.fdi.estimator import STATE_NAMES
+from aocs.fdi.isolation import RESIDUAL_NAMES, signature_matrix
 from aocs.plotting import fdi
+from aocs.thesis import SAMPLE_FAULTS
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED = 4242
@@ -75,7 +77,7 @@ def test_signature_figure_shows_exactly_the_matrix_of_table_4_1():
     m = signature_matrix()
     assert len(fig.axes) == 1
     ax = fig.axes[0]
-    # Table 4.1 written out from the thesis' text (4.1.7), independently of aocs.isolation
+    # Table 4.1 written out from the thesis' text (4.1.7), independently of aocs.fdi.isolation
     expected = pd.DataFrame(0, index=list(RESIDUAL_NAMES), columns=list(m.columns))
     expected.loc[["rate_x", "rate_y", "rate_z"], "thrusters"] = 1
     for i in range(1, 5):
@@ -147,7 +149,7 @@ def synthetic_frame(n=200_000, seed=1):
 
 def test_consistency_table_against_known_fractions_and_numpy():
     frame, expected, n_armed = synthetic_frame()
-    table = fdi.consistency_table(frame, arm_after_s=ARM_S)
+    table = consistency_table(frame, arm_after_s=ARM_S)
     assert list(table.index) == list(TRUE_ERRORS + INNOVATIONS)
     assert set(table.loc[list(TRUE_ERRORS), "table"]) == {"B.2"}
     assert set(table.loc[list(INNOVATIONS), "table"]) == {"B.3"}
@@ -173,8 +175,8 @@ def test_consistency_table_against_known_fractions_and_numpy():
 
 def test_consistency_table_counts_the_armed_samples_only():
     frame, _, n_armed = synthetic_frame(n=20_000)
-    early = fdi.consistency_table(frame, arm_after_s=0.0)
-    late = fdi.consistency_table(frame, arm_after_s=ARM_S)
+    early = consistency_table(frame, arm_after_s=0.0)
+    late = consistency_table(frame, arm_after_s=ARM_S)
     assert (early.n_samples == len(frame)).all() and (late.n_samples == n_armed).all()
     # the 600 rows before ARM_S are all outside (10σ)
     share_early = late.within_pct * n_armed / len(frame)
@@ -183,8 +185,8 @@ def test_consistency_table_counts_the_armed_samples_only():
 
 def test_thesis_values_are_the_printed_ones():
     """App. B.2: 99.79-99.94 % (Table B.2) and 99.76-99.93 % (Table B.3), as printed."""
-    b2 = [fdi.THESIS_CONSISTENCY_PCT[n] for n in TRUE_ERRORS]
-    b3 = [fdi.THESIS_CONSISTENCY_PCT[n] for n in INNOVATIONS]
+    b2 = [thesis.CONSISTENCY_PCT[n] for n in TRUE_ERRORS]
+    b3 = [thesis.CONSISTENCY_PCT[n] for n in INNOVATIONS]
     assert (min(b2), max(b2), len(b2)) == (99.79, 99.94, 11)
     assert (min(b3), max(b3), len(b3)) == (99.76, 99.93, 7)
     assert sorted(b2) == sorted(
@@ -198,11 +200,11 @@ def test_consistency_bad_input_raises():
     with pytest.raises(ValueError, match="allowed: rate, wheel_speed, wheel_friction"):
         fdi.consistency_figure(frame, "attitude")
     with pytest.raises(ValueError, match="lacks column.*est_rate_x_sigma"):
-        fdi.consistency_table(frame.drop(columns="est_rate_x_sigma"), ARM_S)
+        consistency_table(frame.drop(columns="est_rate_x_sigma"), ARM_S)
     with pytest.raises(ValueError, match="no sample at or after"):
-        fdi.consistency_table(frame, arm_after_s=1e6)
+        consistency_table(frame, arm_after_s=1e6)
     with pytest.raises(ValueError, match="DataFrame"):
-        fdi.consistency_table(frame.to_numpy())
+        consistency_table(frame.to_numpy())
 
 
 # ---------------------------------------------------------------- Figs. B.7-B.11
@@ -226,7 +228,7 @@ def test_consistency_figure_draws_the_error_and_3_sigma_of_the_frame(recorded, g
     fig = fdi.consistency_figure(frame, group, arm_after_s=ARM_S)
     assert len(fig.axes) == len(variables) == (3 if group.startswith("rate") else 4)
     assert fig.axes[-1].get_xlabel() == "time [s]"
-    table = fdi.consistency_table(frame, ARM_S)
+    table = consistency_table(frame, ARM_S)
     t = frame.index.to_numpy()
     p_diag = np.einsum("kii->ki", recorded.traces.covariance)
     for ax, name in zip(fig.axes, variables, strict=True):
@@ -249,7 +251,7 @@ def test_consistency_figure_draws_the_error_and_3_sigma_of_the_frame(recorded, g
         # the share printed in the panel is the table's
         (text,) = ax.texts
         assert text.get_text().startswith(f"{table.loc[name, 'within_pct']:.2f} % inside ±3σ")
-        assert f"thesis {fdi.THESIS_CONSISTENCY_PCT[name]:.2f} %" in text.get_text()
+        assert f"thesis {thesis.CONSISTENCY_PCT[name]:.2f} %" in text.get_text()
 
 
 # ---------------------------------------------------------------- GLR explained

@@ -9,9 +9,10 @@ import pytest
 from notebook_runner import execute
 
 import aocs
-from aocs.explore import SAMPLE_FAULTS, SAMPLE_SEED, group_thresholds, rethreshold
-from aocs.isolation import RESIDUAL_GROUPS
+from aocs.fdi.isolation import RESIDUAL_GROUPS
+from aocs.fdi.redecide import group_thresholds, rethreshold
 from aocs.plotting import sample_runs as sp
+from aocs.thesis import SAMPLE_FAULTS, SAMPLE_SEED
 
 matplotlib.use("Agg")
 ROOT = Path(__file__).resolve().parents[1]

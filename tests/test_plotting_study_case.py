@@ -4,7 +4,7 @@ Independent truths: LP support functions (``scipy.optimize.linprog``) for the en
 polygons, closed-form geometry for the layout, ``scipy.spatial.transform.Rotation`` for
 the guidance figure, and the thrust arithmetic (3.7)-(3.9) redone with numpy from the
 openings and noise for the RCS verification. The envelope polygons and the V&V data come
-from :mod:`aocs.rcs` (``torque_polygons``, ``deliver_cycles``, ``monte_carlo_cycles``,
+from :mod:`aocs.model.rcs` (``torque_polygons``, ``deliver_cycles``, ``monte_carlo_cycles``,
 ``verification_errors``, ``verification_summary``); they are tested here, beside the
 figures they feed, against those independent recomputations.
 """
@@ -30,7 +30,22 @@ from scipy.optimize import linprog
 from scipy.spatial.transform import Rotation
 
 import aocs
-from aocs.guidance import guidance_profile
+from aocs.model.guidance import guidance_profile
+from aocs.model.rcs import (
+    TORQUE_PLANES,
+    VV_COMMAND_MAX,
+    VV_COMMAND_MIN,
+    VV_INDIVIDUAL_COMMAND,
+    allocate_on_times,
+    deliver_cycles,
+    monte_carlo_cycles,
+    random_commands,
+    thrust_matrix,
+    torque_envelope,
+    torque_polygons,
+    verification_errors,
+    verification_summary,
+)
 from aocs.plotting.study_case import (
     guidance_attitude,
     parameter_table,
@@ -45,21 +60,6 @@ from aocs.plotting.study_case import (
     report_figures,
     study_case_layout,
     thruster_table,
-)
-from aocs.rcs import (
-    TORQUE_PLANES,
-    VV_COMMAND_MAX,
-    VV_COMMAND_MIN,
-    VV_INDIVIDUAL_COMMAND,
-    allocate_on_times,
-    deliver_cycles,
-    monte_carlo_cycles,
-    random_commands,
-    thrust_matrix,
-    torque_envelope,
-    torque_polygons,
-    verification_errors,
-    verification_summary,
 )
 
 ROOT = Path(__file__).resolve().parents[1]

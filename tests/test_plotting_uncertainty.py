@@ -22,13 +22,9 @@ from notebook_runner import execute
 from scipy import stats
 
 import aocs
-from aocs.analysis import (
-    GROUP_COLUMNS,
-    INDEX_COLUMNS,
-    UNCERTAINTY_COLUMNS,
-)
-from aocs.faults import FAULT_KINDS
 from aocs.figures import save_figures
+from aocs.model.faults import FAULT_KINDS
+from aocs.montecarlo.analysis import GROUP_COLUMNS, INDEX_COLUMNS, UNCERTAINTY_COLUMNS
 from aocs.plotting import uncertainty as fig_unc
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -376,7 +372,7 @@ N_NB = 2
 @pytest.fixture(scope="module")
 def small_campaign(tmp_path_factory):
     """One tiny uncertain campaign (2 runs x 7 kinds) shared by both notebook tests."""
-    from aocs import campaign
+    from aocs.montecarlo import campaign
 
     out = tmp_path_factory.mktemp("unc_campaign")
     rows = campaign.run(
@@ -395,7 +391,7 @@ def _stored_files(folder: Path) -> dict[str, float]:
 
 
 def test_correlation_notebook_tables_figures_and_csv(small_campaign, tmp_path):
-    from aocs import campaign
+    from aocs.montecarlo import campaign
 
     before = _stored_files(small_campaign)
     csv = tmp_path / "tables" / "corr.csv"
@@ -420,9 +416,9 @@ def test_correlation_notebook_tables_figures_and_csv(small_campaign, tmp_path):
 
 def test_correlation_notebook_at_a_matched_false_alarm_rate(small_campaign, tmp_path):
     """-p false_alarm_rate: the tables are those of the runs re-decided at that rate."""
-    from aocs import campaign
-    from aocs.calibration import default_calibration
-    from aocs.explore import rethreshold_at_false_alarm_rate
+    from aocs.fdi.calibration import default_calibration
+    from aocs.montecarlo import campaign
+    from aocs.montecarlo.thresholds import rethreshold_at_false_alarm_rate
 
     csv = tmp_path / "corr.csv"
     run_notebook(

@@ -3,7 +3,7 @@
 "Delivered" is always computed with the equipment model
 :func:`aocs.core.thrusters.delivered_force_torque` (3.7)-(3.9), step by step on the 0.1-s
 grid, never with the RCS module's own thrust matrix: through
-:func:`aocs.rcs.deliver_on_times` (cycle openings, then the equipment model at each step;
+:func:`aocs.model.rcs.deliver_on_times` (cycle openings, then the equipment model at each step;
 ``tests/test_plotting_study_case.py`` checks it against the thrust arithmetic redone with
 numpy) or, for the schedule and the thrust matrix, by calling the equipment model here.
 """
@@ -19,7 +19,7 @@ from scipy.optimize import linprog
 
 import aocs
 from aocs.core.thrusters import delivered_force_torque
-from aocs.rcs import (
+from aocs.model.rcs import (
     VV_COMMAND_MAX,
     VV_COMMAND_MIN,
     allocate_on_times,
@@ -111,7 +111,7 @@ def test_vv_monte_carlo(vv):
 
     Command distribution: each of the 6 components (force x, y, z in N; torque x, y, z in
     N m) has a random sign and a magnitude uniform in [VV_COMMAND_MIN, VV_COMMAND_MAX]
-    (:func:`aocs.rcs.random_commands`), from u_min = 0.1 N / N m (Table B.1) to
+    (:func:`aocs.model.rcs.random_commands`), from u_min = 0.1 N / N m (Table B.1) to
     (0.3, 0.3, 1.5) N and (0.75, 0.75, 0.75) N m: forces and torques of order 1
     as in Fig. B.5, shaped to the envelope (the thrusters mostly fire along +-Z: the pure
     force envelope is about +-1.1-1.5 N in X, Y and +4.7/-4.2 N in Z; torques up to the

@@ -1,4 +1,4 @@
-"""The shipped reference study (aocs.reference_study) and its use by load_or_run."""
+"""The shipped reference study (aocs.montecarlo.reference_study) and its use by load_or_run."""
 
 from __future__ import annotations
 
@@ -11,11 +11,12 @@ import pytest
 from test_wheel_limits import one_step_margin
 
 import aocs
-from aocs import campaign, reference_study
-from aocs.calibration import default_calibration
-from aocs.faults import FAULT_KINDS
-from aocs.metrics import case_summary
-from aocs.sampling import row_fault, run_seed
+from aocs import _cache
+from aocs.fdi.calibration import calibration_fingerprint, default_calibration
+from aocs.model.faults import FAULT_KINDS
+from aocs.montecarlo import campaign, reference_study, study
+from aocs.montecarlo.metrics import case_summary
+from aocs.montecarlo.sampling import row_fault, run_seed
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = reference_study.manifest()
@@ -38,7 +39,7 @@ def test_code_tokens_ignore_comments_docstrings_and_layout():
         "def f(x,\n      y=2):\n    '''Other docstring.'''\n"
         '    return x * y \\\n        + len(f"{x} and {y}")  # why\n'
     )
-    assert reference_study._code_tokens(SOURCE) == reference_study._code_tokens(same)
+    assert _cache._code_tokens(SOURCE) == _cache._code_tokens(same)
 
 
 @pytest.mark.parametrize(
@@ -51,29 +52,36 @@ def test_code_tokens_ignore_comments_docstrings_and_layout():
     ],
 )
 def test_code_tokens_see_every_code_change(changed):
-    assert reference_study._code_tokens(SOURCE) != reference_study._code_tokens(changed)
+    assert _cache._code_tokens(SOURCE) != _cache._code_tokens(changed)
 
 
 def test_code_fingerprint_covers_the_kernels_and_the_row_maker(monkeypatch, tmp_path):
     package = Path(aocs.__file__).resolve().parent
     covered = {
         p.relative_to(package).as_posix()
-        for pattern in reference_study.RESULT_MODULES
-        for p in package.glob(pattern)
+        for entry in _cache.RESULT_MODULES
+        for p in package.glob(entry.partition(":")[0])
     }
     # every module a run's numbers come from
-    for module in ("core/closed_loop.py", "core/wheels.py", "simulation.py", "outcome.py"):
+    for module in ("core/closed_loop.py", "core/wheels.py", "simulation.py", "fdi/outcome.py"):
         assert module in covered
     # and a change to the row-making function changes it
-    before = reference_study.code_fingerprint()
-    real = reference_study.inspect.getsource
+    _cache.code_fingerprint.cache_clear()
+    before = _cache.code_fingerprint()
+    real = _cache._function_source
 
-    def patched(obj):
-        text = real(obj)
-        return text + "    x = 1\n" if obj is campaign.run_one else text
+    def patched(path, name):
+        text = real(path, name)
+        return text + "\n    x = 1\n" if name == "run_one" else text
 
-    monkeypatch.setattr(reference_study.inspect, "getsource", patched)
-    assert reference_study.code_fingerprint() != before
+    monkeypatch.setattr(_cache, "_function_source", patched)
+    _cache.code_fingerprint.cache_clear()
+    try:
+        assert _cache.code_fingerprint() != before
+    finally:
+        monkeypatch.undo()
+        _cache.code_fingerprint.cache_clear()
+    assert _cache.code_fingerprint() == before
 
 
 # ------------------------------------------------------------------ the shipped rows
@@ -83,7 +91,7 @@ def test_code_fingerprint_covers_the_kernels_and_the_row_maker(monkeypatch, tmp_
 def test_shipped_rows_were_made_by_the_installed_code():
     state = reference_study.status()
     assert state.matches, (
-        f"{state.reason}: run `python -m aocs.campaign --study` to refresh the shipped rows "
+        f"{state.reason}: run `python -m aocs campaign --study` to refresh the shipped rows "
         "(aocs/data/reference_study), the summaries and the report figures"
     )
 
@@ -115,7 +123,7 @@ def test_shipped_uncertain_threshold_campaign_is_complete():
     counts = rows.groupby("kind")["run_id"].nunique()
     assert all(counts[k] == SHIPPED["n_runs"] for k in FAULT_KINDS)
     cal = default_calibration(aocs.load_case(), uncertain=True)
-    assert set(rows["calibration_fingerprint"]) == {campaign._fingerprint_calibration(cal)}
+    assert set(rows["calibration_fingerprint"]) == {calibration_fingerprint(cal)}
 
 
 OUTCOME = [
@@ -171,7 +179,7 @@ def test_load_or_run_uses_the_shipped_rows_and_says_so(tmp_path, capsys, monkeyp
         raise AssertionError("must not run")
 
     monkeypatch.setattr(campaign, "run", refuse)
-    rows = campaign.load_or_run(tmp_path / "empty", seed=SHIPPED["seed"], n_runs=10)
+    rows = study.load_or_run(tmp_path / "empty", seed=SHIPPED["seed"], n_runs=10)
     line = capsys.readouterr().out.strip()
     assert len(line.splitlines()) == 1 and "shipped reference study" in line
     assert len(rows) == 10 * len(FAULT_KINDS)
@@ -193,7 +201,7 @@ def test_load_or_run_says_what_it_runs_when_the_reference_does_not_match(
         "status",
         lambda folder=None: reference_study.ReferenceStatus(False, "made with another code", {}),
     )
-    campaign.load_or_run(tmp_path / "empty", seed=7, n_runs=3, workers=1)
+    study.load_or_run(tmp_path / "empty", seed=7, n_runs=3, workers=1)
     out = capsys.readouterr().out
     assert "computing 21 runs" in out and "made with another code" in out
     assert "min on two cores" in out
@@ -203,7 +211,7 @@ def test_load_or_run_says_what_it_runs_when_the_reference_does_not_match(
 
 def test_load_or_run_refuses_a_bad_switch(tmp_path):
     with pytest.raises(ValueError, match="reference"):
-        campaign.load_or_run(tmp_path, reference="yes")
+        study.load_or_run(tmp_path, reference="yes")
 
 
 def test_write_keeps_rows_with_the_fingerprints_they_were_made_with(tmp_path):

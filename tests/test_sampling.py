@@ -6,7 +6,14 @@ import pytest
 from scipy import stats
 
 from aocs import FAULT_KINDS, Fault, load_case
-from aocs.sampling import CASE_INDEX, COLUMNS, row_fault, run_seed, sample_runs, wald_runs
+from aocs.montecarlo.sampling import (
+    CASE_INDEX,
+    COLUMNS,
+    row_fault,
+    run_seed,
+    sample_runs,
+    wald_runs,
+)
 from aocs.simulation import run_seeds
 
 CASE = load_case()
@@ -144,7 +151,7 @@ def test_low_end_excluded_high_end_allowed():
         def random(self):
             return self.values.pop(0)
 
-    from aocs.sampling import _uniform_open_low
+    from aocs.montecarlo.sampling import _uniform_open_low
 
     top = FakeRng([0.0])  # u = 1 - 0 = 1: the high end itself
     assert _uniform_open_low(top, 1.0, 20.0) == 20.0

@@ -7,7 +7,7 @@ import pytest
 from scipy import stats
 
 import aocs
-from aocs.uncertainty import draw_uncertainty, nominal_uncertainty
+from aocs.model.uncertainty import draw_uncertainty, nominal_uncertainty
 
 
 def test_draws_follow_the_specified_normal_distributions():

@@ -67,7 +67,7 @@ def test_filter_stays_bounded_when_a_wheel_crosses_zero_with_a_large_friction_es
     # a study run (leakage, seed 2019 run 138) in which three wheels ride their limit and
     # the fourth crosses zero with T̂_f ≈ 5 N m taken up from the body torque: the sign
     # logic (4.28) flipping that estimate made the filter diverge (ZeroDivisionError)
-    from aocs.sampling import run_seed
+    from aocs.montecarlo.sampling import run_seed
 
     fault = aocs.Fault("leakage", component=4, magnitude=0.27418548298614126, t_f_s=3956.28)
     run = aocs.simulate(fault, seed=run_seed(2019, "leakage", 138), record_every=100)

@@ -4,7 +4,7 @@ The reference attitude and rate come from fixed-step RK4 integration of the body
 angular-acceleration profile ``ω̇ = α_ref(t)`` together with the kinematics
 ``q̇ = ½ W(ω) q`` (3.19), starting at rest. ``α_ref`` is constant over each step, so the
 rate is integrated exactly and the RK4 stages see the exact mid-step and end-step rates.
-The friendly API is :mod:`aocs.guidance`.
+The friendly API is :mod:`aocs.model.guidance`.
 """
 
 from __future__ import annotations

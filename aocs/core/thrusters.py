@@ -1,6 +1,6 @@
 """Thruster equipment model and thruster faults (3.7-3.9, 3.21).
 
-Fault codes shared by the whole core (see :mod:`aocs.faults` for the friendly API):
+Fault codes shared by the whole core (see :mod:`aocs.model.faults` for the friendly API):
 ``FAULT_NONE, FAULT_LEAKAGE, FAULT_STUCK_OPEN, FAULT_STUCK_CLOSED, FAULT_LOE,
 FAULT_RW_FRICTION, FAULT_RW_TACHOMETER``.
 """

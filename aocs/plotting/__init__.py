@@ -18,13 +18,9 @@ The figure functions are also importable from here, e.g.
 ``from aocs.plotting import residuals_and_glr``.
 """
 
+from aocs.fdi.consistency import consistency_table
 from aocs.plotting.campaign import FIGURE_NUMBERS, detection_influence, sampled_parameters
-from aocs.plotting.fdi import (
-    consistency_figure,
-    consistency_table,
-    glr_explained,
-    signature_matrix_figure,
-)
+from aocs.plotting.fdi import consistency_figure, glr_explained, signature_matrix_figure
 from aocs.plotting.sample_runs import (
     faulty_thruster_force,
     glr_overview,

@@ -17,7 +17,10 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.ticker import FixedLocator, MaxNLocator
 
-from aocs.case import StudyCase, load_case
+from aocs.fdi.calibration import default_calibration
+from aocs.fdi.redecide import GROUPS, group_thresholds
+from aocs.model.case import StudyCase, load_case
+from aocs.montecarlo.thresholds import roc_auc, roc_curve, threshold_rates
 
 __all__ = [
     "FIGURE_NUMBERS",
@@ -76,7 +79,7 @@ def sampled_parameters(
     Parameters
     ----------
     rows : pandas.DataFrame
-        Campaign rows (``aocs.campaign.run``) of one fault kind.
+        Campaign rows (``aocs.montecarlo.campaign.run``) of one fault kind.
     kind : str
         The fault kind.
     case : StudyCase, optional
@@ -223,11 +226,12 @@ def roc_figure(
 ) -> plt.Figure:
     """ROC curve of each residual group over a campaign (no thesis figure; 5.2, 5.4.1).
 
-    For each group of :data:`aocs.isolation.RESIDUAL_GROUPS` the curve of
-    :func:`aocs.explore.roc_curve`: the group alone alarms when some of its GLR maxima
+    For each group of :data:`aocs.fdi.isolation.RESIDUAL_GROUPS` the curve of
+    :func:`aocs.montecarlo.thresholds.roc_curve`: the group alone alarms when some of its GLR
+    maxima
     reaches ``c Υ_i`` (4.37); false-alarm rate over the fault-free stretches against
     detection rate over the detectable faulty runs as the scale ``c`` falls. The legend
-    gives the area under each curve (:func:`aocs.explore.roc_auc`, the Mann-Whitney
+    gives the area under each curve (:func:`aocs.montecarlo.thresholds.roc_auc`, the Mann-Whitney
     probability that a faulty run's statistic exceeds a fault-free one's). Filled marks:
     the operating point of ``thresholds`` themselves (scale 1, the calibration of
     Table 5.2); open marks: the points of ``scales`` if given.
@@ -235,7 +239,7 @@ def roc_figure(
     Parameters
     ----------
     rows : pandas.DataFrame
-        Campaign rows with the GLR maxima columns (:func:`aocs.campaign.load`).
+        Campaign rows with the GLR maxima columns (:func:`aocs.montecarlo.campaign.load`).
     thresholds : ndarray, shape (17,)
         The reference thresholds Υ_i, e.g. ``default_calibration(case).thresholds``.
     kinds : sequence of str, optional
@@ -252,8 +256,6 @@ def roc_figure(
         One axes: "false-alarm rate [-]" against "detection rate [-]", one line per group
         (label ``"<group> (AUC 0.9821)"``), the chance diagonal.
     """
-    from aocs.explore import GROUPS, roc_auc, roc_curve
-
     kinds = None if kinds is None else tuple(kinds)
     fig, ax = plt.subplots(figsize=(5.6, 5.0))
     ax.plot([0, 1], [0, 1], color="0.6", linewidth=0.8, linestyle="-", label="chance")
@@ -313,8 +315,9 @@ def threshold_rates_figure(
 
     No thesis figure: the indices of Tables 5.4/5.5 (3.2.2) that the stored campaign would
     have given with the thresholds of ``group`` scaled by each of ``scales`` and the others
-    at ``base_thresholds`` (:func:`aocs.explore.threshold_rates`, with its caveats: the
-    isolation is approximated, see :func:`aocs.explore.rethreshold_rows`). One
+    at ``base_thresholds`` (:func:`aocs.montecarlo.thresholds.threshold_rates`, with its caveats:
+    the
+    isolation is approximated, see :func:`aocs.montecarlo.thresholds.rethreshold_rows`). One
     line per fault kind and a thick line for the ``average`` row; the false-alarm panel
     also shows the fault-free case ``none``.
 
@@ -325,7 +328,7 @@ def threshold_rates_figure(
     base_thresholds : ndarray, shape (17,)
         The thresholds Υ_i at scale 1 (Table 5.2).
     group : str
-        One of :data:`aocs.explore.GROUPS`.
+        One of :data:`aocs.fdi.redecide.GROUPS`.
     scales : sequence of float
         Scale factors (> 0) of the group's thresholds, the x axis.
 
@@ -340,8 +343,6 @@ def threshold_rates_figure(
     ValueError
         For an unknown group, an empty ``scales`` or a scale that is not > 0.
     """
-    from aocs.explore import group_thresholds, threshold_rates
-
     x = np.asarray(scales, dtype=float).ravel()
     if x.size == 0:
         raise ValueError("scales must hold at least one scale factor")
@@ -383,12 +384,12 @@ def report_figures(
     Parameters
     ----------
     rows_nominal : pandas.DataFrame
-        Rows of the campaign without uncertainties (:func:`aocs.campaign.load`).
+        Rows of the campaign without uncertainties (:func:`aocs.montecarlo.campaign.load`).
     rows_uncertain : pandas.DataFrame, optional
         Rows of the campaign with uncertainties; adds its ROC figure.
     thresholds : ndarray, shape (17,), optional
         Reference thresholds of the ROC figures; the study case's calibrated ones
-        (``aocs.calibration.default_calibration``) when omitted.
+        (``aocs.fdi.calibration.default_calibration``) when omitted.
 
     Returns
     -------
@@ -399,8 +400,6 @@ def report_figures(
     """
     case = load_case()
     if thresholds is None:
-        from aocs.calibration import default_calibration
-
         thresholds = default_calibration(case).thresholds
     figures: dict[str, plt.Figure] = {}
     kinds = set(rows_nominal["kind"].astype(str))

@@ -1,8 +1,6 @@
 """FDI-strategy figures (chapter 4, App. A, App. B.2): signatures, filter consistency, GLR.
 
 - :func:`signature_matrix_figure` -- the fault signature matrix of Table 4.1;
-- :func:`consistency_table` -- Tables B.2-B.3: share of samples inside ±3σ, beside the
-  thesis' values;
 - :func:`consistency_figure` -- Figs. B.7-B.11: true errors and innovations with their
   ±3σ bounds;
 - :func:`glr_explained` -- a residual (4.35), its windowed GLR (4.36) with the threshold
@@ -15,10 +13,11 @@ aocs.figures`` and ``notebooks/fdi_strategy.ipynb`` save them under ``figures/``
 Examples
 --------
 >>> import aocs
->>> from aocs.plotting.fdi import consistency_figure, consistency_table
+>>> from aocs.fdi.consistency import consistency_table
+>>> from aocs.plotting.fdi import consistency_figure
 >>> frame = aocs.simulate(seed=4242).to_frame()                      # doctest: +SKIP
 >>> consistency_table(frame)                                         # doctest: +SKIP
->>> fig = consistency_figure(frame, "rate")                          # Fig. B.7, doctest: +SKIP
+>>> fig = consistency_figure(frame, "rate")  # Fig. B.7              # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -28,22 +27,21 @@ import numpy as np
 import pandas as pd
 from matplotlib.colors import ListedColormap
 
-from aocs.case import StudyCase, load_case
 from aocs.core.glr import window_length
-from aocs.explore import SAMPLE_FAULTS
-from aocs.isolation import (
-    DECISION_WINDOW_S,
-    RESIDUAL_GROUPS,
-    RESIDUAL_NAMES,
-    signature_matrix,
+from aocs.fdi.consistency import (
+    CONSISTENCY_VARIABLES,
+    arm_after,
+    consistency_table,
+    error_and_bound,
 )
+from aocs.fdi.isolation import DECISION_WINDOW_S, RESIDUAL_GROUPS, RESIDUAL_NAMES, signature_matrix
+from aocs.model.case import StudyCase, load_case
 from aocs.simulation import RunResult, simulate
+from aocs.thesis import SAMPLE_FAULTS
 
 __all__ = [
     "CONSISTENCY_FIGURES",
-    "THESIS_CONSISTENCY_PCT",
     "signature_matrix_figure",
-    "consistency_table",
     "consistency_figure",
     "glr_explained",
     "fdi_figures",
@@ -52,91 +50,6 @@ __all__ = [
 
 _AXES = "xyz"
 _WHEELS = (1, 2, 3, 4)
-
-# variable -> (table, what, error = truth col - estimate col | innovation col, sigma col,
-# symbol, unit). True errors (Table B.2) of ω, ω_w and T_f; innovations (Table B.3) of the
-# rate unit and the tachometers -- the thesis checks neither δg (a true attitude error is
-# "meaningless" for it) nor the star-tracker innovations.
-_VARIABLES: dict[str, tuple[str, str, str, str, str, str, str]] = {}
-for _a in _AXES:
-    _VARIABLES[f"rate_{_a}"] = (
-        "B.2",
-        "true error",
-        f"rate_{_a}_rad_s",
-        f"est_rate_{_a}",
-        f"est_rate_{_a}_sigma",
-        rf"\omega_{_a}",
-        "rad/s",
-    )
-for _i in _WHEELS:
-    _VARIABLES[f"wheel{_i}_speed"] = (
-        "B.2",
-        "true error",
-        f"wheel{_i}_speed_rad_s",
-        f"est_wheel{_i}_speed",
-        f"est_wheel{_i}_speed_sigma",
-        rf"\omega_{{w,{_i}}}",
-        "rad/s",
-    )
-for _i in _WHEELS:
-    _VARIABLES[f"wheel{_i}_friction"] = (
-        "B.2",
-        "true error",
-        f"wheel{_i}_friction_Nm",
-        f"est_wheel{_i}_friction",
-        f"est_wheel{_i}_friction_sigma",
-        rf"T_{{f,{_i}}}",
-        "N m",
-    )
-for _a in _AXES:
-    _VARIABLES[f"rmu_{_a}"] = (
-        "B.3",
-        "innovation",
-        f"innovation_rmu_{_a}",
-        "",
-        f"innovation_rmu_{_a}_sigma",
-        rf"\omega_{{m,{_a}}}",
-        "rad/s",
-    )
-for _i in _WHEELS:
-    _VARIABLES[f"tacho{_i}"] = (
-        "B.3",
-        "innovation",
-        f"innovation_tacho{_i}",
-        "",
-        f"innovation_tacho{_i}_sigma",
-        rf"\omega_{{w,m,{_i}}}",
-        "rad/s",
-    )
-
-#: Thesis' Tables B.2 (true errors) and B.3 (innovations): % of the run inside ±3σ.
-#:
-#: The text extraction of the thesis lost the subscripts of the variables. Both tables are
-#: printed in two columns (spacecraft rates left, wheel quantities right) and the values
-#: come out row by row; the labels' order (seven ω then four T in B.2, seven ω in B.3)
-#: fits only a left column of the three body rates, read ``ω_x, ω_w1, ω_y, ω_w2, ω_z,
-#: ω_w3, ω_w4, T_f1 .. T_f4``. That assignment is a reconstruction; the ranges (99.79-99.94
-#: and 99.76-99.93 %) are as printed.
-THESIS_CONSISTENCY_PCT: dict[str, float] = {
-    "rate_x": 99.79,
-    "rate_y": 99.92,
-    "rate_z": 99.83,
-    "wheel1_speed": 99.82,
-    "wheel2_speed": 99.79,
-    "wheel3_speed": 99.91,
-    "wheel4_speed": 99.79,
-    "wheel1_friction": 99.92,
-    "wheel2_friction": 99.94,
-    "wheel3_friction": 99.91,
-    "wheel4_friction": 99.90,
-    "rmu_x": 99.76,
-    "rmu_y": 99.93,
-    "rmu_z": 99.80,
-    "tacho1": 99.77,
-    "tacho2": 99.82,
-    "tacho3": 99.82,
-    "tacho4": 99.83,
-}
 
 #: Consistency figures: group -> (file stem, thesis figure, variables, title).
 CONSISTENCY_FIGURES: dict[str, tuple[str, str, tuple[str, ...], str]] = {
@@ -178,88 +91,6 @@ _RESIDUAL_UNITS = {
     "wheel_speed": "rad/s",
     "wheel_friction": "N m",
 }
-
-
-def _arm_after(arm_after_s: float | None) -> float:
-    if arm_after_s is None:
-        return float(load_case().fdi.arm_after_s)
-    if not (isinstance(arm_after_s, (int, float)) and np.isfinite(arm_after_s)):
-        raise ValueError(f"arm_after_s must be a finite number of seconds, got {arm_after_s!r}")
-    return float(arm_after_s)
-
-
-def _error_and_bound(frame: pd.DataFrame, variable: str) -> tuple[np.ndarray, np.ndarray]:
-    """Error e(t) and its 1-σ of one consistency variable (App. B.2), whole frame."""
-    _, what, col, est, sigma, _, _ = _VARIABLES[variable]
-    missing = [c for c in (col, est, sigma) if c and c not in frame.columns]
-    if missing:
-        raise ValueError(
-            f"frame lacks column(s) {', '.join(missing)}; pass RunResult.to_frame() of a run "
-            "made with the FDI system (fdi=True)"
-        )
-    err = frame[col].to_numpy(dtype=float)
-    if what == "true error":
-        err = err - frame[est].to_numpy(dtype=float)  # e = x - x̂ (App. B.2)
-    return err, frame[sigma].to_numpy(dtype=float)
-
-
-def consistency_table(frame: pd.DataFrame, arm_after_s: float | None = None) -> pd.DataFrame:
-    """Share of samples inside ±3σ per filter state and measurement (App. B.2, Tables B.2-B.3).
-
-    True errors ``e = x - x̂`` of ω, ω_w and T_f against ``3 sqrt(P_ii)`` (Table B.2) and
-    innovations ``z - h(x̂⁻)`` of the rate unit and the tachometers against
-    ``3 sqrt(S_jj)``, ``S = H P⁻ Hᵀ + R`` (Table B.3). A sample counts as inside when
-    ``|e| <= 3 σ``. Only the samples from ``arm_after_s`` on are counted: before, while
-    the friction estimates converge from zero (4.30), the bounds are not meaningful.
-
-    Parameters
-    ----------
-    frame : pandas.DataFrame
-        :meth:`aocs.RunResult.to_frame` of a run with the FDI system (index ``t_s``).
-    arm_after_s : float, optional
-        Start of the counted samples, s; ``case.fdi.arm_after_s`` (60 s) of the shipped
-        study case when omitted.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Index: variable (``rate_x`` .. ``wheel4_friction``, ``rmu_x`` .. ``tacho4``);
-        columns ``table`` (``B.2``/``B.3``), ``check`` (``true error``/``innovation``),
-        ``within_pct`` (ours), ``thesis_pct`` (:data:`THESIS_CONSISTENCY_PCT`),
-        ``n_samples``.
-
-    Raises
-    ------
-    ValueError
-        If a needed column is missing or no sample is at or after ``arm_after_s``.
-
-    Examples
-    --------
-    >>> import aocs
-    >>> from aocs.plotting.fdi import consistency_table
-    >>> consistency_table(aocs.simulate(seed=4242).to_frame())      # doctest: +SKIP
-    """
-    if not isinstance(frame, pd.DataFrame):
-        raise ValueError(f"frame must be a pandas DataFrame, got {type(frame).__name__}")
-    armed = np.asarray(frame.index, dtype=float) >= _arm_after(arm_after_s)
-    n = int(armed.sum())
-    if n == 0:
-        raise ValueError(f"no sample at or after arm_after_s = {_arm_after(arm_after_s)} s")
-    rows = []
-    for name, (table, what, *_rest) in _VARIABLES.items():
-        err, sig = _error_and_bound(frame, name)
-        inside = np.abs(err[armed]) <= 3.0 * sig[armed]
-        rows.append(
-            {
-                "variable": name,
-                "table": table,
-                "check": what,
-                "within_pct": 100.0 * float(np.mean(inside)),
-                "thesis_pct": THESIS_CONSISTENCY_PCT[name],
-                "n_samples": n,
-            }
-        )
-    return pd.DataFrame(rows).set_index("variable")
 
 
 def consistency_figure(
@@ -305,7 +136,7 @@ def consistency_figure(
             f"unknown consistency group {group!r}; allowed: {', '.join(CONSISTENCY_FIGURES)}"
         )
     stem, number, variables, title = CONSISTENCY_FIGURES[group]
-    arm = _arm_after(arm_after_s)
+    arm = arm_after(arm_after_s)
     table = consistency_table(frame, arm)
     t = np.asarray(frame.index, dtype=float)
     armed = t >= arm
@@ -313,8 +144,8 @@ def consistency_figure(
         len(variables), 1, figsize=(7.5, 1.9 * len(variables) + 0.6), sharex=True, squeeze=False
     )
     for ax, name in zip(axes[:, 0], variables, strict=True):
-        err, sig = _error_and_bound(frame, name)
-        _, what, *_, symbol, unit = _VARIABLES[name]
+        err, sig = error_and_bound(frame, name)
+        _, what, *_, symbol, unit = CONSISTENCY_VARIABLES[name]
         # the error is dense noise: rasterised in a PDF so the file stays small
         ax.plot(t, err, color="C0", lw=0.4, label="error", rasterized=True)
         ax.plot(t, 3.0 * sig, color="k", lw=0.9, ls="--", label="+3σ")
@@ -353,7 +184,7 @@ def signature_matrix_figure(matrix: pd.DataFrame | None = None) -> plt.Figure:
     Parameters
     ----------
     matrix : pandas.DataFrame, optional
-        The 0/1 matrix; :func:`aocs.isolation.signature_matrix` when omitted.
+        The 0/1 matrix; :func:`aocs.fdi.isolation.signature_matrix` when omitted.
 
     Returns
     -------
@@ -421,7 +252,7 @@ def glr_explained(
         scale, with the threshold Υ_i (4.37); the L samples summed at the first alarm are
         shaded in (a) and (b);
     (c) the decisions λ_j(k) = 1 of all 17 residuals (4.37) as markers, with the window
-        :data:`aocs.isolation.DECISION_WINDOW_S` in which the decision vector (4.38) is
+        :data:`aocs.fdi.isolation.DECISION_WINDOW_S` in which the decision vector (4.38) is
         gathered for the comparison with Table 4.1, and the isolation result.
 
     No thesis number: the thesis explains the GLR in words (4.1.6).
@@ -431,7 +262,7 @@ def glr_explained(
     run : RunResult
         A run with traces at every step (``simulate(..., record_every=1)``).
     residual : str, optional
-        One of :data:`aocs.isolation.RESIDUAL_NAMES`; the first to cross its threshold
+        One of :data:`aocs.fdi.isolation.RESIDUAL_NAMES`; the first to cross its threshold
         (or the one nearest to it) when omitted.
     before_s, after_s : float, optional
         Time shown before and after the first alarm, s.
@@ -595,7 +426,7 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
     """Report figures of chapter 4 and App. B.2, keyed by file stem.
 
     One fault-free run and one run of the thesis' leakage sample fault
-    (``aocs.explore.SAMPLE_FAULTS["leakage"]``, 5.3.2), both with the same seed (about 5 s in all).
+    (``aocs.thesis.SAMPLE_FAULTS["leakage"]``, 5.3.2), both with the same seed (about 5 s in all).
 
     Parameters
     ----------

@@ -12,7 +12,9 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from aocs.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
+from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
+from aocs.simulation import simulate
+from aocs.thesis import SAMPLE_FAULTS, SAMPLE_SEED
 
 __all__ = [
     "SAMPLE_FIGURES",
@@ -150,7 +152,7 @@ def residuals_and_glr(
         first alarm, or as wide from arming if there is none; the whole run when
         omitted.
     outcome : dict, optional
-        The run's outcome (:meth:`RunResult.outcome` or :func:`aocs.explore.rethreshold`)
+        The run's outcome (:meth:`RunResult.outcome` or :func:`aocs.fdi.redecide.rethreshold`)
         to mark the first alarm.
 
     Returns
@@ -193,7 +195,7 @@ def glr_overview(
     thresholds : ndarray, shape (17,)
         The thresholds of the sliders (drawn dashed, normalised by the calibrated ones).
     outcome : dict, optional
-        Outcome for these thresholds (:func:`aocs.explore.rethreshold`), to mark the
+        Outcome for these thresholds (:func:`aocs.fdi.redecide.rethreshold`), to mark the
         first alarm and title the figure.
     zoom_s : tuple of float, default (-30, 120)
         Zoom window relative to t_f, s. Fault free: relative to the first alarm of
@@ -370,7 +372,7 @@ def report_figures(case=None, seed: int | None = None) -> dict[str, plt.Figure]:
     case : StudyCase, optional
         The study case; the shipped one when omitted.
     seed : int, optional
-        Run seed; the thesis sample runs' (:data:`aocs.explore.SAMPLE_SEED`) when omitted.
+        Run seed; the thesis sample runs' (:data:`aocs.thesis.SAMPLE_SEED`) when omitted.
 
     Returns
     -------
@@ -378,9 +380,6 @@ def report_figures(case=None, seed: int | None = None) -> dict[str, plt.Figure]:
         Keyed by the stems of :data:`SAMPLE_FIGURES`; the residual/GLR figures are zoomed
         on t_f for the fault cases.
     """
-    from aocs.explore import SAMPLE_FAULTS, SAMPLE_SEED
-    from aocs.simulation import simulate
-
     seed = SAMPLE_SEED if seed is None else seed
     figures: dict[str, plt.Figure] = {}
     for kind, (main, forces, states) in SAMPLE_FIGURES.items():

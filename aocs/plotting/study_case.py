@@ -6,18 +6,18 @@ returns them all keyed by file stem. The data behind the figures come from the p
 
 - the layout (no thesis figure; stem ``study_case_layout``) from
   :attr:`aocs.StudyCase.thrusters` (positions r_i, force directions f_i) and
-  :attr:`aocs.case.Wheels.axes` (pyramid spin axes, the matrix M of 5.2);
-- Fig. 5.4 from :func:`aocs.rcs.torque_envelope`;
-- Fig. 5.5 from :func:`aocs.rcs.torque_polygons`: the exact polytope of cycle-mean
+  :attr:`aocs.model.case.Wheels.axes` (pyramid spin axes, the matrix M of 5.2);
+- Fig. 5.4 from :func:`aocs.model.rcs.torque_envelope`;
+- Fig. 5.5 from :func:`aocs.model.rcs.torque_polygons`: the exact polytope of cycle-mean
   torques of the thruster set with on-times in [0, cycle] (the zonotope of the torque
-  columns of :func:`aocs.rcs.thrust_matrix`), with and without the zero-net-force
+  columns of :func:`aocs.model.rcs.thrust_matrix`), with and without the zero-net-force
   condition under which the RCS is operated, projected on and cut by the body planes;
-- Fig. 5.6 from :func:`aocs.guidance.guidance_profile`;
+- Fig. 5.6 from :func:`aocs.model.guidance.guidance_profile`;
 - Figs. B.1-B.6 from :func:`rcs_vv_cycles`, the three tests of Table B.1 built with
-  :func:`aocs.rcs.deliver_cycles` (the RCS command algorithm, LP + quantiser, driven
+  :func:`aocs.model.rcs.deliver_cycles` (the RCS command algorithm, LP + quantiser, driven
   through the thruster equipment model (3.7)-(3.9) step by step) and
-  :func:`aocs.rcs.monte_carlo_cycles`, with the errors of
-  :func:`aocs.rcs.verification_errors` and :func:`aocs.rcs.verification_summary`.
+  :func:`aocs.model.rcs.monte_carlo_cycles`, with the errors of
+  :func:`aocs.model.rcs.verification_errors` and :func:`aocs.model.rcs.verification_summary`.
 
 Examples
 --------
@@ -38,10 +38,11 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from aocs.case import StudyCase, load_case
+from aocs import thesis
 from aocs.core.quaternion import quats_to_euler_xyz
-from aocs.guidance import guidance_profile
-from aocs.rcs import (
+from aocs.model.case import StudyCase, load_case
+from aocs.model.guidance import guidance_profile
+from aocs.model.rcs import (
     TORQUE_PLANES,
     VV_INDIVIDUAL_COMMAND,
     VV_THRESHOLD_PCT,
@@ -56,8 +57,6 @@ from aocs.rcs import (
 )
 
 __all__ = [
-    "THESIS_RCS_PASS_FRACTION",
-    "THESIS_TORQUE_PER_AXIS_NM",
     "parameter_table",
     "thruster_table",
     "rcs_vv_cycles",
@@ -72,12 +71,6 @@ __all__ = [
     "rcs_vv_errors",
     "report_figures",
 ]
-
-#: App. B.1.3: share of the 10 000 random commands that met the criterion in the thesis.
-THESIS_RCS_PASS_FRACTION = 0.9997
-#: Largest pure torques per axis (positive, negative) of the thesis' Fig. 5.4 as the spec
-#: (shared/study-case.md) reads them, N m; the reconstructed layout was chosen to match.
-THESIS_TORQUE_PER_AXIS_NM = {"X": (2.28, -2.52), "Y": (2.32, -2.30), "Z": (1.62, -1.90)}
 
 _AXES = ("X", "Y", "Z")
 _AXIS_STYLE = (
@@ -268,11 +261,11 @@ def rcs_vv_cycles(
     Returns
     -------
     dict of str to DeliveredCycles
-        ``"individual"`` (B.1.1: the command :data:`aocs.rcs.VV_INDIVIDUAL_COMMAND`
-        through :func:`aocs.rcs.deliver_cycles`, thrust noise from child 0),
-        ``"multiple"`` (B.1.2: ``n_cycles`` commands of :func:`aocs.rcs.random_commands`
+        ``"individual"`` (B.1.1: the command :data:`aocs.model.rcs.VV_INDIVIDUAL_COMMAND`
+        through :func:`aocs.model.rcs.deliver_cycles`, thrust noise from child 0),
+        ``"multiple"`` (B.1.2: ``n_cycles`` commands of :func:`aocs.model.rcs.random_commands`
         and their noise from child 1), ``"monte_carlo"`` (B.1.3:
-        :func:`aocs.rcs.monte_carlo_cycles` of ``n_vv_runs`` with child 2).
+        :func:`aocs.model.rcs.monte_carlo_cycles` of ``n_vv_runs`` with child 2).
 
     Raises
     ------
@@ -374,7 +367,7 @@ def rcs_torque_per_axis(case: StudyCase | None = None) -> Figure:
     r"""Maximum, minimum and limiting RCS torque per axis (Fig. 5.4).
 
     Maximum and minimum are the largest positive and most negative pure torque on the
-    axis with zero net force (:func:`aocs.rcs.torque_envelope`, cycle means); the
+    axis with zero net force (:func:`aocs.model.rcs.torque_envelope`, cycle means); the
     limiting torque is the smaller of the two magnitudes, the torque the AOCS can
     require in either sense on that axis.
 
@@ -435,8 +428,8 @@ def rcs_torque_envelope(case: StudyCase | None = None) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
-        Three panels (planes of :data:`aocs.rcs.TORQUE_PLANES`), each with the closed
-        polygons of :func:`aocs.rcs.torque_polygons`: zero net force and no torque on the
+        Three panels (planes of :data:`aocs.model.rcs.TORQUE_PLANES`), each with the closed
+        polygons of :func:`aocs.model.rcs.torque_polygons`: zero net force and no torque on the
         third axis ("isolated plane", solid), zero net force and any third-axis torque
         ("all axes", dashed), and the thrusters alone with any net force (dotted), plus
         the per-axis limits of Fig. 5.4 (markers).
@@ -555,7 +548,7 @@ def rcs_thruster_forces(cycles: DeliveredCycles, title: str | None = None) -> Fi
     Parameters
     ----------
     cycles : DeliveredCycles
-        From :func:`aocs.rcs.deliver_cycles` (one cycle: Fig. B.1; several: Fig. B.3).
+        From :func:`aocs.model.rcs.deliver_cycles` (one cycle: Fig. B.1; several: Fig. B.3).
     title : str, optional
         Figure title.
 
@@ -600,7 +593,7 @@ def rcs_cycle_comparison(cycles: DeliveredCycles, index: int = 0) -> Figure:
     Parameters
     ----------
     cycles : DeliveredCycles
-        From :func:`aocs.rcs.deliver_cycles`.
+        From :func:`aocs.model.rcs.deliver_cycles`.
     index : int, optional
         0-based cycle to show.
 
@@ -662,7 +655,7 @@ def rcs_cycles_comparison(cycles: DeliveredCycles) -> Figure:
     Parameters
     ----------
     cycles : DeliveredCycles
-        From :func:`aocs.rcs.deliver_cycles` with several random commands (Table B.1:
+        From :func:`aocs.model.rcs.deliver_cycles` with several random commands (Table B.1:
         10).
 
     Returns
@@ -711,14 +704,14 @@ def rcs_vv_runs(cycles: DeliveredCycles) -> Figure:
     Parameters
     ----------
     cycles : DeliveredCycles
-        From :func:`aocs.rcs.monte_carlo_cycles` (the thesis shows 50 runs).
+        From :func:`aocs.model.rcs.monte_carlo_cycles` (the thesis shows 50 runs).
 
     Returns
     -------
     matplotlib.figure.Figure
         A 3 x 2 grid, force (left) and torque (right) per axis (rows) against the run
         number: commanded (circles) and delivered (crosses) on the left scale, the
-        relative error of :func:`aocs.rcs.verification_errors` [%] as triangles on a
+        relative error of :func:`aocs.model.rcs.verification_errors` [%] as triangles on a
         right-hand twin axis (12 axes in all; ``fig.axes[:6]`` are the main ones,
         row-major); the legend is the figure's, below the panels.
     """
@@ -778,13 +771,13 @@ def rcs_vv_errors(cycles: DeliveredCycles) -> Figure:
     Parameters
     ----------
     cycles : DeliveredCycles
-        From :func:`aocs.rcs.monte_carlo_cycles`.
+        From :func:`aocs.model.rcs.monte_carlo_cycles`.
 
     Returns
     -------
     matplotlib.figure.Figure
         Two panels, (a) forces and (b) torques: per axis, and for the vector error of
-        the criterion, three bars of :func:`aocs.rcs.verification_summary`, mean signed
+        the criterion, three bars of :func:`aocs.model.rcs.verification_summary`, mean signed
         error (plain), mean magnitude (``..``) and maximum magnitude (``//``), %, with the
         1 % criterion dashed; the title gives the share of runs meeting the criterion.
     """
@@ -818,7 +811,7 @@ def rcs_vv_errors(cycles: DeliveredCycles) -> Figure:
     frac = summary.attrs["pass_fraction"]
     fig.suptitle(
         f"{cycles.n_cycles} random commands: {frac:.2%} within {VV_THRESHOLD_PCT:g} % "
-        f"(thesis: {THESIS_RCS_PASS_FRACTION:.2%} of 10 000)"
+        f"(thesis: {thesis.RCS_PASS_FRACTION:.2%} of 10 000)"
     )
     fig.tight_layout(rect=(0.0, 0.07, 1.0, 1.0))
     return fig

@@ -10,7 +10,7 @@
 - :func:`inertia_false_alarm_distributions` -- Fig. 5.38, inertia-error densities of runs
   with and without a false alarm.
 
-Each of them takes campaign rows (:func:`aocs.campaign.load` with ``uncertain=True``)
+Each of them takes campaign rows (:func:`aocs.montecarlo.campaign.load` with ``uncertain=True``)
 and returns a :class:`matplotlib.figure.Figure`; :func:`report_figures` returns all six by
 file stem, :func:`correlation_heatmap` draws one table on given axes and
 :func:`aocs.figures.save_figures` writes figures to a folder. Degenerate data are drawn,
@@ -37,15 +37,16 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from scipy import stats
 
-from aocs import analysis
-from aocs.analysis import (
+from aocs.model.case import load_case
+from aocs.montecarlo import analysis
+from aocs.montecarlo.analysis import (
     BINARY_INDEX_COLUMNS,
     INDEX_COLUMNS,
     INERTIA_COLUMNS,
-    THESIS_ALARM_FREE_RANGES,
     THRUSTER_COLUMNS,
     WHEEL_COLUMNS,
 )
+from aocs.thesis import ALARM_FREE_RANGES as THESIS_ALARM_FREE_RANGES
 
 __all__ = [
     "INDEX_LABELS",
@@ -176,7 +177,7 @@ def uncertainty_histograms(rows: pd.DataFrame, *, bins: int = 20, case=None) -> 
     Parameters
     ----------
     rows : pandas.DataFrame
-        Campaign rows with the columns of :data:`aocs.analysis.UNCERTAINTY_COLUMNS`.
+        Campaign rows with the columns of :data:`aocs.montecarlo.analysis.UNCERTAINTY_COLUMNS`.
     bins : int, default 20
         Bins per histogram.
     case : aocs.StudyCase, optional
@@ -188,8 +189,6 @@ def uncertainty_histograms(rows: pd.DataFrame, *, bins: int = 20, case=None) -> 
         2 x 4 panels; x in [%] (inertia) or [deg] (misalignments), y "draws [-]".
     """
     if case is None:
-        from aocs.case import load_case
-
         case = load_case()
     ok = _ok(rows)
     panels = _histogram_panels(case)
@@ -270,7 +269,7 @@ _FEW_RUNS_GREY = "0.72"
 
 
 def _correlation_counts(rows: pd.DataFrame) -> pd.DataFrame:
-    """Runs behind each coefficient of :func:`aocs.analysis.uncertainty_correlations`.
+    """Runs behind each coefficient of :func:`aocs.montecarlo.analysis.uncertainty_correlations`.
 
     The pairs it correlates: finished runs with the index defined and the uncertainty
     finite; for the detection time only the detected runs. Same layout as the table.
@@ -326,7 +325,7 @@ def correlation_heatmap(
     ----------
     table : pandas.DataFrame
         Rows: uncertainties; columns: performance indices (the layout of
-        :func:`aocs.analysis.uncertainty_correlations`); nan cells are undefined.
+        :func:`aocs.montecarlo.analysis.uncertainty_correlations`); nan cells are undefined.
     ax : matplotlib.axes.Axes
         Where to draw. The QuadMesh (``ax.collections[0]``) holds the table's values,
         row-major, nan cells and cells from fewer than ``min_runs`` runs masked; those
@@ -425,7 +424,8 @@ def uncertainty_correlation(rows: pd.DataFrame) -> Figure:
     """Correlation of every uncertainty with every performance index, all runs (Fig. 5.35).
 
     Thesis 5.4.2, Fig. 5.35 (global results, every fault kind and the fault-free runs):
-    :func:`aocs.analysis.uncertainty_correlations` -- point-biserial r for the 0/1 indices,
+    :func:`aocs.montecarlo.analysis.uncertainty_correlations` -- point-biserial r for the 0/1
+    indices,
     Pearson r (Matlab ``corrcoef``) for the time to detection over correctly detected runs;
     rows are the signed inertia errors, the misalignment magnitudes and the geometric
     means of the groups. Each column label gives the runs behind it; indices without any
@@ -467,7 +467,7 @@ def uncertainty_correlation_per_fault(
     """The correlation heat map of Fig. 5.35 for each fault kind (Fig. C.4).
 
     Thesis Appendix C.3, Fig. C.4 (150 runs per kind): one
-    :func:`aocs.analysis.uncertainty_correlations` table per kind, on a shared colour
+    :func:`aocs.montecarlo.analysis.uncertainty_correlations` table per kind, on a shared colour
     scale; the last panel lists, per kind, the indices without any defined coefficient.
 
     Parameters
@@ -610,7 +610,7 @@ def inertia_pairs_false_alarm(rows: pd.DataFrame) -> Figure:
     Thesis 5.4.2, Fig. 5.37 (a) x-y, (b) x-z, (c) y-z: the fault-free runs' relative
     inertia errors of two axes against each other, without (circles) and with (crosses)
     a false alarm. The solid box is the alarm-free range found here
-    (:func:`aocs.analysis.alarm_free_ranges`: the extent of the alarm-free runs), the
+    (:func:`aocs.montecarlo.analysis.alarm_free_ranges`: the extent of the alarm-free runs), the
     dashed box the thesis' [-7 %, 7 %] (x), [-10 %, 7 %] (y), [-7 %, 10 %] (z).
 
     Parameters
@@ -768,7 +768,8 @@ def report_figures(rows: pd.DataFrame) -> dict[str, Figure]:
     Parameters
     ----------
     rows : pandas.DataFrame
-        Rows of the campaign with uncertainties (``aocs.campaign.load(out_dir, seed=2019,
+        Rows of the campaign with uncertainties (``aocs.montecarlo.campaign.load(out_dir,
+        seed=2019,
         uncertain=True)``).
 
     Returns

@@ -16,7 +16,7 @@ is what the RCS realises as a cycle mean.
 Examples
 --------
 >>> import aocs
->>> from aocs.guidance import guidance_profile
+>>> from aocs.model.guidance import guidance_profile
 >>> profile = guidance_profile(aocs.load_case())
 >>> [round(end) for _, end in profile.slew_windows()]
 [2327, 4994, 7426]
@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from aocs.case import StudyCase
 from aocs.core.quaternion import quats_to_euler_xyz
 from aocs.core.reference import feedforward_torque, integrate_reference
+from aocs.model.case import StudyCase
 
 __all__ = ["Manoeuvre", "GuidanceProfile", "plan_manoeuvres", "guidance_profile"]
 
@@ -168,7 +168,7 @@ class GuidanceProfile:
         Examples
         --------
         >>> import aocs
-        >>> from aocs.guidance import guidance_profile
+        >>> from aocs.model.guidance import guidance_profile
         >>> guidance_profile(aocs.load_case()).slew_windows()[0][0]
         600.0
         """
@@ -191,7 +191,7 @@ class GuidanceProfile:
         Examples
         --------
         >>> import aocs
-        >>> from aocs.guidance import guidance_profile
+        >>> from aocs.model.guidance import guidance_profile
         >>> w = guidance_profile(aocs.load_case()).observation_windows()
         >>> len(w), w[0], w[-1][1]
         (4, (0.0, 600.0), 9000.0)
@@ -215,7 +215,7 @@ class GuidanceProfile:
         Examples
         --------
         >>> import aocs
-        >>> from aocs.guidance import guidance_profile
+        >>> from aocs.model.guidance import guidance_profile
         >>> bool(guidance_profile(aocs.load_case()).sun_angle_deg().min() > 45.0)
         True
         """
@@ -251,7 +251,7 @@ class GuidanceProfile:
         Examples
         --------
         >>> import aocs
-        >>> from aocs.guidance import guidance_profile
+        >>> from aocs.model.guidance import guidance_profile
         >>> df = guidance_profile(aocs.load_case()).to_frame()
         >>> df.shape
         (90001, 17)
@@ -304,7 +304,7 @@ def plan_manoeuvres(case: StudyCase) -> tuple[Manoeuvre, ...]:
     Examples
     --------
     >>> import aocs
-    >>> from aocs.guidance import plan_manoeuvres
+    >>> from aocs.model.guidance import plan_manoeuvres
     >>> m = plan_manoeuvres(aocs.load_case())[0]
     >>> m.axis, m.start_s, m.half_steps
     ('Y', 600.0, 3368)
@@ -399,7 +399,7 @@ def guidance_profile(case: StudyCase) -> GuidanceProfile:
     Examples
     --------
     >>> import aocs
-    >>> from aocs.guidance import guidance_profile
+    >>> from aocs.model.guidance import guidance_profile
     >>> p = guidance_profile(aocs.load_case())
     >>> p.q_ref.shape, p.torque_ff.shape
     ((90001, 4), (90000, 3))

@@ -1,13 +1,13 @@
 """The reference study shipped with the package: the rows behind the committed summaries.
 
-``python -m aocs.campaign --study`` runs the thesis' two campaigns (2 × 7 cases × 150
+``python -m aocs campaign --study`` runs the thesis' two campaigns (2 × 7 cases × 150
 runs) and the uncertain campaign with thresholds calibrated on uncertain runs, writes the
 summary tables under ``campaigns/`` and refreshes the copy of their rows kept here, in
 ``aocs/data/reference_study/`` (the same layout as a results folder, about 0.15 MB per
 150-run case), with a manifest of what made them: the fingerprints of the code that
 produces a row, of the study case and of both calibrations, and the wall time.
 
-The chapter notebooks read campaigns with :func:`aocs.campaign.load_or_run`, which takes
+The chapter notebooks read campaigns with :func:`aocs.montecarlo.study.load_or_run`, which takes
 these rows when no complete campaign is stored in the results folder and the manifest
 matches the installed code, study case and calibration (:func:`status`), so that a fresh
 clone shows Tables 5.4-5.6 at once instead of running 2100 runs.
@@ -18,36 +18,30 @@ any change of code that could change a number does not.
 
 Examples
 --------
->>> from aocs import reference_study
+>>> from aocs.montecarlo import reference_study
 >>> reference_study.status().matches                       # doctest: +SKIP
 True
 """
 
 from __future__ import annotations
 
-import ast
-import hashlib
-import inspect
-import io
+import datetime
 import json
+import os
+import platform
 import shutil
-import textwrap
-import tokenize
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import aocs
-from aocs import campaign
-from aocs.calibration import default_calibration
-from aocs.case import load_case
+from aocs._cache import PACKAGE_DIR, code_fingerprint
+from aocs.fdi.calibration import calibration_fingerprint, default_calibration
+from aocs.model.case import load_case
 
 __all__ = [
     "REFERENCE_DIR",
-    "RESULT_MODULES",
     "ReferenceStatus",
     "campaign_folder",
-    "code_fingerprint",
     "current_fingerprints",
     "manifest",
     "seconds_per_run_two_cores",
@@ -56,75 +50,9 @@ __all__ = [
 ]
 
 #: Where the shipped rows live (inside the package, so any install has them).
-REFERENCE_DIR = Path(__file__).resolve().parent / "data" / "reference_study"
-
-#: The modules (paths below the package) whose code makes a campaign row; with them the
-#: row-making function :func:`aocs.campaign.run_one`.
-RESULT_MODULES = (
-    "core/*.py",
-    "case.py",
-    "faults.py",
-    "uncertainty.py",
-    "guidance.py",
-    "rcs.py",
-    "controller.py",
-    "scenario.py",
-    "estimator.py",
-    "isolation.py",
-    "outcome.py",
-    "calibration.py",
-    "simulation.py",
-    "sampling.py",
-)
+REFERENCE_DIR = PACKAGE_DIR / "data" / "reference_study"
 
 _MANIFEST = "manifest.json"
-_SKIP_TOKENS = frozenset(
-    {tokenize.COMMENT, tokenize.NL, tokenize.NEWLINE, tokenize.INDENT, tokenize.DEDENT}
-)
-
-
-def _code_tokens(source: str) -> str:
-    """The code of ``source`` without comments, docstrings and layout, as one string.
-
-    Tokens are joined without separators, which gives the same text for an f-string
-    whether the tokenizer splits it (Python ≥ 3.12) or not.
-    """
-    source = textwrap.dedent(source)
-    docstring_lines: set[int] = set()
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
-            first = node.body[0] if node.body else None
-            if (
-                isinstance(first, ast.Expr)
-                and isinstance(first.value, ast.Constant)
-                and isinstance(first.value.value, str)
-            ):
-                docstring_lines.update(range(first.lineno, first.end_lineno + 1))
-    parts = [
-        tok.string
-        for tok in tokenize.generate_tokens(io.StringIO(source).readline)
-        if tok.type not in _SKIP_TOKENS and tok.start[0] not in docstring_lines
-    ]
-    return "".join(parts)
-
-
-def code_fingerprint() -> str:
-    """Fingerprint of the code that makes a campaign row.
-
-    Returns
-    -------
-    str
-        16 hex digits of the SHA-256 over the code tokens (:data:`RESULT_MODULES` and
-        :func:`aocs.campaign.run_one`), blind to comments, docstrings and formatting.
-    """
-    package = Path(aocs.__file__).resolve().parent
-    h = hashlib.sha256()
-    for pattern in RESULT_MODULES:
-        for path in sorted(package.glob(pattern)):
-            h.update(path.relative_to(package).as_posix().encode())
-            h.update(_code_tokens(path.read_text()).encode())
-    h.update(_code_tokens(inspect.getsource(campaign.run_one)).encode())
-    return h.hexdigest()[:16]
 
 
 def current_fingerprints() -> dict[str, str]:
@@ -133,16 +61,15 @@ def current_fingerprints() -> dict[str, str]:
     Returns
     -------
     dict of str to str
-        ``code`` (:func:`code_fingerprint`), ``case``, ``calibration_nominal``,
+        ``code`` (:func:`aocs._cache.code_fingerprint`), ``case``, ``calibration_nominal``,
         ``calibration_uncertain`` (16 hex digits each).
     """
     case = load_case()
-    fingerprint_calibration = campaign._fingerprint_calibration
     return {
         "code": code_fingerprint(),
         "case": case.fingerprint()[:16],
-        "calibration_nominal": fingerprint_calibration(default_calibration(case)),
-        "calibration_uncertain": fingerprint_calibration(
+        "calibration_nominal": calibration_fingerprint(default_calibration(case)),
+        "calibration_uncertain": calibration_fingerprint(
             default_calibration(case, uncertain=True)
         ),
     }
@@ -248,13 +175,13 @@ def seconds_per_run_two_cores(folder: str | Path = REFERENCE_DIR) -> float:
 
 
 def campaign_folder(uncertain_thresholds: bool, folder: str | Path = REFERENCE_DIR) -> Path:
-    """The root of a shipped campaign: the results-folder layout :func:`aocs.campaign.load` reads.
+    """The root of a shipped campaign, in the layout :func:`aocs.montecarlo.campaign.load` reads.
 
     Parameters
     ----------
     uncertain_thresholds : bool
         The campaign with thresholds calibrated on uncertain runs (kept apart, as in
-        :func:`aocs.campaign.load_or_run`).
+        :func:`aocs.montecarlo.study.load_or_run`).
     folder : str or Path, default :data:`REFERENCE_DIR`
         The reference folder.
 
@@ -281,7 +208,7 @@ def write(
     Parameters
     ----------
     results : str or Path
-        The results folder of the study (``out_dir`` of :func:`aocs.campaign.study`).
+        The results folder of the study (``out_dir`` of :func:`aocs.montecarlo.study.study`).
     seed : int
         The campaign seed.
     n_runs : int
@@ -310,10 +237,6 @@ def write(
         If the installed code, case or calibration changed since ``fingerprints`` were
         taken: the rows would be credited to code that did not make them.
     """
-    import datetime
-    import os
-    import platform
-
     now = current_fingerprints()
     if fingerprints is not None and fingerprints != now:
         changed = ", ".join(k for k in now if now[k] != fingerprints.get(k))

@@ -9,7 +9,7 @@ residuals are not used for isolation.
 Examples
 --------
 >>> import numpy as np
->>> from aocs.isolation import RESIDUAL_NAMES, isolate
+>>> from aocs.fdi.isolation import RESIDUAL_NAMES, isolate
 >>> fired = np.zeros(17, dtype=bool)
 >>> fired[RESIDUAL_NAMES.index("wheel3_friction")] = True
 >>> isolate(fired)
@@ -96,6 +96,8 @@ LABELS = (
 #: One second (10 samples at 0.1 s) covers that spread and leaves a 0.5-s margin to the
 #: stuck-open lag.
 DECISION_WINDOW_S = 1.0
+#: How long after the first alarm the decision vectors are kept for isolation, s.
+ISOLATION_LOG_S = 10.0
 
 
 def signature_matrix() -> pd.DataFrame:
@@ -183,7 +185,7 @@ def isolate_sequence(decision_log: np.ndarray) -> tuple[str, np.ndarray]:
 
     For a fault that acts before the FDI system is armed, the kernel's log holds the
     unheld decisions from the fault's first rate or wheel crossing instead, which may
-    precede the first alarm (:mod:`aocs.outcome`, faults before arming).
+    precede the first alarm (:mod:`aocs.fdi.outcome`, faults before arming).
 
     Parameters
     ----------

@@ -18,8 +18,8 @@ import math
 from dataclasses import dataclass
 
 from aocs._validate import check_choice, check_float, check_int, plain
-from aocs.case import StudyCase
 from aocs.core import thrusters as _thr
+from aocs.model.case import StudyCase
 
 __all__ = ["FAULT_KINDS", "THRUSTER_FAULTS", "WHEEL_FAULTS", "Fault"]
 

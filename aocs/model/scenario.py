@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from aocs.case import StudyCase
-from aocs.controller import AttitudeController, design_attitude_controller
-from aocs.core import cache_root
-from aocs.guidance import GuidanceProfile, guidance_profile
-from aocs.rcs import rcs_schedule
+from aocs._cache import cache_root
+from aocs.model.case import StudyCase
+from aocs.model.controller import AttitudeController, design_attitude_controller
+from aocs.model.guidance import GuidanceProfile, guidance_profile
+from aocs.model.rcs import rcs_schedule
 
 __all__ = ["Scenario", "scenario_for", "cache_dir"]
 

@@ -30,8 +30,8 @@ never acts):
 * **isolation** (detected runs only; in Tables 5.4-5.5 equipment isolation plus equipment
   miss-isolation equals detection, and fault-type isolation plus fault-type
   miss-isolation equals equipment isolation): the decisions gathered within the decision
-  window after the first alarm (:func:`aocs.isolation.gather_decisions`) are matched to
-  Table 4.1 (:func:`aocs.isolation.isolate`). Equipment level: thrusters or the faulty
+  window after the first alarm (:func:`aocs.fdi.isolation.gather_decisions`) are matched to
+  Table 4.1 (:func:`aocs.fdi.isolation.isolate`). Equipment level: thrusters or the faulty
   wheel; fault-type level (wheel faults only): the exact label, wheel and type.
 * **faults before arming** (``t_f`` before ``fdi.arm_after_s``; Table 5.3 draws t_f on
   (0, 7000] s, so about 1 % of a campaign's runs): decisions are held at 0 until arming,
@@ -48,8 +48,7 @@ import math
 
 import numpy as np
 
-from aocs.faults import THRUSTER_FAULTS, WHEEL_FAULTS, Fault
-from aocs.isolation import (
+from aocs.fdi.isolation import (
     N_RESIDUALS,
     RESIDUAL_NAMES,
     equipment_of,
@@ -57,6 +56,7 @@ from aocs.isolation import (
     isolate,
     isolate_sequence,
 )
+from aocs.model.faults import THRUSTER_FAULTS, WHEEL_FAULTS, Fault
 
 __all__ = ["expected_label", "first_effect_step", "run_outcome"]
 
@@ -87,7 +87,7 @@ def expected_label(fault: Fault) -> str | None:
 def first_effect_step(fault: Fault, schedule: np.ndarray, dt_s: float) -> int | None:
     """First step at or after the fault where the faulty output differs from the fault-free one.
 
-    With k_f the first step with ``k dt >= t_f`` (:meth:`aocs.faults.Fault.kernel_values`)
+    With k_f the first step with ``k dt >= t_f`` (:meth:`aocs.model.faults.Fault.kernel_values`)
     and ``u`` the commanded openings, the faulty openings of (3.21) first differ at the
     first ``k >= k_f`` where
 
@@ -159,14 +159,14 @@ def run_outcome(
         First step at which each residual's decision was 1 over the whole run, -1 if never.
     window_steps : int
         Decision-gathering window in steps
-        (:func:`aocs.isolation.decision_window_steps`).
+        (:func:`aocs.fdi.isolation.decision_window_steps`).
     decision_log : ndarray of bool, shape (m, 17), optional
         The decision vectors λ(k) of the m steps from the first alarm after the fault's
         first effect (or the run's first alarm when it has none), as the closed-loop
         kernel logs them; for a fault acting before arming, the unheld decisions
         ``g >= Υ`` from its first rate or wheel crossing, which may precede the first
         alarm (module docstring). When given, the isolation is
-        :func:`aocs.isolation.isolate_sequence` of it (the first λ(k) that matches a
+        :func:`aocs.fdi.isolation.isolate_sequence` of it (the first λ(k) that matches a
         signature of Table 4.1, else the first symptoms) instead of the union gathered
         over ``window_steps``.
 

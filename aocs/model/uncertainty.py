@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from aocs._validate import check_float, plain
-from aocs.case import StudyCase
 from aocs.core.quaternion import axis_angle_quat, rotate_about_axis
+from aocs.model.case import StudyCase
 
 __all__ = ["Uncertainty", "nominal_uncertainty", "draw_uncertainty"]
 
@@ -217,7 +217,7 @@ def draw_uncertainty(case: StudyCase, rng: np.random.Generator) -> Uncertainty:
     Examples
     --------
     >>> import numpy as np, aocs
-    >>> from aocs.uncertainty import draw_uncertainty
+    >>> from aocs.model.uncertainty import draw_uncertainty
     >>> u = draw_uncertainty(aocs.load_case(), np.random.default_rng(1))
     >>> u.inertia_rel_error.shape
     (3,)

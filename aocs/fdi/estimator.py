@@ -7,7 +7,7 @@ FDI system never knows the uncertainties, 3.1.5).
 Examples
 --------
 >>> import aocs
->>> from aocs.estimator import estimator_model
+>>> from aocs.fdi.estimator import estimator_model
 >>> model = estimator_model(aocs.load_case())
 >>> model.q_psd.shape, model.r_diag.shape
 ((14, 14), (13,))
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aocs.case import StudyCase
+from aocs.model.case import StudyCase
 
 __all__ = ["EstimatorModel", "estimator_model", "worst_case_thrusters", "STATE_NAMES"]
 

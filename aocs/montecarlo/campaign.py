@@ -17,14 +17,14 @@ File layout (``name`` = :func:`campaign_name`, e.g. ``seed2019_nominal``)::
 An unreadable (e.g. truncated) file is moved to ``quarantine/`` with a warning, and its
 runs are computed again.
 
-A run's sampled fault (:func:`aocs.sampling.sample_runs`) and its seed
-(:func:`aocs.sampling.run_seed`) depend only on the campaign seed, the kind and the run
+A run's sampled fault (:func:`aocs.montecarlo.sampling.sample_runs`) and its seed
+(:func:`aocs.montecarlo.sampling.run_seed`) depend only on the campaign seed, the kind and the run
 index, so a run's row does not depend on the executor, the worker count, the order of
 completion or on how many runs the campaign has.
 
 Examples
 --------
->>> from aocs import campaign
+>>> from aocs.montecarlo import campaign
 >>> df = campaign.run("leakage", n_runs=150, out_dir="results")      # doctest: +SKIP
 >>> df = campaign.run("all", n_runs=150, uncertain=True)              # doctest: +SKIP
 >>> df = campaign.load("results", seed=2019, uncertain=False)         # doctest: +SKIP
@@ -35,7 +35,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import ctypes
 import ctypes.util
-import hashlib
 import math
 import os
 import signal
@@ -53,31 +52,27 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-import aocs
-from aocs import sampling
 from aocs._validate import check_bool, check_int
-from aocs.calibration import Calibration, default_calibration
-from aocs.case import StudyCase, load_case
-from aocs.faults import FAULT_KINDS
-from aocs.isolation import RESIDUAL_NAMES
+from aocs.fdi.calibration import Calibration, calibration_fingerprint, default_calibration
+from aocs.fdi.isolation import RESIDUAL_NAMES
+from aocs.model.case import StudyCase, load_case
+from aocs.model.faults import FAULT_KINDS
+from aocs.montecarlo import sampling
+from aocs.simulation import simulate
 
 __all__ = [
     "CAMPAIGN_KINDS",
     "SAMPLE_COLUMNS",
     "campaign_name",
     "load",
-    "load_or_run",
-    "THRESHOLDS",
-    "resolve_results_folder",
     "run",
     "run_one",
-    "study",
 ]
 
 #: The accepted ``kind`` values of :func:`run` and :func:`load`.
 CAMPAIGN_KINDS = (*FAULT_KINDS, "all")
 
-#: Columns of :func:`aocs.sampling.sample_runs`, first in every result row.
+#: Columns of :func:`aocs.montecarlo.sampling.sample_runs`, first in every result row.
 SAMPLE_COLUMNS = sampling.COLUMNS
 
 #: Columns that are nullable booleans whatever rows a file holds (NA: not applicable or
@@ -138,7 +133,7 @@ def campaign_name(seed: int, uncertain: bool) -> str:
     'seed2019_uncertain'
     """
     _check_seed(seed)
-    _check_bool("uncertain", uncertain)
+    check_bool("uncertain", uncertain)
     return f"seed{int(seed)}_{'uncertain' if uncertain else 'nominal'}"
 
 
@@ -160,10 +155,6 @@ def _check_seed(seed: Any) -> int:
     return check_int("seed", seed, 0)
 
 
-def _check_bool(name: str, value: Any) -> bool:
-    return check_bool(name, value)
-
-
 def _kinds(kind: Any) -> tuple[str, ...]:
     if not isinstance(kind, str) or kind not in CAMPAIGN_KINDS:
         raise ValueError(f"unknown kind {kind!r}; allowed: {', '.join(CAMPAIGN_KINDS)}")
@@ -171,13 +162,6 @@ def _kinds(kind: Any) -> tuple[str, ...]:
 
 
 # --------------------------------------------------------------------------- one run
-
-
-def _fingerprint_calibration(cal: Calibration) -> str:
-    h = hashlib.sha256()
-    for arr in (cal.mu, cal.sigma, cal.thresholds):
-        h.update(np.ascontiguousarray(np.asarray(arr, dtype=np.float64)).tobytes())
-    return h.hexdigest()[:16]
 
 
 def _plain(value: Any) -> Any:
@@ -210,12 +194,12 @@ def run_one(
     run_index : int
         Index of the run within its kind.
     campaign_seed : int
-        The campaign seed; the run seed is ``aocs.sampling.run_seed(campaign_seed, kind,
+        The campaign seed; the run seed is ``aocs.montecarlo.sampling.run_seed(campaign_seed, kind,
         run_index)``.
     uncertain : bool
         Draw the uncertain parameters (3.1.5).
     row : Mapping
-        The run's sampled parameters, a row of :func:`aocs.sampling.sample_runs`.
+        The run's sampled parameters, a row of :func:`aocs.montecarlo.sampling.sample_runs`.
     case : StudyCase, optional
         The study case; the shipped one when omitted.
     calibration : Calibration, optional
@@ -225,7 +209,7 @@ def run_one(
     -------
     dict
         The sampled parameters, ``uncertain``, the run seed (``seed_entropy``,
-        ``seed_spawn_key``), the outcome indices (:func:`aocs.outcome.run_outcome`), the
+        ``seed_spawn_key``), the outcome indices (:func:`aocs.fdi.outcome.run_outcome`), the
         drawn uncertain values, ``glr_max_before_<r>``, ``glr_max_after_<r>`` and
         ``first_cross_s_<r>`` of the 17 residuals, the pointing RMS per axis (arcsec),
         the largest wheel speed and command, ``wall_s``, ``status`` (``"ok"``) and
@@ -235,24 +219,22 @@ def run_one(
 
     Examples
     --------
-    >>> from aocs.sampling import sample_runs                         # doctest: +SKIP
+    >>> from aocs.montecarlo.sampling import sample_runs                         # doctest: +SKIP
     >>> case = aocs.load_case()                                       # doctest: +SKIP
-    >>> row = sample_runs("leakage", 1, 2019, case).iloc[0].to_dict() # doctest: +SKIP
+    >>> row = sampling.sample_runs("leakage", 1, 2019, case).iloc[0].to_dict() # doctest: +SKIP
     >>> run_one("leakage", 0, 2019, False, row, case)["detected"]     # doctest: +SKIP
     """
-    from aocs.sampling import row_fault, run_seed
-
     out: dict[str, Any] = {c: _plain(row.get(c)) for c in SAMPLE_COLUMNS}
     out.update(kind=kind, run_index=int(run_index), campaign_seed=int(campaign_seed))
     out["run_id"] = out["run_id"] or f"{kind}-{int(run_index):05d}"
     out["uncertain"] = bool(uncertain)
     t0 = time.perf_counter()
     try:
-        seed = run_seed(int(campaign_seed), kind, int(run_index))
+        seed = sampling.run_seed(int(campaign_seed), kind, int(run_index))
         out["seed_entropy"] = str(seed.entropy)
         out["seed_spawn_key"] = ",".join(str(k) for k in seed.spawn_key)
-        fault = row_fault(row, case)
-        result = aocs.simulate(
+        fault = sampling.row_fault(row, case)
+        result = simulate(
             fault,
             seed=seed,
             uncertain=bool(uncertain),
@@ -389,7 +371,7 @@ def _quarantine(path: Path, root: Path, exc: BaseException) -> None:
     warnings.warn(
         f"unreadable campaign file {path} ({type(exc).__name__}: {exc}); moved to {dest}. "
         "The runs it held (unless another file holds them) are missing and are computed "
-        "again by aocs.campaign.run.",
+        "again by aocs.montecarlo.campaign.run.",
         RuntimeWarning,
         stacklevel=4,
     )
@@ -546,8 +528,8 @@ def run(
 ) -> pd.DataFrame:
     """Run (or resume, or extend) a Monte Carlo campaign (3.2.1, 5.4).
 
-    Each run samples its fault (:func:`aocs.sampling.sample_runs`), gets its own seed
-    (:func:`aocs.sampling.run_seed`) and simulates the 9000-s scenario without traces
+    Each run samples its fault (:func:`aocs.montecarlo.sampling.sample_runs`), gets its own seed
+    (:func:`aocs.montecarlo.sampling.run_seed`) and simulates the 9000-s scenario without traces
     (:func:`run_one`). Every finished run is written at once to
     ``<out_dir>/<name>/<kind>.parts/<run_id>.parquet``; at the end the parts are
     consolidated into ``<out_dir>/<name>/<kind>.parquet`` and removed. A rerun of the same
@@ -567,7 +549,7 @@ def run(
     case : StudyCase, optional
         The study case; the shipped one when omitted.
     calibration : Calibration, optional
-        GLR calibration; the case default (:func:`aocs.calibration.default_calibration`)
+        GLR calibration; the case default (:func:`aocs.fdi.calibration.default_calibration`)
         when omitted.
     executor : concurrent.futures.Executor, optional
         Used as given, e.g. ``dask.distributed.Client(...).get_executor()``; not shut down.
@@ -606,21 +588,21 @@ def run(
 
     Examples
     --------
-    >>> from aocs import campaign
+    >>> from aocs.montecarlo import campaign
     >>> df = campaign.run("all", n_runs=150, seed=2019)                 # doctest: +SKIP
     >>> df = campaign.run("all", n_runs=385, seed=2019)   # 235 more each  # doctest: +SKIP
     >>> df.groupby("kind")[["detected", "false_alarm"]].mean()          # doctest: +SKIP
     """
     kinds = _kinds(kind)
     check_int("n_runs", n_runs, 1)
-    _check_bool("uncertain", uncertain)
+    check_bool("uncertain", uncertain)
     _check_seed(seed)
-    _check_bool("progress", progress)
-    _check_bool("retry_failed", retry_failed)
+    check_bool("progress", progress)
+    check_bool("retry_failed", retry_failed)
     if case is not None and not isinstance(case, StudyCase):
         raise ValueError("case must be an aocs.StudyCase or None")
     if calibration is not None and not isinstance(calibration, Calibration):
-        raise ValueError("calibration must be an aocs.calibration.Calibration or None")
+        raise ValueError("calibration must be an aocs.fdi.calibration.Calibration or None")
     if executor is not None and not isinstance(executor, cf.Executor):
         raise ValueError("executor must be a concurrent.futures.Executor or None")
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
@@ -632,14 +614,12 @@ def run(
     if not isinstance(out_dir, (str, os.PathLike)):
         raise ValueError(f"out_dir must be a path, got {out_dir!r}")
 
-    from aocs.sampling import sample_runs
-
     n_runs = int(n_runs)
     seed = int(seed)
     workers = None if workers is None else int(workers)  # a numpy integer too
     case = load_case() if case is None else case
     case_fp = case.fingerprint()[:16]
-    cal_fp = _fingerprint_calibration(
+    cal_fp = calibration_fingerprint(
         default_calibration(case) if calibration is None else calibration
     )
     root = Path(out_dir) / campaign_name(seed, uncertain)
@@ -653,7 +633,7 @@ def run(
         if stored is not None:
             keep = stored if not retry_failed else stored[stored["status"] != _STATUS_FAILED]
             done = set(keep["run_id"])
-        sampled = sample_runs(k, n_runs, seed, case)
+        sampled = sampling.sample_runs(k, n_runs, seed, case)
         for rec in sampled.to_dict("records"):
             if rec["run_id"] not in done:
                 todo.append((k, {c: _plain(v) for c, v in rec.items()}))
@@ -797,7 +777,7 @@ class _ProgressLines:
 
     Written at the start, at most every ``interval_s`` seconds and at the end, for the
     logs and terminals where a bar redrawn in place does not show (papermill's terminal,
-    a redirected ``python -m aocs.campaign``).
+    a redirected ``python -m aocs campaign``).
     """
 
     def __init__(
@@ -975,384 +955,4 @@ def _execute(
 
 
 #: The reference study: the thesis' seed-2019, 150-runs-per-case study, whose rows are
-#: shipped (:mod:`aocs.reference_study`) and whose summaries are committed.
-REFERENCE_SEED, REFERENCE_RUNS = 2019, 150
-
-
-def study(
-    n_runs: int = 150,
-    seed: int = 2019,
-    *,
-    workers: int | None = None,
-    out_dir: str | Path = "results",
-    summary_dir: str | Path | None = None,
-    progress: bool = True,
-    uncertain_thresholds: bool = True,
-    refresh_reference: bool = False,
-) -> dict[str, pd.DataFrame]:
-    """Run the thesis' full study: both campaigns, all 7 cases (3.2.1, 5.4).
-
-    Parameters
-    ----------
-    n_runs : int, default 150
-        Runs per case and campaign (the thesis: 150, i.e. 2100 runs in all).
-    seed : int, default 2019
-        Campaign seed of both campaigns.
-    workers : int, optional
-        Worker processes (default: all cores).
-    out_dir : str or Path, default "results"
-        Where the campaigns' result files go.
-    summary_dir : str or Path, optional
-        If given, the summary tables are written there as ``summary_no_uncertainty.csv``,
-        ``summary_uncertainty.csv`` and ``summary_difference.csv`` (Tables 5.4-5.6).
-    progress : bool, default True
-        Show progress.
-    uncertain_thresholds : bool, default True
-        Also run the uncertain campaign with thresholds calibrated on uncertain fault-free
-        runs (``load_or_run(..., thresholds="uncertain")``, 1050 more runs), kept under
-        ``<out_dir>/uncertain_thresholds``; the report figures ``*_uncertain_thresholds``
-        are drawn from it.
-    refresh_reference : bool, default False
-        Replace the shipped rows (:mod:`aocs.reference_study`) with this study's. Only the
-        reference study (seed :data:`REFERENCE_SEED`, :data:`REFERENCE_RUNS` runs, with
-        ``uncertain_thresholds``) may: anything else raises before running.
-
-    Returns
-    -------
-    dict of pandas.DataFrame
-        ``no_uncertainty``, ``uncertainty`` (Tables 5.4, 5.5) and ``difference`` (5.6).
-
-    Raises
-    ------
-    ValueError
-        For ``refresh_reference`` with another seed, run count or without
-        ``uncertain_thresholds``.
-    """
-    from aocs import reference_study
-    from aocs.metrics import campaign_difference, case_summary
-
-    _check_bool("uncertain_thresholds", uncertain_thresholds)
-    _check_bool("refresh_reference", refresh_reference)
-    if refresh_reference and (
-        int(seed) != REFERENCE_SEED or int(n_runs) != REFERENCE_RUNS or not uncertain_thresholds
-    ):
-        raise ValueError(
-            f"only the reference study (seed {REFERENCE_SEED}, {REFERENCE_RUNS} runs per case, "
-            f"with uncertain_thresholds) refreshes the shipped rows; got seed {seed}, "
-            f"n_runs {n_runs}, uncertain_thresholds {uncertain_thresholds}"
-        )
-    # what made the rows is what was installed when they started
-    fingerprints = reference_study.current_fingerprints() if refresh_reference else None
-    out = Path(out_dir)
-    plan = [("no_uncertainty", False, None, out)]
-    plan.append(("uncertainty", True, None, out))
-    if uncertain_thresholds:
-        cal = default_calibration(load_case(), uncertain=True)
-        plan.append(("uncertain_thresholds", True, cal, out / "uncertain_thresholds"))
-    tables, walls = {}, {}
-    for label, uncertain, calibration, root in plan:
-        t0 = time.perf_counter()
-        rows = run(
-            "all",
-            n_runs=n_runs,
-            uncertain=uncertain,
-            seed=seed,
-            calibration=calibration,
-            workers=workers,
-            out_dir=root,
-            progress=progress,
-        )
-        walls[(root / campaign_name(seed, uncertain)).relative_to(out).as_posix()] = (
-            time.perf_counter() - t0
-        )
-        if label != "uncertain_thresholds":
-            tables[label] = case_summary(rows)
-    tables["difference"] = campaign_difference(tables["no_uncertainty"], tables["uncertainty"])
-    if summary_dir is not None:
-        folder = Path(summary_dir)
-        folder.mkdir(parents=True, exist_ok=True)
-        for label, table in tables.items():
-            table.to_csv(folder / f"summary_{label}.csv", float_format="%.4g")
-    if refresh_reference:
-        path = reference_study.write(
-            out,
-            seed,
-            n_runs,
-            walls,
-            command="python -m aocs.campaign --study",
-            fingerprints=fingerprints,
-        )
-        print(f"shipped reference study refreshed: {path.parent}", flush=True)
-    return tables
-
-
-# shown verbatim (RawDescriptionHelpFormatter): lines kept under 80 characters
-_CLI_DESCRIPTION = """\
-Monte Carlo campaigns of the study case (thesis 3.2.1, 5.4): one campaign of
-the given fault kind(s), or --study for both campaigns of all seven cases.
-Every finished run is stored at once, so a campaign run again resumes where
-it stopped, or grows to more runs.
-"""
-
-_CLI_EPILOG = """\
-examples:
-  python -m aocs.campaign --kind leakage --runs 150 --out results
-  python -m aocs.campaign --kind all --runs 150 --uncertain --workers 2
-  python -m aocs.campaign --study --runs 150
-
-files (<name> is seed<S>_nominal or seed<S>_uncertain):
-  <out>/<name>/<kind>.parquet                 consolidated rows, sorted by run_index
-  <out>/<name>/<kind>.parts/<run_id>.parquet  one row per run finished since
-  <out>/<name>/quarantine/                    unreadable files, moved aside
-"""
-
-
-def main(argv: list[str] | None = None) -> None:
-    """``python -m aocs.campaign``: one campaign, or ``--study`` for both campaigns.
-
-    Parameters
-    ----------
-    argv : list of str, optional
-        ``--kind K`` (a fault kind or ``all``), ``--runs N``, ``--uncertain``, ``--seed S``,
-        ``--workers W``, ``--out DIR``; ``--study`` runs both campaigns of all cases and
-        writes the summary tables to ``--summary-dir`` (default ``campaigns``).
-    """
-    import argparse
-    import time
-
-    # argparse reflows a description: the module docstring (reST, a file layout block)
-    # came out garbled, so a plain first paragraph and a verbatim epilog
-    parser = argparse.ArgumentParser(
-        prog="python -m aocs.campaign",
-        description=_CLI_DESCRIPTION,
-        epilog=_CLI_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument(
-        "--kind",
-        default="all",
-        choices=CAMPAIGN_KINDS,
-        help="fault kind of the campaign, or all seven cases (default: all)",
-    )
-    parser.add_argument("--runs", type=int, default=150, help="runs per case (default: 150)")
-    parser.add_argument(
-        "--uncertain", action="store_true", help="draw the uncertain parameters (3.1.5)"
-    )
-    parser.add_argument("--seed", type=int, default=2019, help="campaign seed (default: 2019)")
-    parser.add_argument(
-        "--workers", type=int, default=None, help="worker processes (default: all cores)"
-    )
-    parser.add_argument(
-        "--out", default="results", help="root folder of the result files (default: results)"
-    )
-    parser.add_argument(
-        "--study",
-        action="store_true",
-        help="both campaigns of all cases and the uncertain campaign with thresholds "
-        "calibrated on uncertain runs; at seed 2019 and 150 runs the reference study",
-    )
-    parser.add_argument(
-        "--summary-dir",
-        default=None,
-        help="where --study writes its summary CSVs (default: campaigns/ for the reference "
-        "study, which also refreshes the shipped rows; <out>/summaries otherwise)",
-    )
-    args = parser.parse_args(argv)
-    from aocs import campaign as module  # the package's module, also under python -m
-    from aocs.metrics import case_summary
-
-    t0 = time.perf_counter()
-    if args.study:
-        # only the reference study (seed 2019, 150 runs) replaces the committed summaries
-        # and the shipped rows; any other study writes next to its results
-        is_reference = (args.seed, args.runs) == (REFERENCE_SEED, REFERENCE_RUNS)
-        summary_dir = args.summary_dir
-        if summary_dir is None:
-            summary_dir = "campaigns" if is_reference else str(Path(args.out) / "summaries")
-        tables = module.study(
-            args.runs,
-            args.seed,
-            workers=args.workers,
-            out_dir=args.out,
-            summary_dir=summary_dir,
-            refresh_reference=is_reference,
-        )
-        for label, table in tables.items():
-            print(f"\n{label}\n{table.filter(like='_pct').round(2).to_string()}")
-    else:
-        rows = module.run(
-            args.kind,
-            args.runs,
-            args.uncertain,
-            args.seed,
-            workers=args.workers,
-            out_dir=args.out,
-        )
-        print(case_summary(rows).filter(like="_pct").round(2).to_string())
-    print(f"\nwall time {time.perf_counter() - t0:.1f} s")
-
-
-if __name__ == "__main__":
-    main()
-
-
-# --------------------------------------------------------------------------- notebooks
-
-
-def resolve_results_folder(results_folder: str | os.PathLike) -> Path:
-    """A results folder as a notebook means it: cwd-relative if there, else the repository's.
-
-    Parameters
-    ----------
-    results_folder : str or path
-        Absolute, or relative to the working directory if it exists there, else to the
-        repository (the parent of the ``aocs`` package) if it exists there.
-
-    Returns
-    -------
-    pathlib.Path
-        The folder (the working-directory one when neither exists).
-    """
-    path = Path(results_folder).expanduser()
-    if path.is_absolute() or path.exists():
-        return path
-    # the default "results" names the repository's folder (a clone's layout) when a
-    # notebook runs from another working directory, e.g. papermill's
-    repo = Path(__file__).resolve().parents[1] / path
-    return repo if repo.exists() else path
-
-
-#: The threshold choices of :func:`load_or_run`: the calibration on nominal fault-free
-#: runs (Table 5.2, the thesis'), or on fault-free runs with the uncertainties (3.1.5).
-THRESHOLDS = ("nominal", "uncertain")
-
-
-def load_or_run(
-    results_folder: str | os.PathLike = "results",
-    seed: int = 2019,
-    n_runs: int = 150,
-    uncertain: bool = False,
-    workers: int | None = None,
-    *,
-    thresholds: str = "nominal",
-    progress: bool = True,
-    reference: bool = True,
-) -> pd.DataFrame:
-    """Rows of runs ``0 .. n_runs-1`` of all seven cases, computing only what is missing.
-
-    In this order:
-
-    1. the campaign stored under :func:`resolve_results_folder` (:func:`load`), if it holds
-       every case with ``n_runs`` runs;
-    2. else the shipped reference study (:mod:`aocs.reference_study`), if ``reference``,
-       it holds the campaign with as many runs and its manifest matches the installed
-       code, study case and calibration (:func:`aocs.reference_study.status`);
-    3. else ``run("all", n_runs=n_runs, uncertain=uncertain, seed=seed, out_dir=folder,
-       workers=workers, calibration=...)``, which resumes (finished runs are kept), after
-       saying how many runs it is about to compute and about how long that takes.
-
-    One line says which of them was used (and, for 3, why not the reference).
-
-    Parameters
-    ----------
-    results_folder : str or path, default "results"
-        Root folder of the result files (see :func:`resolve_results_folder`).
-    seed : int, default 2019
-        Campaign seed.
-    n_runs : int, default 150
-        Runs per case (the thesis: 150).
-    uncertain : bool, default False
-        The second campaign (uncertainties of 3.1.5).
-    workers : int, optional
-        Local worker processes when runs are computed (default: all cores).
-    thresholds : {"nominal", "uncertain"}, default "nominal"
-        The GLR calibration: the shipped nominal one (the thesis' choice), or the one
-        made on uncertain fault-free runs
-        (``aocs.calibration.default_calibration(case, uncertain=True)``), whose
-        campaigns are kept apart under ``<results_folder>/uncertain_thresholds``.
-    progress : bool, default True
-        Show progress while computing runs (a bar in a notebook, plain lines on the
-        terminal).
-    reference : bool, default True
-        Allow the shipped reference study to stand in for a missing campaign.
-
-    Returns
-    -------
-    pandas.DataFrame
-        The campaign rows, as :func:`load` returns them.
-
-    Raises
-    ------
-    ValueError
-        Before anything is read or run, for a bad ``seed``, ``n_runs``, ``workers``,
-        ``thresholds`` or switch.
-    """
-    from aocs import reference_study
-    from aocs.analysis import check_notebook_parameters
-
-    check_notebook_parameters(results_folder, seed, n_runs, workers)
-    if thresholds not in THRESHOLDS:
-        raise ValueError(f"unknown thresholds {thresholds!r}; allowed: {', '.join(THRESHOLDS)}")
-    _check_bool("uncertain", uncertain)
-    _check_bool("progress", progress)
-    _check_bool("reference", reference)
-    n_runs = int(n_runs)
-    name = campaign_name(seed, uncertain)
-    other_thresholds = thresholds == "uncertain"
-    folder = resolve_results_folder(results_folder)
-    calibration = None
-    if other_thresholds:
-        folder = folder / "uncertain_thresholds"
-        calibration = default_calibration(load_case(), uncertain=True)
-    label = f"{name}{' (uncertain thresholds)' if other_thresholds else ''}"
-
-    def complete(root: Path) -> pd.DataFrame | None:
-        try:
-            rows = load(root, seed=seed, uncertain=uncertain)
-        except FileNotFoundError:
-            return None
-        rows = rows[rows["run_index"] < n_runs].reset_index(drop=True)
-        counts = rows.groupby("kind")["run_id"].nunique()
-        return rows if all(int(counts.get(k, 0)) >= n_runs for k in FAULT_KINDS) else None
-
-    rows = complete(folder)
-    if rows is not None:
-        print(f"{label}: {len(rows)} runs stored under {folder}")
-        return rows
-    why_not = "not asked for (reference=False)"
-    if reference:
-        state = reference_study.status()
-        shipped = state.manifest or {}
-        if not state.matches:
-            why_not = state.reason
-        elif int(shipped["seed"]) != int(seed) or int(shipped["n_runs"]) < n_runs:
-            why_not = (
-                f"the shipped reference study has seed {shipped['seed']} and "
-                f"{shipped['n_runs']} runs per case"
-            )
-        else:
-            rows = complete(reference_study.campaign_folder(other_thresholds))
-            if rows is not None:
-                print(f"{label}: {len(rows)} runs from the {state.reason}")
-                return rows
-            why_not = "the shipped reference study does not hold this campaign"
-    try:
-        stored = len(load(folder, seed=seed, uncertain=uncertain).query("run_index < @n_runs"))
-    except FileNotFoundError:
-        stored = 0
-    missing = len(FAULT_KINDS) * n_runs - stored
-    minutes = missing * reference_study.seconds_per_run_two_cores() / 60.0
-    print(
-        f"{label}: computing {missing} runs into {folder} ({why_not}); about "
-        f"{minutes:.0f} min on two cores"
-    )
-    return run(
-        "all",
-        n_runs=n_runs,
-        uncertain=uncertain,
-        seed=seed,
-        calibration=calibration,
-        out_dir=folder,
-        workers=workers,
-        progress=progress,
-    )
+#: shipped (:mod:`aocs.montecarlo.reference_study`) and whose summaries are committed.

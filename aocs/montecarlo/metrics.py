@@ -1,6 +1,6 @@
 """Performance indices of a campaign and the thesis' tables (3.2.2, 5.2, Tables 5.4-5.6).
 
-:func:`case_summary` turns one outcome row per run (:func:`aocs.outcome.run_outcome` plus
+:func:`case_summary` turns one outcome row per run (:func:`aocs.fdi.outcome.run_outcome` plus
 ``kind`` and ``status``) into one row per case, with the columns of the shipped
 ``aocs/data/thesis_results.csv`` (Tables 5.4 and 5.5) and 95 % Wilson bounds of every
 percentage (:func:`wilson_interval`). Definitions, per case (the thesis reports each index
@@ -32,7 +32,7 @@ percentage (:func:`wilson_interval`). Definitions, per case (the thesis reports 
 
 Examples
 --------
->>> from aocs.metrics import wilson_interval
+>>> from aocs.montecarlo.metrics import wilson_interval
 >>> lo, hi = wilson_interval(81, 263)
 >>> round(lo, 4), round(hi, 4)
 (0.2553, 0.3662)
@@ -41,14 +41,14 @@ Examples
 from __future__ import annotations
 
 import math
-from importlib import resources
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 
-from aocs.faults import FAULT_KINDS, WHEEL_FAULTS
+from aocs import thesis
+from aocs.model.faults import FAULT_KINDS, WHEEL_FAULTS
+from aocs.thesis import CAMPAIGNS, INDEX_COLUMNS
 
 __all__ = [
     "INDEX_COLUMNS",
@@ -57,28 +57,13 @@ __all__ = [
     "wilson_interval",
     "case_summary",
     "campaign_difference",
-    "thesis_reference",
     "side_by_side",
 ]
 
-#: The thesis' indices, in the order of ``thesis_results.csv``.
-INDEX_COLUMNS = (
-    "detection_pct",
-    "detection_time_mean_s",
-    "detection_time_std_s",
-    "equipment_isolation_pct",
-    "fault_isolation_pct",
-    "miss_detection_pct",
-    "equipment_miss_isolation_pct",
-    "fault_miss_isolation_pct",
-    "false_alarm_pct",
-)
 #: The percentage indices (each with ``_lo``/``_hi`` Wilson bounds in :func:`case_summary`).
 PCT_COLUMNS = tuple(c for c in INDEX_COLUMNS if c.endswith("_pct"))
 _TIME_COLUMNS = ("detection_time_mean_s", "detection_time_std_s")
 _COUNT_COLUMNS = ("n_runs", "n_ok", "n_failed", "n_undetectable")
-#: Campaign names of ``thesis_results.csv``.
-CAMPAIGNS = ("no_uncertainty", "uncertainty")
 _OUTCOME_COLUMNS = (
     "detectable",
     "false_alarm",
@@ -166,7 +151,7 @@ def _case_row(
         if both.any():
             raise ValueError(
                 f"{kind}: {int(both.sum())} run(s) flagged as more than one of detected, "
-                "false_alarm, missed; these are exclusive (aocs.outcome)"
+                "false_alarm, missed; these are exclusive (aocs.fdi.outcome)"
             )
         equipment = _flags(ok, "equipment_isolated")
         counts["detection_pct"] = int(detected.sum())
@@ -208,19 +193,19 @@ def case_summary(
         One row per run with columns ``kind``, ``status`` (``"ok"`` or ``"failed"``) and
         the outcome keys ``detectable``, ``false_alarm``, ``detected``, ``missed``,
         ``detection_time_s``, ``equipment_isolated``, ``fault_type_isolated``
-        (:func:`aocs.outcome.run_outcome`); the outcome of a failed run is not read.
+        (:func:`aocs.fdi.outcome.run_outcome`); the outcome of a failed run is not read.
     exclude_undetectable : bool, default False
         Leave undetectable runs of fault cases out of the denominators (see the module
         docstring).
     with_times : bool, default True
         Compute the detection-time statistics; ``False`` leaves them NaN and does not
         read ``detection_time_s`` (rows recomputed for other thresholds,
-        :func:`aocs.explore.rethreshold_rows`, know no detection times).
+        :func:`aocs.montecarlo.thresholds.rethreshold_rows`, know no detection times).
 
     Returns
     -------
     pandas.DataFrame
-        Index ``kind`` (cases present, in :data:`aocs.faults.FAULT_KINDS` order, then
+        Index ``kind`` (cases present, in :data:`aocs.model.faults.FAULT_KINDS` order, then
         ``average`` if a fault case is present). Columns: :data:`INDEX_COLUMNS`
         (percentages in %, times in s), ``<pct>_lo`` and ``<pct>_hi`` Wilson 95 % bounds in
         % for each of :data:`PCT_COLUMNS`, and ``n_runs`` (all rows of the case),
@@ -320,35 +305,6 @@ def campaign_difference(
     return out
 
 
-def thesis_reference(path: str | Path | None = None) -> pd.DataFrame:
-    """The thesis' Tables 5.4 and 5.5 (``thesis_results.csv``).
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        A CSV in the same format; the package-shipped ``aocs/data/thesis_results.csv`` when
-        omitted.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per (campaign, case): columns ``campaign``, ``case`` and
-        :data:`INDEX_COLUMNS` (NaN where the thesis prints N/A).
-    """
-    if path is None:
-        source = resources.files("aocs").joinpath("data/thesis_results.csv")
-        with resources.as_file(source) as file:
-            frame = pd.read_csv(file)
-    else:
-        frame = pd.read_csv(Path(path))
-    missing = [c for c in ("campaign", "case", *INDEX_COLUMNS) if c not in frame.columns]
-    if missing:
-        raise ValueError(f"thesis reference lacks the column(s) {', '.join(missing)}")
-    for column in INDEX_COLUMNS:
-        frame[column] = frame[column].astype(float)
-    return frame
-
-
 def side_by_side(
     ours: pd.DataFrame, campaign: str, reference: pd.DataFrame | None = None
 ) -> pd.DataFrame:
@@ -361,7 +317,7 @@ def side_by_side(
     campaign : str
         ``"no_uncertainty"`` (Table 5.4) or ``"uncertainty"`` (Table 5.5).
     reference : pandas.DataFrame, optional
-        The thesis' table (:func:`thesis_reference` by default).
+        The thesis' table (:func:`aocs.thesis.result_tables` by default).
 
     Returns
     -------
@@ -377,11 +333,11 @@ def side_by_side(
     """
     if campaign not in CAMPAIGNS:
         raise ValueError(f"unknown campaign {campaign!r}; allowed: {', '.join(CAMPAIGNS)}")
-    ref = thesis_reference() if reference is None else reference
-    thesis = ref[ref["campaign"] == campaign].set_index("case")
-    cases = _ordered(pd.Index(list(dict.fromkeys([*map(str, ours.index), *thesis.index]))))
+    ref = thesis.result_tables() if reference is None else reference
+    printed = ref[ref["campaign"] == campaign].set_index("case")
+    cases = _ordered(pd.Index(list(dict.fromkeys([*map(str, ours.index), *printed.index]))))
     mine = ours.reindex(index=cases)
-    theirs = thesis.reindex(index=cases)
+    theirs = printed.reindex(index=cases)
     data = {}
     for column in INDEX_COLUMNS:
         data[(column, "ours")] = mine[column].astype(float) if column in mine else math.nan

@@ -17,7 +17,7 @@ drawing ``u`` in ``(0, 1]`` as ``1 - U[0, 1)``.
 Examples
 --------
 >>> from aocs import load_case
->>> from aocs.sampling import row_fault, sample_runs, wald_runs
+>>> from aocs.montecarlo.sampling import row_fault, sample_runs, wald_runs
 >>> runs = sample_runs("leakage", 3, campaign_seed=2019, case=load_case())
 >>> list(runs["run_id"])
 ['leakage-00000', 'leakage-00001', 'leakage-00002']
@@ -37,12 +37,12 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from aocs.case import StudyCase
-from aocs.faults import FAULT_KINDS, THRUSTER_FAULTS, WHEEL_FAULTS, Fault
+from aocs.model.case import StudyCase
+from aocs.model.faults import FAULT_KINDS, THRUSTER_FAULTS, WHEEL_FAULTS, Fault
 
 __all__ = ["CASE_INDEX", "COLUMNS", "row_fault", "run_seed", "sample_runs", "wald_runs"]
 
-#: Stable index of each case (the position in :data:`aocs.faults.FAULT_KINDS`), the first
+#: Stable index of each case (the position in :data:`aocs.model.faults.FAULT_KINDS`), the first
 #: element of every run's spawn key.
 CASE_INDEX: dict[str, int] = {kind: i for i, kind in enumerate(FAULT_KINDS)}
 
@@ -99,7 +99,7 @@ def run_seed(campaign_seed: int, kind: str, run_index: int) -> np.random.SeedSeq
     campaign_seed : int
         Non-negative seed of the campaign.
     kind : str
-        The case, one of :data:`aocs.faults.FAULT_KINDS`.
+        The case, one of :data:`aocs.model.faults.FAULT_KINDS`.
     run_index : int
         Non-negative index of the run within its case.
 
@@ -166,7 +166,7 @@ def sample_runs(
     Parameters
     ----------
     kind : str
-        The case, one of :data:`aocs.faults.FAULT_KINDS`.
+        The case, one of :data:`aocs.model.faults.FAULT_KINDS`.
     n_runs : int
         Number of runs, at least 1.
     campaign_seed : int
@@ -212,7 +212,7 @@ def _present(value: Any) -> bool:
 
 
 def row_fault(row: Mapping[str, Any] | pd.Series, case: StudyCase | None = None) -> Fault:
-    """The :class:`~aocs.faults.Fault` of one row of :func:`sample_runs`.
+    """The :class:`~aocs.model.faults.Fault` of one row of :func:`sample_runs`.
 
     Parameters
     ----------

@@ -13,15 +13,16 @@ fault kind Appendix C.3, Fig. C.4):
 * :func:`alarm_free_ranges` - the inertia-error ranges of fault-free runs with and
   without false alarm (Figs. 5.36-5.38; thesis: about [-7 %, 7 %] (x), [-10 %, 7 %] (y),
   [-7 %, 10 %] (z) alarm free); :func:`alarm_free_ranges_vs_thesis` puts them beside the
-  thesis' (:data:`THESIS_ALARM_FREE_RANGES`).
+  thesis' (:data:`aocs.thesis.ALARM_FREE_RANGES`).
 * :func:`uncertainty_correlations_per_kind` - Fig. C.4's tables, one per fault kind, and
   :func:`undefined_correlation_reasons` - why a column of a table is undefined (nan).
 * :func:`check_notebook_parameters` - the parameter check of the campaign-result
   notebooks (``campaigns/correlation.ipynb``, ``notebooks/*.ipynb``).
 
 
-Input ``rows`` is a campaign table as returned by :func:`aocs.campaign.load` (one row per
-run, columns of :func:`aocs.campaign.run_one`).
+Input ``rows`` is a campaign table as returned by :func:`aocs.montecarlo.campaign.load` (one row
+per
+run, columns of :func:`aocs.montecarlo.campaign.run_one`).
 """
 
 from __future__ import annotations
@@ -34,12 +35,14 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from aocs import thesis
+from aocs.model.faults import FAULT_KINDS
+
 __all__ = [
     "GROUP_COLUMNS",
     "INDEX_COLUMNS",
     "BINARY_INDEX_COLUMNS",
     "UNCERTAINTY_COLUMNS",
-    "THESIS_ALARM_FREE_RANGES",
     "alarm_free_ranges",
     "alarm_free_ranges_vs_thesis",
     "check_notebook_parameters",
@@ -247,7 +250,8 @@ def uncertainty_correlations(rows: pd.DataFrame, *, with_p: bool = False) -> pd.
     Parameters
     ----------
     rows : pandas.DataFrame
-        Campaign rows (:func:`aocs.campaign.load`). Only rows with ``status == "ok"`` are
+        Campaign rows (:func:`aocs.montecarlo.campaign.load`). Only rows with ``status == "ok"``
+        are
         used (all rows if there is no ``status`` column).
     with_p : bool, default False
         Also return the p-values.
@@ -262,7 +266,7 @@ def uncertainty_correlations(rows: pd.DataFrame, *, with_p: bool = False) -> pd.
 
     Examples
     --------
-    >>> import aocs.campaign as c  # doctest: +SKIP
+    >>> import aocs.montecarlo.campaign as c  # doctest: +SKIP
     >>> rows = c.load("results", seed=2019, uncertain=True)  # doctest: +SKIP
     >>> uncertainty_correlations(rows).loc["inertia_gm", "false_alarm"]  # doctest: +SKIP
     """
@@ -344,15 +348,6 @@ def alarm_free_ranges(rows: pd.DataFrame) -> pd.DataFrame:
     return out.astype({"no_alarm_count": int, "alarm_count": int})
 
 
-#: The thesis' alarm-free ranges of the principal-inertia errors (5.4.2, Fig. 5.37), as
-#: relative errors (fractions of nominal): ``axis -> (low, high)``.
-THESIS_ALARM_FREE_RANGES: dict[str, tuple[float, float]] = {
-    "x": (-0.07, 0.07),
-    "y": (-0.10, 0.07),
-    "z": (-0.07, 0.10),
-}
-
-
 def alarm_free_ranges_vs_thesis(rows: pd.DataFrame) -> pd.DataFrame:
     """Alarm-free inertia-error ranges of the fault-free runs beside the thesis' (Fig. 5.37).
 
@@ -365,7 +360,7 @@ def alarm_free_ranges_vs_thesis(rows: pd.DataFrame) -> pd.DataFrame:
     -------
     pandas.DataFrame
         The columns of :func:`alarm_free_ranges`, then ``thesis_min``, ``thesis_max``
-        (:data:`THESIS_ALARM_FREE_RANGES`) and ``within_thesis``: whether every alarm-free
+        (:data:`aocs.thesis.ALARM_FREE_RANGES`) and ``within_thesis``: whether every alarm-free
         run of the axis lies inside the thesis' range (NA when no run is alarm free).
         Relative errors (0.07 = 7 %).
 
@@ -378,8 +373,8 @@ def alarm_free_ranges_vs_thesis(rows: pd.DataFrame) -> pd.DataFrame:
     [True, True, False]
     """
     out = alarm_free_ranges(rows)
-    out["thesis_min"] = [THESIS_ALARM_FREE_RANGES[a][0] for a in out.index]
-    out["thesis_max"] = [THESIS_ALARM_FREE_RANGES[a][1] for a in out.index]
+    out["thesis_min"] = [thesis.ALARM_FREE_RANGES[a][0] for a in out.index]
+    out["thesis_max"] = [thesis.ALARM_FREE_RANGES[a][1] for a in out.index]
     within = [
         pd.NA if n == 0 else bool(lo >= tlo and hi <= thi)
         for n, lo, hi, tlo, thi in zip(
@@ -413,8 +408,6 @@ def uncertainty_correlations_per_kind(
     dict of pandas.DataFrame
         ``kind -> table`` (same layout as :func:`uncertainty_correlations`).
     """
-    from aocs.faults import FAULT_KINDS
-
     if kinds is None:
         present = set(rows["kind"])
         kinds = [k for k in FAULT_KINDS if k in present]

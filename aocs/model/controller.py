@@ -75,7 +75,7 @@ study case), so a sustained saturation that cuts the effective gain by more than
 Examples
 --------
 >>> import aocs
->>> from aocs.controller import design_attitude_controller
+>>> from aocs.model.controller import design_attitude_controller
 >>> ctrl = design_attitude_controller(aocs.load_case())
 >>> [ax.method for ax in ctrl.axes]
 ['mixsyn', 'mixsyn', 'mixsyn']
@@ -100,7 +100,7 @@ import pandas as pd
 import scipy.linalg as sla
 import scipy.optimize as sopt
 
-from aocs.case import StudyCase
+from aocs.model.case import StudyCase
 
 __all__ = [
     "AxisController",
@@ -262,7 +262,7 @@ class AxisController:
         Examples
         --------
         >>> import aocs
-        >>> from aocs.controller import design_attitude_controller
+        >>> from aocs.model.controller import design_attitude_controller
         >>> k = design_attitude_controller(aocs.load_case()).axes[0].transfer_function()
         >>> k.dt
         0.1
@@ -311,7 +311,7 @@ class AttitudeController:
         Examples
         --------
         >>> import aocs
-        >>> from aocs.controller import design_attitude_controller
+        >>> from aocs.model.controller import design_attitude_controller
         >>> A, B, C, D = design_attitude_controller(aocs.load_case()).stacked()
         >>> A.shape[0], B.shape == C.shape, D.shape
         (3, True, (3,))
@@ -341,7 +341,7 @@ class AttitudeController:
         Examples
         --------
         >>> import aocs
-        >>> from aocs.controller import design_attitude_controller
+        >>> from aocs.model.controller import design_attitude_controller
         >>> list(design_attitude_controller(aocs.load_case()).report().index)
         ['X', 'Y', 'Z']
         """
@@ -776,7 +776,7 @@ def loop_transfer(axis: AxisController, inertia_kg_m2: float) -> control.Transfe
     Examples
     --------
     >>> import aocs
-    >>> from aocs.controller import design_attitude_controller
+    >>> from aocs.model.controller import design_attitude_controller
     >>> case = aocs.load_case()
     >>> ax = design_attitude_controller(case).axes[1]
     >>> L = loop_transfer(ax, case.spacecraft.inertia_kg_m2[1, 1])

@@ -1,0 +1,337 @@
+"""A stored campaign for other thresholds: Tables 5.4/5.5 indices and ROC curves.
+
+Without rerunning, from the per-residual GLR maxima every campaign row keeps:
+
+- :func:`rethreshold_rows` and :func:`threshold_rates` -- the indices of Tables 5.4/5.5
+  for other thresholds (see the caveats there);
+- :func:`scale_for_false_alarm_rate`, :func:`rethreshold_at_false_alarm_rate` -- the
+  threshold scale of a wanted false-alarm rate;
+- :func:`roc_curve`, :func:`roc_auc` -- the ROC curve of one residual group.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from aocs.fdi.isolation import (
+    RESIDUAL_GROUPS,
+    RESIDUAL_NAMES,
+    equipment_of,
+    isolate,
+)
+from aocs.fdi.outcome import expected_label
+from aocs.fdi.redecide import GROUPS, check_thresholds
+from aocs.model.faults import FAULT_KINDS, WHEEL_FAULTS, Fault
+from aocs.montecarlo.metrics import case_summary
+
+__all__ = [
+    "rethreshold_rows",
+    "threshold_rates",
+    "scale_for_false_alarm_rate",
+    "rethreshold_at_false_alarm_rate",
+    "roc_curve",
+    "roc_auc",
+]
+
+
+def _maxima(rows: pd.DataFrame, which: str) -> np.ndarray:
+    cols = [f"glr_max_{which}_{name}" for name in RESIDUAL_NAMES]
+    missing = [c for c in cols if c not in rows.columns]
+    if missing:
+        raise ValueError(f"rows lack the GLR maxima columns, e.g. {missing[0]!r}")
+    return rows[cols].to_numpy(dtype=float)
+
+
+def rethreshold_rows(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame:
+    """Campaign rows with their outcome recomputed for other thresholds, without rerunning.
+
+    Every campaign row keeps, per residual, the largest GLR of the armed run before the
+    fault step (``glr_max_before_<r>``) and from it on (``glr_max_after_<r>``). For new
+    thresholds Υ' (4.37):
+
+    - *false alarm*: some ``glr_max_before`` >= Υ' (in a fault-free run: anywhere).
+      Exact for faults whose first effect is at t_f (leakage, stuck-open, wheel faults);
+      for LOE and stuck-closed, whose first effect is the first faulty opening after
+      t_f, an alarm between t_f and that opening is counted as a detection, not a false
+      alarm (the maxima do not resolve it);
+    - *detected*: detectable, no false alarm, and some ``glr_max_after`` >= Υ'; *missed*:
+      detectable, no false alarm and no ``glr_max_after`` >= Υ';
+    - *isolation*: :func:`aocs.fdi.isolation.isolate` of the residuals the run's isolation
+      used at the calibrated thresholds (``fired``) that still reach Υ' after the
+      fault; if none does, of every residual whose ``glr_max_after`` reaches Υ' (the
+      union over the whole post-fault run, where a residual that fires much later
+      joins). An approximation of the thesis' decision vector shortly after the first
+      alarm: it equals the stored isolation at the calibrated thresholds and drops
+      residuals that no longer fire, but cannot add residuals that would fire early
+      only at lower thresholds;
+    - the detection time is not known (``NaN``).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows (:func:`aocs.montecarlo.campaign.run` /
+        :func:`aocs.montecarlo.campaign.load`).
+    thresholds : ndarray, shape (17,)
+        The new thresholds Υ'.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy of ``rows`` with ``false_alarm``, ``detected``, ``missed``,
+        ``detection_time_s``, ``isolated_as``, ``equipment_isolated``,
+        ``fault_type_isolated`` and ``fired`` recomputed (failed runs untouched).
+    """
+    thr = check_thresholds(thresholds)
+    before = _maxima(rows, "before") >= thr
+    after = _maxima(rows, "after") >= thr
+    out = rows.copy()
+    ok = out["status"].eq("ok").to_numpy()
+    kinds = out["kind"].astype(str).to_numpy()
+    detectable = out["detectable"].astype(object).where(out["detectable"].notna(), False)
+    detectable = detectable.astype(bool).to_numpy()
+    cols = {c: out[c].astype(object).to_numpy().copy() for c in _RECOMPUTED}
+    for i in np.flatnonzero(ok):
+        kind = kinds[i]
+        fault_free = kind == "none"
+        fa = bool(before[i].any() or (fault_free and after[i].any()))
+        det = bool(detectable[i] and not fa and after[i].any())
+        reach = after[i] if not fault_free else (before[i] | after[i])
+        # the residuals isolation used at the calibrated thresholds that still fire, else
+        # every residual that reaches its new threshold after the fault
+        stored = _fired_mask(out["fired"].iat[i])
+        kept = stored & reach
+        fired = kept if kept.any() else reach
+        if kept.any() and np.array_equal(kept, stored):
+            label = str(out["isolated_as"].iat[i])  # unchanged (may be the first-symptom rule)
+        else:
+            label = isolate(fired) if fired.any() else "unknown"
+        truth = expected_label(_kind_fault(kind, out.iloc[i]))
+        cols["false_alarm"][i] = fa
+        cols["detected"][i] = det
+        # exclusive as in aocs.fdi.outcome: a run with a false alarm is neither detected nor missed
+        cols["missed"][i] = bool(detectable[i] and not fa and not after[i].any())
+        cols["detection_time_s"][i] = math.nan
+        cols["isolated_as"][i] = label
+        cols["equipment_isolated"][i] = bool(
+            det and truth is not None and equipment_of(label) == equipment_of(truth)
+        )
+        cols["fault_type_isolated"][i] = (
+            bool(det and label == truth) if kind in WHEEL_FAULTS else None
+        )
+        cols["fired"][i] = ",".join(n for n, f in zip(RESIDUAL_NAMES, fired, strict=True) if f)
+    for c, values in cols.items():
+        out[c] = values
+    for c in ("false_alarm", "detected", "missed", "equipment_isolated", "fault_type_isolated"):
+        out[c] = pd.array(
+            [None if v is None or v is pd.NA else bool(v) for v in out[c]], dtype="boolean"
+        )
+    out["detection_time_s"] = pd.to_numeric(out["detection_time_s"], errors="coerce")
+    return out
+
+
+_RECOMPUTED = (
+    "false_alarm",
+    "detected",
+    "missed",
+    "detection_time_s",
+    "isolated_as",
+    "equipment_isolated",
+    "fault_type_isolated",
+    "fired",
+)
+
+
+def _fired_mask(fired: object) -> np.ndarray:
+    """Boolean mask of a row's comma-joined ``fired`` residual names."""
+    names = set(str(fired).split(",")) if isinstance(fired, str) and fired else set()
+    return np.array([name in names for name in RESIDUAL_NAMES])
+
+
+def _kind_fault(kind: str, row: pd.Series) -> Fault:
+    """A Fault of the row's kind and component, enough for :func:`expected_label`."""
+    if kind == "none":
+        return Fault()
+    component = row.get("component")
+    comp = None if component is None or pd.isna(component) else int(component)
+    return Fault(kind, component=comp) if kind not in ("loe",) else Fault(kind)
+
+
+def threshold_rates(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame:
+    """The indices of Tables 5.4/5.5 of a stored campaign for other thresholds.
+
+    :func:`aocs.montecarlo.metrics.case_summary` of :func:`rethreshold_rows` (see its caveats);
+    the detection-time columns are NaN.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows.
+    thresholds : ndarray, shape (17,)
+        The new thresholds Υ'.
+
+    Returns
+    -------
+    pandas.DataFrame
+        As :func:`aocs.montecarlo.metrics.case_summary`.
+    """
+    return case_summary(rethreshold_rows(rows, thresholds), with_times=False)
+
+
+def scale_for_false_alarm_rate(rows: pd.DataFrame, thresholds: np.ndarray, rate: float) -> float:
+    """The uniform threshold scale at which a campaign's fault-free runs alarm at ``rate``.
+
+    A fault-free run alarms at scale c when some residual's armed GLR reaches c Υ_i, i.e.
+    when its statistic ``s = max_i g_i^max / Υ_i`` is >= c. The returned c is the
+    smallest for which at most ``floor(rate × n)`` of the n fault-free runs alarm, so
+    that :func:`rethreshold_rows` at ``c × thresholds`` has exactly that many false
+    alarms among them. Used to compare the uncertainty analysis at the thesis'
+    operating point (25 % false alarms in its fault-free uncertain runs, Table 5.5).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows with the GLR maxima and at least one finished fault-free run.
+    thresholds : ndarray, shape (17,)
+        The thresholds the scale multiplies.
+    rate : float
+        Target fraction of fault-free runs with a false alarm, 0 <= rate < 1.
+
+    Returns
+    -------
+    float
+        The scale factor c.
+
+    Raises
+    ------
+    ValueError
+        For a rate outside [0, 1) or rows without a finished fault-free run.
+    """
+    rate = float(rate)
+    if not (0.0 <= rate < 1.0):
+        raise ValueError(f"rate must be in [0, 1), got {rate!r}")
+    thr = check_thresholds(thresholds)
+    free = rows[rows["kind"].astype(str).eq("none") & rows["status"].eq("ok")]
+    if free.empty:
+        raise ValueError("rows hold no finished fault-free run")
+    g = np.maximum(_maxima(free, "before"), _maxima(free, "after"))
+    s = np.sort((g / thr).max(axis=1))[::-1]  # descending
+    m = int(math.floor(rate * s.size))
+    # just above the (m+1)-th largest statistic: the m largest alarm, the rest do not (the
+    # relative 1e-12 keeps g_i >= c Υ_i and g_i / Υ_i >= c from differing by a rounding)
+    return float(s[m] * (1.0 + 1e-12))
+
+
+def rethreshold_at_false_alarm_rate(
+    rows: pd.DataFrame, thresholds: np.ndarray, rate: float
+) -> tuple[pd.DataFrame, float]:
+    """Campaign rows re-decided at the uniform scale giving ``rate`` fault-free false alarms.
+
+    :func:`rethreshold_rows` at :func:`scale_for_false_alarm_rate` times ``thresholds``
+    (exact for the fault-free runs; see the caveats of :func:`rethreshold_rows`).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows.
+    thresholds : ndarray, shape (17,)
+        The thresholds the scale multiplies.
+    rate : float
+        Target fraction of fault-free runs with a false alarm, 0 <= rate < 1.
+
+    Returns
+    -------
+    (pandas.DataFrame, float)
+        The re-decided rows and the scale.
+    """
+    scale = scale_for_false_alarm_rate(rows, thresholds, rate)
+    return rethreshold_rows(rows, np.asarray(thresholds, dtype=float) * scale), scale
+
+
+def roc_curve(
+    rows: pd.DataFrame,
+    group: str,
+    thresholds: np.ndarray,
+    kinds: tuple[str, ...] | None = None,
+) -> pd.DataFrame:
+    """Empirical ROC curve of one residual group over a campaign.
+
+    The group's detector statistic of a run is ``s = max_i g_i^max / Υ_i`` over the
+    group's residuals: it alarms at scale factor ``c`` when ``s >= c``. The *false-alarm
+    rate* at ``c`` is the fraction of fault-free stretches -- the whole of each
+    fault-free run and the part before t_f of each faulty run -- whose ``s_before >= c``;
+    the *detection rate* is the fraction of detectable faulty runs of ``kinds`` whose
+    post-fault statistic ``s_after >= c``. Every distinct value of the statistics is a
+    point of the curve, so the curve is exact for this campaign.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows with the GLR maxima columns.
+    group : str
+        One of :data:`GROUPS`.
+    thresholds : ndarray, shape (17,)
+        The reference thresholds Υ_i the scale factor multiplies (Table 5.2).
+    kinds : tuple of str, optional
+        Fault kinds whose runs count for the detection rate; all faulty kinds when
+        omitted.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``scale`` (decreasing), ``false_alarm_rate``, ``detection_rate`` (0-1),
+        starting at (0, 0) and ending at (1, 1).
+
+    Raises
+    ------
+    ValueError
+        For an unknown group or kind, or rows with no run on either side.
+    """
+    if group not in RESIDUAL_GROUPS:
+        raise ValueError(f"unknown residual group {group!r}; allowed: {', '.join(GROUPS)}")
+    faulty = tuple(k for k in FAULT_KINDS if k != "none")
+    kinds = faulty if kinds is None else tuple(kinds)
+    bad = [k for k in kinds if k not in faulty]
+    if bad:
+        raise ValueError(f"unknown fault kind(s) {bad}; allowed: {', '.join(faulty)}")
+    thr = check_thresholds(thresholds)
+    idx = list(RESIDUAL_GROUPS[group])
+    ok = rows[rows["status"].eq("ok")]
+    s_before = (_maxima(ok, "before")[:, idx] / thr[idx]).max(axis=1)
+    s_after = (_maxima(ok, "after")[:, idx] / thr[idx]).max(axis=1)
+    kind = ok["kind"].astype(str).to_numpy()
+    free = kind == "none"
+    negatives = np.concatenate([np.maximum(s_before[free], s_after[free]), s_before[~free]])
+    detectable = ok["detectable"].astype(object).where(ok["detectable"].notna(), False)
+    pos_mask = np.isin(kind, kinds) & detectable.astype(bool).to_numpy()
+    positives = s_after[pos_mask]
+    if negatives.size == 0 or positives.size == 0:
+        raise ValueError("ROC needs fault-free stretches and detectable faulty runs")
+    scales = np.unique(np.concatenate([negatives, positives]))[::-1]
+    fa = (negatives[None, :] >= scales[:, None]).mean(axis=1)
+    det = (positives[None, :] >= scales[:, None]).mean(axis=1)
+    return pd.DataFrame(
+        {
+            "scale": np.concatenate([[np.inf], scales, [0.0]]),
+            "false_alarm_rate": np.concatenate([[0.0], fa, [1.0]]),
+            "detection_rate": np.concatenate([[0.0], det, [1.0]]),
+        }
+    )
+
+
+def roc_auc(curve: pd.DataFrame) -> float:
+    """Area under an ROC curve of :func:`roc_curve` (trapezoidal rule).
+
+    Parameters
+    ----------
+    curve : pandas.DataFrame
+        Output of :func:`roc_curve`.
+
+    Returns
+    -------
+    float
+        The area, 0-1; equals the Mann-Whitney probability P(s_fault > s_free) + ½ P(=).
+    """
+    return float(np.trapezoid(curve["detection_rate"], curve["false_alarm_rate"]))
