@@ -20,7 +20,22 @@ import numpy as np
 import pandas as pd
 
 from aocs._validate import check_bool, check_int
-from aocs.core.closed_loop import LoopNoise, LoopParams, LoopSummary, LoopTraces, run_closed_loop
+from aocs.core.closed_loop import (
+    ControlLaw,
+    FaultInjection,
+    FdiModel,
+    FdiTuning,
+    LoopNoise,
+    LoopParams,
+    LoopSummary,
+    LoopTraces,
+    PlantTruth,
+    Reference,
+    empty_summary,
+    empty_traces,
+    run_closed_loop,
+)
+from aocs.core.dimensions import N_THRUSTERS, N_WHEELS
 from aocs.core.glr import window_length
 from aocs.core.quaternion import error_angles_xyz, quats_to_euler_xyz
 from aocs.fdi.calibration import Calibration, default_calibration
@@ -70,12 +85,12 @@ def _column_docs() -> dict[str, str]:
         cols[f"torque_cmd_{a}_Nm"] = f"controller body torque command about {a}, N m"
         cols[f"torque_ff_{a}_Nm"] = f"guidance feed-forward torque about {a} (to RCS), N m"
         cols[f"rcs_torque_{a}_Nm"] = f"delivered thruster torque about {a}, N m"
-    for i in range(1, 5):
+    for i in range(1, N_WHEELS + 1):
         cols[f"wheel{i}_speed_rad_s"] = f"true speed of wheel {i}, rad/s"
         cols[f"wheel{i}_friction_Nm"] = f"true friction torque of wheel {i}, N m"
         cols[f"tacho{i}_speed_rad_s"] = f"tachometer {i} measured speed, rad/s"
         cols[f"wheel{i}_cmd_Nm"] = f"motor torque command of wheel {i}, N m"
-    for i in range(1, 13):
+    for i in range(1, N_THRUSTERS + 1):
         cols[f"thruster{i}_command"] = f"commanded opening of thruster {i}, 0..1"
         cols[f"thruster{i}_opening"] = f"delivered (faulty) opening of thruster {i}, 0..1"
         cols[f"thruster{i}_force_N"] = f"delivered force magnitude of thruster {i}, N"
@@ -195,55 +210,72 @@ def _loop_params(
             w.initial_speed_rad_s,
         ]
     )
+    friction = np.array([w.coulomb_friction_Nm, w.viscous_friction_Nm, w.viscous_exponent])
     return LoopParams(
-        dt=sim.dt_s,
-        n_steps=sim.n_steps,
-        x0=x0,
-        inertia=inertia,
-        inertia_inv=np.linalg.inv(inertia),
-        disturbance=np.array(case.spacecraft.disturbance_torque_Nm),
-        wheel_axes=unc.wheel_axes(case),
-        wheel_inertia=w.inertia_kg_m2,
-        friction=np.array([w.coulomb_friction_Nm, w.viscous_friction_Nm, w.viscous_exponent]),
-        wheel_allocation=np.linalg.pinv(w.axes),
-        torque_limit=w.torque_limit_Nm,
-        speed_limit=w.speed_limit_rad_s,
-        compensation_limit=friction_compensation_limit(case),
-        thrust=np.array(case.thrusters.max_thrust_N),
-        thrust_directions=unc.thruster_directions(case),
-        thrust_positions=np.array(case.thrusters.positions_m),
-        schedule=scenario.schedule,
-        str_misalignment=unc.star_tracker_quaternions(),
-        rmu_axis=np.array(unc.rmu_axis),
-        rmu_angle=float(unc.rmu_angle_rad),
-        q_ref=scenario.guidance.q_ref,
-        ctrl_a=a,
-        ctrl_b=b,
-        ctrl_c=c,
-        ctrl_d=d,
-        fault_kind=code,
-        fault_index=index,
-        fault_m1=m1,
-        fault_m2=m2,
-        fault_step=step,
-        score_mask=scenario.score_mask,
-        est_inertia=est.inertia,
-        est_inertia_inv=est.inertia_inv,
-        est_wheel_axes=est.wheel_axes,
-        thrust_torque=est.thrust_torque,
-        q_psd=est.q_psd,
-        r_diag=est.r_diag,
-        p0_diag=est.p0_diag,
-        gamma=est.gamma,
-        glr_length=window_length(case.fdi.glr_window_s, sim.dt_s),
-        glr_mu=cal.mu,
-        glr_sigma=cal.sigma,
-        thresholds=cal.thresholds,
-        arm_step=int(round(case.fdi.arm_after_s / sim.dt_s)),
-        isolation_from_step=isolation_from,
-        log_steps=decision_window_steps(sim.dt_s, ISOLATION_LOG_S),
+        reference=Reference(
+            dt=sim.dt_s,
+            n_steps=sim.n_steps,
+            schedule=scenario.schedule,
+            q_ref=scenario.guidance.q_ref,
+            score_mask=scenario.score_mask,
+        ),
+        truth=PlantTruth(
+            x0=x0,
+            inertia=inertia,
+            inertia_inv=np.linalg.inv(inertia),
+            disturbance=np.array(case.spacecraft.disturbance_torque_Nm),
+            wheel_axes=unc.wheel_axes(case),
+            wheel_inertia=w.inertia_kg_m2,
+            friction=friction,
+            thrust=np.array(case.thrusters.max_thrust_N),
+            thrust_directions=unc.thruster_directions(case),
+            thrust_positions=np.array(case.thrusters.positions_m),
+            str_misalignment=unc.star_tracker_quaternions(),
+            rmu_axis=np.array(unc.rmu_axis),
+            rmu_angle=float(unc.rmu_angle_rad),
+        ),
+        control=ControlLaw(
+            ctrl_a=a,
+            ctrl_b=b,
+            ctrl_c=c,
+            ctrl_d=d,
+            wheel_allocation=np.linalg.pinv(w.axes),
+            torque_limit=w.torque_limit_Nm,
+            speed_limit=w.speed_limit_rad_s,
+            compensation_limit=friction_compensation_limit(case),
+            friction=friction,
+        ),
+        fdi_model=FdiModel(
+            inertia=est.inertia,
+            inertia_inv=est.inertia_inv,
+            wheel_axes=est.wheel_axes,
+            wheel_inertia=w.inertia_kg_m2,
+            disturbance=np.array(case.spacecraft.disturbance_torque_Nm),
+            thrust_torque=est.thrust_torque,
+            friction=friction,
+            q_psd=est.q_psd,
+            r_diag=est.r_diag,
+            p0_diag=est.p0_diag,
+            gamma=est.gamma,
+        ),
+        fdi=FdiTuning(
+            enabled=bool(fdi),
+            glr_length=window_length(case.fdi.glr_window_s, sim.dt_s),
+            mu=cal.mu,
+            sigma=cal.sigma,
+            thresholds=cal.thresholds,
+            arm_step=int(round(case.fdi.arm_after_s / sim.dt_s)),
+            log_steps=decision_window_steps(sim.dt_s, ISOLATION_LOG_S),
+        ),
+        fault=FaultInjection(
+            kind=code,
+            index=index,
+            m1=m1,
+            m2=m2,
+            step=step,
+            isolation_from_step=isolation_from,
+        ),
         record_covariance=bool(record_covariance),
-        fdi_enabled=bool(fdi),
     )
 
 
@@ -529,8 +561,12 @@ def simulate(
     )
     noise = _draw_noise(case, np.random.default_rng(noise_seed))
     params = _loop_params(case, scenario, fault, unc, cal, record_covariance, fdi)
+    n = case.simulation.n_steps
+    rows = 0 if record_every == 0 else -(-n // record_every)
+    summary = empty_summary(params.fdi.log_steps)
+    traces = empty_traces(rows, rows if record_covariance else 0)
     t0 = time.perf_counter()
-    x_final, summary, traces = run_closed_loop(params, noise, int(record_every))
+    x_final = run_closed_loop(params, noise, int(record_every), summary, traces)
     wall = time.perf_counter() - t0
     pointing_sq, extremes = summary.pointing_sq, summary.extremes
     count = max(pointing_sq[3], 1.0)

@@ -25,6 +25,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from aocs.core.dimensions import (
+    N_MEASUREMENTS,
+    N_RESIDUALS,
+    N_STATES,
+    N_THRUSTERS,
+    N_WHEELS,
+)
 from aocs.core.dynamics import rk4_step
 from aocs.core.estimator import (
     attitude_measurement,
@@ -46,63 +53,127 @@ from aocs.core.thrusters import (
 )
 from aocs.core.wheels import command_wheels, friction_torque
 
-__all__ = ["LoopParams", "LoopNoise", "LoopTraces", "LoopSummary", "run_closed_loop"]
+__all__ = [
+    "Reference",
+    "PlantTruth",
+    "ControlLaw",
+    "FdiModel",
+    "FdiTuning",
+    "FaultInjection",
+    "LoopParams",
+    "LoopNoise",
+    "TRACE_SHAPES",
+    "SUMMARY_FIELDS",
+    "LoopTraces",
+    "LoopSummary",
+    "empty_traces",
+    "empty_summary",
+    "run_closed_loop",
+]
 
 
-class LoopParams(NamedTuple):
-    """Everything a run needs, as plain arrays and scalars (true values where uncertain)."""
+class Reference(NamedTuple):
+    """What every run of a scenario shares: the time grid, the RCS schedule, the reference."""
 
     dt: float
     n_steps: int
-    x0: np.ndarray  # (11,) [q, ω, ω_w]
+    schedule: np.ndarray  # (n_steps, 12) commanded openings (5.1.3)
+    q_ref: np.ndarray  # (n_steps + 1, 4) reference attitude
+    score_mask: np.ndarray  # (n_steps,) bool: steps counted in the pointing statistics
+
+
+class PlantTruth(NamedTuple):
+    """What only the truth knows: the actual spacecraft, equipment and sensors (ch. 3).
+
+    True values where the second campaign draws uncertainties (3.1.5): inertia, wheel and
+    thruster directions, sensor misalignments.
+    """
+
+    x0: np.ndarray  # (11,) [q, ω, ω_w] (3.10)-(3.12)
     inertia: np.ndarray  # (3, 3) true J
     inertia_inv: np.ndarray  # (3, 3)
     disturbance: np.ndarray  # (3,) T_D, N m
     wheel_axes: np.ndarray  # (3, 4) true spin axes
     wheel_inertia: float
-    friction: np.ndarray  # (3,) ζ_c, ζ_v, p
-    wheel_allocation: np.ndarray  # (4, 3) pseudo-inverse of the nominal axes
-    torque_limit: float
-    speed_limit: float
-    compensation_limit: np.ndarray  # (2,) bound of the friction compensation (b_c, b_v)
+    friction: np.ndarray  # (3,) ζ_c, ζ_v, p of (3.11)
     thrust: np.ndarray  # (12,) F_i
     thrust_directions: np.ndarray  # (12, 3) true unit force directions
     thrust_positions: np.ndarray  # (12, 3)
-    schedule: np.ndarray  # (n_steps, 12) commanded openings
-    str_misalignment: np.ndarray  # (2, 4) χ(ε) per tracker
-    rmu_axis: np.ndarray  # (3,)
+    str_misalignment: np.ndarray  # (2, 4) χ(ε) per tracker (3.14)
+    rmu_axis: np.ndarray  # (3,) rate-unit misalignment axis (3.15)
     rmu_angle: float
-    q_ref: np.ndarray  # (n_steps + 1, 4)
+
+
+class ControlLaw(NamedTuple):
+    """The attitude controller and the wheel commanding (5.1.3, 4.1.7), nominal values."""
+
     ctrl_a: np.ndarray  # (3, n, n) per-axis discrete controller, state 0 the integrator
     ctrl_b: np.ndarray  # (3, n)
     ctrl_c: np.ndarray  # (3, n)
     ctrl_d: np.ndarray  # (3,)
-    fault_kind: int
-    fault_index: int  # 0-based thruster or wheel
-    fault_m1: float  # leak / LOE / tachometer magnitude, or m_c of a friction fault
-    fault_m2: float  # m_v of a friction fault
-    fault_step: int  # first step at which the fault acts
-    score_mask: np.ndarray  # (n_steps,) bool: steps counted in the pointing statistics
-    # FDI system: nominal filter model (4.17)-(4.30) and GLR test (4.36)-(4.37)
-    est_inertia: np.ndarray  # (3, 3) nominal J
-    est_inertia_inv: np.ndarray  # (3, 3)
-    est_wheel_axes: np.ndarray  # (3, 4) nominal M
+    wheel_allocation: np.ndarray  # (4, 3) pseudo-inverse of the nominal axes
+    torque_limit: float
+    speed_limit: float
+    compensation_limit: np.ndarray  # (2,) bound of the friction compensation (b_c, b_v)
+    friction: np.ndarray  # (3,) nominal ζ_c, ζ_v, p: compensation without the FDI system
+
+
+class FdiModel(NamedTuple):
+    """What the FDI system's filter knows: the nominal model (4.17)-(4.30)."""
+
+    inertia: np.ndarray  # (3, 3) nominal J
+    inertia_inv: np.ndarray  # (3, 3)
+    wheel_axes: np.ndarray  # (3, 4) nominal M
+    wheel_inertia: float
+    disturbance: np.ndarray  # (3,) T_D, N m
     thrust_torque: np.ndarray  # (12, 3) nominal F_i (r_i x f_i)
+    friction: np.ndarray  # (3,) nominal ζ_c, ζ_v, p: the pseudo-measurement (4.32)
     q_psd: np.ndarray  # (14, 14) process noise PSD Q
     r_diag: np.ndarray  # (13,) measurement noise variances
     p0_diag: np.ndarray  # (14,) initial covariance
-    gamma: float  # friction sign threshold, N m s
+    gamma: float  # friction sign threshold, N m s (4.28)
+
+
+class FdiTuning(NamedTuple):
+    """The GLR test and decisions (4.36)-(4.38): calibration and timing."""
+
+    enabled: bool  # False: no FDI system; friction compensation from the model (3.11)
     glr_length: int  # L in steps
-    glr_mu: np.ndarray  # (17,) fault-free residual means
-    glr_sigma: np.ndarray  # (17,) fault-free residual standard deviations
-    thresholds: np.ndarray  # (17,) decision thresholds
+    mu: np.ndarray  # (17,) fault-free residual means
+    sigma: np.ndarray  # (17,) fault-free residual standard deviations
+    thresholds: np.ndarray  # (17,) decision thresholds Υ
     arm_step: int  # decisions, GLR maxima and residual moments count from this step on
-    # the decision log starts at the first crossing g >= Υ from this step on; before
-    # arm_step only once the fault acts (the alarm is held, the crossing kept for isolation)
-    isolation_from_step: int
     log_steps: int  # length of the decision log (4.38), steps
+
+
+class FaultInjection(NamedTuple):
+    """The injected fault (3.21)-(3.23), as the truth applies it."""
+
+    kind: int  # fault code of aocs.core.thrusters
+    index: int  # 0-based thruster or wheel
+    m1: float  # leak / LOE / tachometer magnitude, or m_c of a friction fault
+    m2: float  # m_v of a friction fault
+    step: int  # first step at which the fault acts
+    # the decision log starts at the first crossing g >= Υ from this step, the fault's
+    # first effect (truth knowledge the scoring of 3.2.2 uses); before arm_step only once
+    # the fault acts (the alarm is held, the crossing kept for isolation)
+    isolation_from_step: int
+
+
+class LoopParams(NamedTuple):
+    """Everything a run needs, by concern.
+
+    What the FDI system knows (:class:`FdiModel`, :class:`FdiTuning`) and what only the
+    truth knows (:class:`PlantTruth`, :class:`FaultInjection`) are separate types.
+    """
+
+    reference: Reference
+    truth: PlantTruth
+    control: ControlLaw
+    fdi_model: FdiModel
+    fdi: FdiTuning
+    fault: FaultInjection
     record_covariance: bool  # also record the full P with the traces (NEES checks)
-    fdi_enabled: bool  # False: no FDI system; friction compensation from the model (3.11)
 
 
 class LoopNoise(NamedTuple):
@@ -115,73 +186,96 @@ class LoopNoise(NamedTuple):
     tachometer: np.ndarray  # (n_steps, 4) rad/s
 
 
-class LoopTraces(NamedTuple):
-    """Recorded signals, one row per recorded step (every ``record_every`` steps)."""
+#: The recorded signals, one row per recorded step (every ``record_every`` steps): name ->
+#: shape of one row. :class:`LoopTraces` has these fields, in this order.
+TRACE_SHAPES: dict[str, tuple[int, ...]] = {
+    "q": (4,),  # true attitude at t_k
+    "rate": (3,),
+    "wheel_speed": (N_WHEELS,),
+    "friction": (N_WHEELS,),  # true friction torque at t_k
+    "thrust_force": (N_THRUSTERS,),  # delivered force magnitude over step k
+    "thrust_opening": (N_THRUSTERS,),  # delivered (faulty) opening over step k
+    "q_str": (2, 4),  # star-tracker measurements
+    "rate_meas": (3,),  # RMU measurement
+    "wheel_speed_meas": (N_WHEELS,),  # tachometer measurements
+    "error_meas": (3,),  # controller input: STR1 error angles, rad
+    "torque_cmd": (3,),  # body torque command, N m
+    "wheel_cmd": (N_WHEELS,),  # motor torque commands, N m
+    "rcs_torque": (3,),  # delivered thruster torque over step k, N m
+    "estimate": (N_STATES,),  # filter state after the update (δg reset to 0)
+    "sigma": (N_STATES,),  # sqrt(diag P) after the update
+    "q_hat": (4,),  # estimated attitude after the update
+    "innovation": (N_MEASUREMENTS,),  # z - H x̂⁻
+    "innovation_sigma": (N_MEASUREMENTS,),  # sqrt(diag(H P⁻ Hᵀ + R))
+    "residual": (N_RESIDUALS,),  # residuals (4.35)
+    "glr": (N_RESIDUALS,),  # GLR statistics (4.36)
+    "decision": (N_RESIDUALS,),  # decisions (4.37), 0/1
+    "covariance": (N_STATES, N_STATES),  # P after the update, if asked for (else no rows)
+}
 
-    q: np.ndarray  # (m, 4) true attitude at t_k
-    rate: np.ndarray  # (m, 3)
-    wheel_speed: np.ndarray  # (m, 4)
-    friction: np.ndarray  # (m, 4) true friction torque at t_k
-    thrust_force: np.ndarray  # (m, 12) delivered force magnitude over step k
-    thrust_opening: np.ndarray  # (m, 12) delivered (faulty) opening over step k
-    q_str: np.ndarray  # (m, 2, 4) star-tracker measurements
-    rate_meas: np.ndarray  # (m, 3) RMU measurement
-    wheel_speed_meas: np.ndarray  # (m, 4) tachometer measurements
-    error_meas: np.ndarray  # (m, 3) controller input: STR1 error angles, rad
-    torque_cmd: np.ndarray  # (m, 3) body torque command, N m
-    wheel_cmd: np.ndarray  # (m, 4) motor torque commands, N m
-    rcs_torque: np.ndarray  # (m, 3) delivered thruster torque over step k, N m
-    estimate: np.ndarray  # (m, 14) filter state after the update (δg reset to 0)
-    sigma: np.ndarray  # (m, 14) sqrt(diag P) after the update
-    q_hat: np.ndarray  # (m, 4) estimated attitude after the update
-    innovation: np.ndarray  # (m, 13) z - H x̂⁻
-    innovation_sigma: np.ndarray  # (m, 13) sqrt(diag(H P⁻ Hᵀ + R))
-    residual: np.ndarray  # (m, 17) residuals (4.35)
-    glr: np.ndarray  # (m, 17) GLR statistics (4.36)
-    decision: np.ndarray  # (m, 17) decisions (4.37), 0/1
-    covariance: np.ndarray  # (m or 0, 14, 14) P after the update, if asked for
+#: The per-run figures the kernel keeps whatever it records (the campaign path): name ->
+#: (shape, initial value, dtype); ``"log_steps"`` in a shape is the decision log's length.
+#: :class:`LoopSummary` has these fields, in this order.
+SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
+    "pointing_sq": ((4,), 0.0, np.float64),  # Σ squared true pointing error per axis, count
+    "extremes": ((2,), 0.0, np.float64),  # largest |ω_w|, largest |u|
+    "glr_max_before": ((N_RESIDUALS,), 0.0, np.float64),  # largest GLR before the fault step
+    "glr_max_after": ((N_RESIDUALS,), 0.0, np.float64),  # largest GLR from the fault step on
+    "first_cross": ((N_RESIDUALS,), -1, np.int64),  # first step with decision 1, -1 if none
+    "residual_moments": ((3, N_RESIDUALS), 0.0, np.float64),  # count, Σ r, Σ r² once armed
+    "est_error_sq": ((4,), 0.0, np.float64),  # Σ squared attitude estimation error, count
+    "decision_log": (("log_steps", N_RESIDUALS), 0.0, np.float64),  # λ(k) from the log start
+    "log_start": ((1,), -1, np.int64),  # step of the first logged λ, -1 if none
+}
+
+LoopTraces = NamedTuple("LoopTraces", [(name, np.ndarray) for name in TRACE_SHAPES])
+LoopTraces.__doc__ = "Recorded signals, one row per recorded step (:data:`TRACE_SHAPES`)."
+LoopSummary = NamedTuple("LoopSummary", [(name, np.ndarray) for name in SUMMARY_FIELDS])
+LoopSummary.__doc__ = "A run's figures kept whatever it records (:data:`SUMMARY_FIELDS`)."
 
 
-@njit(cache=True)
-def _empty_traces(m: int, m_cov: int) -> LoopTraces:
+def empty_traces(rows: int, covariance_rows: int = 0) -> LoopTraces:
+    """Allocate the traces of a run, by keyword from :data:`TRACE_SHAPES`.
+
+    Parameters
+    ----------
+    rows : int
+        Recorded steps (0 records nothing).
+    covariance_rows : int, default 0
+        Rows of the ``covariance`` trace (``rows`` to record P, else 0).
+
+    Returns
+    -------
+    LoopTraces
+        Uninitialised arrays, filled by :func:`run_closed_loop`.
+    """
     return LoopTraces(
-        np.empty((m, 4)),
-        np.empty((m, 3)),
-        np.empty((m, 4)),
-        np.empty((m, 4)),
-        np.empty((m, 12)),
-        np.empty((m, 12)),
-        np.empty((m, 2, 4)),
-        np.empty((m, 3)),
-        np.empty((m, 4)),
-        np.empty((m, 3)),
-        np.empty((m, 3)),
-        np.empty((m, 4)),
-        np.empty((m, 3)),
-        np.empty((m, 14)),
-        np.empty((m, 14)),
-        np.empty((m, 4)),
-        np.empty((m, 13)),
-        np.empty((m, 13)),
-        np.empty((m, 17)),
-        np.empty((m, 17)),
-        np.empty((m, 17)),
-        np.empty((m_cov, 14, 14)),
+        **{
+            name: np.empty((covariance_rows if name == "covariance" else rows, *shape))
+            for name, shape in TRACE_SHAPES.items()
+        }
     )
 
 
-class LoopSummary(NamedTuple):
-    """Per-run figures the kernel keeps whatever it records (campaign path)."""
+def empty_summary(log_steps: int) -> LoopSummary:
+    """Allocate a run's summary, by keyword from :data:`SUMMARY_FIELDS`.
 
-    pointing_sq: np.ndarray  # (4,) Σ squared true pointing error per axis, count
-    extremes: np.ndarray  # (2,) largest |ω_w|, largest |u|
-    glr_max_before: np.ndarray  # (17,) largest GLR before the fault step
-    glr_max_after: np.ndarray  # (17,) largest GLR from the fault step on
-    first_cross: np.ndarray  # (17,) int, first step with decision 1, -1 if none
-    residual_moments: np.ndarray  # (3, 17) count, Σ r, Σ r² from arm_step on
-    est_error_sq: np.ndarray  # (4,) Σ squared attitude estimation error per axis, count
-    decision_log: np.ndarray  # (log_steps, 17) decision vectors λ(k) from the log start
-    log_start: np.ndarray  # (1,) int, step of the first logged λ, -1 if none
+    Parameters
+    ----------
+    log_steps : int
+        Length of the decision log (4.38), steps.
+
+    Returns
+    -------
+    LoopSummary
+        The arrays at their initial values, accumulated by :func:`run_closed_loop`.
+    """
+    return LoopSummary(
+        **{
+            name: np.full(tuple(log_steps if n == "log_steps" else n for n in shape), v, dtype)
+            for name, (shape, v, dtype) in SUMMARY_FIELDS.items()
+        }
+    )
 
 
 @njit(cache=True)
@@ -207,7 +301,7 @@ def _residuals(
             out[3 * s + a] = wrap_angle(e_hat[a] - e_m[a])
     for a in range(3):
         out[6 + a] = x_hat[3 + a] - rate_m[a]
-    for i in range(4):
+    for i in range(N_WHEELS):
         out[9 + i] = x_hat[6 + i] - speed_m[i]
         out[13 + i] = x_hat[10 + i] - friction_torque(
             x_hat[6 + i], friction[0], friction[1], friction[2], 1.0, 1.0
@@ -216,8 +310,12 @@ def _residuals(
 
 @njit(cache=True)
 def run_closed_loop(
-    p: LoopParams, noise: LoopNoise, record_every: int
-) -> tuple[np.ndarray, LoopSummary, LoopTraces]:
+    p: LoopParams,
+    noise: LoopNoise,
+    record_every: int,
+    summary: LoopSummary,
+    tr: LoopTraces,
+) -> np.ndarray:
     """Run the closed loop over the whole scenario.
 
     Parameters
@@ -228,90 +326,88 @@ def run_closed_loop(
         Pre-drawn noise of the run.
     record_every : int
         Record traces every this many steps; 0 records nothing.
+    summary : LoopSummary
+        :func:`empty_summary` of ``p.fdi.log_steps``: pointing and wheel statistics, GLR
+        maxima and first crossings, residual moments, the decision log; accumulated in
+        place.
+    tr : LoopTraces
+        :func:`empty_traces` with ``ceil(n_steps / record_every)`` rows (none when
+        ``record_every`` is 0; covariance rows only if ``p.record_covariance``), filled in
+        place.
 
     Returns
     -------
     x_final : ndarray, shape (11,)
         Truth state at ``t_end``.
-    summary : LoopSummary
-        Pointing and wheel statistics, GLR maxima and first crossings, residual moments.
-    traces : LoopTraces
-        Recorded signals (zero rows when ``record_every`` is 0).
     """
-    n = p.n_steps
-    m = 0 if record_every <= 0 else (n + record_every - 1) // record_every
-    tr = _empty_traces(m, m if p.record_covariance else 0)
-    order = p.ctrl_a.shape[1]
+    n = p.reference.n_steps
+    m = tr.q.shape[0] if record_every > 0 else 0
+    order = p.control.ctrl_a.shape[1]
     xc = np.zeros((3, order))
     xc_new = np.empty(order)
-    x = p.x0.copy()
-    friction_factors = np.ones((4, 2))
-    tacho_scale = np.ones(4)
-    fault_wheel = p.fault_kind == FAULT_RW_FRICTION or p.fault_kind == FAULT_RW_TACHOMETER
-    summary = LoopSummary(
-        np.zeros(4),
-        np.zeros(2),
-        np.zeros(17),
-        np.zeros(17),
-        np.full(17, -1, dtype=np.int64),
-        np.zeros((3, 17)),
-        np.zeros(4),
-        np.zeros((p.log_steps, 17)),
-        np.full(1, -1, dtype=np.int64),
-    )
+    x = p.truth.x0.copy()
+    friction_factors = np.ones((N_WHEELS, 2))
+    tacho_scale = np.ones(N_WHEELS)
+    fault_wheel = p.fault.kind == FAULT_RW_FRICTION or p.fault.kind == FAULT_RW_TACHOMETER
     error = np.empty(3)
     torque_cmd = np.empty(3)
     ext_torque = np.empty(3)
     q_str = np.empty((2, 4))
-    true_friction = np.empty(4)
+    true_friction = np.empty(N_WHEELS)
     # FDI system state
-    xh = np.zeros(14)
-    ph = np.zeros((14, 14))
-    qh = np.zeros(4)
-    z = np.empty(13)
-    innov = np.zeros(13)
-    innov_var = np.zeros(13)
-    res = np.empty(17)
-    g = np.empty(17)
-    lam = np.zeros(17)
-    lam_log = np.zeros(17)  # unheld decisions for the isolation log
-    glr_buffer = np.zeros((17, p.glr_length))
-    glr_sums = np.zeros(17)
-    u_rw = np.zeros(4)
+    xh = np.zeros(N_STATES)
+    ph = np.zeros((N_STATES, N_STATES))
+    qh = np.zeros(N_WHEELS)
+    z = np.empty(N_MEASUREMENTS)
+    innov = np.zeros(N_MEASUREMENTS)
+    innov_var = np.zeros(N_MEASUREMENTS)
+    res = np.empty(N_RESIDUALS)
+    g = np.empty(N_RESIDUALS)
+    lam = np.zeros(N_RESIDUALS)
+    lam_log = np.zeros(N_RESIDUALS)  # unheld decisions for the isolation log
+    glr_buffer = np.zeros((N_RESIDUALS, p.fdi.glr_length))
+    glr_sums = np.zeros(N_RESIDUALS)
+    u_rw = np.zeros(N_WHEELS)
     thr_torque_cmd = np.empty(3)
-    wheel_inertia = p.wheel_inertia
+    wheel_inertia = p.fdi_model.wheel_inertia  # the filter's
     # the largest friction (3.23) at any reachable speed: the sign logic's limit (4.28)
     friction_sign_limit = (
-        p.compensation_limit[0] + p.compensation_limit[1] * p.speed_limit ** p.friction[2]
+        p.control.compensation_limit[0]
+        + p.control.compensation_limit[1] * p.control.speed_limit ** p.control.friction[2]
     )
     for k in range(n):
-        active = k >= p.fault_step
+        active = k >= p.fault.step
         if active and fault_wheel:
-            if p.fault_kind == FAULT_RW_FRICTION:
-                friction_factors[p.fault_index, 0] = p.fault_m1
-                friction_factors[p.fault_index, 1] = p.fault_m2
+            if p.fault.kind == FAULT_RW_FRICTION:
+                friction_factors[p.fault.index, 0] = p.fault.m1
+                friction_factors[p.fault.index, 1] = p.fault.m2
             else:
-                tacho_scale[p.fault_index] = p.fault_m1
+                tacho_scale[p.fault.index] = p.fault.m1
         q = x[0:4]
         # 1. sensors (3.14)-(3.16)
         for s in range(2):
-            q_str[s] = star_tracker(q, p.str_misalignment[s], noise.star_tracker[k, s])
-        rate_m = rate_unit(x[4:7], p.rmu_axis, p.rmu_angle, noise.rate[k])
+            q_str[s] = star_tracker(q, p.truth.str_misalignment[s], noise.star_tracker[k, s])
+        rate_m = rate_unit(x[4:7], p.truth.rmu_axis, p.truth.rmu_angle, noise.rate[k])
         speed_m = tachometers(x[7:11], tacho_scale, noise.tachometer[k])
         # 2. FDI: initialisation (4.30) or update (4.21)-(4.29) ...
-        if not p.fdi_enabled:
+        if not p.fdi.enabled:
             # no estimator: compensate the friction model at the measured speed (3.11)
-            for i in range(4):
+            for i in range(N_WHEELS):
                 xh[10 + i] = friction_torque(
-                    speed_m[i], p.friction[0], p.friction[1], p.friction[2], 1.0, 1.0
+                    speed_m[i],
+                    p.control.friction[0],
+                    p.control.friction[1],
+                    p.control.friction[2],
+                    1.0,
+                    1.0,
                 )
         elif k == 0:
             qh[:] = q_str[0]
             xh[:] = 0.0
             xh[3:6] = rate_m
             xh[6:10] = speed_m
-            for i in range(14):
-                ph[i, i] = p.p0_diag[i]
+            for i in range(N_STATES):
+                ph[i, i] = p.fdi_model.p0_diag[i]
         else:
             for s in range(2):
                 z[3 * s : 3 * s + 3] = attitude_measurement(q_str[s], qh)
@@ -322,25 +418,25 @@ def run_closed_loop(
                 ph,
                 qh,
                 z,
-                p.r_diag,
+                p.fdi_model.r_diag,
                 u_rw,
                 wheel_inertia,
-                p.gamma,
+                p.fdi_model.gamma,
                 innov,
                 innov_var,
                 friction_sign_limit,
             )
         # ... residuals (4.31)-(4.35) and the GLR test (4.36)-(4.37) ...
-        if p.fdi_enabled:
-            _residuals(qh, q_str, xh, rate_m, speed_m, p.friction, res)
-            glr_update(glr_buffer, glr_sums, k, res, p.glr_mu, p.glr_sigma, g)
+        if p.fdi.enabled:
+            _residuals(qh, q_str, xh, rate_m, speed_m, p.fdi_model.friction, res)
+            glr_update(glr_buffer, glr_sums, k, res, p.fdi.mu, p.fdi.sigma, g)
         else:
             res[:] = 0.0
             g[:] = 0.0
         # ... decisions and their statistics once the FDI system is armed
-        armed = p.fdi_enabled and k >= p.arm_step
+        armed = p.fdi.enabled and k >= p.fdi.arm_step
         if armed:
-            decisions(g, p.thresholds, lam)
+            decisions(g, p.fdi.thresholds, lam)
             record_first_crossings(lam, k, summary.first_cross)
         # the decision vectors from the first crossing after the fault's effect, for
         # isolation (4.38). A fault acting before arming is logged from its own first
@@ -349,24 +445,24 @@ def run_closed_loop(
         # only the residuals Table 4.1 isolates with (rate, wheel: 6..16) open the log; a
         # misalignment bias of the attitude residuals would only use it up. Once armed,
         # lam_log is lam and any alarm opens the log, as before.
-        if p.fdi_enabled and k >= p.isolation_from_step and (armed or active):
-            decisions(g, p.thresholds, lam_log)
+        if p.fdi.enabled and k >= p.fault.isolation_from_step and (armed or active):
+            decisions(g, p.fdi.thresholds, lam_log)
             start = summary.log_start[0]
             if start < 0:
-                for i in range(0 if armed else 6, 17):
+                for i in range(0 if armed else 6, N_RESIDUALS):
                     if lam_log[i] > 0.0:
                         summary.log_start[0] = k
                         start = k
                         break
-            if start >= 0 and k - start < p.log_steps:
+            if start >= 0 and k - start < p.fdi.log_steps:
                 summary.decision_log[k - start] = lam_log
         if armed:
-            for i in range(17):
+            for i in range(N_RESIDUALS):
                 if active:
                     summary.glr_max_after[i] = max(summary.glr_max_after[i], g[i])
                 else:
                     summary.glr_max_before[i] = max(summary.glr_max_before[i], g[i])
-            for i in range(17):
+            for i in range(N_RESIDUALS):
                 summary.residual_moments[0, i] += 1.0
                 summary.residual_moments[1, i] += res[i]
                 summary.residual_moments[2, i] += res[i] * res[i]
@@ -375,63 +471,69 @@ def run_closed_loop(
                 summary.est_error_sq[a] += e_est[a] * e_est[a]
             summary.est_error_sq[3] += 1.0
         # 3. controller on the STR1 error angles, T = -K(z) e (5.1.3)
-        e = attitude_error_angles(q_str[0], p.q_ref[k])
+        e = attitude_error_angles(q_str[0], p.reference.q_ref[k])
         for a in range(3):
             error[a] = e[a]
-            y = p.ctrl_d[a] * e[a]
+            y = p.control.ctrl_d[a] * e[a]
             for i in range(order):
-                y += p.ctrl_c[a, i] * xc[a, i]
+                y += p.control.ctrl_c[a, i] * xc[a, i]
             torque_cmd[a] = -y
         # wheel commanding with the estimated friction compensation (4.1.7)
         u_rw = command_wheels(
             torque_cmd,
-            p.wheel_allocation,
+            p.control.wheel_allocation,
             xh[10:14],
             speed_m,
-            p.torque_limit,
-            p.speed_limit,
-            p.compensation_limit,
-            p.friction[2],
+            p.control.torque_limit,
+            p.control.speed_limit,
+            p.control.compensation_limit,
+            p.control.friction[2],
         )
         saturated = False
-        for i in range(4):
-            if abs(u_rw[i]) >= p.torque_limit:
+        for i in range(N_WHEELS):
+            if abs(u_rw[i]) >= p.control.torque_limit:
                 saturated = True
         for a in range(3):
             # x <- A x + B e, written out: BLAS calls on 4x4 blocks cost more than the math
             for i in range(order):
-                acc = p.ctrl_b[a, i] * e[a]
+                acc = p.control.ctrl_b[a, i] * e[a]
                 for j in range(order):
-                    acc += p.ctrl_a[a, i, j] * xc[a, j]
+                    acc += p.control.ctrl_a[a, i, j] * xc[a, j]
                 xc_new[i] = acc
             # anti-windup: state 0 is the integrator; hold it while a wheel saturates
             first = 1 if saturated else 0
             for i in range(first, order):
                 xc[a, i] = xc_new[i]
         # 4. thrusters: faults (3.21) and equipment (3.7)-(3.9)
-        openings = faulty_openings(p.schedule[k], p.fault_kind, p.fault_index, p.fault_m1, active)
+        openings = faulty_openings(
+            p.reference.schedule[k], p.fault.kind, p.fault.index, p.fault.m1, active
+        )
         _, t_thr, mags = delivered_force_torque(
-            openings, p.thrust, noise.thrust[k], p.thrust_directions, p.thrust_positions
+            openings,
+            p.truth.thrust,
+            noise.thrust[k],
+            p.truth.thrust_directions,
+            p.truth.thrust_positions,
         )
         for j in range(3):
-            ext_torque[j] = t_thr[j] + p.disturbance[j]
+            ext_torque[j] = t_thr[j] + p.truth.disturbance[j]
         # statistics of the truth before the step
-        if p.score_mask[k]:
-            e_true = attitude_error_angles(q, p.q_ref[k])
+        if p.reference.score_mask[k]:
+            e_true = attitude_error_angles(q, p.reference.q_ref[k])
             for j in range(3):
                 summary.pointing_sq[j] += e_true[j] * e_true[j]
             summary.pointing_sq[3] += 1.0
-        for i in range(4):
+        for i in range(N_WHEELS):
             summary.extremes[0] = max(summary.extremes[0], abs(x[7 + i]))
             summary.extremes[1] = max(summary.extremes[1], abs(u_rw[i]))
         if m > 0 and k % record_every == 0:
             r = k // record_every
-            for i in range(4):
+            for i in range(N_WHEELS):
                 true_friction[i] = friction_torque(
                     x[7 + i],
-                    p.friction[0],
-                    p.friction[1],
-                    p.friction[2],
+                    p.truth.friction[0],
+                    p.truth.friction[1],
+                    p.truth.friction[2],
                     friction_factors[i, 0],
                     friction_factors[i, 1],
                 )
@@ -449,7 +551,7 @@ def run_closed_loop(
             tr.wheel_cmd[r] = u_rw
             tr.rcs_torque[r] = t_thr
             tr.estimate[r] = xh
-            for i in range(14):
+            for i in range(N_STATES):
                 tr.sigma[r, i] = math.sqrt(ph[i, i])
             tr.q_hat[r] = qh
             tr.innovation[r] = innov
@@ -460,22 +562,24 @@ def run_closed_loop(
             if p.record_covariance:
                 tr.covariance[r] = ph
         # 5. filter prediction from the commanded inputs (4.17)-(4.20) ...
-        if p.fdi_enabled:
+        if p.fdi.enabled:
             for j in range(3):
                 acc = 0.0
-                for i in range(p.thrust_torque.shape[0]):
-                    acc += p.schedule[k, i] * p.thrust_torque[i, j]
+                for i in range(p.fdi_model.thrust_torque.shape[0]):
+                    acc += p.reference.schedule[k, i] * p.fdi_model.thrust_torque[i, j]
                 thr_torque_cmd[j] = acc
             f = filter_jacobian(
                 xh[3:6],
                 xh[6:10],
-                p.est_inertia,
-                p.est_inertia_inv,
-                p.est_wheel_axes,
+                p.fdi_model.inertia,
+                p.fdi_model.inertia_inv,
+                p.fdi_model.wheel_axes,
                 wheel_inertia,
             )
             ph = propagate_covariance(
-                ph, transition_matrix(f, p.dt), discrete_process_noise(f, p.q_psd, p.dt)
+                ph,
+                transition_matrix(f, p.reference.dt),
+                discrete_process_noise(f, p.fdi_model.q_psd, p.reference.dt),
             )
             qh, w_new, v_new = propagate_state(
                 qh,
@@ -484,11 +588,11 @@ def run_closed_loop(
                 xh[10:14],
                 thr_torque_cmd,
                 u_rw,
-                p.dt,
-                p.est_inertia,
-                p.est_inertia_inv,
-                p.disturbance,
-                p.est_wheel_axes,
+                p.reference.dt,
+                p.fdi_model.inertia,
+                p.fdi_model.inertia_inv,
+                p.fdi_model.disturbance,
+                p.fdi_model.wheel_axes,
                 wheel_inertia,
             )
             xh[3:6] = w_new
@@ -496,17 +600,17 @@ def run_closed_loop(
         # ... and the truth propagation (3.10)-(3.19)
         x = rk4_step(
             x,
-            p.dt,
+            p.reference.dt,
             ext_torque,
             u_rw,
             noise.wheel_torque[k],
-            p.inertia,
-            p.inertia_inv,
-            p.wheel_axes,
-            p.wheel_inertia,
-            p.friction,
+            p.truth.inertia,
+            p.truth.inertia_inv,
+            p.truth.wheel_axes,
+            p.truth.wheel_inertia,
+            p.truth.friction,
             friction_factors,
         )
-    for i in range(4):
+    for i in range(N_WHEELS):
         summary.extremes[0] = max(summary.extremes[0], abs(x[7 + i]))
-    return x, summary, tr
+    return x

@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
+from aocs.core.dimensions import N_TRUTH_STATES
 from aocs.core.quaternion import attitude_matrix
 from aocs.core.wheels import friction_torque
 
@@ -159,20 +160,20 @@ wheel_inertia, friction, friction_factors
         friction,
         friction_factors,
     )
-    k = np.empty((4, 11))  # the four slopes
-    xs = np.empty(11)  # stage state
+    k = np.empty((4, N_TRUTH_STATES))  # the four slopes
+    xs = np.empty(N_TRUTH_STATES)  # stage state
     state_derivative(x, *args, k[0])
-    for i in range(11):
+    for i in range(N_TRUTH_STATES):
         xs[i] = x[i] + 0.5 * dt * k[0, i]
     state_derivative(xs, *args, k[1])
-    for i in range(11):
+    for i in range(N_TRUTH_STATES):
         xs[i] = x[i] + 0.5 * dt * k[1, i]
     state_derivative(xs, *args, k[2])
-    for i in range(11):
+    for i in range(N_TRUTH_STATES):
         xs[i] = x[i] + dt * k[2, i]
     state_derivative(xs, *args, k[3])
-    out = np.empty(11)
-    for i in range(11):
+    out = np.empty(N_TRUTH_STATES)
+    for i in range(N_TRUTH_STATES):
         out[i] = x[i] + (dt / 6.0) * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
     n = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
     for j in range(4):

@@ -21,6 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
+from aocs.core.dimensions import N_MEASUREMENTS, N_STATES, N_TRUTH_STATES
 from aocs.core.dynamics import rk4_step
 from aocs.core.quaternion import (
     gibbs_to_quat,
@@ -31,8 +32,6 @@ from aocs.core.quaternion import (
 )
 
 __all__ = [
-    "N_STATES",
-    "N_MEASUREMENTS",
     "MEASURED_STATE",
     "filter_jacobian",
     "transition_matrix",
@@ -43,8 +42,6 @@ __all__ = [
     "measurement_update",
 ]
 
-N_STATES = 14
-N_MEASUREMENTS = 13
 #: State index each scalar measurement observes (H is a selection matrix, 4.24):
 #: δg of tracker 1 and 2, the RMU rate, the four tachometers.
 MEASURED_STATE = np.array([0, 1, 2, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9])
@@ -96,7 +93,7 @@ def filter_jacobian(
     ndarray, shape (14, 14)
         F.
     """
-    f = np.zeros((14, 14))
+    f = np.zeros((N_STATES, N_STATES))
     # attitude error: -[ω×] δg + ½ δω
     f[0, 1] = w[2]
     f[0, 2] = -w[1]
@@ -242,7 +239,7 @@ def propagate_state(
     tuple of ndarray
         q̂, ω̂, ω̂_w at the end of the step.
     """
-    x = np.empty(11)
+    x = np.empty(N_TRUTH_STATES)
     x[0:4] = q
     x[4:7] = w
     x[7:11] = wheel_speed
@@ -374,13 +371,13 @@ def measurement_update(
         Updated global attitude q̂⁺.
     """
     n = x.shape[0]
-    for j in range(13):
+    for j in range(N_MEASUREMENTS):
         s = MEASURED_STATE[j]
         innovation[j] = z[j] - x[s]
         innovation_var[j] = p[s, s] + r_diag[j]
     tf_prior = x[10:14].copy()
     col = np.empty(n)
-    for j in range(13):
+    for j in range(N_MEASUREMENTS):
         s = MEASURED_STATE[j]
         nu = z[j] - x[s]  # against the state updated by the previous scalars
         ss = p[s, s] + r_diag[j]

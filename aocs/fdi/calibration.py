@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aocs.core.dimensions import N_RESIDUALS
 from aocs.model.case import StudyCase
 
 __all__ = [
@@ -32,7 +33,6 @@ __all__ = [
     "CALIBRATION_FILES",
 ]
 
-N_RESIDUALS = 17
 #: The parameter sections a calibration depends on (not the fault ranges or uncertainties).
 CALIBRATION_SECTIONS = (
     "simulation",
@@ -77,7 +77,7 @@ class Calibration:
         for name in ("mu", "sigma", "thresholds"):
             a = np.array(getattr(self, name), dtype=float)
             if a.shape != (N_RESIDUALS,) or not np.all(np.isfinite(a)):
-                raise ValueError(f"calibration {name} must be 17 finite numbers")
+                raise ValueError(f"calibration {name} must be {N_RESIDUALS} finite numbers")
             a.flags.writeable = False
             object.__setattr__(self, name, a)
         if np.any(self.sigma <= 0) or np.any(self.thresholds <= 0):

@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from aocs.core.dimensions import N_RESIDUALS, N_WHEELS
+
 __all__ = [
     "RESIDUAL_NAMES",
     "RESIDUAL_GROUPS",
@@ -37,8 +39,6 @@ __all__ = [
     "fault_type_of",
 ]
 
-N_WHEELS = 4
-
 #: The residuals of (4.35) in the order of the residual vector.
 RESIDUAL_NAMES = (
     "att1_x",
@@ -53,7 +53,7 @@ RESIDUAL_NAMES = (
     *(f"wheel{i}_speed" for i in range(1, N_WHEELS + 1)),
     *(f"wheel{i}_friction" for i in range(1, N_WHEELS + 1)),
 )
-N_RESIDUALS = len(RESIDUAL_NAMES)
+assert len(RESIDUAL_NAMES) == N_RESIDUALS  # the kernel's residual vector (4.35)
 
 #: Residual indices of each group.
 RESIDUAL_GROUPS = {
