@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import shutil
 import subprocess
 import sys
 import time
@@ -14,6 +15,7 @@ import psutil
 import pytest
 
 import aocs
+from aocs import _cache
 from aocs.fdi.isolation import RESIDUAL_NAMES
 from aocs.montecarlo import campaign, study
 
@@ -343,6 +345,44 @@ def test_other_case_in_same_dir_is_refused(ref_leak, tmp_path):
     other = aocs.load_case().with_values({"wheels.torque_noise_Nm": 0.0})
     with pytest.raises(ValueError, match="another study case"):
         campaign.run("none", n_runs=1, workers=1, case=other, out_dir=tmp_path, progress=False)
+
+
+def _copy_campaign(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst
+
+
+def test_rows_carry_the_code_fingerprint(ref_leak):
+    df, _ = ref_leak
+    assert set(df["code_fingerprint"]) == {_cache.code_fingerprint()}
+    assert len(_cache.code_fingerprint()) == 16
+
+
+def test_resuming_after_a_code_change_refuses_to_mix_rows(ref_leak, tmp_path, monkeypatch):
+    _, out = ref_leak
+    out = _copy_campaign(out, tmp_path / "results")
+    before = {p: p.read_bytes() for p in out.rglob("*.parquet")}
+    calls = Counter(campaign.simulate)
+    monkeypatch.setattr(campaign, "simulate", calls)
+    # the installed code is now another one: growing the campaign must not add its rows
+    monkeypatch.setattr(campaign, "code_fingerprint", lambda: "0123456789abcdef")
+    with pytest.raises(ValueError, match="another code") as refused:
+        campaign.run("leakage", n_runs=6, workers=1, out_dir=out, progress=False)
+    message = str(refused.value)
+    assert _cache.code_fingerprint() in message and "0123456789abcdef" in message
+    assert "start afresh with another out_dir" in message
+    assert calls.calls == 0
+    assert {p: p.read_bytes() for p in out.rglob("*.parquet")} == before
+
+
+def test_rows_without_a_code_fingerprint_are_not_resumed(ref_leak, tmp_path):
+    df, _ = ref_leak
+    root = tmp_path / "results" / campaign.campaign_name(2019, False)
+    root.mkdir(parents=True)
+    # rows as the code before fingerprinting wrote them
+    df.drop(columns="code_fingerprint").to_parquet(root / "leakage.parquet")
+    with pytest.raises(ValueError, match="made before rows carried a code fingerprint"):
+        campaign.run("leakage", n_runs=6, workers=1, out_dir=tmp_path / "results")
 
 
 # ----------------------------------------------------------------------------- corrupt files

@@ -52,6 +52,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from aocs._cache import code_fingerprint
 from aocs._validate import check_bool, check_int
 from aocs.fdi.calibration import Calibration, calibration_fingerprint, default_calibration
 from aocs.fdi.isolation import RESIDUAL_NAMES
@@ -100,6 +101,7 @@ _STRING_COLUMNS = frozenset(
         "error",
         "case_fingerprint",
         "calibration_fingerprint",
+        "code_fingerprint",
     }
 )
 
@@ -495,19 +497,34 @@ def load(
 # --------------------------------------------------------------------------- campaign
 
 
-def _check_consistent(df: pd.DataFrame | None, case_fp: str, cal_fp: str, where: Path) -> None:
+def _check_consistent(
+    df: pd.DataFrame | None, case_fp: str, cal_fp: str, code_fp: str, where: Path
+) -> None:
+    """Refuse to add runs to stored rows made with another case, calibration or code."""
     if df is None or not len(df):
         return
+    fresh = (
+        "start afresh with another out_dir, or move the folder away (the campaign name "
+        "encodes only the seed and uncertain)"
+    )
+    if "code_fingerprint" not in df.columns:
+        raise ValueError(
+            f"{where} holds runs made before rows carried a code fingerprint, so by code that "
+            f"may differ from the installed one (code fingerprint {code_fp}); "
+            f"resuming would mix their rows with this code's: {fresh}"
+        )
     for col, fp, what in (
         ("case_fingerprint", case_fp, "study case"),
         ("calibration_fingerprint", cal_fp, "calibration"),
+        ("code_fingerprint", code_fp, "code"),
     ):
         if col in df.columns:
             other = set(df[col].dropna()) - {fp}
             if other:
                 raise ValueError(
-                    f"{where} holds runs made with another {what}; use another out_dir "
-                    "(the campaign name encodes only the seed and uncertain)"
+                    f"{where} holds runs made with another {what} ({col} "
+                    f"{', '.join(sorted(map(str, other)))}, installed {fp}); resuming would "
+                    f"mix their rows with this {what}'s: {fresh}"
                 )
 
 
@@ -575,14 +592,16 @@ def run(
     pandas.DataFrame
         The rows of runs ``0 .. n_runs-1`` of the requested case(s), sorted by kind
         (order of :data:`aocs.FAULT_KINDS`) and run_index. Columns: see :func:`run_one`,
-        plus ``case_fingerprint`` and ``calibration_fingerprint``. Rows of more runs
+        plus ``case_fingerprint``, ``calibration_fingerprint`` and ``code_fingerprint``
+        (:func:`aocs._cache.code_fingerprint`: the code that made the row). Rows of more runs
         stored earlier stay in the files (:func:`load`).
 
     Raises
     ------
     ValueError
         Before any computation, for a bad argument, or if ``out_dir`` already holds this
-        campaign made with another case or calibration.
+        campaign made with another case, calibration or code (or by code that did not
+        record its fingerprint): a campaign never mixes rows of different code.
     RuntimeError
         If the executor breaks (e.g. a worker process dies); the finished runs are kept.
 
@@ -622,13 +641,14 @@ def run(
     cal_fp = calibration_fingerprint(
         default_calibration(case) if calibration is None else calibration
     )
+    code_fp = code_fingerprint()
     root = Path(out_dir) / campaign_name(seed, uncertain)
 
     # what is stored, and what is left to do
     todo: list[tuple[str, dict[str, Any]]] = []
     for k in kinds:
         stored = _read_kind(root, k)
-        _check_consistent(stored, case_fp, cal_fp, root)
+        _check_consistent(stored, case_fp, cal_fp, code_fp, root)
         done: set[str] = set()
         if stored is not None:
             keep = stored if not retry_failed else stored[stored["status"] != _STATUS_FAILED]
@@ -641,6 +661,7 @@ def run(
     def finish(row: dict[str, Any]) -> None:
         row["case_fingerprint"] = case_fp
         row["calibration_fingerprint"] = cal_fp
+        row["code_fingerprint"] = code_fp
         _write_part(root, row)
 
     if todo:
