@@ -2,6 +2,8 @@
 
 - :func:`cache_root` -- ``$AOCS_CACHE_DIR`` (default ``~/.cache/aocs``): numba's compiled
   kernels (in a folder named after :func:`kernel_source_hash`) and the RCS schedules;
+- :func:`per_case` -- the one in-memory cache of objects derived from a study case: each
+  declares the case sections it depends on and is kept per fingerprint of those;
 - :func:`code_fingerprint` -- what stored results carry to say which code made them: the
   package version and the code tokens of every module a campaign row depends on
   (:data:`RESULT_MODULES`), blind to comments, docstrings and layout, so a reformatted
@@ -18,7 +20,10 @@ import io
 import os
 import textwrap
 import tokenize
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from pathlib import Path
+from typing import Any, TypeVar
 
 from aocs._version import __version__
 
@@ -27,8 +32,11 @@ __all__ = [
     "RESULT_MODULES",
     "cache_root",
     "kernel_source_hash",
+    "per_case",
     "code_fingerprint",
 ]
+
+T = TypeVar("T")
 
 #: The installed package's folder.
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -76,6 +84,60 @@ def kernel_source_hash() -> str:
     """
     sources = sorted((PACKAGE_DIR / "core").glob("*.py"))
     return hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
+
+
+def per_case(
+    sections: tuple[str, ...] | None, maxsize: int = 8
+) -> Callable[[Callable[..., T]], Callable[..., T]]:
+    """Cache a function of a study case per fingerprint of the case sections it depends on.
+
+    The decorated function takes the case first, then hashable arguments; a call with a
+    case whose ``sections`` equal those of a cached call (and the same arguments) returns
+    the cached object. The case's fingerprint is computed once per case
+    (:meth:`aocs.model.case.StudyCase.fingerprint`). The ``maxsize`` most recently used
+    entries are kept.
+
+    Parameters
+    ----------
+    sections : tuple of str or None
+        The case sections the result depends on (every section when None).
+    maxsize : int, default 8
+        Entries kept, least recently used dropped first.
+
+    Returns
+    -------
+    callable
+        The decorator. The cached function has ``sections`` and ``cache_clear()``.
+
+    Examples
+    --------
+    >>> @per_case(("wheels",))
+    ... def wheel_count(case):
+    ...     return len(case.wheels.axes[0])
+    >>> wheel_count.sections
+    ('wheels',)
+    """
+
+    def decorate(fn: Callable[..., T]) -> Callable[..., T]:
+        memo: OrderedDict[tuple[str, tuple[Hashable, ...]], T] = OrderedDict()
+
+        @functools.wraps(fn)
+        def cached(case: Any, *args: Hashable) -> T:
+            key = (case.fingerprint(sections), args)
+            if key in memo:
+                memo.move_to_end(key)
+                return memo[key]
+            value = fn(case, *args)
+            memo[key] = value
+            while len(memo) > maxsize:
+                memo.popitem(last=False)
+            return value
+
+        cached.sections = sections  # type: ignore[attr-defined]
+        cached.cache_clear = memo.clear  # type: ignore[attr-defined]
+        return cached
+
+    return decorate
 
 
 def _code_tokens(source: str) -> str:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from aocs._cache import per_case
 from aocs.model.case import StudyCase
 
 __all__ = ["EstimatorModel", "estimator_model", "worst_case_thrusters", "STATE_NAMES"]
@@ -103,9 +104,6 @@ def worst_case_thrusters(case: StudyCase) -> tuple[int, ...]:
     return tuple(int(i) + 1 for i in np.flatnonzero(best))
 
 
-_CACHE: dict[str, EstimatorModel] = {}
-
-
 def _model(case: StudyCase) -> EstimatorModel:
     dt = case.simulation.dt_s
     fdi = case.fdi
@@ -164,6 +162,7 @@ def _model(case: StudyCase) -> EstimatorModel:
     )
 
 
+@per_case(("simulation", "spacecraft", "wheels", "thrusters", "sensors", "fdi"))
 def estimator_model(case: StudyCase) -> EstimatorModel:
     """Return the filter matrices of a study case (cached per parameter set).
 
@@ -177,7 +176,4 @@ def estimator_model(case: StudyCase) -> EstimatorModel:
     EstimatorModel
         Q (4.19), R (4.24), P0 (4.30) and the nominal model terms of (4.17).
     """
-    key = case.fingerprint()
-    if key not in _CACHE:
-        _CACHE[key] = _model(case)
-    return _CACHE[key]
+    return _model(case)

@@ -413,13 +413,19 @@ uncertainty, fdi
         Returns
         -------
         str
-            Hex SHA-256 of the canonical JSON of the values.
+            Hex SHA-256 of the canonical JSON of the values; computed once per case and
+            sections (the case is frozen).
         """
-        d = self.to_dict()
-        if sections is not None:
-            d = {k: d[k] for k in sections}
-        text = json.dumps(d, sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        key = None if sections is None else tuple(sections)
+        # a frozen case never changes: each fingerprint is computed once per case
+        memo = self.__dict__.setdefault("_fingerprints", {})
+        if key not in memo:
+            d = self.to_dict()
+            if key is not None:
+                d = {k: d[k] for k in key}
+            text = json.dumps(d, sort_keys=True, separators=(",", ":"))
+            memo[key] = hashlib.sha256(text.encode()).hexdigest()
+        return memo[key]
 
     def with_values(self, changes: Mapping[str, Any]) -> StudyCase:
         """Return a copy with some values changed.

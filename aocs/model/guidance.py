@@ -25,12 +25,12 @@ Examples
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
+from aocs._cache import per_case
 from aocs.core.quaternion import quats_to_euler_xyz
 from aocs.core.reference import feedforward_torque, integrate_reference
 from aocs.model.case import StudyCase
@@ -38,8 +38,6 @@ from aocs.model.case import StudyCase
 __all__ = ["Manoeuvre", "GuidanceProfile", "plan_manoeuvres", "guidance_profile"]
 
 _AXES = {"X": 0, "Y": 1, "Z": 2}
-_CACHE: OrderedDict[str, GuidanceProfile] = OrderedDict()
-_CACHE_SIZE = 16
 
 
 @dataclass(frozen=True)
@@ -372,6 +370,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+@per_case(("simulation", "spacecraft", "guidance"), maxsize=16)
 def guidance_profile(case: StudyCase) -> GuidanceProfile:
     """Compute (or fetch from the cache) the guidance profile of a study case.
 
@@ -406,11 +405,6 @@ def guidance_profile(case: StudyCase) -> GuidanceProfile:
     >>> guidance_profile(aocs.load_case()) is p
     True
     """
-    key = case.fingerprint(("simulation", "spacecraft", "guidance"))
-    hit = _CACHE.get(key)
-    if hit is not None:
-        _CACHE.move_to_end(key)
-        return hit
     manoeuvres = plan_manoeuvres(case)
     n = case.simulation.n_steps
     dt = case.simulation.dt_s
@@ -429,7 +423,4 @@ def guidance_profile(case: StudyCase) -> GuidanceProfile:
         manoeuvres=manoeuvres,
         sun_direction_inertial=_readonly(sun / np.linalg.norm(sun)),
     )
-    _CACHE[key] = profile
-    while len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
     return profile

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aocs._cache import cache_root
+from aocs._cache import cache_root, per_case
 from aocs.model.case import StudyCase
 from aocs.model.controller import AttitudeController, design_attitude_controller
 from aocs.model.guidance import GuidanceProfile, guidance_profile
@@ -26,6 +26,8 @@ from aocs.model.rcs import rcs_schedule
 __all__ = ["Scenario", "scenario_for", "cache_dir"]
 
 _SCHEDULE_VERSION = "1"  # bump when the RCS algorithm changes: invalidates disk caches
+#: The case sections the RCS schedule depends on (its disk cache's key).
+_SCHEDULE_SECTIONS = ("simulation", "spacecraft", "thrusters", "guidance")
 
 
 @dataclass(frozen=True)
@@ -34,8 +36,6 @@ class Scenario:
 
     Attributes
     ----------
-    case : StudyCase
-        The study case.
     guidance : GuidanceProfile
         Reference attitude, rate and feed-forward torque.
     schedule : ndarray, shape (n_steps, 12)
@@ -47,14 +47,10 @@ class Scenario:
         pointing statistics.
     """
 
-    case: StudyCase
     guidance: GuidanceProfile
     schedule: np.ndarray
     controller: AttitudeController
     score_mask: np.ndarray
-
-
-_MEMORY: dict[str, Scenario] = {}
 
 
 def cache_dir() -> Path:
@@ -63,7 +59,7 @@ def cache_dir() -> Path:
 
 
 def _schedule(case: StudyCase, profile: GuidanceProfile) -> np.ndarray:
-    key = case.fingerprint(("simulation", "spacecraft", "thrusters", "guidance"))
+    key = case.fingerprint(_SCHEDULE_SECTIONS)
     path = cache_dir() / f"rcs_schedule_v{_SCHEDULE_VERSION}_{key[:24]}.npy"
     n = case.simulation.n_steps
     if path.exists():
@@ -101,6 +97,11 @@ def _score_mask(case: StudyCase, profile: GuidanceProfile) -> np.ndarray:
     return mask
 
 
+#: The case sections a scenario depends on: guidance, RCS schedule, controller, scoring.
+SCENARIO_SECTIONS = ("simulation", "spacecraft", "thrusters", "sensors", "guidance", "controller")
+
+
+@per_case(SCENARIO_SECTIONS)
 def scenario_for(case: StudyCase) -> Scenario:
     """Return the scenario of a case, computing it on first use (then cached).
 
@@ -114,14 +115,10 @@ def scenario_for(case: StudyCase) -> Scenario:
     Scenario
         Guidance profile, RCS schedule, controller and scoring mask.
     """
-    key = case.fingerprint()
-    if key not in _MEMORY:
-        profile = guidance_profile(case)
-        _MEMORY[key] = Scenario(
-            case=case,
-            guidance=profile,
-            schedule=_schedule(case, profile),
-            controller=design_attitude_controller(case),
-            score_mask=_score_mask(case, profile),
-        )
-    return _MEMORY[key]
+    profile = guidance_profile(case)
+    return Scenario(
+        guidance=profile,
+        schedule=_schedule(case, profile),
+        controller=design_attitude_controller(case),
+        score_mask=_score_mask(case, profile),
+    )
