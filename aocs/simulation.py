@@ -40,7 +40,7 @@ from aocs.core.glr import window_length
 from aocs.core.quaternion import error_angles_xyz, quats_to_euler_xyz
 from aocs.fdi.calibration import Calibration, default_calibration
 from aocs.fdi.estimator import STATE_NAMES, estimator_model
-from aocs.fdi.isolation import ISOLATION_LOG_S, RESIDUAL_NAMES, decision_window_steps
+from aocs.fdi.isolation import RESIDUAL_NAMES, isolation_log_steps
 from aocs.fdi.outcome import first_effect_step, run_outcome
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import Fault
@@ -265,7 +265,7 @@ def _loop_params(
             sigma=cal.sigma,
             thresholds=cal.thresholds,
             arm_step=int(round(case.fdi.arm_after_s / sim.dt_s)),
-            log_steps=decision_window_steps(sim.dt_s, ISOLATION_LOG_S),
+            log_steps=isolation_log_steps(sim.dt_s),
         ),
         fault=FaultInjection(
             kind=code,
@@ -350,8 +350,7 @@ class RunResult:
             self._scenario.schedule,
             self.case.simulation.dt_s,
             self.fdi.first_cross,
-            decision_window_steps(self.case.simulation.dt_s),
-            decision_log=log,
+            log,
         )
 
     @property

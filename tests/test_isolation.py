@@ -1,17 +1,19 @@
 import numpy as np
+import pandas as pd
 import pytest
 
 import aocs
+from aocs.core import isolation as rule
 from aocs.fdi.isolation import (
-    DECISION_WINDOW_S,
+    ISOLATION_LOG_S,
     LABELS,
     RESIDUAL_GROUPS,
     RESIDUAL_NAMES,
-    decision_window_steps,
     equipment_of,
     fault_type_of,
-    gather_decisions,
     isolate,
+    isolate_sequence,
+    isolation_log_steps,
     signature_matrix,
 )
 from aocs.thesis import SAMPLE_FAULTS, SAMPLE_SEED
@@ -93,32 +95,68 @@ def test_isolate_rejects_bad_shape():
         isolate(np.zeros(16, dtype=bool))
 
 
-def test_gather_window():
+def held_log(first: np.ndarray, start: int, steps: int) -> np.ndarray:
+    """The isolation log of decisions that stay 1 from each residual's first crossing on."""
+    k = start + np.arange(steps)[:, None]
+    return (first >= 0) & (k >= first)
+
+
+def test_the_first_matching_decision_vector_decides():
     first = np.full(17, -1)
     first[RESIDUAL_NAMES.index("rate_x")] = 1000  # first alarm
-    first[RESIDUAL_NAMES.index("rate_y")] = 1010  # at the window's end: included
-    first[RESIDUAL_NAMES.index("wheel2_friction")] = 1011  # just after: excluded
-    first[RESIDUAL_NAMES.index("att1_x")] = 999  # before the alarm: excluded
-    got = gather_decisions(first, 1000, 10)
-    np.testing.assert_array_equal(got, fired_of("rate_x", "rate_y"))
-    assert isolate(got) == "thrusters"
-    # a longer window swallows the late wheel crossing (the stuck-open case of 5.3.5)
-    assert isolate(gather_decisions(first, 1000, 15)) == "rw2_friction"
-    # zero window: only the residuals crossing at the alarm step
-    np.testing.assert_array_equal(gather_decisions(first, 1000, 0), fired_of("rate_x"))
-    assert gather_decisions(np.full(17, -1), 0, 10).sum() == 0  # -1 never counts
+    first[RESIDUAL_NAMES.index("rate_y")] = 1010
+    first[RESIDUAL_NAMES.index("wheel2_friction")] = 1011  # the rates' signature came first
+    first[RESIDUAL_NAMES.index("att1_x")] = 999  # attitude: not used for isolation
+    label, fired = isolate_sequence(held_log(first, 1000, 100))
+    np.testing.assert_array_equal(fired, fired_of("att1_x", "rate_x"))
+    assert isolate(fired) == "thrusters" and label == "thrusters"
+    # a wheel residual crossing with the first alarm decides for the wheel
+    first[RESIDUAL_NAMES.index("wheel2_friction")] = 1000
+    assert isolate_sequence(held_log(first, 1000, 100))[0] == "rw2_friction"
+    # nothing logged: unknown, no residual
+    label, fired = isolate_sequence(np.zeros((100, 17), dtype=bool))
+    assert label == "unknown" and not fired.any()
 
 
-def test_default_window_below_stuck_open_lag():
-    # the thesis' stuck-open friction GLRs crossed 1.5 s after the rate GLRs (5.3.5)
-    assert 0.0 < DECISION_WINDOW_S < 1.5
-    assert decision_window_steps(0.1) == 10
-    assert decision_window_steps(0.1, 0.0) == 0
+def test_log_reaches_past_the_stuck_open_lag():
+    # the thesis' stuck-open friction GLRs crossed 1.5 s after the rate GLRs (5.3.5): the
+    # rate-only vector decides before them, and the log is much longer than the lag
+    assert ISOLATION_LOG_S > 1.5
+    assert isolation_log_steps(0.1) == 100
     first = np.full(17, -1)
     first[RESIDUAL_NAMES.index("rate_z")] = 500
     first[RESIDUAL_NAMES.index("wheel1_friction")] = 515
     first[RESIDUAL_NAMES.index("wheel3_friction")] = 515
-    assert isolate(gather_decisions(first, 500, decision_window_steps(0.1))) == "thrusters"
+    assert isolate_sequence(held_log(first, 500, isolation_log_steps(0.1)))[0] == "thrusters"
+
+
+def test_label_codes_of_the_kernel_rule():
+    assert LABELS[rule.THRUSTERS] == "thrusters" and LABELS[rule.UNKNOWN] == "unknown"
+    assert len(LABELS) == rule.UNKNOWN + 1
+    for w in range(1, 5):
+        assert LABELS[rule.TACHOMETER + w - 1] == f"rw{w}_tachometer"
+        assert LABELS[rule.FRICTION + w - 1] == f"rw{w}_friction"
+
+
+def _reference_isolate(fired: np.ndarray) -> str:
+    """Table 4.1 read independently: signature columns compared with the wheel part."""
+    m = signature_matrix()
+    wheel_rows = [n for n in RESIDUAL_NAMES if n.startswith("wheel")]
+    f = pd.Series(fired, index=list(RESIDUAL_NAMES))
+    if not f[wheel_rows].any():
+        return "thrusters" if f[["rate_x", "rate_y", "rate_z"]].any() else "unknown"
+    for col in m.columns[1:]:
+        if (f[wheel_rows].to_numpy() == m.loc[wheel_rows, col].astype(bool).to_numpy()).all():
+            return col
+    return "unknown"
+
+
+def test_kernel_signature_matching_equals_table_4_1_on_random_vectors():
+    rng = np.random.default_rng(11)
+    # sparse random vectors: every pattern class (none, rates, one wheel, several) occurs
+    vectors = rng.random((4000, 17)) < rng.choice([0.02, 0.08, 0.2], size=(4000, 1))
+    for v in vectors:
+        assert isolate(v) == _reference_isolate(v)
 
 
 def test_equipment_and_type():
@@ -146,8 +184,6 @@ def _log(*rows):
 
 
 def test_isolate_sequence_takes_the_first_matching_decision_vector():
-    from aocs.fdi.isolation import isolate_sequence
-
     log = _log(["rate_x"], ["rate_x", "wheel1_speed", "wheel3_friction"])
     assert isolate_sequence(log)[0] == "thrusters"
     log = _log(["wheel2_speed"], ["wheel2_speed", "wheel2_friction", "rate_y"])
@@ -155,8 +191,6 @@ def test_isolate_sequence_takes_the_first_matching_decision_vector():
 
 
 def test_isolate_sequence_falls_back_to_the_first_symptoms():
-    from aocs.fdi.isolation import isolate_sequence
-
     # a tachometer fault whose coupling reaches wheel 4 before wheel 2's friction residual
     log = _log(["wheel2_speed"], ["wheel2_speed", "rate_y"], ["wheel2_speed", "wheel4_speed"])
     assert isolate_sequence(log)[0] == "rw2_tachometer"
@@ -243,3 +277,35 @@ def test_fault_in_the_first_seconds_may_be_taken_up_by_the_friction_estimates(ca
         aocs.simulate(later, seed=SAMPLE_SEED, case=case, record_every=0).outcome()["isolated_as"]
         == "thrusters"
     )
+
+
+REDECIDED = [
+    (aocs.Fault(), False),
+    (aocs.Fault(), True),  # uncertain: false alarms, so a log to compare
+    (SAMPLE_FAULTS["leakage"], False),
+    (SAMPLE_FAULTS["rw_tachometer"], True),
+    (aocs.Fault("stuck_open", component=3, t_f_s=30.0), False),  # before arming
+]
+
+
+@pytest.mark.parametrize(("fault", "uncertain"), REDECIDED, ids=lambda v: getattr(v, "kind", v))
+def test_recorded_redecision_equals_the_kernel(case, fault, uncertain):
+    """The rule on the recorded g(k) gives the kernel's own first crossings and log."""
+    from aocs.fdi.outcome import first_effect_step
+
+    run = aocs.simulate(fault, seed=SAMPLE_SEED, case=case, record_every=1, uncertain=uncertain)
+    dt = case.simulation.dt_s
+    effect = first_effect_step(fault, run._scenario.schedule, dt)
+    first, log, start = rule.redecide_recorded(
+        run.traces.glr,
+        run.calibration.thresholds,
+        round(case.fdi.arm_after_s / dt),
+        fault.kernel_values(dt, case.simulation.n_steps)[4],
+        0 if effect is None else effect,
+        isolation_log_steps(dt),
+    )
+    np.testing.assert_array_equal(first, run.fdi.first_cross)
+    assert int(start[0]) == int(run.fdi.log_start[0])
+    np.testing.assert_array_equal(log, run.fdi.decision_log)
+    if fault.kind != "none" or uncertain:
+        assert int(start[0]) >= 0  # the comparison covered a log

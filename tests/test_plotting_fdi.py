@@ -17,7 +17,7 @@ import aocs
 from aocs import thesis
 from aocs.fdi.consistency import consistency_table
 from aocs.fdi.estimator import STATE_NAMES
-from aocs.fdi.isolation import RESIDUAL_NAMES, signature_matrix
+from aocs.fdi.isolation import ISOLATION_LOG_S, RESIDUAL_NAMES, isolate, signature_matrix
 from aocs.plotting import fdi
 from aocs.thesis import SAMPLE_FAULTS
 
@@ -303,6 +303,23 @@ def test_glr_figure_is_the_windowed_glr_of_the_plotted_residual(leak):
         np.testing.assert_array_equal(marks.get(j, np.array([])), t[on])
     assert ax_d.get_title() == f"isolated as: {leak.outcome()['isolated_as']}"
     assert leak.outcome()["isolated_as"] == "thrusters"
+
+
+def test_glr_figure_marks_the_vector_that_decided(leak):
+    # the rule's reading, done independently: the first logged λ(k) matching Table 4.1
+    log = leak.fdi.decision_log > 0.5
+    row = next(r for r in range(len(log)) if isolate(log[r]) != "unknown")
+    dt = leak.case.simulation.dt_s
+    start = int(leak.fdi.log_start[0])
+    fig = fdi.glr_explained(leak)
+    ax_d = fig.axes[2]
+    decided = [ln for ln in ax_d.get_lines() if ln.get_label().startswith("deciding λ(k)")]
+    assert len(decided) == 1
+    assert decided[0].get_xdata()[0] == pytest.approx((start + row) * dt)
+    spans = [p for p in ax_d.patches if p.get_label().startswith("isolation log")]
+    assert len(spans) == 1
+    x0, x1 = spans[0].get_x(), spans[0].get_x() + spans[0].get_width()
+    assert (x0, x1) == pytest.approx((start * dt, start * dt + ISOLATION_LOG_S))
 
 
 def test_glr_figure_bad_input_raises(leak, recorded):

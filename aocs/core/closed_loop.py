@@ -43,6 +43,7 @@ from aocs.core.estimator import (
     transition_matrix,
 )
 from aocs.core.glr import decisions, glr_update, record_first_crossings
+from aocs.core.isolation import log_decisions
 from aocs.core.quaternion import attitude_error_angles, quat_to_euler_xyz, wrap_angle
 from aocs.core.sensors import rate_unit, star_tracker, tachometers
 from aocs.core.thrusters import (
@@ -438,24 +439,14 @@ def run_closed_loop(
         if armed:
             decisions(g, p.fdi.thresholds, lam)
             record_first_crossings(lam, k, summary.first_cross)
-        # the decision vectors from the first crossing after the fault's effect, for
-        # isolation (4.38). A fault acting before arming is logged from its own first
-        # crossing, not from the arming step: by then its effect has spread to nearly every
-        # residual at once and matches no signature. Before arming no alarm is raised, so
-        # only the residuals Table 4.1 isolates with (rate, wheel: 6..16) open the log; a
-        # misalignment bias of the attitude residuals would only use it up. Once armed,
-        # lam_log is lam and any alarm opens the log, as before.
+        # the decision log for isolation (4.38), from the first crossing after the fault's
+        # first effect; a fault acting before arming is logged from its own first rate or
+        # wheel crossing, not from the arming step, where its effect has spread to nearly
+        # every residual at once and matches no signature (aocs.core.isolation)
         if p.fdi.enabled and k >= p.fault.isolation_from_step and (armed or active):
-            decisions(g, p.fdi.thresholds, lam_log)
-            start = summary.log_start[0]
-            if start < 0:
-                for i in range(0 if armed else 6, N_RESIDUALS):
-                    if lam_log[i] > 0.0:
-                        summary.log_start[0] = k
-                        start = k
-                        break
-            if start >= 0 and k - start < p.fdi.log_steps:
-                summary.decision_log[k - start] = lam_log
+            log_decisions(
+                k, g, p.fdi.thresholds, armed, lam_log, summary.decision_log, summary.log_start
+            )
         if armed:
             for i in range(N_RESIDUALS):
                 if active:

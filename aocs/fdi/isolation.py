@@ -1,10 +1,15 @@
-"""Fault isolation by fault signatures (4.38, Table 4.1).
+"""Fault isolation by fault signatures (4.38, Table 4.1): names, labels and the rule's API.
 
 The decision vector λ (4.38) of the 17 residuals (4.35) is compared with the columns of
 the fault signature matrix of Table 4.1. Thruster faults are isolated at the level of the
 whole RCS (the thesis does not isolate the faulty thruster); reaction-wheel faults are
 isolated to the wheel and to the fault type (tachometer or friction). The attitude
 residuals are not used for isolation.
+
+The rule itself, which decision vectors are read and how, is one jitted rule in
+:mod:`aocs.core.isolation`, used by the closed loop as it runs and by the re-decision of
+recorded runs; :func:`isolate` and :func:`isolate_sequence` are its plain-Python faces
+(labels instead of codes).
 
 Examples
 --------
@@ -21,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from aocs.core import isolation as _rule
 from aocs.core.dimensions import N_RESIDUALS, N_WHEELS
 
 __all__ = [
@@ -29,12 +35,11 @@ __all__ = [
     "N_RESIDUALS",
     "N_WHEELS",
     "LABELS",
-    "DECISION_WINDOW_S",
+    "ISOLATION_LOG_S",
     "signature_matrix",
     "isolate",
-    "gather_decisions",
     "isolate_sequence",
-    "decision_window_steps",
+    "isolation_log_steps",
     "equipment_of",
     "fault_type_of",
 ]
@@ -63,8 +68,6 @@ RESIDUAL_GROUPS = {
     "wheel_friction": tuple(range(13, 17)),
 }
 
-_RATE = np.array(RESIDUAL_GROUPS["rate"])
-_WHEEL = np.array(RESIDUAL_GROUPS["wheel_speed"] + RESIDUAL_GROUPS["wheel_friction"])
 
 #: Every isolation outcome: the signature columns of Table 4.1, then ``unknown``.
 LABELS = (
@@ -74,29 +77,15 @@ LABELS = (
     "unknown",
 )
 
-#: Length of the decision-gathering window after the first alarm, s.
-#:
-#: The decisions compared with the signatures are those of the residuals whose GLR first
-#: crosses its threshold within ``DECISION_WINDOW_S`` of the first alarm. The thesis'
-#: observations bound it from both sides:
-#:
-#: * from above, by 1.5 s: in the stuck-open sample run (5.3.5, Fig. 5.17d) the rate GLRs
-#:   cross first and the wheel-friction GLRs about 1.5 s later, yet Table 5.4 isolates
-#:   100 % of the stuck-open runs to the thrusters, so the thesis' decision vector was
-#:   taken before the friction residuals fired (its conclusions say detection and
-#:   isolation are done simultaneously). A window of 5 s would turn those runs into
-#:   wheel or unknown isolations. Leakage and stuck-closed friction crossings come later
-#:   still (about 1000 s for the leakage sample run).
-#: * from below, by the spread of the crossings of residuals driven by the same fault: the
-#:   two tachometer GLRs of the faulty wheel cross "simultaneously" in the thesis'
-#:   tachometer sample run (5.3.7, Fig. 5.19d), but with other magnitudes, wheel speeds
-#:   and filter transients one may lag the other by a few 0.1-s samples while its 10-s
-#:   window sum builds up; a zero-length window would then split one fault's signature.
-#:
-#: One second (10 samples at 0.1 s) covers that spread and leaves a 0.5-s margin to the
-#: stuck-open lag.
-DECISION_WINDOW_S = 1.0
 #: How long after the first alarm the decision vectors are kept for isolation, s.
+#:
+#: The first λ(k) that matches a signature decides (:mod:`aocs.core.isolation`), so the
+#: log only needs to reach the first complete signature: in the thesis' sample runs the
+#: matching vector comes with the first alarm (stuck open: the rate GLRs cross about 1.5 s
+#: before the wheel-friction GLRs, 5.3.5, Fig. 5.17d, and Table 5.4 isolates 100 % of the
+#: stuck-open runs to the thrusters) or within a few 0.1-s samples (the two tachometer
+#: GLRs of the faulty wheel, 5.3.7, Fig. 5.19d). Ten seconds leave room for slow filter
+#: transients.
 ISOLATION_LOG_S = 10.0
 
 
@@ -121,38 +110,22 @@ def signature_matrix() -> pd.DataFrame:
     return m
 
 
-# the wheel part (speed 1-4, friction 1-4) of each wheel signature, as bool rows
-_WHEEL_SIGNATURES = {
-    label: signature_matrix()[label].to_numpy()[_WHEEL].astype(bool) for label in LABELS[1:-1]
-}
-
-
 def isolate(fired: np.ndarray) -> str:
-    """Isolate the fault from the decisions gathered after the first alarm (4.38, Table 4.1).
+    """The column of Table 4.1 a decision vector matches (4.38), as a label.
 
-    Reading of Table 4.1 used here:
-
-    * **thrusters**: at least one rate residual fired and no wheel residual (speed or
-      friction) fired. The table marks the rate rows of the thruster column; any of the
-      three suffices, since a thruster fault's torque error need not excite every axis.
-    * **rw<i>_tachometer** / **rw<i>_friction**: the fired wheel residuals are exactly
-      those of the column (``wheel<i>_speed`` and ``wheel<i>_friction``, or
-      ``wheel<i>_friction`` alone). The rate residuals are *don't care* for the wheel
-      columns: a wheel fault disturbs the delivered wheel torque until the friction
-      estimate and its compensation catch up (and a tachometer fault corrupts the
-      compensation itself), so a rate residual may cross briefly, while a thruster
-      fault reaches the wheel residuals only later, through wheel saturation
-      (about 1.5 s for the thesis' stuck-open run, much later for leakage), which the
-      gathering window excludes (:data:`DECISION_WINDOW_S`).
-    * **unknown**: nothing fired, only attitude residuals fired, or the wheel residuals
-      that fired match no column (several wheels, or a wheel speed residual without its
-      friction residual).
+    :func:`aocs.core.isolation.match_signature`: **thrusters** when at least one rate
+    residual fired and no wheel residual (speed or friction) did; **rw<i>_tachometer** /
+    **rw<i>_friction** when the fired wheel residuals are exactly those of the column
+    (``wheel<i>_speed`` and ``wheel<i>_friction``, or ``wheel<i>_friction`` alone), the
+    rate residuals being *don't care* for the wheel columns (a wheel fault disturbs the
+    delivered torque until the friction estimate and its compensation catch up);
+    **unknown** when nothing or only attitude residuals fired, or the wheel residuals
+    match no column (several wheels, a speed residual without its friction residual).
 
     Parameters
     ----------
     fired : ndarray of bool, shape (17,)
-        Decision vector gathered after the first alarm (:func:`gather_decisions`), in the
-        order of :data:`RESIDUAL_NAMES`.
+        A decision vector λ(k), in the order of :data:`RESIDUAL_NAMES`.
 
     Returns
     -------
@@ -162,30 +135,24 @@ def isolate(fired: np.ndarray) -> str:
     fired = np.asarray(fired, dtype=bool)
     if fired.shape != (N_RESIDUALS,):
         raise ValueError(f"fired must have shape ({N_RESIDUALS},), got {fired.shape}")
-    wheel = fired[_WHEEL]
-    if not wheel.any():
-        return "thrusters" if fired[_RATE].any() else "unknown"
-    for label, signature in _WHEEL_SIGNATURES.items():
-        if np.array_equal(wheel, signature):
-            return label
-    return "unknown"
+    return LABELS[_rule.match_signature(fired.astype(np.float64))]
 
 
 def isolate_sequence(decision_log: np.ndarray) -> tuple[str, np.ndarray]:
     """Isolate from the decision vectors λ(k) logged after the first alarm (4.38).
 
-    The first λ(k) that matches a signature of Table 4.1 (:func:`isolate`) decides. When
-    none does, because the filter's coupling makes a wheel fault spread to the other
-    wheels' residuals before the faulty wheel's own signature is complete, the *first
-    symptoms* decide: the first λ(k) with a wheel residual names the wheel if they all
-    belong to one wheel, and the fault type is ``tachometer`` if that wheel's speed
-    residual is among them (a tachometer fault moves the measurement at once) and
-    ``friction`` if only its friction residual is (Table 4.1: a friction fault never
-    moves the speed residual).
+    :func:`aocs.core.isolation.isolate_log`: the first λ(k) that matches a signature of
+    Table 4.1 (:func:`isolate`) decides. When none does, because the filter's coupling
+    makes a wheel fault spread to the other wheels' residuals before the faulty wheel's
+    own signature is complete, the *first symptoms* decide: the first λ(k) with a wheel
+    residual names the wheel if they all belong to one wheel, and the fault type is
+    ``tachometer`` if that wheel's speed residual is among them (a tachometer fault moves
+    the measurement at once) and ``friction`` if only its friction residual is (Table 4.1:
+    a friction fault never moves the speed residual).
 
     For a fault that acts before the FDI system is armed, the kernel's log holds the
     unheld decisions from the fault's first rate or wheel crossing instead, which may
-    precede the first alarm (:mod:`aocs.fdi.outcome`, faults before arming).
+    precede the first alarm (:mod:`aocs.core.isolation`).
 
     Parameters
     ----------
@@ -199,73 +166,28 @@ def isolate_sequence(decision_log: np.ndarray) -> tuple[str, np.ndarray]:
     fired : ndarray of bool, shape (17,)
         The decision vector that decided (the union of the log when none did).
     """
-    log = np.asarray(decision_log, dtype=bool)
-    for row in log:
-        label = isolate(row)
-        if label != "unknown":
-            return label, row
-    for row in log:
-        wheels = {int(RESIDUAL_NAMES[i][5]) for i in _WHEEL if row[i]}
-        if not wheels:
-            continue
-        if len(wheels) == 1:
-            (w,) = wheels
-            speed = row[RESIDUAL_NAMES.index(f"wheel{w}_speed")]
-            return (f"rw{w}_tachometer" if speed else f"rw{w}_friction"), row
-        break
-    return "unknown", (log.any(axis=0) if len(log) else np.zeros(N_RESIDUALS, bool))
+    log = np.asarray(decision_log, dtype=bool).reshape(-1, N_RESIDUALS)
+    code, row = _rule.isolate_log(log.astype(np.float64))
+    fired = log[row] if row >= 0 else log.any(axis=0)
+    return LABELS[code], fired
 
 
-def decision_window_steps(dt_s: float, window_s: float = DECISION_WINDOW_S) -> int:
-    """Gathering window in steps, ``round(window_s / dt_s)`` (10 at 0.1 s).
+def isolation_log_steps(dt_s: float) -> int:
+    """Length of the isolation log in steps, ``round(ISOLATION_LOG_S / dt_s)`` (100 at 0.1 s).
 
     Parameters
     ----------
     dt_s : float
-        Step of the decisions, s.
-    window_s : float, optional
-        Window length, s; :data:`DECISION_WINDOW_S` by default.
+        Step of the decisions, s, > 0.
 
     Returns
     -------
     int
-        Window length in steps, at least 0.
+        Steps of :data:`ISOLATION_LOG_S`.
     """
-    if not dt_s > 0.0 or not window_s >= 0.0:
-        raise ValueError(f"need dt_s > 0 and window_s >= 0, got {dt_s!r}, {window_s!r}")
-    return round(window_s / dt_s)
-
-
-def gather_decisions(
-    first_cross_step: np.ndarray, first_alarm_step: int, window_steps: int
-) -> np.ndarray:
-    """Decision vector gathered after an alarm, for :func:`isolate`.
-
-    A residual is counted as fired when its first threshold crossing falls within
-    ``[first_alarm_step, first_alarm_step + window_steps]`` (both ends included). A
-    residual that first crossed before ``first_alarm_step`` is not counted, since only its
-    first crossing is known.
-
-    Parameters
-    ----------
-    first_cross_step : ndarray of int, shape (17,)
-        First step at which each residual's decision was 1, ``-1`` if never.
-    first_alarm_step : int
-        Step of the alarm the isolation follows.
-    window_steps : int
-        Gathering window in steps (:func:`decision_window_steps`).
-
-    Returns
-    -------
-    ndarray of bool, shape (17,)
-        The gathered decision vector.
-    """
-    s = np.asarray(first_cross_step)
-    if s.shape != (N_RESIDUALS,):
-        raise ValueError(f"first_cross_step must have shape ({N_RESIDUALS},), got {s.shape}")
-    if window_steps < 0:
-        raise ValueError(f"window_steps must be >= 0, got {window_steps!r}")
-    return (s >= 0) & (s >= first_alarm_step) & (s <= first_alarm_step + window_steps)
+    if not dt_s > 0.0:
+        raise ValueError(f"need dt_s > 0, got {dt_s!r}")
+    return round(ISOLATION_LOG_S / dt_s)
 
 
 def _check_label(label: str) -> None:

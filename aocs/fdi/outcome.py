@@ -29,10 +29,13 @@ never acts):
   ``stuck_closed``; both in steps times dt.
 * **isolation** (detected runs only; in Tables 5.4-5.5 equipment isolation plus equipment
   miss-isolation equals detection, and fault-type isolation plus fault-type
-  miss-isolation equals equipment isolation): the decisions gathered within the decision
-  window after the first alarm (:func:`aocs.fdi.isolation.gather_decisions`) are matched to
-  Table 4.1 (:func:`aocs.fdi.isolation.isolate`). Equipment level: thrusters or the faulty
-  wheel; fault-type level (wheel faults only): the exact label, wheel and type.
+  miss-isolation equals equipment isolation): the decision vectors λ(k) the closed loop
+  logs from the first alarm after the fault's first effect (the run's first alarm when it
+  has none) are read by the one rule of :mod:`aocs.core.isolation`: the first λ(k) that
+  matches a column of Table 4.1, else the first symptoms
+  (:func:`aocs.fdi.isolation.isolate_sequence`). Equipment level: thrusters or the
+  faulty wheel; fault-type level (wheel faults only): the exact label, wheel and type. A
+  run with no alarm at or after the fault's first effect has no log: ``unknown``.
 * **faults before arming** (``t_f`` before ``fdi.arm_after_s``; Table 5.3 draws t_f on
   (0, 7000] s, so about 1 % of a campaign's runs): decisions are held at 0 until arming,
   so such a fault is detected at the arming step at the earliest and its time to
@@ -52,8 +55,6 @@ from aocs.fdi.isolation import (
     N_RESIDUALS,
     RESIDUAL_NAMES,
     equipment_of,
-    gather_decisions,
-    isolate,
     isolate_sequence,
 )
 from aocs.model.faults import THRUSTER_FAULTS, WHEEL_FAULTS, Fault
@@ -142,8 +143,7 @@ def run_outcome(
     schedule: np.ndarray,
     dt_s: float,
     first_cross_step: np.ndarray,
-    window_steps: int,
-    decision_log: np.ndarray | None = None,
+    decision_log: np.ndarray | None,
 ) -> dict:
     """Performance indices of one run (3.2.2, 5.2); see the module docstring.
 
@@ -157,18 +157,13 @@ def run_outcome(
         Step, s.
     first_cross_step : ndarray of int, shape (17,)
         First step at which each residual's decision was 1 over the whole run, -1 if never.
-    window_steps : int
-        Decision-gathering window in steps
-        (:func:`aocs.fdi.isolation.decision_window_steps`).
-    decision_log : ndarray of bool, shape (m, 17), optional
+    decision_log : ndarray of bool, shape (m, 17), or None
         The decision vectors λ(k) of the m steps from the first alarm after the fault's
         first effect (or the run's first alarm when it has none), as the closed-loop
         kernel logs them; for a fault acting before arming, the unheld decisions
         ``g >= Υ`` from its first rate or wheel crossing, which may precede the first
-        alarm (module docstring). When given, the isolation is
-        :func:`aocs.fdi.isolation.isolate_sequence` of it (the first λ(k) that matches a
-        signature of Table 4.1, else the first symptoms) instead of the union gathered
-        over ``window_steps``.
+        alarm (module docstring). None when the log never opened. The isolation is
+        :func:`aocs.fdi.isolation.isolate_sequence` of it.
 
     Returns
     -------
@@ -182,13 +177,12 @@ def run_outcome(
         unless detected); ``isolated_as`` (str, see below); ``equipment_isolated``
         (bool, False unless detected); ``fault_type_isolated`` (bool for wheel faults,
         False unless detected; None for thruster faults and fault-free runs);
-        ``fired`` (str): comma-joined names of the gathered residuals.
+        ``fired`` (str): comma-joined names of the residuals of the deciding decision
+        vector (the union of the log when none decided).
 
-        ``isolated_as`` and ``fired`` come from the decisions gathered after the first
-        alarm at or after the fault's first effect; if there is none (fault-free or
-        undetectable run, or only alarms before the effect), after the first alarm of the
-        run, so that false alarms can be characterised too; ``unknown`` and ``""`` if the
-        run has no alarm.
+        ``isolated_as`` and ``fired`` come from the log of the first alarm at or after the
+        fault's first effect; for a fault-free or undetectable run, of its first alarm,
+        so that false alarms are characterised too; ``unknown`` and ``""`` without a log.
     """
     fcs = np.asarray(first_cross_step)
     if fcs.shape != (N_RESIDUALS,):
@@ -223,20 +217,12 @@ def run_outcome(
     else:
         detection_time_s = math.nan
 
-    after_effect = crossed & (fcs >= effect) if detectable else np.zeros(N_RESIDUALS, bool)
-    if after_effect.any():
-        anchor = int(fcs[after_effect].min())
-    else:
-        anchor = first_alarm
-    if decision_log is not None:
-        # the first λ(k) after the alarm that matches a signature, else the first symptoms
-        isolated_as, fired = isolate_sequence(decision_log)
-    elif anchor is None:
+    if decision_log is None:
         fired = np.zeros(N_RESIDUALS, dtype=bool)
         isolated_as = "unknown"
     else:
-        fired = gather_decisions(fcs, anchor, window_steps)
-        isolated_as = isolate(fired)
+        # the first λ(k) after the alarm that matches a signature, else the first symptoms
+        isolated_as, fired = isolate_sequence(decision_log)
 
     truth = expected_label(fault)
     equipment_isolated = bool(

@@ -15,11 +15,11 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from aocs.core.isolation import redecide_recorded
 from aocs.fdi.isolation import (
-    ISOLATION_LOG_S,
     N_RESIDUALS,
     RESIDUAL_GROUPS,
-    decision_window_steps,
+    isolation_log_steps,
 )
 from aocs.fdi.outcome import first_effect_step, run_outcome
 
@@ -80,13 +80,14 @@ def check_thresholds(thresholds: np.ndarray) -> np.ndarray:
 def rethreshold(result, thresholds: np.ndarray) -> dict:
     """Outcome of a traced run had its thresholds been ``thresholds`` (4.37, 4.38).
 
-    Re-decides every step from the run's recorded GLR statistics g(k), exactly as the
-    closed-loop kernel does: λ_i(k) = [g_i(k) >= Υ_i] from the arming step on, the first
-    crossing of each residual, the decision log of ``aocs.fdi.isolation.ISOLATION_LOG_S``
-    from the first crossing after the fault's first effect (before arming, for a fault
-    that acts before it, on the rate and wheel residuals only), and the indices of
-    :func:`aocs.fdi.outcome.run_outcome`. The thresholds do not act back on the loop (the
-    FDI system only observes), so the result is exact.
+    Re-decides every step from the run's recorded GLR statistics g(k) with the closed
+    loop's own steps (:func:`aocs.core.isolation.redecide_recorded`): λ_i(k) = [g_i(k) >=
+    Υ_i] from the arming step on, the first crossing of each residual, the decision log of
+    :data:`aocs.fdi.isolation.ISOLATION_LOG_S` from the first crossing after the fault's
+    first effect (before arming, for a fault that acts before it, on the rate and wheel
+    residuals only), and the indices of :func:`aocs.fdi.outcome.run_outcome`. The
+    thresholds do not act back on the loop (the FDI system only observes), so the result
+    is exact.
 
     Parameters
     ----------
@@ -111,34 +112,17 @@ def rethreshold(result, thresholds: np.ndarray) -> dict:
     thr = check_thresholds(thresholds)
     case = result.case
     dt = case.simulation.dt_s
-    g = result.traces.glr
-    arm = int(round(case.fdi.arm_after_s / dt))
-    crossed = g >= thr
-    lam = crossed.copy()
-    lam[:arm] = False  # alarms are held until the filter has converged
-    fired_any = lam.any(axis=0)
-    first = np.where(fired_any, lam.argmax(axis=0), -1).astype(np.int64)
     schedule = result._scenario.schedule
     effect = first_effect_step(result.fault, schedule, dt)
-    start_from = 0 if effect is None else int(effect)
-    # the kernel's isolation log: it opens at the first crossing from the fault's first
-    # effect on, before arming too once the fault acts, but then only on the rate and
-    # wheel residuals; its rows are the unheld crossings
-    fault_step = result.fault.kernel_values(dt, case.simulation.n_steps)[4]
-    k = np.arange(crossed.shape[0])
-    may_open = (k >= start_from) & ((k >= arm) | (k >= fault_step))
-    opening = crossed.copy()
-    opening[:arm, list(RESIDUAL_GROUPS["attitude"])] = False
-    open_steps = np.flatnonzero(may_open & opening.any(axis=1))
-    log = None
-    if open_steps.size:
-        s = int(open_steps[0])
-        n_log = decision_window_steps(dt, ISOLATION_LOG_S)
-        log = np.zeros((n_log, N_RESIDUALS), dtype=bool)
-        chunk = crossed[s : s + n_log]
-        log[: chunk.shape[0]] = chunk
-    out = run_outcome(
-        result.fault, schedule, dt, first, decision_window_steps(dt), decision_log=log
+    # the closed loop's own decision and log steps (aocs.core.isolation) on the recorded g(k)
+    first, log, log_start = redecide_recorded(
+        np.ascontiguousarray(result.traces.glr, dtype=np.float64),
+        thr,
+        int(round(case.fdi.arm_after_s / dt)),
+        int(result.fault.kernel_values(dt, case.simulation.n_steps)[4]),
+        0 if effect is None else int(effect),
+        isolation_log_steps(dt),
     )
+    out = run_outcome(result.fault, schedule, dt, first, log > 0.5 if log_start[0] >= 0 else None)
     out["first_cross_s"] = np.where(first >= 0, first * dt, np.nan)
     return out

@@ -59,14 +59,16 @@ def rethreshold_rows(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame
       alarm (the maxima do not resolve it);
     - *detected*: detectable, no false alarm, and some ``glr_max_after`` >= Υ'; *missed*:
       detectable, no false alarm and no ``glr_max_after`` >= Υ';
-    - *isolation*: :func:`aocs.fdi.isolation.isolate` of the residuals the run's isolation
-      used at the calibrated thresholds (``fired``) that still reach Υ' after the
-      fault; if none does, of every residual whose ``glr_max_after`` reaches Υ' (the
-      union over the whole post-fault run, where a residual that fires much later
-      joins). An approximation of the thesis' decision vector shortly after the first
-      alarm: it equals the stored isolation at the calibrated thresholds and drops
-      residuals that no longer fire, but cannot add residuals that would fire early
-      only at lower thresholds;
+    - *isolation*: the rule's signature matching (:func:`aocs.fdi.isolation.isolate`,
+      :mod:`aocs.core.isolation`) applied to an approximation of the deciding decision
+      vector, since a row keeps only its GLR maxima, not the log: the residuals of the
+      vector that decided at the calibrated thresholds (``fired``) that still reach Υ'
+      after the fault, the stored label when they all do; if none does, every residual
+      whose ``glr_max_after`` reaches Υ' (the union over the whole post-fault run, where
+      a residual that fires much later joins). It equals the stored isolation at the
+      calibrated thresholds and drops residuals that no longer fire, but cannot add
+      residuals that would fire early only at lower thresholds (the exact re-decision of
+      a traced run is :func:`aocs.fdi.redecide.rethreshold`);
     - the detection time is not known (``NaN``).
 
     Parameters

@@ -4,7 +4,8 @@
 - :func:`consistency_figure` -- Figs. B.7-B.11: true errors and innovations with their
   ±3σ bounds;
 - :func:`glr_explained` -- a residual (4.35), its windowed GLR (4.36) with the threshold
-  (4.37) and the decisions gathered for the isolation (4.38), on a run's own signals;
+  (4.37), the isolation log and the decision vector that decided it (4.38), on a run's own
+  signals;
 - :func:`fdi_figures`, :func:`report_figures` -- all of them, keyed by file stem.
 
 Every figure function returns a :class:`matplotlib.figure.Figure`; ``python -m
@@ -28,13 +29,19 @@ import pandas as pd
 from matplotlib.colors import ListedColormap
 
 from aocs.core.glr import window_length
+from aocs.core.isolation import isolate_log
 from aocs.fdi.consistency import (
     CONSISTENCY_VARIABLES,
     arm_after,
     consistency_table,
     error_and_bound,
 )
-from aocs.fdi.isolation import DECISION_WINDOW_S, RESIDUAL_GROUPS, RESIDUAL_NAMES, signature_matrix
+from aocs.fdi.isolation import (
+    ISOLATION_LOG_S,
+    RESIDUAL_GROUPS,
+    RESIDUAL_NAMES,
+    signature_matrix,
+)
 from aocs.model.case import StudyCase, load_case
 from aocs.simulation import RunResult, simulate
 from aocs.thesis import SAMPLE_FAULTS
@@ -251,9 +258,11 @@ def glr_explained(
     (b) its GLR ``g_i(k) = [Σ_{j=k-L+1}^{k} (r_i(j) - μ_i)]² / (2 σ_i² L)`` (4.36), log
         scale, with the threshold Υ_i (4.37); the L samples summed at the first alarm are
         shaded in (a) and (b);
-    (c) the decisions λ_j(k) = 1 of all 17 residuals (4.37) as markers, with the window
-        :data:`aocs.fdi.isolation.DECISION_WINDOW_S` in which the decision vector (4.38) is
-        gathered for the comparison with Table 4.1, and the isolation result.
+    (c) the decisions λ_j(k) = 1 of all 17 residuals (4.37) as markers, the span of the
+        isolation log (:data:`aocs.fdi.isolation.ISOLATION_LOG_S` from its first row) and
+        the decision vector λ(k) (4.38) that decided the isolation: the first logged one
+        that matches a column of Table 4.1, else the first symptoms
+        (:mod:`aocs.core.isolation`), with the isolation result.
 
     No thesis number: the thesis explains the GLR in words (4.1.6).
 
@@ -361,15 +370,25 @@ def glr_explained(
     ax_d.tick_params(axis="y", labelsize=8)
     ax_d.set_ylabel("decision λ_i = 1 [-]")
     ax_d.set_xlabel("time [s]")
-    if alarm:
+    # the isolation log of the kernel and the decision vector that decided (4.38)
+    start = int(run.fdi.log_start[0])
+    decided_s = None
+    if start >= 0:
+        log_s = start * dt
         ax_d.axvspan(
-            center,
-            center + DECISION_WINDOW_S,
+            log_s,
+            log_s + ISOLATION_LOG_S,
             color="C1",
-            alpha=0.25,
+            alpha=0.12,
             lw=0,
-            label=f"decision vector gathered ({DECISION_WINDOW_S:g} s)",
+            label=f"isolation log ({ISOLATION_LOG_S:g} s)",
         )
+        _, row = isolate_log(np.ascontiguousarray(run.fdi.decision_log))
+        if row >= 0:
+            decided_s = (start + row) * dt
+            ax_d.axvline(
+                decided_s, color="C1", lw=2.0, alpha=0.8, label=f"deciding λ(k), {decided_s:.1f} s"
+            )
     label = outcome["isolated_as"] if alarm else "no alarm"
     ax_d.set_title(f"isolated as: {label}", fontsize=9)
     if not fired_any:
@@ -388,7 +407,7 @@ def glr_explained(
         ax_g.plot([], [], color="C1", lw=1.0, label="first alarm")
     ax_r.legend(fontsize=8, loc="lower left", framealpha=0.9)
     ax_g.legend(fontsize=8, loc="upper left", framealpha=0.9)
-    if alarm:
+    if start >= 0:
         ax_d.legend(fontsize=8, loc="lower right", framealpha=0.9)
     fault = run.fault
     what = "fault free" if fault.kind == "none" else f"{fault.kind}, t_f = {fault.t_f_s:g} s"
