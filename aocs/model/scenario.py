@@ -13,7 +13,6 @@ from __future__ import annotations
 import os
 import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -23,7 +22,7 @@ from aocs.model.controller import AttitudeController, design_attitude_controller
 from aocs.model.guidance import GuidanceProfile, guidance_profile
 from aocs.model.rcs import rcs_schedule
 
-__all__ = ["Scenario", "scenario_for", "cache_dir"]
+__all__ = ["Scenario", "scenario_for", "SCENARIO_SECTIONS"]
 
 _SCHEDULE_VERSION = "1"  # bump when the RCS algorithm changes: invalidates disk caches
 #: The case sections the RCS schedule depends on (its disk cache's key).
@@ -53,14 +52,9 @@ class Scenario:
     score_mask: np.ndarray
 
 
-def cache_dir() -> Path:
-    """Return the on-disk cache folder (``$AOCS_CACHE_DIR`` or ``~/.cache/aocs``)."""
-    return cache_root()
-
-
 def _schedule(case: StudyCase, profile: GuidanceProfile) -> np.ndarray:
     key = case.fingerprint(_SCHEDULE_SECTIONS)
-    path = cache_dir() / f"rcs_schedule_v{_SCHEDULE_VERSION}_{key[:24]}.npy"
+    path = cache_root() / f"rcs_schedule_v{_SCHEDULE_VERSION}_{key[:24]}.npy"
     n = case.simulation.n_steps
     if path.exists():
         try:

@@ -63,7 +63,6 @@ from aocs.simulation import simulate
 
 __all__ = [
     "CAMPAIGN_KINDS",
-    "SAMPLE_COLUMNS",
     "campaign_name",
     "load",
     "run",
@@ -72,9 +71,6 @@ __all__ = [
 
 #: The accepted ``kind`` values of :func:`run` and :func:`load`.
 CAMPAIGN_KINDS = (*FAULT_KINDS, "all")
-
-#: Columns of :func:`aocs.montecarlo.sampling.sample_runs`, first in every result row.
-SAMPLE_COLUMNS = sampling.COLUMNS
 
 #: Columns that are nullable booleans whatever rows a file holds (NA: not applicable or
 #: a failed run), and columns that are strings.
@@ -226,7 +222,7 @@ def run_one(
     >>> row = sampling.sample_runs("leakage", 1, 2019, case).iloc[0].to_dict() # doctest: +SKIP
     >>> run_one("leakage", 0, 2019, False, row, case)["detected"]     # doctest: +SKIP
     """
-    out: dict[str, Any] = {c: _plain(row.get(c)) for c in SAMPLE_COLUMNS}
+    out: dict[str, Any] = {c: _plain(row.get(c)) for c in sampling.COLUMNS}
     out.update(kind=kind, run_index=int(run_index), campaign_seed=int(campaign_seed))
     out["run_id"] = out["run_id"] or f"{kind}-{int(run_index):05d}"
     out["uncertain"] = bool(uncertain)
@@ -326,7 +322,7 @@ def _reference_columns(frames: list[pd.DataFrame]) -> list[str]:
 
 def _order_columns(df: pd.DataFrame, reference: list[str]) -> pd.DataFrame:
     """The sampled columns, the order of an ok row, then anything else (failed rows)."""
-    cols = [c for c in SAMPLE_COLUMNS if c in df.columns]
+    cols = [c for c in sampling.COLUMNS if c in df.columns]
     cols += [c for c in reference if c in df.columns and c not in cols]
     cols += [c for c in df.columns if c not in cols]
     return df[cols]
@@ -436,7 +432,7 @@ def _consolidate(root: Path, kind: str) -> pd.DataFrame | None:
 def _concat_kinds(frames: Iterable[pd.DataFrame | None]) -> pd.DataFrame:
     frames = [f for f in frames if f is not None and len(f)]
     if not frames:
-        return pd.DataFrame(columns=list(SAMPLE_COLUMNS))
+        return pd.DataFrame(columns=list(sampling.COLUMNS))
     if len(frames) == 1:
         return frames[0].reset_index(drop=True)
     reference = _reference_columns(frames)
@@ -689,7 +685,7 @@ def run(
 
 
 def _failed_row(kind: str, row: Mapping[str, Any], uncertain: bool, exc: BaseException) -> dict:
-    out = {c: row.get(c) for c in SAMPLE_COLUMNS}
+    out = {c: row.get(c) for c in sampling.COLUMNS}
     out.update(uncertain=bool(uncertain), wall_s=math.nan, status=_STATUS_FAILED)
     out["error"] = f"{type(exc).__name__}: {exc}"
     return out

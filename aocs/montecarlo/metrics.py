@@ -62,7 +62,6 @@ __all__ = [
 
 #: The percentage indices (each with ``_lo``/``_hi`` Wilson bounds in :func:`case_summary`).
 PCT_COLUMNS = tuple(c for c in INDEX_COLUMNS if c.endswith("_pct"))
-_TIME_COLUMNS = ("detection_time_mean_s", "detection_time_std_s")
 _COUNT_COLUMNS = ("n_runs", "n_ok", "n_failed", "n_undetectable")
 _OUTCOME_COLUMNS = (
     "detectable",
