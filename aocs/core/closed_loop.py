@@ -252,10 +252,31 @@ def empty_traces(rows: int, covariance_rows: int = 0) -> LoopTraces:
     """
     return LoopTraces(
         **{
-            name: np.empty((covariance_rows if name == "covariance" else rows, *shape))
+            name: _allocate(covariance_rows if name == "covariance" else rows, *shape)
             for name, shape in TRACE_SHAPES.items()
         }
     )
+
+
+def _allocate(rows: int, *shape: int) -> np.ndarray:
+    """``np.empty((rows, *shape))`` from numba's allocator.
+
+    numpy asks the kernel for transparent huge pages on arrays of 4 MiB and more; with the
+    ``madvise`` defragmentation of common Linux set-ups, a run's 130 MB of traces so
+    allocated made the DataFrame built from them wait on memory compaction (0.2-0.8 s
+    instead of 0.2 s, ``python -m aocs.bench``). numba's allocator does not ask.
+    """
+    return _empty_2d(rows, shape[0]) if len(shape) == 1 else _empty_3d(rows, *shape)
+
+
+@njit(cache=True)
+def _empty_2d(rows: int, n: int) -> np.ndarray:
+    return np.empty((rows, n))
+
+
+@njit(cache=True)
+def _empty_3d(rows: int, n: int, m: int) -> np.ndarray:
+    return np.empty((rows, n, m))
 
 
 def empty_summary(log_steps: int) -> LoopSummary:
