@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from aocs._validate import Options, check_parameters
 from aocs.fdi.calibration import Calibration, default_calibration
 from aocs.fdi.redecide import GROUPS, group_thresholds, rethreshold
 from aocs.model.case import StudyCase, load_case
@@ -75,8 +76,7 @@ def explorer_fault(
     ValueError
         For an unknown kind.
     """
-    if kind not in SAMPLE_FAULTS:
-        raise ValueError(f"unknown fault kind {kind!r}; allowed: {', '.join(FAULT_KINDS)}")
+    kind = check_parameters({"kind": kind}, {"kind": Options(FAULT_KINDS)})["kind"]
     sample = SAMPLE_FAULTS[kind]
     if kind == "none":
         return Fault()
@@ -467,8 +467,7 @@ class SampleRunExplorer(_DeferredRedraws):
         """
         import ipywidgets as w
 
-        if kind not in SAMPLE_FAULTS:
-            raise ValueError(f"unknown fault kind {kind!r}; allowed: {', '.join(FAULT_KINDS)}")
+        kind = check_parameters({"kind": kind}, {"kind": Options(FAULT_KINDS)})["kind"]
         faults = self.case.faults
         style = {"description_width": "150px"}
         layout = w.Layout(width="400px")

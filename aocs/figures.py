@@ -50,6 +50,7 @@ import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
 from aocs import thesis
+from aocs._validate import Boolean, Integer, NonEmptyPath, check_parameters
 from aocs.fdi.calibration import default_calibration
 from aocs.model.case import load_case
 from aocs.montecarlo import reference_study
@@ -71,6 +72,7 @@ def save_figures(
     formats: Sequence[str] = ("png",),
     dpi: int = 150,
     close: bool = True,
+    bbox_inches: str | None = None,
 ) -> list[Path]:
     """Save figures as ``<folder>/<stem>.<format>`` (notebooks' and this command's last step).
 
@@ -86,6 +88,8 @@ def save_figures(
         Resolution of raster formats.
     close : bool, default True
         Close each figure after saving (frees memory; a notebook does not show it again).
+    bbox_inches : str, optional
+        ``"tight"`` crops the saved image to the drawn content (matplotlib's ``savefig``).
 
     Returns
     -------
@@ -98,7 +102,7 @@ def save_figures(
     for stem, fig in figures.items():
         for fmt in formats:
             path = out / f"{stem}.{fmt}"
-            fig.savefig(path, dpi=dpi)
+            fig.savefig(path, dpi=dpi, bbox_inches=bbox_inches)
             written.append(path)
         if close:
             plt.close(fig)
@@ -206,14 +210,25 @@ def regenerate(
     Raises
     ------
     ValueError
-        Before drawing anything, for an unknown group or a bad ``dpi``.
+        Before drawing anything, for an unknown group or another parameter outside its
+        domain (``dpi`` an integer >= 1, ``seed`` >= 0, ``pdf`` True or False).
     """
     groups = tuple(groups)
     unknown = [g for g in groups if g not in GROUPS]
     if unknown or not groups:
+        # kept in words of its own: the command line shows it as "unknown figure group"
         raise ValueError(f"unknown figure group(s) {unknown}; allowed: {', '.join(GROUPS)}")
-    if not (isinstance(dpi, int) and dpi > 0):
-        raise ValueError(f"dpi must be a positive integer, got {dpi!r}")
+    checked = check_parameters(
+        locals(),
+        {
+            "out_dir": NonEmptyPath(),
+            "results": [None, NonEmptyPath()],
+            "seed": Integer(0),
+            "pdf": Boolean(),
+            "dpi": Integer(1),
+        },
+    )
+    seed, pdf, dpi = checked["seed"], checked["pdf"], checked["dpi"]
     matplotlib.use("Agg")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

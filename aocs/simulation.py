@@ -19,7 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from aocs._validate import check_bool, check_int
+from aocs._validate import (
+    Boolean,
+    InstanceOf,
+    Integer,
+    check_int,
+    check_parameters,
+)
 from aocs.core.closed_loop import (
     ControlLaw,
     FaultInjection,
@@ -474,6 +480,18 @@ class RunResult:
         return df[[c for c in COLUMNS if c in df.columns]]
 
 
+#: The declared domains of :func:`simulate`'s arguments (:func:`aocs._validate.check_parameters`).
+SIMULATE_PARAMETERS = {
+    "case": InstanceOf(StudyCase, "an aocs.StudyCase"),
+    "fault": InstanceOf(Fault, "an aocs.Fault"),
+    "uncertain": Boolean(),
+    "record_every": Integer(0),
+    "record_covariance": Boolean(),
+    "fdi": Boolean(),
+    "calibration": [None, InstanceOf(Calibration, "an aocs.fdi.calibration.Calibration")],
+}
+
+
 def simulate(
     fault: Fault | None = None,
     seed: int | np.random.SeedSequence = 0,
@@ -534,22 +552,23 @@ def simulate(
     (9000, 124)
     """
     case = load_case() if case is None else case
-    if not isinstance(case, StudyCase):
-        raise ValueError(f"case must be an aocs.StudyCase, got {type(case).__name__}")
     fault = Fault() if fault is None else fault
-    if not isinstance(fault, Fault):
-        raise ValueError(f"fault must be an aocs.Fault, got {type(fault).__name__}")
+    checked = check_parameters(
+        {
+            "case": case,
+            "fault": fault,
+            "uncertain": uncertain,
+            "record_every": record_every,
+            "record_covariance": record_covariance,
+            "fdi": fdi,
+            "calibration": calibration,
+        },
+        SIMULATE_PARAMETERS,
+    )
+    uncertain, record_every = checked["uncertain"], checked["record_every"]
+    record_covariance, fdi = checked["record_covariance"], checked["fdi"]
     # the fault time is checked here, where the case gives the end of the run
     fault.validate(case)
-    uncertain = check_bool("uncertain", uncertain)
-    record_every = check_int("record_every", record_every, 0)
-    record_covariance = check_bool("record_covariance", record_covariance)
-    fdi = check_bool("fdi", fdi)
-    if calibration is not None and not isinstance(calibration, Calibration):
-        raise ValueError(
-            "calibration must be an aocs.fdi.calibration.Calibration or None, got "
-            f"{type(calibration).__name__}"
-        )
     noise_seed, unc_seed = run_seeds(seed)
     cal = default_calibration(case) if calibration is None else calibration
     scenario = scenario_for(case)

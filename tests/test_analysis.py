@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from notebook_runner import run_validation_cell
 from scipy import stats
 
 import aocs
@@ -22,6 +23,8 @@ from aocs.montecarlo.analysis import (
     point_biserial,
     uncertainty_correlations,
 )
+
+CORRELATION_NOTEBOOK = Path(__file__).resolve().parents[1] / "campaigns" / "correlation.ipynb"
 
 # ----------------------------------------------------------------------- point-biserial
 
@@ -304,15 +307,31 @@ def test_undefined_reasons_match_the_nan_columns() -> None:
         ({"correlations_csv": ""}, "correlations_csv must be None or a non-empty path"),
     ],
 )
-def test_check_notebook_parameters_rejects(kwargs: dict, message: str) -> None:
+def test_campaign_notebook_parameters_are_refused(
+    kwargs: dict, message: str, tmp_path, monkeypatch
+) -> None:
+    # the declared constraints of campaigns/correlation.ipynb's validation cell, which has
+    # all six parameters (it replaced analysis.check_notebook_parameters)
+    monkeypatch.chdir(tmp_path)
     good = dict(results_folder="results", seed=2019, n_runs=150, workers=None)
     with pytest.raises(ValueError, match=message):
-        analysis.check_notebook_parameters(**{**good, **kwargs})
+        run_validation_cell(CORRELATION_NOTEBOOK, **{**good, **kwargs})
 
 
-def test_check_notebook_parameters_accepts_defaults() -> None:
-    analysis.check_notebook_parameters("results", 2019, 150, None)
-    analysis.check_notebook_parameters("r", 0, 1, 2, "figures", "c.csv")
+def test_campaign_notebook_parameters_accept_defaults(tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)  # "figures" is then not the repository's report figures
+    run_validation_cell(
+        CORRELATION_NOTEBOOK, results_folder="results", seed=2019, n_runs=150, workers=None
+    )
+    run_validation_cell(
+        CORRELATION_NOTEBOOK,
+        results_folder="r",
+        seed=0,
+        n_runs=1,
+        workers=2,
+        figures_folder="figures",
+        correlations_csv="c.csv",
+    )
 
 
 def _stored(n: int) -> pd.DataFrame:

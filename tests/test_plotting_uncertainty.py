@@ -480,5 +480,5 @@ def test_notebooks_are_committed_clean():
         nb = nbformat.read(ROOT / name, as_version=4)
         code = [c for c in nb.cells if c.cell_type == "code"]
         assert code[0].metadata.get("tags") == ["parameters"]
-        assert "check_notebook_parameters" in code[1].source
+        assert "check_parameters(" in code[1].source
         assert all(not c.outputs and c.execution_count is None for c in code)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aocs._validate import Boolean, check_parameters
 from aocs.core.dimensions import N_RESIDUALS
 from aocs.model.case import StudyCase
 
@@ -187,8 +188,7 @@ def default_calibration(case: StudyCase, uncertain: bool = False) -> Calibration
         The shipped file when its case fingerprint matches, else
         :func:`starting_calibration`.
     """
-    if not isinstance(uncertain, (bool, np.bool_)):
-        raise ValueError(f"uncertain must be True or False, got {uncertain!r}")
+    uncertain = check_parameters({"uncertain": uncertain}, {"uncertain": Boolean()})["uncertain"]
     ref = resources.files("aocs").joinpath(CALIBRATION_FILES[bool(uncertain)])
     if ref.is_file():
         cal = load_calibration(Path(str(ref)))

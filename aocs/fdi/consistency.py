@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from aocs import thesis
+from aocs._validate import InstanceOf, Real, check_parameters
 from aocs.model.case import load_case
 
 __all__ = ["CONSISTENCY_VARIABLES", "consistency_table", "error_and_bound", "arm_after"]
@@ -78,11 +79,10 @@ for _i in _WHEELS:
 
 def arm_after(arm_after_s: float | None) -> float:
     """Start of the counted samples, s: ``arm_after_s`` checked, or the shipped case's."""
-    if arm_after_s is None:
+    checked = check_parameters({"arm_after_s": arm_after_s}, {"arm_after_s": [None, Real()]})
+    if checked["arm_after_s"] is None:
         return float(load_case().fdi.arm_after_s)
-    if not (isinstance(arm_after_s, (int, float)) and np.isfinite(arm_after_s)):
-        raise ValueError(f"arm_after_s must be a finite number of seconds, got {arm_after_s!r}")
-    return float(arm_after_s)
+    return checked["arm_after_s"]
 
 
 def error_and_bound(frame: pd.DataFrame, variable: str) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +128,8 @@ def consistency_table(frame: pd.DataFrame, arm_after_s: float | None = None) -> 
     Raises
     ------
     ValueError
-        If a needed column is missing or no sample is at or after ``arm_after_s``.
+        If ``frame`` is not a DataFrame, a needed column is missing or no sample is at or
+        after ``arm_after_s``.
 
     Examples
     --------
@@ -136,8 +137,7 @@ def consistency_table(frame: pd.DataFrame, arm_after_s: float | None = None) -> 
     >>> from aocs.fdi.consistency import consistency_table
     >>> consistency_table(aocs.simulate(seed=4242).to_frame())      # doctest: +SKIP
     """
-    if not isinstance(frame, pd.DataFrame):
-        raise ValueError(f"frame must be a pandas DataFrame, got {type(frame).__name__}")
+    check_parameters({"frame": frame}, {"frame": InstanceOf(pd.DataFrame, "a pandas DataFrame")})
     armed = np.asarray(frame.index, dtype=float) >= arm_after(arm_after_s)
     n = int(armed.sum())
     if n == 0:

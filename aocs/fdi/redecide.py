@@ -10,11 +10,11 @@ again. Thresholds are given as one scale factor per residual group of
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 import numpy as np
 
+from aocs._validate import Options, Real, check_parameters
 from aocs.core.isolation import redecide_recorded
 from aocs.fdi.isolation import (
     N_RESIDUALS,
@@ -60,12 +60,12 @@ def group_thresholds(base: np.ndarray, scales: Mapping[str, float] | None = None
         raise ValueError(f"base thresholds must have shape ({N_RESIDUALS},), got {base.shape}")
     out = base.copy()
     for group, scale in (scales or {}).items():
-        if group not in RESIDUAL_GROUPS:
-            raise ValueError(f"unknown residual group {group!r}; allowed: {', '.join(GROUPS)}")
-        s = float(scale)
-        if not (math.isfinite(s) and s > 0):
-            raise ValueError(f"scale of {group!r} must be a finite number > 0, got {scale!r}")
-        out[list(RESIDUAL_GROUPS[group])] *= s
+        scale_name = f"scale of {group!r}"
+        checked = check_parameters(
+            {"scales key": group, scale_name: scale},
+            {"scales key": Options(GROUPS), scale_name: Real(0.0, low_open=True)},
+        )
+        out[list(RESIDUAL_GROUPS[group])] *= checked[scale_name]
     return out
 
 

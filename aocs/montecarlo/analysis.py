@@ -16,8 +16,6 @@ fault kind Appendix C.3, Fig. C.4):
   thesis' (:data:`aocs.thesis.ALARM_FREE_RANGES`).
 * :func:`uncertainty_correlations_per_kind` - Fig. C.4's tables, one per fault kind, and
   :func:`undefined_correlation_reasons` - why a column of a table is undefined (nan).
-* :func:`check_notebook_parameters` - the parameter check of the campaign-result
-  notebooks (``campaigns/correlation.ipynb``, ``notebooks/*.ipynb``).
 
 
 Input ``rows`` is a campaign table as returned by :func:`aocs.montecarlo.campaign.load` (one row
@@ -28,7 +26,6 @@ run, columns of :func:`aocs.montecarlo.campaign.run_one`).
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -45,7 +42,6 @@ __all__ = [
     "UNCERTAINTY_COLUMNS",
     "alarm_free_ranges",
     "alarm_free_ranges_vs_thesis",
-    "check_notebook_parameters",
     "geometric_mean_groups",
     "point_biserial",
     "undefined_correlation_reasons",
@@ -466,68 +462,3 @@ def undefined_correlation_reasons(rows: pd.DataFrame) -> dict[str, str]:
         elif np.ptp(v) == 0:
             out[index] = f"constant (all {v[0]:g}, {n} {what})"
     return out
-
-
-# --------------------------------------------------------------------------- notebooks
-
-
-def check_notebook_parameters(
-    results_folder: object,
-    seed: object,
-    n_runs: object,
-    workers: object,
-    figures_folder: object = None,
-    correlations_csv: object = None,
-) -> None:
-    """Validate the parameters of the uncertainty notebooks before anything is computed.
-
-    ``campaigns/correlation.ipynb`` and ``notebooks/uncertainty_analysis.ipynb`` call this
-    in their second cell.
-
-    Parameters
-    ----------
-    results_folder : str or path
-        Root folder of the campaign result files.
-    seed : int
-        Campaign seed, >= 0.
-    n_runs : int
-        Runs per fault kind, >= 1.
-    workers : int or None
-        Local worker processes (>= 1), or None for all cores.
-    figures_folder : str, path or None
-        Where to save the figures, or None not to save them.
-    correlations_csv : str, path or None
-        CSV file of the global correlation table, or None.
-
-    Raises
-    ------
-    ValueError
-        Naming the parameter and its allowed values.
-
-    Examples
-    --------
-    >>> check_notebook_parameters("results", 2019, 150, None)
-    >>> check_notebook_parameters("results", 2019, 0, None)
-    Traceback (most recent call last):
-    ...
-    ValueError: n_runs must be an integer >= 1, got 0
-    """
-
-    def is_int(v: object) -> bool:
-        return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
-
-    def is_path(v: object) -> bool:
-        return isinstance(v, (str, os.PathLike)) and bool(str(v).strip())
-
-    if not is_path(results_folder):
-        raise ValueError(f"results_folder must be a non-empty path string, got {results_folder!r}")
-    if not (is_int(seed) and seed >= 0):
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    if not (is_int(n_runs) and n_runs >= 1):
-        raise ValueError(f"n_runs must be an integer >= 1, got {n_runs!r}")
-    if workers is not None and not (is_int(workers) and workers >= 1):
-        raise ValueError(f"workers must be None or an integer >= 1, got {workers!r}")
-    optional = (("figures_folder", figures_folder), ("correlations_csv", correlations_csv))
-    for name, value in optional:
-        if value is not None and not is_path(value):
-            raise ValueError(f"{name} must be None or a non-empty path string, got {value!r}")

@@ -20,6 +20,7 @@ from importlib import resources
 
 import numpy as np
 
+from aocs._validate import Boolean, InstanceOf, Integer, Real, check_parameters
 from aocs._version import __version__
 from aocs.fdi.calibration import (
     CALIBRATION_FILES,
@@ -93,17 +94,25 @@ def calibrate(
     Raises
     ------
     ValueError
-        For ``n_runs < 2`` or ``margin <= 1``.
+        Before any run, for ``n_runs < 2``, ``margin <= 1`` or another parameter outside
+        its domain.
     """
-    if not (isinstance(n_runs, int) and n_runs >= 2):
-        raise ValueError(f"n_runs must be an int >= 2, got {n_runs!r}")
-    if not margin > 1.0:
-        raise ValueError(f"margin must be > 1, got {margin!r}")
+    checked = check_parameters(
+        locals(),
+        {
+            "n_runs": Integer(2),
+            "case": [None, InstanceOf(StudyCase, "a StudyCase")],
+            "seed_base": Integer(0),
+            "margin": Real(1.0, low_open=True),
+            "workers": [None, Integer(1)],
+            "uncertain": Boolean(),
+        },
+    )
+    n_runs, seed_base, margin = checked["n_runs"], checked["seed_base"], checked["margin"]
+    workers, uncertain = checked["workers"], checked["uncertain"]
     case = load_case() if case is None else case
     seeds = [seed_base + i for i in range(n_runs)]
     start = starting_calibration(case)
-    if not isinstance(uncertain, bool):
-        raise ValueError(f"uncertain must be True or False, got {uncertain!r}")
     first = _map(_fault_free_run, [(s, case, start, uncertain) for s in seeds], workers)
     moments = np.sum([m for m, _ in first], axis=0)
     n, s1, s2 = moments

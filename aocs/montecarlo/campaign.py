@@ -53,7 +53,7 @@ import pandas as pd
 import pyarrow as pa
 
 from aocs._cache import code_fingerprint
-from aocs._validate import check_bool, check_int
+from aocs._validate import Options, check_bool, check_int, check_parameters
 from aocs.fdi.calibration import Calibration, calibration_fingerprint, default_calibration
 from aocs.fdi.isolation import RESIDUAL_NAMES
 from aocs.model.case import StudyCase, load_case
@@ -154,8 +154,7 @@ def _check_seed(seed: Any) -> int:
 
 
 def _kinds(kind: Any) -> tuple[str, ...]:
-    if not isinstance(kind, str) or kind not in CAMPAIGN_KINDS:
-        raise ValueError(f"unknown kind {kind!r}; allowed: {', '.join(CAMPAIGN_KINDS)}")
+    kind = check_parameters({"kind": kind}, {"kind": Options(CAMPAIGN_KINDS)})["kind"]
     return FAULT_KINDS if kind == "all" else (kind,)
 
 

@@ -47,6 +47,7 @@ import pandas as pd
 from scipy import stats
 
 from aocs import thesis
+from aocs._validate import Integer, Options, Real, check_parameters
 from aocs.model.faults import FAULT_KINDS, WHEEL_FAULTS
 from aocs.thesis import CAMPAIGNS, INDEX_COLUMNS
 
@@ -100,13 +101,17 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
     ValueError
         For counts out of range or a confidence outside (0, 1).
     """
-    for name, v in (("successes", successes), ("n", n)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-            raise ValueError(f"{name} must be an int, got {v!r}")
-    if not 0 <= successes <= n:
+    checked = check_parameters(
+        locals(),
+        {
+            "successes": Integer(0),
+            "n": Integer(0),
+            "confidence": Real(0.0, 1.0, low_open=True, high_open=True),
+        },
+    )
+    successes, n, confidence = checked["successes"], checked["n"], checked["confidence"]
+    if successes > n:  # between two parameters: not a domain of one
         raise ValueError(f"need 0 <= successes <= n, got successes={successes}, n={n}")
-    if not 0.0 < confidence < 1.0:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
     if n == 0:
         return math.nan, math.nan
     z = float(stats.norm.ppf(0.5 + confidence / 2.0))
@@ -330,8 +335,7 @@ def side_by_side(
     ValueError
         For an unknown campaign.
     """
-    if campaign not in CAMPAIGNS:
-        raise ValueError(f"unknown campaign {campaign!r}; allowed: {', '.join(CAMPAIGNS)}")
+    check_parameters({"campaign": campaign}, {"campaign": Options(CAMPAIGNS)})
     ref = thesis.result_tables() if reference is None else reference
     printed = ref[ref["campaign"] == campaign].set_index("case")
     cases = _ordered(pd.Index(list(dict.fromkeys([*map(str, ours.index), *printed.index]))))

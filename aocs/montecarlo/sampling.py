@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from aocs._validate import Integer, Options, Real, check_parameters
 from aocs.model.case import StudyCase
 from aocs.model.faults import FAULT_KINDS, THRUSTER_FAULTS, WHEEL_FAULTS, Fault
 
@@ -78,19 +79,6 @@ _MAGNITUDE_RANGES: dict[str, tuple[tuple[str, str], ...]] = {
 }
 
 
-def _check_kind(kind: str) -> None:
-    """Raise ValueError naming the allowed kinds if ``kind`` is not one of them."""
-    if kind not in CASE_INDEX:
-        raise ValueError(f"unknown fault kind {kind!r}; allowed: {', '.join(FAULT_KINDS)}")
-
-
-def _check_nonneg_int(name: str, value: Any) -> int:
-    """Return ``value`` as an int, or raise ValueError if it is not a non-negative int."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise ValueError(f"{name} must be a non-negative int, got {value!r}")
-    return int(value)
-
-
 def run_seed(campaign_seed: int, kind: str, run_index: int) -> np.random.SeedSequence:
     """Seed of one campaign run, independent of worker count, order and executor.
 
@@ -114,10 +102,13 @@ def run_seed(campaign_seed: int, kind: str, run_index: int) -> np.random.SeedSeq
     ValueError
         For an unknown kind or a negative or non-integer seed or index.
     """
-    _check_kind(kind)
-    seed = _check_nonneg_int("campaign_seed", campaign_seed)
-    index = _check_nonneg_int("run_index", run_index)
-    return np.random.SeedSequence(seed, spawn_key=(CASE_INDEX[kind], index))
+    c = check_parameters(
+        {"campaign_seed": campaign_seed, "kind": kind, "run_index": run_index},
+        {"campaign_seed": Integer(0), "kind": Options(FAULT_KINDS), "run_index": Integer(0)},
+    )
+    return np.random.SeedSequence(
+        c["campaign_seed"], spawn_key=(CASE_INDEX[c["kind"]], c["run_index"])
+    )
 
 
 def _uniform_open_low(rng: np.random.Generator, low: float, high: float) -> float:
@@ -191,12 +182,17 @@ def sample_runs(
     ValueError
         For an unknown kind, ``n_runs < 1``, or a negative seed or start.
     """
-    _check_kind(kind)
-    if isinstance(n_runs, bool) or not isinstance(n_runs, (int, np.integer)) or n_runs < 1:
-        raise ValueError(f"n_runs must be an int >= 1, got {n_runs!r}")
-    seed = _check_nonneg_int("campaign_seed", campaign_seed)
-    first = _check_nonneg_int("start", start)
-    rows = [_draw_row(kind, seed, i, case) for i in range(first, first + int(n_runs))]
+    c = check_parameters(
+        {"kind": kind, "n_runs": n_runs, "campaign_seed": campaign_seed, "start": start},
+        {
+            "kind": Options(FAULT_KINDS),
+            "n_runs": Integer(1),
+            "campaign_seed": Integer(0),
+            "start": Integer(0),
+        },
+    )
+    seed, first = c["campaign_seed"], c["start"]
+    rows = [_draw_row(kind, seed, i, case) for i in range(first, first + c["n_runs"])]
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
     frame["run_index"] = frame["run_index"].astype("int64")
     frame["campaign_seed"] = frame["campaign_seed"].astype("int64")
@@ -233,8 +229,7 @@ def row_fault(row: Mapping[str, Any] | pd.Series, case: StudyCase | None = None)
     ValueError
         For an unknown kind, or a fault the case rejects.
     """
-    kind = str(row["kind"])
-    _check_kind(kind)
+    kind = check_parameters({"kind": str(row["kind"])}, {"kind": Options(FAULT_KINDS)})["kind"]
     if kind == "none":
         fault = Fault()
     else:
@@ -283,16 +278,14 @@ def wald_runs(
     ValueError
         For an argument out of its range.
     """
-    if not 0.0 < confidence < 1.0:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
-    if not 0.0 < half_width < 1.0:
-        raise ValueError(f"half_width must be in (0, 1), got {half_width!r}")
-    if not 0.0 < p < 1.0:
-        raise ValueError(f"p must be in (0, 1), got {p!r}")
+    unit = Real(0.0, 1.0, low_open=True, high_open=True)
+    c = check_parameters(
+        {"confidence": confidence, "half_width": half_width, "p": p, "z": z},
+        {"confidence": unit, "half_width": unit, "p": unit, "z": [None, Real(0.0, low_open=True)]},
+    )
+    confidence, half_width, p, z = c["confidence"], c["half_width"], c["p"], c["z"]
     if z is None:
         z = round(float(stats.norm.ppf(0.5 + confidence / 2.0)), 2)
-    elif not (math.isfinite(z) and z > 0):
-        raise ValueError(f"z must be a positive number, got {z!r}")
     n = z * z * p * (1.0 - p) / (half_width * half_width)
     # the rounding keeps exact products (1.96^2 0.25 / 0.005^2 = 38416) from ceiling up
     return max(1, math.ceil(round(n, 6)))

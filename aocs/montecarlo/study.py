@@ -19,12 +19,11 @@ from pathlib import Path
 import pandas as pd
 
 from aocs._cache import PACKAGE_DIR
-from aocs._validate import check_bool
+from aocs._validate import Boolean, Integer, NonEmptyPath, Options, check_parameters
 from aocs.fdi.calibration import default_calibration
 from aocs.model.case import load_case
 from aocs.model.faults import FAULT_KINDS
 from aocs.montecarlo import campaign, reference_study
-from aocs.montecarlo.analysis import check_notebook_parameters
 from aocs.montecarlo.metrics import campaign_difference, case_summary
 
 #: Seed and runs per case of the reference study (the committed summaries, the shipped rows).
@@ -78,13 +77,26 @@ def study(
     Raises
     ------
     ValueError
-        For ``refresh_reference`` with another seed, run count or without
+        Before anything runs, for a parameter outside its domain, or for
+        ``refresh_reference`` with another seed, run count or without
         ``uncertain_thresholds``.
     """
-    check_bool("uncertain_thresholds", uncertain_thresholds)
-    check_bool("refresh_reference", refresh_reference)
+    checked = check_parameters(
+        locals(),
+        {
+            "n_runs": Integer(1),
+            "seed": Integer(0),
+            "workers": [None, Integer(1)],
+            "out_dir": NonEmptyPath(),
+            "summary_dir": [None, NonEmptyPath()],
+            "progress": Boolean(),
+            "uncertain_thresholds": Boolean(),
+            "refresh_reference": Boolean(),
+        },
+    )
+    n_runs, seed, workers = checked["n_runs"], checked["seed"], checked["workers"]
     if refresh_reference and (
-        int(seed) != REFERENCE_SEED or int(n_runs) != REFERENCE_RUNS or not uncertain_thresholds
+        seed != REFERENCE_SEED or n_runs != REFERENCE_RUNS or not uncertain_thresholds
     ):
         raise ValueError(
             f"only the reference study (seed {REFERENCE_SEED}, {REFERENCE_RUNS} runs per case, "
@@ -325,16 +337,23 @@ def load_or_run(
     Raises
     ------
     ValueError
-        Before anything is read or run, for a bad ``seed``, ``n_runs``, ``workers``,
-        ``thresholds`` or switch.
+        Before anything is read or run, for a bad ``results_folder``, ``seed``, ``n_runs``,
+        ``workers``, ``thresholds`` or switch.
     """
-    check_notebook_parameters(results_folder, seed, n_runs, workers)
-    if thresholds not in THRESHOLDS:
-        raise ValueError(f"unknown thresholds {thresholds!r}; allowed: {', '.join(THRESHOLDS)}")
-    check_bool("uncertain", uncertain)
-    check_bool("progress", progress)
-    check_bool("reference", reference)
-    n_runs = int(n_runs)
+    checked = check_parameters(
+        locals(),
+        {
+            "results_folder": NonEmptyPath(),
+            "seed": Integer(0),
+            "n_runs": Integer(1),
+            "workers": [None, Integer(1)],
+            "thresholds": Options(THRESHOLDS),
+            "uncertain": Boolean(),
+            "progress": Boolean(),
+            "reference": Boolean(),
+        },
+    )
+    seed, n_runs, workers = checked["seed"], checked["n_runs"], checked["workers"]
     name = campaign.campaign_name(seed, uncertain)
     other_thresholds = thresholds == "uncertain"
     folder = resolve_results_folder(results_folder)

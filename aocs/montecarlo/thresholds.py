@@ -16,6 +16,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from aocs._validate import Options, Real, Subset, check_parameters
 from aocs.fdi.isolation import (
     RESIDUAL_GROUPS,
     RESIDUAL_NAMES,
@@ -211,9 +212,7 @@ def scale_for_false_alarm_rate(rows: pd.DataFrame, thresholds: np.ndarray, rate:
     ValueError
         For a rate outside [0, 1) or rows without a finished fault-free run.
     """
-    rate = float(rate)
-    if not (0.0 <= rate < 1.0):
-        raise ValueError(f"rate must be in [0, 1), got {rate!r}")
+    rate = check_parameters({"rate": rate}, {"rate": Real(0.0, 1.0, high_open=True)})["rate"]
     thr = check_thresholds(thresholds)
     free = rows[rows["kind"].astype(str).eq("none") & rows["status"].eq("ok")]
     if free.empty:
@@ -277,8 +276,8 @@ def roc_curve(
     thresholds : ndarray, shape (17,)
         The reference thresholds Υ_i the scale factor multiplies (Table 5.2).
     kinds : tuple of str, optional
-        Fault kinds whose runs count for the detection rate; all faulty kinds when
-        omitted.
+        Fault kinds whose runs count for the detection rate (a collection, or one
+        comma-separated string); all faulty kinds when omitted.
 
     Returns
     -------
@@ -291,13 +290,13 @@ def roc_curve(
     ValueError
         For an unknown group or kind, or rows with no run on either side.
     """
-    if group not in RESIDUAL_GROUPS:
-        raise ValueError(f"unknown residual group {group!r}; allowed: {', '.join(GROUPS)}")
     faulty = tuple(k for k in FAULT_KINDS if k != "none")
-    kinds = faulty if kinds is None else tuple(kinds)
-    bad = [k for k in kinds if k not in faulty]
-    if bad:
-        raise ValueError(f"unknown fault kind(s) {bad}; allowed: {', '.join(faulty)}")
+    # None (all faulty kinds) is resolved first: the message lists the kinds only
+    checked = check_parameters(
+        {"group": group, "kinds": faulty if kinds is None else kinds},
+        {"group": Options(GROUPS), "kinds": Subset(faulty)},
+    )
+    kinds = checked["kinds"]
     thr = check_thresholds(thresholds)
     idx = list(RESIDUAL_GROUPS[group])
     ok = rows[rows["status"].eq("ok")]

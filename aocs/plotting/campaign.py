@@ -24,6 +24,7 @@ from aocs.montecarlo.thresholds import roc_auc, roc_curve, threshold_rates
 
 __all__ = [
     "FIGURE_NUMBERS",
+    "kind_figures",
     "sampled_parameters",
     "detection_influence",
     "roc_figure",
@@ -370,6 +371,42 @@ def threshold_rates_figure(
     return fig
 
 
+def kind_figures(
+    rows: pd.DataFrame, *, suffix: str = "", case: StudyCase | None = None
+) -> dict[str, plt.Figure]:
+    """Figs. 5.20-5.33 of every fault kind in a campaign: sampled parameters, detection.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows (:func:`aocs.montecarlo.campaign.load`), one or more kinds.
+    suffix : str, default ""
+        Appended to each stem, e.g. ``"_uncertain"``.
+    case : StudyCase, optional
+        The study case (its fault ranges label the axes); the shipped one when omitted.
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        ``fig5_20_leakage_parameters``, ``fig5_21_leakage_detection``, ... for the kinds
+        present, in :data:`FIGURE_NUMBERS` order.
+    """
+    case = load_case() if case is None else case
+    kinds = set(rows["kind"].astype(str))
+    figures: dict[str, plt.Figure] = {}
+    for kind, (n_params, n_influence) in FIGURE_NUMBERS.items():
+        if kind not in kinds:
+            continue
+        of_kind = rows[rows["kind"] == kind]
+        figures[f"fig{n_params}_{kind}_parameters{suffix}"] = sampled_parameters(
+            of_kind, kind, case=case
+        )
+        figures[f"fig{n_influence}_{kind}_detection{suffix}"] = detection_influence(
+            of_kind, kind, case=case
+        )
+    return figures
+
+
 def report_figures(
     rows_nominal: pd.DataFrame,
     rows_uncertain: pd.DataFrame | None = None,
@@ -401,16 +438,7 @@ def report_figures(
     case = load_case()
     if thresholds is None:
         thresholds = default_calibration(case).thresholds
-    figures: dict[str, plt.Figure] = {}
-    kinds = set(rows_nominal["kind"].astype(str))
-    for kind, (n_params, n_influence) in FIGURE_NUMBERS.items():
-        if kind not in kinds:
-            continue
-        of_kind = rows_nominal[rows_nominal["kind"] == kind]
-        figures[f"fig{n_params}_{kind}_parameters"] = sampled_parameters(of_kind, kind, case=case)
-        figures[f"fig{n_influence}_{kind}_detection"] = detection_influence(
-            of_kind, kind, case=case
-        )
+    figures = kind_figures(rows_nominal, case=case)
     figures["roc_residual_groups"] = roc_figure(
         rows_nominal, thresholds, title="ROC of each residual group, without uncertainties"
     )

@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.colors import ListedColormap
 
+from aocs._validate import InstanceOf, Integer, Options, check_parameters
 from aocs.core.glr import window_length
 from aocs.core.isolation import isolate_log
 from aocs.fdi.consistency import (
@@ -138,10 +139,7 @@ def consistency_figure(
     ValueError
         For an unknown group or a frame without the needed columns.
     """
-    if group not in CONSISTENCY_FIGURES:
-        raise ValueError(
-            f"unknown consistency group {group!r}; allowed: {', '.join(CONSISTENCY_FIGURES)}"
-        )
+    check_parameters({"group": group}, {"group": Options(CONSISTENCY_FIGURES)})
     stem, number, variables, title = CONSISTENCY_FIGURES[group]
     arm = arm_after(arm_after_s)
     table = consistency_table(frame, arm)
@@ -287,14 +285,14 @@ def glr_explained(
     ValueError
         For an unknown residual name, a run without full-rate traces or bad spans.
     """
-    if not isinstance(run, RunResult):
-        raise ValueError(f"run must be an aocs.RunResult, got {type(run).__name__}")
+    check_parameters({"run": run}, {"run": InstanceOf(RunResult, "an aocs.RunResult")})
     if run.record_every != 1:
         raise ValueError(
             f"glr_explained needs traces at every step (record_every=1), got {run.record_every}"
         )
-    if residual is not None and residual not in RESIDUAL_NAMES:
-        raise ValueError(f"unknown residual {residual!r}; allowed: {', '.join(RESIDUAL_NAMES)}")
+    if residual is not None:  # None picks one: the message lists the names only
+        check_parameters({"residual": residual}, {"residual": Options(RESIDUAL_NAMES)})
+    # one message for the pair (the window around the alarm), kept as it was
     if not (before_s > 0 and after_s > 0):
         raise ValueError(f"before_s and after_s must be > 0, got {before_s!r}, {after_s!r}")
     case = run.case
@@ -459,9 +457,8 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
     dict of str to matplotlib.figure.Figure
         See :func:`fdi_figures`.
     """
-    if not (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0):
-        raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+    seed = check_parameters({"seed": seed}, {"seed": Integer(0)})["seed"]
     case = load_case() if case is None else case
-    fault_free = simulate(seed=int(seed), case=case)
-    faulty = simulate(SAMPLE_FAULTS["leakage"], seed=int(seed), case=case)
+    fault_free = simulate(seed=seed, case=case)
+    faulty = simulate(SAMPLE_FAULTS["leakage"], seed=seed, case=case)
     return fdi_figures(fault_free, faulty)

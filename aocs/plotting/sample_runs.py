@@ -12,6 +12,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from aocs._validate import Options, check_parameters
 from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
 from aocs.simulation import simulate
 from aocs.thesis import SAMPLE_FAULTS, SAMPLE_SEED
@@ -344,8 +345,7 @@ def state_signals(
             tr.friction, None, tr.estimate[:, 10:14], "N m", "wheel", "1234", None,
         ),
     }  # fmt: skip
-    if states not in signals:
-        raise ValueError(f"unknown states {states!r}; allowed: {', '.join(signals)}")
+    check_parameters({"states": states}, {"states": Options(signals)})
     true, meas, est, unit, what, names, meas_name = signals[states]
     sl = _window(result, zoom_s)
     t = result.t_s[sl]

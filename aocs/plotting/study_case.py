@@ -39,6 +39,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from aocs import thesis
+from aocs._validate import Integer, check_parameters
 from aocs.core.quaternion import quats_to_euler_xyz
 from aocs.model.case import StudyCase, load_case
 from aocs.model.guidance import guidance_profile
@@ -272,13 +273,12 @@ def rcs_vv_cycles(
     ValueError
         If ``seed``, ``n_vv_runs`` or ``n_cycles`` is not a valid integer.
     """
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    for name, value in (("n_vv_runs", n_vv_runs), ("n_cycles", n_cycles)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    checked = check_parameters(
+        locals(), {"seed": Integer(0), "n_vv_runs": Integer(1), "n_cycles": Integer(1)}
+    )
+    seed, n_vv_runs, n_cycles = checked["seed"], checked["n_vv_runs"], checked["n_cycles"]
     case = _case(case)
-    individual, multiple, monte_carlo = np.random.SeedSequence(int(seed)).spawn(3)
+    individual, multiple, monte_carlo = np.random.SeedSequence(seed).spawn(3)
     rng = np.random.default_rng(multiple)
     return {
         "individual": deliver_cycles(
@@ -505,8 +505,7 @@ def guidance_attitude(case: StudyCase | None = None, stride: int = 10) -> Figure
     ValueError
         If ``stride`` is not a positive integer.
     """
-    if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
-        raise ValueError(f"stride must be an integer >= 1, got {stride!r}")
+    stride = check_parameters({"stride": stride}, {"stride": Integer(1)})["stride"]
     case = _case(case)
     profile = guidance_profile(case)
     t = profile.t_s[::stride]
@@ -608,7 +607,8 @@ def rcs_cycle_comparison(cycles: DeliveredCycles, index: int = 0) -> Figure:
     ValueError
         If ``index`` is not a cycle of ``cycles``.
     """
-    if not 0 <= index < cycles.n_cycles:
+    index = check_parameters({"index": index}, {"index": Integer(0)})["index"]
+    if index >= cycles.n_cycles:  # the upper bound is the data's
         raise ValueError(f"index must be in [0, {cycles.n_cycles - 1}], got {index!r}")
     cmd = cycles.commands[index]
     dlv = cycles.delivered[index]

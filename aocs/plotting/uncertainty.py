@@ -37,6 +37,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from scipy import stats
 
+from aocs._validate import Real, check_parameters
 from aocs.model.case import load_case
 from aocs.montecarlo import analysis
 from aocs.montecarlo.analysis import (
@@ -250,8 +251,9 @@ def min_correlation_runs(r_noise: float = 0.5, alpha: float = 0.05) -> int:
     >>> min_correlation_runs()
     16
     """
-    if not (0.0 < r_noise < 1.0 and 0.0 < alpha < 1.0):
-        raise ValueError(f"r_noise and alpha must be in (0, 1), got {r_noise!r}, {alpha!r}")
+    unit = Real(0.0, 1.0, low_open=True, high_open=True)
+    checked = check_parameters(locals(), {"r_noise": unit, "alpha": unit})
+    r_noise, alpha = checked["r_noise"], checked["alpha"]
     n = 3
     while True:
         t_c = float(stats.t.ppf(1.0 - alpha / 2.0, n - 2))
