@@ -24,6 +24,7 @@ from scipy import stats
 import aocs
 from aocs.figures import save_figures
 from aocs.model.faults import FAULT_KINDS
+from aocs.montecarlo import analysis
 from aocs.montecarlo.analysis import GROUP_COLUMNS, INDEX_COLUMNS, UNCERTAINTY_COLUMNS
 from aocs.plotting import uncertainty as fig_unc
 
@@ -151,7 +152,7 @@ def test_global_heatmap_values_equal_scipy():
     assert len(ticks) == 26
     assert ax.get_xticklabels()[1].get_text().startswith("false alarm\nn=280")
     values = heatmap_values(ax)
-    expected = expected_table(rows, fig_unc.MIN_CORRELATION_RUNS)
+    expected = expected_table(rows, analysis.MIN_CORRELATION_RUNS)
     np.testing.assert_allclose(values, expected, rtol=1e-9, atol=1e-12, equal_nan=True)
     # the planted correlation: false alarm goes with |δJ_x| (its geometric-mean group)
     r_gm = values[len(UNCERTAINTY_COLUMNS), INDEX_COLUMNS.index("false_alarm")]
@@ -165,7 +166,7 @@ def test_per_fault_heatmaps_equal_scipy_per_kind():
     for ax, kind in zip(fig.axes, FAULT_KINDS, strict=False):
         assert ax.get_title().startswith(f"{kind} ({N_PER_KIND} runs)")
         assert ax.get_xlabel() == "performance index [-]"
-        expected = expected_table(rows[rows["kind"] == kind], fig_unc.MIN_CORRELATION_RUNS)
+        expected = expected_table(rows[rows["kind"] == kind], analysis.MIN_CORRELATION_RUNS)
         np.testing.assert_allclose(
             heatmap_values(ax), expected, rtol=1e-9, atol=1e-12, equal_nan=True
         )
@@ -184,7 +185,7 @@ def _noise_exceedance(n: int, r: float) -> float:
 
 @pytest.mark.parametrize(("r", "alpha"), [(0.5, 0.05), (0.3, 0.01)])
 def test_min_correlation_runs_is_where_noise_rarely_reaches_r(r, alpha):
-    n = fig_unc.min_correlation_runs(r, alpha)
+    n = analysis.min_correlation_runs(r, alpha)
     assert _noise_exceedance(n, r) <= alpha < _noise_exceedance(n - 1, r)
     # the same on pure noise point-biserial r's, seeded (the 0/1 index of the heat maps)
     rng = np.random.default_rng(5)
@@ -192,11 +193,11 @@ def test_min_correlation_runs_is_where_noise_rarely_reaches_r(r, alpha):
           for _ in range(4000)]  # fmt: skip
     assert np.mean(np.abs(rs) >= r) == pytest.approx(_noise_exceedance(n, r), abs=0.012)
     with pytest.raises(ValueError, match="must be in"):
-        fig_unc.min_correlation_runs(1.0, alpha)
+        analysis.min_correlation_runs(1.0, alpha)
 
 
 def test_default_minimum_is_16_runs():
-    assert fig_unc.MIN_CORRELATION_RUNS == 16
+    assert analysis.MIN_CORRELATION_RUNS == 16
     assert _noise_exceedance(15, 0.5) > 0.05 >= _noise_exceedance(16, 0.5)
 
 

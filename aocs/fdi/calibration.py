@@ -1,13 +1,9 @@
 """The GLR calibration: residual means, deviations and thresholds (5.2, Table 5.2).
 
-The thesis sets μ_i and σ_i of each residual "after running several fault free cases,
-evaluating the statistical properties (mean and variance) of each GLR signal per test,
-and taking the average values for all the tests run" (5.2, Table 5.2), and chooses the
-thresholds Υ_i by hand. :func:`calibrate` does this reproducibly: pass 1 pools the
-residual moments of N fault-free runs into μ_i, σ_i; pass 2 reruns them with those values
-and sets each threshold to ``margin`` times the largest GLR any run reached, so the
-calibration runs are alarm-free with that margin. The result is written with its
-provenance (seeds, N, case fingerprint, package version).
+:class:`Calibration` holds μ_i, σ_i and Υ_i of the 17 residuals with their provenance;
+:func:`default_calibration` gives the shipped one of a study case (``aocs/data/``), or
+:func:`starting_calibration` when none fits. The procedure that makes one from
+fault-free runs is :func:`aocs.montecarlo.calibrate.calibrate` (``aocs calibrate``).
 """
 
 from __future__ import annotations

@@ -33,9 +33,12 @@ import pandas as pd
 from scipy import stats
 
 from aocs import thesis
+from aocs._validate import Real, check_parameters
 from aocs.model.faults import FAULT_KINDS
 
 __all__ = [
+    "MIN_CORRELATION_RUNS",
+    "min_correlation_runs",
     "GROUP_COLUMNS",
     "INDEX_COLUMNS",
     "BINARY_INDEX_COLUMNS",
@@ -408,6 +411,55 @@ def uncertainty_correlations_per_kind(
         present = set(rows["kind"])
         kinds = [k for k in FAULT_KINDS if k in present]
     return {k: uncertainty_correlations(rows[rows["kind"] == k]) for k in kinds}
+
+
+def min_correlation_runs(r_noise: float = 0.5, alpha: float = 0.05) -> int:
+    """Fewest runs from which uncorrelated data reach ``|r| >= r_noise`` with ``<= alpha``.
+
+    Without correlation (and a normal uncertainty), ``t = r sqrt((n - 2) / (1 - r^2))``
+    follows Student's t with ``n - 2`` degrees of freedom, for the point-biserial r (it
+    is then the two-sample t statistic) as for Pearson's; so pure noise gives
+    ``|r| >= t_c / sqrt(n - 2 + t_c^2)`` with probability ``alpha``, ``t_c`` the
+    two-sided critical t. That bound falls with n; the answer is the first n at which it
+    is at most ``r_noise``.
+
+    Parameters
+    ----------
+    r_noise : float, default 0.5
+        The |r| that noise should reach only rarely, in (0, 1).
+    alpha : float, default 0.05
+        How rarely: the two-sided probability, in (0, 1).
+
+    Returns
+    -------
+    int
+        The number of runs (16 for the defaults).
+
+    Raises
+    ------
+    ValueError
+        If ``r_noise`` or ``alpha`` is not in (0, 1).
+
+    Examples
+    --------
+    >>> min_correlation_runs()
+    16
+    """
+    unit = Real(0.0, 1.0, low_open=True, high_open=True)
+    checked = check_parameters(locals(), {"r_noise": unit, "alpha": unit})
+    r_noise, alpha = checked["r_noise"], checked["alpha"]
+    n = 3
+    while True:
+        t_c = float(stats.t.ppf(1.0 - alpha / 2.0, n - 2))
+        if t_c / math.sqrt(n - 2 + t_c * t_c) <= r_noise:
+            return n
+        n += 1
+
+
+#: Fewest runs behind a coefficient that the heat maps colour (Figs. 5.35, C.4): below 16
+#: runs, |r| of uncorrelated data exceeds 0.5 with more than 5 % probability
+#: (:func:`min_correlation_runs`), e.g. r = +-1 from 3 runs is common.
+MIN_CORRELATION_RUNS: int = min_correlation_runs()
 
 
 def _index_support(rows: pd.DataFrame, index: str) -> tuple[int, np.ndarray]:

@@ -16,8 +16,9 @@ file stem, :func:`correlation_heatmap` draws one table on given axes and
 :func:`aocs.figures.save_figures` writes figures to a folder. Degenerate data are drawn,
 not refused: an undefined correlation (a constant index, e.g. ``false_alarm`` when every run raised
 one) is a grey hatched blank cell listed in a note, a coefficient from fewer than
-:data:`MIN_CORRELATION_RUNS` runs is a plain grey cell (not coloured: from so few runs
-even uncorrelated data give a large |r|), an empty group is said in the panel.
+:data:`aocs.montecarlo.analysis.MIN_CORRELATION_RUNS` runs is a plain grey cell (not
+coloured: from so few runs even uncorrelated data give a large |r|), an empty group is
+said in the panel.
 Inertia errors are drawn in percent of the nominal J(i,i), misalignments in degrees
 (the units of the thesis' Table 5.3).
 """
@@ -37,13 +38,13 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from scipy import stats
 
-from aocs._validate import Real, check_parameters
 from aocs.model.case import load_case
 from aocs.montecarlo import analysis
 from aocs.montecarlo.analysis import (
     BINARY_INDEX_COLUMNS,
     INDEX_COLUMNS,
     INERTIA_COLUMNS,
+    MIN_CORRELATION_RUNS,
     THRUSTER_COLUMNS,
     WHEEL_COLUMNS,
 )
@@ -51,13 +52,11 @@ from aocs.thesis import ALARM_FREE_RANGES as THESIS_ALARM_FREE_RANGES
 
 __all__ = [
     "INDEX_LABELS",
-    "MIN_CORRELATION_RUNS",
     "UNCERTAINTY_LABELS",
     "correlation_heatmap",
     "inertia_false_alarm_distributions",
     "inertia_pairs_false_alarm",
     "inertia_uncertainty_fault_free",
-    "min_correlation_runs",
     "report_figures",
     "uncertainty_correlation",
     "uncertainty_correlation_per_fault",
@@ -218,54 +217,6 @@ def uncertainty_histograms(rows: pd.DataFrame, *, bins: int = 20, case=None) -> 
 
 # --------------------------------------------------------------------------- Figs. 5.35, C.4
 
-
-def min_correlation_runs(r_noise: float = 0.5, alpha: float = 0.05) -> int:
-    """Fewest runs from which uncorrelated data reach ``|r| >= r_noise`` with ``<= alpha``.
-
-    Without correlation (and a normal uncertainty), ``t = r sqrt((n - 2) / (1 - r^2))``
-    follows Student's t with ``n - 2`` degrees of freedom, for the point-biserial r (it
-    is then the two-sample t statistic) as for Pearson's; so pure noise gives
-    ``|r| >= t_c / sqrt(n - 2 + t_c^2)`` with probability ``alpha``, ``t_c`` the
-    two-sided critical t. That bound falls with n; the answer is the first n at which it
-    is at most ``r_noise``.
-
-    Parameters
-    ----------
-    r_noise : float, default 0.5
-        The |r| that noise should reach only rarely, in (0, 1).
-    alpha : float, default 0.05
-        How rarely: the two-sided probability, in (0, 1).
-
-    Returns
-    -------
-    int
-        The number of runs (16 for the defaults).
-
-    Raises
-    ------
-    ValueError
-        If ``r_noise`` or ``alpha`` is not in (0, 1).
-
-    Examples
-    --------
-    >>> min_correlation_runs()
-    16
-    """
-    unit = Real(0.0, 1.0, low_open=True, high_open=True)
-    checked = check_parameters(locals(), {"r_noise": unit, "alpha": unit})
-    r_noise, alpha = checked["r_noise"], checked["alpha"]
-    n = 3
-    while True:
-        t_c = float(stats.t.ppf(1.0 - alpha / 2.0, n - 2))
-        if t_c / math.sqrt(n - 2 + t_c * t_c) <= r_noise:
-            return n
-        n += 1
-
-
-#: Fewest runs behind a coefficient that the heat maps colour (Figs. 5.35, C.4): below 16
-#: runs, |r| of uncorrelated data exceeds 0.5 with more than 5 % probability
-#: (:func:`min_correlation_runs`), e.g. r = +-1 from 3 runs is common.
-MIN_CORRELATION_RUNS: int = min_correlation_runs()
 
 _FEW_RUNS_GREY = "0.72"
 
