@@ -406,7 +406,7 @@ def glr_explained(
     ax_r.legend(fontsize=8, loc="lower left", framealpha=0.9)
     ax_g.legend(fontsize=8, loc="upper left", framealpha=0.9)
     if start >= 0:
-        ax_d.legend(fontsize=8, loc="lower right", framealpha=0.9)
+        ax_d.legend(fontsize=8, loc="upper left", framealpha=0.9)
     fault = run.fault
     what = "fault free" if fault.kind == "none" else f"{fault.kind}, t_f = {fault.t_f_s:g} s"
     fig.suptitle(f"GLR test (4.36)-(4.38) on residual {name}: {what}", fontsize=10)
