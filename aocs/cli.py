@@ -5,6 +5,7 @@
     aocs run [--seed N] [--uncertain]     one closed-loop run and its summary
     aocs campaign [--kind K] [--study]    Monte Carlo campaigns, the reference study
     aocs calibrate [--runs N]             the GLR calibration on fault-free runs (5.2)
+    aocs reconstruction [--only NAME]     the sensitivity study of the reconstructed values
     aocs figures [--groups G]             the report figures into figures/
     aocs bench [--quick]                  the speed figures, as JSON lines
 
@@ -22,7 +23,7 @@ from collections.abc import Callable, Sequence
 from aocs import bench, figures
 from aocs._version import __version__
 from aocs.fdi.isolation import RESIDUAL_NAMES
-from aocs.montecarlo import calibrate, study
+from aocs.montecarlo import calibrate, reconstruction, study
 from aocs.simulation import simulate
 
 __all__ = ["COMMANDS", "main", "run"]
@@ -77,6 +78,10 @@ COMMANDS: dict[str, tuple[Callable[[list[str]], object], str]] = {
     "run": (run, "one fault-free closed-loop run and its summary"),
     "campaign": (study.main, "Monte Carlo campaigns of the study case, or --study"),
     "calibrate": (calibrate.main, "calibrate the GLR on fault-free runs (5.2)"),
+    "reconstruction": (
+        reconstruction.main,
+        "how far each reconstructed value's alternatives lie from the thesis",
+    ),
     "figures": (figures.main, "regenerate the report figures"),
     "bench": (bench.main, "the speed figures as JSON lines"),
 }

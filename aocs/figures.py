@@ -4,15 +4,16 @@
 :mod:`aocs.plotting` and saves each as ``<stem>.png`` and ``<stem>.pdf``, the stem named
 after the thesis figure it corresponds to (e.g. ``fig5_35_uncertainty_correlation``):
 
-=============  ===========================================  ==============================
-group          figures                                      made from
-=============  ===========================================  ==============================
-study_case     layout, Figs. 5.4-5.6, B.1-B.6               the study case (simulated)
-fdi            Table 4.1, Figs. B.7-B.11, GLR explained     two runs (simulated)
-sample_runs    Figs. 5.7-5.19                               seven runs (simulated)
-campaign       Figs. 5.20-5.33, ROC of the residual groups  the reference study's rows
-uncertainty    Figs. 5.34-5.38, C.4                         its uncertain campaigns
-=============  ===========================================  ==============================
+==============  ===========================================  ==============================
+group           figures                                      made from
+==============  ===========================================  ==============================
+study_case      layout, Figs. 5.4-5.6, B.1-B.6               the study case (simulated)
+fdi             Table 4.1, Figs. B.7-B.11, GLR explained     two runs (simulated)
+sample_runs     Figs. 5.7-5.19                               seven runs (simulated)
+campaign        Figs. 5.20-5.33, ROC of the residual groups  the reference study's rows
+uncertainty     Figs. 5.34-5.38, C.4                         its uncertain campaigns
+reconstruction  each reconstructed value's distance          ``aocs reconstruction``
+==============  ===========================================  ==============================
 
 The uncertainty figures are also drawn with the suffix ``_thesis_false_alarm_rate``, from
 the same runs re-decided at the uniform threshold scale that gives the thesis' 25 %
@@ -53,16 +54,17 @@ from aocs import thesis
 from aocs._validate import Boolean, Integer, NonEmptyPath, check_parameters
 from aocs.fdi.calibration import default_calibration
 from aocs.model.case import load_case
+from aocs.montecarlo import reconstruction as reconstruction_study
 from aocs.montecarlo import reference_study
 from aocs.montecarlo.campaign import load as load_campaign
 from aocs.montecarlo.study import resolve_results_folder
 from aocs.montecarlo.thresholds import rethreshold_at_false_alarm_rate
-from aocs.plotting import campaign, fdi, sample_runs, study_case, uncertainty
+from aocs.plotting import campaign, fdi, reconstruction, sample_runs, study_case, uncertainty
 
 __all__ = ["GROUPS", "save_figures", "regenerate", "main"]
 
 #: The figure groups, in drawing order.
-GROUPS = ("study_case", "fdi", "sample_runs", "campaign", "uncertainty")
+GROUPS = ("study_case", "fdi", "sample_runs", "campaign", "uncertainty", "reconstruction")
 
 
 def save_figures(
@@ -166,12 +168,30 @@ def _makers(results: Path | None, seed: int) -> dict[str, Callable[[], dict | st
             figures.update({f"{stem}_uncertain_thresholds": f for stem, f in extra.items()})
         return figures
 
+    def reconstruction_figures() -> dict | str:
+        # the shipped study, or the one under <results>/reconstruction (aocs reconstruction)
+        if results is None:
+            folder = None
+        else:
+            folder = resolve_results_folder(results) / "reconstruction"
+            if not (folder / "terms.csv").is_file():
+                return (
+                    f"no reconstruction study under {folder}; run `aocs reconstruction "
+                    f"--out {folder}` first"
+                )
+        try:
+            terms = reconstruction_study.load_terms(folder)
+        except FileNotFoundError as exc:
+            return str(exc)
+        return reconstruction.report_figures(terms)
+
     return {
         "study_case": lambda: study_case.report_figures(),
         "fdi": lambda: fdi.report_figures(),
         "sample_runs": lambda: sample_runs.report_figures(),
         "campaign": campaign_figures,
         "uncertainty": uncertainty_figures,
+        "reconstruction": reconstruction_figures,
     }
 
 

@@ -538,6 +538,14 @@ BAD_PARAMETERS = {
         "seed": -1,
         "figures_folder": 3,
     },
+    "notebooks/reconstruction.ipynb": {
+        "results_folder": "",
+        "run": "yes",
+        "alternatives": "",
+        "runs_per_case": 0,
+        "workers": 0,
+        "figures_folder": 3,
+    },
     "notebooks/uncertainty_analysis.ipynb": {
         "results_folder": 3,
         "seed": -1,

@@ -18,13 +18,14 @@ import numpy as np
 
 from aocs._validate import Boolean, check_parameters
 from aocs.core.dimensions import N_RESIDUALS
-from aocs.model.case import StudyCase
+from aocs.model.case import VARIANTS_DIR, StudyCase
 
 __all__ = [
     "Calibration",
     "calibration_key",
     "calibration_fingerprint",
     "default_calibration",
+    "shipped_calibration_files",
     "starting_calibration",
     "load_calibration",
     "CALIBRATION_FILES",
@@ -185,12 +186,39 @@ def default_calibration(case: StudyCase, uncertain: bool = False) -> Calibration
         :func:`starting_calibration`.
     """
     uncertain = check_parameters({"uncertain": uncertain}, {"uncertain": Boolean()})["uncertain"]
-    ref = resources.files("aocs").joinpath(CALIBRATION_FILES[bool(uncertain)])
-    if ref.is_file():
-        cal = load_calibration(Path(str(ref)))
-        if cal.provenance.get("case_fingerprint") == calibration_key(case):
+    key = calibration_key(case)
+    for ref in shipped_calibration_files(bool(uncertain)):
+        cal = load_calibration(ref)
+        if cal.provenance.get("case_fingerprint") == key:
             return cal
     return starting_calibration(case)
+
+
+def shipped_calibration_files(uncertain: bool = False) -> list[Path]:
+    """The shipped calibration files: today's first, then those of the case variants.
+
+    A variant of the study case (:func:`aocs.model.case.case_variants`) ships its
+    calibrations beside it as ``data/variants/<name>.calibration.json`` and
+    ``<name>.calibration_uncertain.json``.
+
+    Parameters
+    ----------
+    uncertain : bool, default False
+        The calibrations made on uncertain fault-free runs instead of nominal ones.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    files = []
+    ref = resources.files("aocs").joinpath(CALIBRATION_FILES[bool(uncertain)])
+    if ref.is_file():
+        files.append(Path(str(ref)))
+    folder = resources.files("aocs").joinpath(VARIANTS_DIR)
+    suffix = ".calibration_uncertain.json" if uncertain else ".calibration.json"
+    if folder.is_dir():
+        files.extend(sorted(Path(str(e)) for e in folder.iterdir() if e.name.endswith(suffix)))
+    return files
 
 
 def calibration_fingerprint(cal: Calibration) -> str:

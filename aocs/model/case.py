@@ -848,14 +848,64 @@ def _build(d: dict[str, Any], reconstructed: dict[str, str]) -> StudyCase:
     )
 
 
-def load_case(path: str | Path | None = None) -> StudyCase:
-    """Load a study case from a TOML parameter file.
+#: Folder of the shipped variants of the study case (``<name>.toml``).
+VARIANTS_DIR = "data/variants"
+
+
+def case_variants() -> dict[str, str]:
+    """The shipped variants of the study case, with their descriptions.
+
+    A variant keeps earlier values of the study case reachable after the default
+    changed (e.g. a reconstruction revised on the thesis' evidence), so that every
+    earlier result can be reproduced: ``load_case(variant=name)``. Its file holds the
+    changes against today's default and the fingerprint of the case they give.
+
+    Returns
+    -------
+    dict
+        ``name -> description``, sorted by name.
+    """
+    folder = resources.files("aocs").joinpath(VARIANTS_DIR)
+    if not folder.is_dir():
+        return {}
+    out = {}
+    for entry in sorted(folder.iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            raw = tomllib.loads(entry.read_text())
+            out[entry.name.removesuffix(".toml")] = str(raw["variant"]["description"])
+    return out
+
+
+def _variant(name: str) -> StudyCase:
+    variants = case_variants()
+    if name not in variants:
+        raise ValueError(
+            f"unknown study-case variant {name!r}; allowed: {', '.join(variants) or '(none)'}"
+        )
+    text = resources.files("aocs").joinpath(VARIANTS_DIR, f"{name}.toml").read_text()
+    raw = tomllib.loads(text)
+    case = load_case().with_values(raw.get("changes", {}))
+    expected = str(raw["variant"]["case_fingerprint"])
+    if case.fingerprint() != expected:
+        raise ValueError(
+            f"study-case variant {name!r} no longer gives the case it was made for "
+            f"(fingerprint {case.fingerprint()[:16]}, recorded {expected[:16]}): the default "
+            "case changed after it; rewrite its [changes] against the new default"
+        )
+    return case
+
+
+def load_case(path: str | Path | None = None, variant: str | None = None) -> StudyCase:
+    """Load a study case from a TOML parameter file, or a shipped variant.
 
     Parameters
     ----------
     path : str or Path, optional
         A parameter file in the format of the shipped ``aocs/data/study_case.toml``;
         the shipped study case when omitted.
+    variant : str, optional
+        A shipped variant of the study case (:func:`case_variants`), e.g. the values of
+        an earlier study; not together with ``path``.
 
     Returns
     -------
@@ -867,7 +917,8 @@ def load_case(path: str | Path | None = None) -> StudyCase:
     ValueError
         For a missing or unknown section or key, or a value outside its physical domain,
         naming the key, the allowed domain and the value (see
-        :meth:`StudyCase.with_values`).
+        :meth:`StudyCase.with_values`); for an unknown variant (naming the shipped ones),
+        or ``path`` and ``variant`` together.
 
     Examples
     --------
@@ -875,6 +926,10 @@ def load_case(path: str | Path | None = None) -> StudyCase:
     >>> load_case().thrusters.count
     12
     """
+    if variant is not None:
+        if path is not None:
+            raise ValueError("give a path or a variant, not both")
+        return _variant(str(variant))
     if path is None:
         text = resources.files("aocs").joinpath("data/study_case.toml").read_text()
     else:

@@ -75,6 +75,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from aocs._cache import PACKAGE_DIR
 from aocs._validate import Integer, NonEmptyPath, check_parameters
 from aocs.fdi.calibration import (
     Calibration,
@@ -104,11 +105,16 @@ __all__ = [
     "DECISIVE_CHI2",
     "TERM_GROUPS",
     "alternatives",
+    "combination",
     "run_alternative",
     "distance_terms",
     "distances",
+    "against_today",
     "decisions",
     "study",
+    "load_terms",
+    "uniform_plan",
+    "SHIPPED_TERMS",
     "main",
 ]
 
@@ -138,6 +144,9 @@ PLAN: dict[bool, dict[str, int]] = {
         "rw_tachometer": 5,
     },
 }
+#: The study's terms as shipped with the package (``aocs reconstruction`` with
+#: :data:`PLAN`), read by :func:`load_terms` when no study folder holds them.
+SHIPPED_TERMS = PACKAGE_DIR / "data" / "reconstruction_terms.csv"
 #: Sum of z^2 an alternative must remove to count as supported (χ²₁ at 99 %).
 DECISIVE_CHI2 = 6.63
 #: Groups of terms reported as sub-distances.
@@ -279,6 +288,54 @@ def alternatives(case: StudyCase | None = None) -> list[Alternative]:
             )
         )
     return out
+
+
+def combination(names: Sequence[str], case: StudyCase | None = None) -> Alternative:
+    """Several alternatives of different reconstructions at once (``"a+b"``).
+
+    One value at a time cannot show a value whose effect another mechanism masks: in
+    the second campaign the star trackers' misalignment raises an alarm at arming in
+    every run, whatever the rate unit's noise. A combination shows what the masked
+    value does once the masking one is moved.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Names of :func:`alternatives` (not today's), each varying another reconstruction.
+    case : StudyCase, optional
+        The case they change; the shipped one when omitted.
+
+    Returns
+    -------
+    Alternative
+        Named ``"+".join(names)``, its parameter the ``"+"``-joined parameters.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (listing the allowed), fewer than two names, or two that
+        vary the same reconstruction.
+    """
+    every = {a.name: a for a in alternatives(case) if a.name != BASELINE}
+    names = [str(n) for n in names]
+    unknown = [n for n in names if n not in every]
+    if unknown or len(names) < 2:
+        raise ValueError(
+            f"a combination needs two or more of {', '.join(every)}; got {'+'.join(names)!r}"
+        )
+    parts = [every[n] for n in names]
+    parameters = [a.parameter for a in parts]
+    if len(set(parameters)) < len(parameters):
+        raise ValueError(f"{'+'.join(names)!r} varies one reconstruction twice")
+    changes: dict[str, Any] = {}
+    for a in parts:
+        changes.update(a.changes)
+    return Alternative(
+        "+".join(names),
+        "+".join(parameters),
+        changes,
+        "combination: " + "; ".join(a.source for a in parts),
+    )
 
 
 # ------------------------------------------------------------------ running the cases
@@ -455,10 +512,17 @@ def _wilson_se(successes: float, n: float) -> float:
 
 
 def _share_term(
-    group: str, term: str, k: int, n: int, k_thesis: int, n_thesis: int
+    group: str,
+    term: str,
+    k: int,
+    n: int,
+    k_thesis: int,
+    n_thesis: int,
+    thesis_pct: float | None = None,
 ) -> dict[str, Any]:
+    """A percentage term; the thesis' printed value when given, its count for the error."""
     ours = 100.0 * k / n if n else float("nan")
-    thesis = 100.0 * k_thesis / n_thesis
+    thesis = 100.0 * k_thesis / n_thesis if thesis_pct is None else float(thesis_pct)
     s = math.hypot(_wilson_se(k, n), _wilson_se(k_thesis, n_thesis)) if n else float("nan")
     return {
         "group": group,
@@ -526,6 +590,7 @@ def distance_terms(
                     n,
                     round(t * _THESIS_RUNS / 100.0),
                     _THESIS_RUNS,
+                    t,
                 )
                 row["ours"] = float(ours[index])
                 terms.append(row)
@@ -671,11 +736,11 @@ def distances(terms: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out).set_index("alternative")
 
 
-def decisions(terms: pd.DataFrame) -> pd.DataFrame:
-    """For each reconstruction, its alternative closest to the thesis, and whether it is decisive.
+def against_today(terms: pd.DataFrame) -> pd.DataFrame:
+    """Each alternative's sum of z² beside today's, on the terms defined for both.
 
-    Today's value and an alternative are compared on the terms defined for both (so a
-    detection time that one of them cannot define is left out of both).
+    A detection time that one of the two cannot define (fewer than two detected runs) is
+    left out of both sums, so they compare like with like.
 
     Parameters
     ----------
@@ -686,36 +751,66 @@ def decisions(terms: pd.DataFrame) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        Index ``parameter``; columns ``best`` (the alternative, or :data:`BASELINE`),
-        ``chi2_today``, ``chi2_best`` (over the shared terms), ``delta_chi2``,
-        ``validation_chi2_today``, ``validation_chi2_best`` and ``decisive``
-        (``delta_chi2 >= DECISIVE_CHI2`` and the validation group not worse).
+        Index ``alternative`` (every one but today's); columns ``parameter``,
+        ``chi2_today``, ``chi2``, ``delta_chi2`` (today's minus the alternative's:
+        positive when the alternative is closer to the thesis), ``validation_chi2_today``,
+        ``validation_chi2`` and ``n_shared``.
     """
     base = terms[terms["alternative"] == BASELINE].set_index("term")
     rows = []
-    for parameter, sub in terms[terms["alternative"] != BASELINE].groupby("parameter", sort=False):
-        best = (BASELINE, 0.0, 0.0, 0.0, 0.0, 0.0)
-        for name, alt in sub.groupby("alternative", sort=False):
-            alt = alt.set_index("term")
-            shared = base["z"].notna() & alt["z"].reindex(base.index).notna()
-            z_base = base.loc[shared, "z"]
-            z_alt = alt["z"].reindex(base.index)[shared]
-            c_base, c_alt = float((z_base**2).sum()), float((z_alt**2).sum())
-            val = base.loc[shared, "group"] == "validation"
-            v_base, v_alt = float((z_base[val] ** 2).sum()), float((z_alt[val] ** 2).sum())
-            if c_base - c_alt > best[3]:
-                best = (name, c_base, c_alt, c_base - c_alt, v_base, v_alt)
-        name, c_base, c_alt, delta, v_base, v_alt = best
+    for name, alt in terms[terms["alternative"] != BASELINE].groupby("alternative", sort=False):
+        z_alt = alt.set_index("term")["z"].reindex(base.index)
+        shared = base["z"].notna() & z_alt.notna()
+        z_base, z_alt = base.loc[shared, "z"], z_alt[shared]
+        val = base.loc[shared, "group"] == "validation"
+        c_base, c_alt = float((z_base**2).sum()), float((z_alt**2).sum())
+        rows.append(
+            {
+                "alternative": name,
+                "parameter": alt["parameter"].iloc[0],
+                "chi2_today": c_base,
+                "chi2": c_alt,
+                "delta_chi2": c_base - c_alt,
+                "validation_chi2_today": float((z_base[val] ** 2).sum()),
+                "validation_chi2": float((z_alt[val] ** 2).sum()),
+                "n_shared": int(shared.sum()),
+            }
+        )
+    return pd.DataFrame(rows).set_index("alternative")
+
+
+def decisions(terms: pd.DataFrame) -> pd.DataFrame:
+    """For each reconstruction, the value closest to the thesis, and whether it is decisive.
+
+    Parameters
+    ----------
+    terms : pandas.DataFrame
+        :func:`distance_terms` rows with ``alternative`` and ``parameter`` columns,
+        including :data:`BASELINE`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``parameter``; columns ``best`` (the alternative with the largest
+        :func:`against_today` ``delta_chi2``, or :data:`BASELINE` when none is closer),
+        ``delta_chi2`` (0 for today), ``validation_delta_chi2`` (today's validation sum
+        of z² minus the best's) and ``decisive`` (``delta_chi2 >= DECISIVE_CHI2`` and
+        the validation group not farther from the thesis).
+    """
+    table = against_today(terms)
+    rows = []
+    for parameter, sub in table.groupby("parameter", sort=False):
+        top = sub["delta_chi2"].idxmax()
+        delta = float(sub.loc[top, "delta_chi2"])
+        v_delta = float(sub.loc[top, "validation_chi2_today"] - sub.loc[top, "validation_chi2"])
+        closer = delta > 0
         rows.append(
             {
                 "parameter": parameter,
-                "best": name,
-                "chi2_today": c_base,
-                "chi2_best": c_alt,
-                "delta_chi2": delta,
-                "validation_chi2_today": v_base,
-                "validation_chi2_best": v_alt,
-                "decisive": bool(delta >= DECISIVE_CHI2 and v_alt <= v_base + 1e-12),
+                "best": top if closer else BASELINE,
+                "delta_chi2": delta if closer else 0.0,
+                "validation_delta_chi2": v_delta if closer else 0.0,
+                "decisive": bool(closer and delta >= DECISIVE_CHI2 and v_delta >= -1e-9),
             }
         )
     return pd.DataFrame(rows).set_index("parameter")
@@ -738,8 +833,9 @@ def study(
         Folder of the study; each alternative in its own subfolder. ``terms.csv`` and
         ``distances.csv`` are written there at the end.
     names : sequence of str, optional
-        Alternatives to run (names of :func:`alternatives`); all when omitted. Today's
-        case is always included.
+        Alternatives to run (names of :func:`alternatives`, or ``"a+b"`` for a
+        :func:`combination`); all single alternatives when omitted. Today's case is
+        always included.
     plan : mapping, default :data:`PLAN`
         Runs per case, ``plan[uncertain][kind]``.
     workers : int, optional
@@ -767,15 +863,18 @@ def study(
     )
     out = Path(checked["out_dir"])
     every = alternatives()
-    known = [a.name for a in every]
     if names is not None:
-        unknown = [n for n in names if n not in known]
+        singles = [n for n in names if "+" not in n]
+        known = {a.name for a in every}
+        unknown = [n for n in singles if n not in known]
         if unknown:
             raise ValueError(
                 f"unknown alternative(s) {', '.join(map(repr, unknown))}; allowed: "
-                + ", ".join(known)
+                + ", ".join(a.name for a in every)
+                + ", or several of them joined by '+'"
             )
-        every = [a for a in every if a.name == BASELINE or a.name in names]
+        combined = [combination(n.split("+")) for n in names if "+" in n]
+        every = [a for a in every if a.name == BASELINE or a.name in singles] + combined
     for uncertain in (False, True):
         kinds = plan.get(uncertain) if isinstance(plan, Mapping) else None
         if (
@@ -816,6 +915,58 @@ def study(
     return every_term
 
 
+def uniform_plan(runs_per_case: int) -> dict[bool, dict[str, int]]:
+    """A plan of ``runs_per_case`` runs for every case of both campaigns (for quick looks).
+
+    Parameters
+    ----------
+    runs_per_case : int
+        Runs per case, >= 1.
+
+    Returns
+    -------
+    dict
+        ``plan[uncertain][kind]`` as :data:`PLAN`.
+    """
+    n = check_parameters({"runs_per_case": runs_per_case}, {"runs_per_case": Integer(1)})[
+        "runs_per_case"
+    ]
+    return {u: dict.fromkeys(FAULT_KINDS, n) for u in (False, True)}
+
+
+def load_terms(folder: str | Path | None = None) -> pd.DataFrame:
+    """The terms of a finished study: ``<folder>/terms.csv``, else the shipped ones.
+
+    Parameters
+    ----------
+    folder : str or Path, optional
+        A study folder (:func:`study`'s ``out_dir``); when omitted, or when it holds no
+        ``terms.csv``, the study shipped with the package (:data:`SHIPPED_TERMS`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        As :func:`study` returns, with ``frame.attrs["source"]`` the file read.
+
+    Raises
+    ------
+    FileNotFoundError
+        When neither file exists.
+    """
+    path = SHIPPED_TERMS
+    if folder is not None and (Path(folder) / "terms.csv").is_file():
+        path = Path(folder) / "terms.csv"
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"no study terms at {path}; run `aocs reconstruction --out {folder or 'DIR'}`"
+        )
+    terms = pd.read_csv(path)
+    for column in ("parameter", "source"):
+        terms[column] = terms[column].fillna("")
+    terms.attrs["source"] = str(path)
+    return terms
+
+
 def main(argv: list[str] | None = None) -> None:
     """``aocs reconstruction``: the sensitivity study of the reconstructed values.
 
@@ -830,7 +981,11 @@ def main(argv: list[str] | None = None) -> None:
         description="Sensitivity of the distance to the thesis to each reconstructed value.",
     )
     parser.add_argument("--out", default="results/reconstruction", help="study folder")
-    parser.add_argument("--only", nargs="+", help="alternatives to run (today's always)")
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        help="alternatives to run (today's always); 'a+b' runs a and b together",
+    )
     parser.add_argument("--workers", type=int, default=None, help="worker processes")
     parser.add_argument("--list", action="store_true", help="list the alternatives and stop")
     args = parser.parse_args(argv)
