@@ -20,7 +20,8 @@ from notebook_runner import execute
 from scipy import stats
 
 from aocs import Fault, load_case, simulate
-from aocs.fdi.calibration import calibration_key
+from aocs.fdi.calibration import calibration_key, default_calibration
+from aocs.model.case import case_variants
 from aocs.model.faults import FAULT_KINDS
 from aocs.model.rcs.verification import monte_carlo_cycles, verification_summary
 from aocs.montecarlo import reconstruction as rec
@@ -302,8 +303,6 @@ def test_reconstruction_notebook_is_committed_clean():
 
 
 def test_unknown_variant_is_refused_naming_the_shipped_ones():
-    from aocs.model.case import case_variants
-
     with pytest.raises(ValueError, match="unknown study-case variant 'nope'; allowed: "):
         load_case(variant="nope")
     with pytest.raises(ValueError, match="a path or a variant, not both"):
@@ -311,11 +310,49 @@ def test_unknown_variant_is_refused_naming_the_shipped_ones():
 
 
 def test_every_shipped_variant_loads_with_its_own_calibration():
-    from aocs.fdi.calibration import default_calibration
-    from aocs.model.case import case_variants
-
     for name in case_variants():
         case = load_case(variant=name)  # raises if the default moved under it
         for uncertain in (False, True):
             cal = default_calibration(case, uncertain=uncertain)
             assert cal.provenance.get("case_fingerprint") == calibration_key(case), name
+
+
+def test_a_combination_applies_both_changes_and_refuses_one_value_twice():
+    both = rec.combination(["star_tracker_noise_x10", "rmu_noise_x10"])
+    case = load_case()
+    changed = case.with_values(both.changes)
+    np.testing.assert_allclose(
+        changed.sensors.star_tracker_noise_rad,
+        10 * np.asarray(case.sensors.star_tracker_noise_rad),
+    )
+    assert changed.sensors.rmu_noise_rad_s == pytest.approx(10 * case.sensors.rmu_noise_rad_s)
+    assert both.parameter == "sensors.star_tracker_noise_rad+sensors.rmu_noise_rad_s"
+    with pytest.raises(ValueError, match="varies one reconstruction twice"):
+        rec.combination(["rmu_noise_x10", "rmu_noise_div10"])
+    with pytest.raises(ValueError, match="a combination needs two or more of rmu_noise_div10"):
+        rec.combination(["rmu_noise_x10", "nope"])
+    for name in rec.COMBINATIONS:  # the second stage's combinations are well formed
+        assert rec.combination(name.split("+")).name == name
+
+
+def test_study_refuses_a_bad_combination_before_any_run(tmp_path):
+    out = tmp_path / "study"
+    with pytest.raises(ValueError, match="a combination needs two or more"):
+        rec.study(out, names=["rmu_noise_x10+nope"])
+    assert not out.exists()
+
+
+def test_alternatives_can_be_judged_against_another_reference():
+    groups = ["table_5_4", "validation"]
+    terms = pd.concat(
+        [
+            _terms(rec.BASELINE, "", [5.0, 1.0], groups),
+            _terms("first", "a", [3.0, 1.0], groups),
+            _terms("first+second", "a+b", [1.0, 1.0], groups),
+        ]
+    )
+    table = rec.against_today(terms, reference="first")
+    assert table.loc["first+second", "delta_chi2"] == pytest.approx(8.0)
+    assert table.loc[rec.BASELINE, "delta_chi2"] == pytest.approx(-16.0)
+    with pytest.raises(ValueError, match="reference 'other' is not among"):
+        rec.against_today(terms, reference="other")

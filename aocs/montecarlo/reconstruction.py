@@ -106,6 +106,7 @@ __all__ = [
     "TERM_GROUPS",
     "alternatives",
     "combination",
+    "COMBINATIONS",
     "run_alternative",
     "distance_terms",
     "distances",
@@ -147,6 +148,29 @@ PLAN: dict[bool, dict[str, int]] = {
 #: The study's terms as shipped with the package (``aocs reconstruction`` with
 #: :data:`PLAN`), read by :func:`load_terms` when no study folder holds them.
 SHIPPED_TERMS = PACKAGE_DIR / "data" / "reconstruction_terms.csv"
+#: The second stage: combinations run after the one-at-a-time study showed that the
+#: star trackers' misalignment masks every other value in the second campaign (an alarm
+#: at arming in all fault-free runs). With the tracker noise ten times today's (the one
+#: single value that removes it), each value that could let the rate residuals tolerate
+#: the inertia errors (more measurement or process noise, another friction random walk),
+#: and every assignment of Table 5.3 that keeps the trackers' misalignment at 0.001°
+#: (with ten times the noise, 0.01° on the trackers is again five noise σ, today's ratio).
+COMBINATIONS = tuple(
+    f"star_tracker_noise_x10+{name}"
+    for name in (
+        "rmu_noise_x10",
+        "rmu_noise_per_root_hz",
+        "thrust_noise_x10",
+        "wheel_torque_noise_x10",
+        "friction_random_walk_4e-5",
+        "friction_random_walk_4e-3",
+        "misalignment_0.001_0.1_0.01_0.5",
+        "misalignment_0.001_0.1_0.5_0.01",
+        "misalignment_0.001_0.01_0.5_0.1",
+        "misalignment_0.001_0.5_0.01_0.1",
+        "misalignment_0.001_0.5_0.1_0.01",
+    )
+)
 #: Sum of z^2 an alternative must remove to count as supported (χ²₁ at 99 %).
 DECISIVE_CHI2 = 6.63
 #: Groups of terms reported as sub-distances.
@@ -342,19 +366,24 @@ def combination(names: Sequence[str], case: StudyCase | None = None) -> Alternat
 
 
 def _calibration_for(
-    alt: Alternative, case: StudyCase, folder: Path, workers: int | None
+    alt: Alternative, case: StudyCase, out_dir: Path, workers: int | None
 ) -> Calibration:
-    """Today's shipped calibration, or the one redone for the alternative (kept on disk)."""
+    """Today's shipped calibration, or the one redone for the case (kept on disk).
+
+    A calibration stored for another alternative of the study with the same
+    :func:`~aocs.fdi.calibration.calibration_key` is the same calibration: it is reused.
+    """
     if not alt.changes or alt.uncertainty_only:
         return default_calibration(case)
-    path = folder / "calibration.json"
-    if path.exists():
+    key = calibration_key(case)
+    for path in sorted(out_dir.glob("*/calibration.json")):
         stored = load_calibration(path)
-        if stored.provenance.get("case_fingerprint") == calibration_key(case):
+        if stored.provenance.get("case_fingerprint") == key:
             return stored
     cal = calibrate(50, case, workers=workers)
+    folder = out_dir / alt.name
     folder.mkdir(parents=True, exist_ok=True)
-    cal.to_json(path)
+    cal.to_json(folder / "calibration.json")
     return cal
 
 
@@ -441,6 +470,7 @@ def run_alternative(
     workers: int | None = None,
     progress: bool = False,
     baseline: Mapping[str, Any] | None = None,
+    same_model: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Calibrate, run both campaigns and the validation checks of one alternative.
 
@@ -463,34 +493,41 @@ def run_alternative(
     progress : bool, default False
         Show the campaigns' progress.
     baseline : mapping, optional
-        Today's result (this function's return for :data:`BASELINE`); the parts a
-        change cannot alter are taken from it (see the module docstring).
+        Today's result (this function's return for :data:`BASELINE`); App. B.1 is taken
+        from it when the thrusters are unchanged.
+    same_model : mapping, optional
+        The result of an alternative whose case differs from this one's only in the
+        second campaign's uncertainties (equal :func:`aocs.fdi.calibration.calibration_key`):
+        its calibration, first-campaign rows and validation checks are this one's too
+        (none of them reads the uncertainties).
 
     Returns
     -------
     dict
-        ``nominal`` and ``uncertain`` (campaign rows) and ``validation``
-        (:func:`validation_checks`).
+        ``calibration``, ``nominal`` and ``uncertain`` (campaign rows) and
+        ``validation`` (:func:`validation_checks`).
     """
     base = load_case() if case is None else case
     case = base.with_values(alt.changes)
     folder = Path(out_dir) / alt.name
-    calibration = _calibration_for(alt, case, folder, workers)
-    reuse = baseline is not None and alt.uncertainty_only
-    result: dict[str, Any] = {}
+    if same_model is not None:
+        calibration = same_model["calibration"]
+    else:
+        calibration = _calibration_for(alt, case, Path(out_dir), workers)
+    result: dict[str, Any] = {"calibration": calibration}
     for uncertain in (False, True):
         label = "uncertain" if uncertain else "nominal"
         rows = None
-        if reuse and not uncertain:
-            rows = baseline["nominal"]
+        if same_model is not None and not uncertain:
+            rows = same_model["nominal"]
         elif not alt.changes:
             rows = _shipped_rows(uncertain, plan[uncertain])
         if rows is None:
             rows = _plan_rows(uncertain, plan, case, calibration, folder, workers, progress)
         result[label] = rows
     path = folder / "validation.json"
-    if baseline is not None and (alt.uncertainty_only or not alt.changes):
-        validation = dict(baseline["validation"])
+    if same_model is not None:
+        validation = dict(same_model["validation"])
     elif path.exists():
         validation = json.loads(path.read_text())
     else:
@@ -736,7 +773,7 @@ def distances(terms: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out).set_index("alternative")
 
 
-def against_today(terms: pd.DataFrame) -> pd.DataFrame:
+def against_today(terms: pd.DataFrame, reference: str = BASELINE) -> pd.DataFrame:
     """Each alternative's sum of z² beside today's, on the terms defined for both.
 
     A detection time that one of the two cannot define (fewer than two detected runs) is
@@ -747,18 +784,24 @@ def against_today(terms: pd.DataFrame) -> pd.DataFrame:
     terms : pandas.DataFrame
         :func:`distance_terms` rows with ``alternative`` and ``parameter`` columns,
         including :data:`BASELINE`.
+    reference : str, default :data:`BASELINE`
+        The alternative that stands for "today" (e.g. a value already decided, to judge
+        the combinations built on it).
 
     Returns
     -------
     pandas.DataFrame
-        Index ``alternative`` (every one but today's); columns ``parameter``,
+        Index ``alternative`` (every one but the reference); columns ``parameter``,
         ``chi2_today``, ``chi2``, ``delta_chi2`` (today's minus the alternative's:
         positive when the alternative is closer to the thesis), ``validation_chi2_today``,
         ``validation_chi2`` and ``n_shared``.
     """
-    base = terms[terms["alternative"] == BASELINE].set_index("term")
+    if reference not in set(terms["alternative"]):
+        raise ValueError(f"reference {reference!r} is not among the terms' alternatives")
+    base = terms[terms["alternative"] == reference].set_index("term")
     rows = []
-    for name, alt in terms[terms["alternative"] != BASELINE].groupby("alternative", sort=False):
+    others = terms[terms["alternative"] != reference]
+    for name, alt in others.groupby("alternative", sort=False):
         z_alt = alt.set_index("term")["z"].reindex(base.index)
         shared = base["z"].notna() & z_alt.notna()
         z_base, z_alt = base.loc[shared, "z"], z_alt[shared]
@@ -779,7 +822,7 @@ def against_today(terms: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index("alternative")
 
 
-def decisions(terms: pd.DataFrame) -> pd.DataFrame:
+def decisions(terms: pd.DataFrame, reference: str = BASELINE) -> pd.DataFrame:
     """For each reconstruction, the value closest to the thesis, and whether it is decisive.
 
     Parameters
@@ -787,17 +830,19 @@ def decisions(terms: pd.DataFrame) -> pd.DataFrame:
     terms : pandas.DataFrame
         :func:`distance_terms` rows with ``alternative`` and ``parameter`` columns,
         including :data:`BASELINE`.
+    reference : str, default :data:`BASELINE`
+        The alternative the others are judged against (:func:`against_today`).
 
     Returns
     -------
     pandas.DataFrame
         Index ``parameter``; columns ``best`` (the alternative with the largest
-        :func:`against_today` ``delta_chi2``, or :data:`BASELINE` when none is closer),
+        :func:`against_today` ``delta_chi2``, or the reference when none is closer),
         ``delta_chi2`` (0 for today), ``validation_delta_chi2`` (today's validation sum
         of z² minus the best's) and ``decisive`` (``delta_chi2 >= DECISIVE_CHI2`` and
         the validation group not farther from the thesis).
     """
-    table = against_today(terms)
+    table = against_today(terms, reference)
     rows = []
     for parameter, sub in table.groupby("parameter", sort=False):
         top = sub["delta_chi2"].idxmax()
@@ -807,7 +852,7 @@ def decisions(terms: pd.DataFrame) -> pd.DataFrame:
         rows.append(
             {
                 "parameter": parameter,
-                "best": top if closer else BASELINE,
+                "best": top if closer else reference,
                 "delta_chi2": delta if closer else 0.0,
                 "validation_delta_chi2": v_delta if closer else 0.0,
                 "decisive": bool(closer and delta >= DECISIVE_CHI2 and v_delta >= -1e-9),
@@ -834,8 +879,8 @@ def study(
         ``distances.csv`` are written there at the end.
     names : sequence of str, optional
         Alternatives to run (names of :func:`alternatives`, or ``"a+b"`` for a
-        :func:`combination`); all single alternatives when omitted. Today's case is
-        always included.
+        :func:`combination`); all single alternatives and :data:`COMBINATIONS` when
+        omitted. Today's case is always included.
     plan : mapping, default :data:`PLAN`
         Runs per case, ``plan[uncertain][kind]``.
     workers : int, optional
@@ -863,7 +908,9 @@ def study(
     )
     out = Path(checked["out_dir"])
     every = alternatives()
-    if names is not None:
+    if names is None:
+        every = every + [combination(n.split("+")) for n in COMBINATIONS]
+    else:
         singles = [n for n in names if "+" not in n]
         known = {a.name for a in every}
         unknown = [n for n in singles if n not in known]
@@ -889,11 +936,21 @@ def study(
     thesis = result_tables()
     frames = []
     baseline = None
+    base_case = load_case()
+    by_model: dict[str, dict[str, Any]] = {}
     for alt in every:
         t0 = time.perf_counter()
+        model = calibration_key(base_case.with_values(alt.changes))
         result = run_alternative(
-            alt, out, plan=plan, workers=workers, progress=progress, baseline=baseline
+            alt,
+            out,
+            plan=plan,
+            workers=workers,
+            progress=progress,
+            baseline=baseline,
+            same_model=by_model.get(model),
         )
+        by_model.setdefault(model, result)
         if alt.name == BASELINE:
             baseline = result
         terms = distance_terms(
