@@ -76,7 +76,7 @@ import numpy as np
 import pandas as pd
 
 from aocs._cache import PACKAGE_DIR
-from aocs._validate import Integer, NonEmptyPath, check_parameters
+from aocs._validate import InstanceOf, Integer, NonEmptyPath, check_parameters
 from aocs.fdi.calibration import (
     Calibration,
     calibration_key,
@@ -421,9 +421,12 @@ def _subset(rows: pd.DataFrame, plan: Mapping[str, int]) -> pd.DataFrame:
     return rows[keep].reset_index(drop=True)
 
 
-def _shipped_rows(uncertain: bool, plan: Mapping[str, int]) -> pd.DataFrame | None:
-    """Today's rows from the shipped study when they were made by the installed code."""
-    if not reference_study.status().matches:
+def _shipped_rows(
+    uncertain: bool, plan: Mapping[str, int], case: StudyCase
+) -> pd.DataFrame | None:
+    """The case's rows from the shipped study, if it was made by this code for this case."""
+    state = reference_study.status()
+    if not state.matches or state.manifest["fingerprints"]["case"] != case.fingerprint()[:16]:
         return None
     rows = campaign.load(reference_study.campaign_folder(False), SEED, uncertain)
     rows = _subset(rows, plan)
@@ -521,7 +524,7 @@ def run_alternative(
         if same_model is not None and not uncertain:
             rows = same_model["nominal"]
         elif not alt.changes:
-            rows = _shipped_rows(uncertain, plan[uncertain])
+            rows = _shipped_rows(uncertain, plan[uncertain], case)
         if rows is None:
             rows = _plan_rows(uncertain, plan, case, calibration, folder, workers, progress)
         result[label] = rows
@@ -866,6 +869,7 @@ def study(
     *,
     names: Sequence[str] | None = None,
     plan: Mapping[bool, Mapping[str, int]] = PLAN,
+    case: StudyCase | None = None,
     workers: int | None = None,
     progress: bool = False,
     log: bool = True,
@@ -883,6 +887,9 @@ def study(
         omitted. Today's case is always included.
     plan : mapping, default :data:`PLAN`
         Runs per case, ``plan[uncertain][kind]``.
+    case : StudyCase, optional
+        The case that stands for "today" and whose values the alternatives vary (e.g.
+        ``load_case(variant=...)``); the shipped default when omitted.
     workers : int, optional
         Worker processes (default: all cores).
     progress : bool, default False
@@ -903,13 +910,18 @@ def study(
         a bad plan.
     """
     checked = check_parameters(
-        {"out_dir": out_dir, "workers": workers},
-        {"out_dir": NonEmptyPath(), "workers": [None, Integer(1)]},
+        {"out_dir": out_dir, "workers": workers, "case": case},
+        {
+            "out_dir": NonEmptyPath(),
+            "workers": [None, Integer(1)],
+            "case": [None, InstanceOf(StudyCase, "a StudyCase")],
+        },
     )
     out = Path(checked["out_dir"])
-    every = alternatives()
+    base_case = load_case() if case is None else case
+    every = alternatives(base_case)
     if names is None:
-        every = every + [combination(n.split("+")) for n in COMBINATIONS]
+        every = every + [combination(n.split("+"), base_case) for n in COMBINATIONS]
     else:
         singles = [n for n in names if "+" not in n]
         known = {a.name for a in every}
@@ -920,7 +932,7 @@ def study(
                 + ", ".join(a.name for a in every)
                 + ", or several of them joined by '+'"
             )
-        combined = [combination(n.split("+")) for n in names if "+" in n]
+        combined = [combination(n.split("+"), base_case) for n in names if "+" in n]
         every = [a for a in every if a.name == BASELINE or a.name in singles] + combined
     for uncertain in (False, True):
         kinds = plan.get(uncertain) if isinstance(plan, Mapping) else None
@@ -936,7 +948,6 @@ def study(
     thesis = result_tables()
     frames = []
     baseline = None
-    base_case = load_case()
     by_model: dict[str, dict[str, Any]] = {}
     for alt in every:
         t0 = time.perf_counter()
@@ -945,6 +956,7 @@ def study(
             alt,
             out,
             plan=plan,
+            case=base_case,
             workers=workers,
             progress=progress,
             baseline=baseline,
@@ -1031,7 +1043,7 @@ def main(argv: list[str] | None = None) -> None:
     ----------
     argv : list of str, optional
         ``--out DIR`` (default ``results/reconstruction``), ``--only NAME ...``,
-        ``--workers N``, ``--list``.
+        ``--workers N``, ``--variant NAME``, ``--list``.
     """
     parser = argparse.ArgumentParser(
         prog="aocs reconstruction",
@@ -1044,13 +1056,17 @@ def main(argv: list[str] | None = None) -> None:
         help="alternatives to run (today's always); 'a+b' runs a and b together",
     )
     parser.add_argument("--workers", type=int, default=None, help="worker processes")
+    parser.add_argument(
+        "--variant", default=None, help="a shipped variant of the study case as today's case"
+    )
     parser.add_argument("--list", action="store_true", help="list the alternatives and stop")
     args = parser.parse_args(argv)
     if args.list:
         for alt in alternatives():
             print(f"{alt.name:40s} {alt.parameter:38s} {alt.source}")
         return
-    terms = study(args.out, names=args.only, workers=args.workers)
+    case = None if args.variant is None else load_case(variant=args.variant)
+    terms = study(args.out, names=args.only, case=case, workers=args.workers)
     pd.set_option("display.width", 200)
     print(distances(terms).round(2).to_string())
     print(decisions(terms).round(2).to_string())
