@@ -154,10 +154,12 @@ SHIPPED_TERMS = PACKAGE_DIR / "data" / "reconstruction_terms.csv"
 #: single value that removes it), each value that could let the rate residuals tolerate
 #: the inertia errors (more measurement or process noise, another friction random walk),
 #: and every assignment of Table 5.3 that keeps the trackers' misalignment at 0.001°
-#: (with ten times the noise, 0.01° on the trackers is again five noise σ, today's ratio).
+#: (with ten times the noise, 0.01° on the trackers is again five noise σ, today's ratio);
+#: and the two values the first stage found decisive (tracker noise, thrust noise), together.
 COMBINATIONS = tuple(
     f"star_tracker_noise_x10+{name}"
     for name in (
+        "thrust_noise_div10",
         "rmu_noise_x10",
         "rmu_noise_per_root_hz",
         "thrust_noise_x10",
@@ -900,8 +902,8 @@ def study(
     Returns
     -------
     pandas.DataFrame
-        :func:`distance_terms` of every alternative, with columns ``alternative``,
-        ``parameter`` and ``source``.
+        :func:`distance_terms` of every alternative, with columns ``alternative`` and
+        ``parameter``.
 
     Raises
     ------
@@ -970,7 +972,6 @@ def study(
         )
         terms.insert(0, "alternative", alt.name)
         terms.insert(1, "parameter", alt.parameter)
-        terms["source"] = alt.source
         frames.append(terms)
         out.mkdir(parents=True, exist_ok=True)
         pd.concat(frames, ignore_index=True).to_csv(out / "terms.csv", index=False)
@@ -1030,8 +1031,7 @@ def load_terms(folder: str | Path | None = None) -> pd.DataFrame:
             f"no study terms at {path}; run `aocs reconstruction --out {folder or 'DIR'}`"
         )
     terms = pd.read_csv(path)
-    for column in ("parameter", "source"):
-        terms[column] = terms[column].fillna("")
+    terms["parameter"] = terms["parameter"].fillna("")
     terms.attrs["source"] = str(path)
     return terms
 
