@@ -114,8 +114,10 @@ __all__ = [
     "decisions",
     "study",
     "load_terms",
+    "reference_study_terms",
     "uniform_plan",
     "SHIPPED_TERMS",
+    "SHIPPED_CONFIRMATION",
     "main",
 ]
 
@@ -148,6 +150,9 @@ PLAN: dict[bool, dict[str, int]] = {
 #: The study's terms as shipped with the package (``aocs reconstruction`` with
 #: :data:`PLAN`), read by :func:`load_terms` when no study folder holds them.
 SHIPPED_TERMS = PACKAGE_DIR / "data" / "reconstruction_terms.csv"
+#: The full 150-run reference study scored by the distance, before (the ``spec`` variant)
+#: and after the decision (the default), :func:`reference_study_terms` of each.
+SHIPPED_CONFIRMATION = PACKAGE_DIR / "data" / "reconstruction_confirmation.csv"
 #: The second stage: combinations run after the one-at-a-time study showed that the
 #: star trackers' misalignment masks every other value in the second campaign (an alarm
 #: at arming in all fault-free runs). With the tracker noise ten times today's (the one
@@ -156,6 +161,8 @@ SHIPPED_TERMS = PACKAGE_DIR / "data" / "reconstruction_terms.csv"
 #: and every assignment of Table 5.3 that keeps the trackers' misalignment at 0.001°
 #: (with ten times the noise, 0.01° on the trackers is again five noise σ, today's ratio);
 #: and the two values the first stage found decisive (tracker noise, thrust noise), together.
+#: A combination is judged against the tracker noise alone (``decisions(terms,
+#: reference="star_tracker_noise_x10")``) by the same rule as the first stage.
 COMBINATIONS = tuple(
     f"star_tracker_noise_x10+{name}"
     for name in (
@@ -1034,6 +1041,35 @@ def load_terms(folder: str | Path | None = None) -> pd.DataFrame:
     terms["parameter"] = terms["parameter"].fillna("")
     terms.attrs["source"] = str(path)
     return terms
+
+
+def reference_study_terms() -> pd.DataFrame:
+    """The distance terms of the shipped 150-run reference study (today's default case).
+
+    The screening plan of :func:`study` compares values; this is the confirmation on
+    the full study (every run of both campaigns of ``aocs campaign --study``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        :func:`distance_terms` of the shipped rows, with App. B.1/B.2 recomputed for the
+        default case.
+
+    Raises
+    ------
+    ValueError
+        When the shipped study was not made by the installed code, case and calibration
+        (the message says what differs).
+    """
+    state = reference_study.status()
+    if not state.matches:
+        raise ValueError(state.reason)
+    folder = reference_study.campaign_folder(False)
+    nominal = campaign.load(folder, SEED, False)
+    uncertain = campaign.load(folder, SEED, True)
+    case = load_case()
+    validation = validation_checks(case, default_calibration(case))
+    return distance_terms(nominal, uncertain, validation, dt_s=case.simulation.dt_s)
 
 
 def main(argv: list[str] | None = None) -> None:
