@@ -356,3 +356,20 @@ def test_alternatives_can_be_judged_against_another_reference():
     assert table.loc[rec.BASELINE, "delta_chi2"] == pytest.approx(-16.0)
     with pytest.raises(ValueError, match="reference 'other' is not among"):
         rec.against_today(terms, reference="other")
+
+
+# ------------------------------------------------------------------ the confirmation
+
+
+def test_the_default_case_is_at_least_as_close_to_the_thesis_on_the_full_study():
+    full = pd.read_csv(rec.SHIPPED_CONFIRMATION)
+    full["parameter"] = ""
+    assert set(full["alternative"]) == {"spec", "default"}
+    dist = rec.distances(full)
+    assert dist.loc["default", "distance"] <= dist.loc["spec", "distance"]
+    # the default's terms are those of the shipped 150-run study of the installed code
+    recorded = full[full["alternative"] == "default"].set_index("term")
+    now = rec.reference_study_terms().set_index("term")
+    assert list(now.index) == list(recorded.index)
+    np.testing.assert_allclose(now["ours"], recorded["ours"], rtol=1e-9, equal_nan=True)
+    np.testing.assert_allclose(now["z"], recorded["z"], rtol=1e-9, equal_nan=True)
