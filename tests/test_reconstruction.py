@@ -21,10 +21,12 @@ from scipy import stats
 
 from aocs import Fault, load_case, simulate
 from aocs.fdi.calibration import calibration_key, default_calibration
+from aocs.figures import regenerate
 from aocs.model.case import case_variants
 from aocs.model.faults import FAULT_KINDS
 from aocs.model.rcs.verification import monte_carlo_cycles, verification_summary
 from aocs.montecarlo import reconstruction as rec
+from aocs.plotting.reconstruction import distance_figure
 from aocs.thesis import result_tables
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -267,7 +269,8 @@ def test_uniform_plan_refuses_zero_runs():
 
 def test_shipped_terms_cover_every_alternative():
     terms = rec.load_terms()
-    assert set(terms["alternative"]) == {a.name for a in rec.alternatives()}
+    names = {a.name for a in rec.alternatives(load_case(variant="spec"))}
+    assert set(terms["alternative"]) == names | set(rec.COMBINATIONS)
     per = terms.groupby("alternative").size()
     assert per.nunique() == 1  # the same terms for every case
 
@@ -373,3 +376,19 @@ def test_the_default_case_is_at_least_as_close_to_the_thesis_on_the_full_study()
     assert list(now.index) == list(recorded.index)
     np.testing.assert_allclose(now["ours"], recorded["ours"], rtol=1e-9, equal_nan=True)
     np.testing.assert_allclose(now["z"], recorded["z"], rtol=1e-9, equal_nan=True)
+
+
+# ------------------------------------------------------------------ the figure
+
+
+def test_distance_figure_draws_each_alternatives_delta_chi2(tmp_path):
+    terms = rec.load_terms()
+    fig = distance_figure(terms)
+    bars = fig.axes[0].patches
+    table = rec.against_today(terms)
+    np.testing.assert_allclose([b.get_width() for b in bars], table["delta_chi2"], rtol=1e-12)
+    assert [t.get_text() for t in fig.axes[0].get_yticklabels()] == list(table.index)
+    done = regenerate(tmp_path / "f", groups=("reconstruction",), pdf=False)
+    assert (tmp_path / "f" / "reconstruction_distance.png").is_file(), done
+    skipped = regenerate(tmp_path / "g", groups=("reconstruction",), results=tmp_path, pdf=False)
+    assert not (tmp_path / "g" / "reconstruction_distance.png").exists(), skipped

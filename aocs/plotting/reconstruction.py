@@ -71,7 +71,7 @@ def distance_figure(terms: pd.DataFrame) -> Figure:
     ax.set_xscale("symlog", linthresh=10.0)
     ax.set_yticks(y, labels, fontsize=7)
     ax.invert_yaxis()
-    ax.set_xlabel("Δχ² against today's case (> 0: closer to the thesis)")
+    ax.set_xlabel("Δχ² against the case the study varies (today; > 0: closer to the thesis)")
     ax.set_title("(a) change of the distance to the thesis", fontsize=10)
     ax.legend(loc="lower right", fontsize=8)
     cols = [f"distance_{g}" for g in TERM_GROUPS]
