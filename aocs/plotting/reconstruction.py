@@ -11,6 +11,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
 from aocs.montecarlo.reconstruction import (
@@ -76,20 +77,25 @@ def distance_figure(terms: pd.DataFrame) -> Figure:
     ax.legend(loc="lower right", fontsize=8)
     cols = [f"distance_{g}" for g in TERM_GROUPS]
     values = dist.loc[order, cols].to_numpy(dtype=float)
-    image = bx.imshow(values, aspect="auto", cmap="viridis", vmin=0.0)
+    finite = values[np.isfinite(values) & (values > 0)]
+    # one diverging alternative (RMS z in the hundreds) must not wash out the others
+    norm = LogNorm(vmin=max(float(finite.min()), 0.1), vmax=float(finite.max()))
+    image = bx.imshow(values, aspect="auto", cmap="viridis", norm=norm)
     bx.set_xticks(range(len(TERM_GROUPS)), [_GROUP_LABELS[g] for g in TERM_GROUPS], fontsize=7)
     today = dist.loc[BASELINE, cols].to_numpy(dtype=float)
     for i in range(values.shape[0]):
         for j in range(values.shape[1]):
             v = values[i, j]
             if np.isfinite(v):
-                mark = "*" if v < today[j] - 1e-9 else ""
+                mark = "*" if v < today[j] - 0.05 else ""  # lower at the printed digits
                 bx.text(j, i, f"{v:.1f}{mark}", ha="center", va="center", fontsize=6, color="w")
     bx.set_title(
-        "(b) RMS z per group (today: " + ", ".join(f"{v:.1f}" for v in today) + "; * below today)",
+        "(b) RMS z per group (today: "
+        + ", ".join(f"{v:.1f}" for v in today)
+        + "; *: lower by 0.05 or more)",
         fontsize=9,
     )
-    fig.colorbar(image, ax=bx, label="RMS z")
+    fig.colorbar(image, ax=bx, label="RMS z (log scale)")
     return fig
 
 
