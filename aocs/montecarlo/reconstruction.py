@@ -377,14 +377,17 @@ def combination(names: Sequence[str], case: StudyCase | None = None) -> Alternat
 def _calibration_for(
     alt: Alternative, case: StudyCase, out_dir: Path, workers: int | None
 ) -> Calibration:
-    """Today's shipped calibration, or the one redone for the case (kept on disk).
+    """The shipped calibration of the case, or the one made for it (kept on disk).
 
-    A calibration stored for another alternative of the study with the same
-    :func:`~aocs.fdi.calibration.calibration_key` is the same calibration: it is reused.
+    The shipped one serves the default case, its variants and any alternative that
+    changes only the uncertainties. A calibration stored for another alternative of the
+    study with the same :func:`~aocs.fdi.calibration.calibration_key` is the same
+    calibration: it is reused.
     """
-    if not alt.changes or alt.uncertainty_only:
-        return default_calibration(case)
     key = calibration_key(case)
+    shipped = default_calibration(case)
+    if shipped.provenance.get("case_fingerprint") == key:  # the default or a shipped variant
+        return shipped
     for path in sorted(out_dir.glob("*/calibration.json")):
         stored = load_calibration(path)
         if stored.provenance.get("case_fingerprint") == key:
