@@ -48,6 +48,7 @@ RESULT_MODULES = (
     "model/*.py",
     "model/rcs/*.py",
     "fdi/calibration.py",
+    "fdi/designs.py",
     "fdi/estimator.py",
     "fdi/isolation.py",
     "fdi/outcome.py",

@@ -23,6 +23,7 @@ from aocs._validate import (
     Boolean,
     InstanceOf,
     Integer,
+    Subset,
     check_int,
     check_parameters,
 )
@@ -44,14 +45,20 @@ from aocs.core.closed_loop import (
 from aocs.core.dimensions import N_THRUSTERS, N_WHEELS
 from aocs.core.glr import window_length
 from aocs.core.quaternion import error_angles_xyz, quats_to_euler_xyz
-from aocs.fdi.calibration import Calibration, default_calibration
-from aocs.fdi.estimator import STATE_NAMES, estimator_model
-from aocs.fdi.isolation import RESIDUAL_NAMES, isolation_log_steps
+from aocs.fdi.calibration import Calibration, calibration_design, default_calibration
+from aocs.fdi.designs import FDI_CHOICES, FDI_DESIGNS, FdiDesign, fdi_design
+from aocs.fdi.estimator import INERTIA_STATE_NAMES, STATE_NAMES, estimator_model
+from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES, isolation_log_steps
 from aocs.fdi.outcome import first_effect_step, run_outcome
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import Fault
 from aocs.model.scenario import Scenario, scenario_for
-from aocs.model.uncertainty import Uncertainty, draw_uncertainty, nominal_uncertainty
+from aocs.model.uncertainty import (
+    UNCERTAINTY_SOURCES,
+    Uncertainty,
+    draw_uncertainty,
+    nominal_uncertainty,
+)
 
 __all__ = [
     "simulate",
@@ -100,8 +107,8 @@ def _column_docs() -> dict[str, str]:
         cols[f"thruster{i}_command"] = f"commanded opening of thruster {i}, 0..1"
         cols[f"thruster{i}_opening"] = f"delivered (faulty) opening of thruster {i}, 0..1"
         cols[f"thruster{i}_force_N"] = f"delivered force magnitude of thruster {i}, N"
-    units = ["rad"] * 3 + ["rad/s"] * 7 + ["N m"] * 4
-    for name, unit in zip(STATE_NAMES, units, strict=True):
+    units = ["rad"] * 3 + ["rad/s"] * 7 + ["N m"] * 4 + ["-"] * 3
+    for name, unit in zip(STATE_NAMES + INERTIA_STATE_NAMES, units, strict=True):
         cols[f"est_{name}"] = f"filter estimate of {name} after the update, {unit}"
         cols[f"est_{name}_sigma"] = f"filter 1-sigma of {name}, sqrt(P_ii), {unit}"
     for a in "xyz":
@@ -191,6 +198,14 @@ def friction_compensation_limit(case: StudyCase) -> np.ndarray:
     )
 
 
+def _baseline_mask(design: FdiDesign | None) -> np.ndarray:
+    """The residuals a design tests against their per-run baseline (issue 12)."""
+    mask = np.zeros(len(RESIDUAL_NAMES), dtype=np.bool_)
+    for group in () if design is None else design.baseline_groups:
+        mask[list(RESIDUAL_GROUPS[group])] = True
+    return mask
+
+
 def _loop_params(
     case: StudyCase,
     scenario: Scenario,
@@ -198,10 +213,10 @@ def _loop_params(
     unc: Uncertainty,
     cal: Calibration,
     record_covariance: bool = False,
-    fdi: bool = True,
+    design: FdiDesign | None = FDI_DESIGNS["thesis"],
 ) -> LoopParams:
     sim = case.simulation
-    est = estimator_model(case)
+    est = estimator_model(case, FDI_DESIGNS["thesis"] if design is None else design)
     effect = first_effect_step(fault, scenario.schedule, sim.dt_s)
     # isolate the fault from its first effect; a run without one logs its first alarm
     isolation_from = 0 if effect is None else int(effect)
@@ -254,23 +269,29 @@ def _loop_params(
         fdi_model=FdiModel(
             inertia=est.inertia,
             inertia_inv=est.inertia_inv,
+            estimate_inertia=est.design.estimate_inertia,
             wheel_axes=est.wheel_axes,
             wheel_inertia=w.inertia_kg_m2,
             disturbance=np.array(case.spacecraft.disturbance_torque_Nm),
             thrust_torque=est.thrust_torque,
             friction=friction,
             q_psd=est.q_psd,
+            thruster_error_psd=est.thruster_error_psd,
+            thruster_noise=est.design.thruster_error_correlation_s > 0.0,
             r_diag=est.r_diag,
             p0_diag=est.p0_diag,
             gamma=est.gamma,
         ),
         fdi=FdiTuning(
-            enabled=bool(fdi),
+            enabled=design is not None,
             glr_length=window_length(case.fdi.glr_window_s, sim.dt_s),
             mu=cal.mu,
             sigma=cal.sigma,
             thresholds=cal.thresholds,
             arm_step=int(round(case.fdi.arm_after_s / sim.dt_s)),
+            baseline=_baseline_mask(design),
+            baseline_steps=0.0 if design is None else design.baseline_time_constant_s / sim.dt_s,
+            friction_hold_steps=0 if design is None else round(design.friction_hold_s / sim.dt_s),
             log_steps=isolation_log_steps(sim.dt_s),
         ),
         fault=FaultInjection(
@@ -316,6 +337,8 @@ class RunResult:
         Wall time of the kernel call, s.
     calibration : Calibration
         The GLR means, deviations and thresholds the run used.
+    design : FdiDesign or None
+        The FDI design of the run (None: no FDI system).
     fdi : LoopSummary
         The FDI figures kept for every run: GLR maxima before and after the fault step,
         first crossing step of each residual, residual moments, attitude estimation
@@ -336,9 +359,17 @@ class RunResult:
     x_final: np.ndarray
     wall_s: float
     calibration: Calibration
+    design: FdiDesign | None
     fdi: LoopSummary
     traces: LoopTraces
     _scenario: Scenario
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the filter states of the run's design (14, or 17 with inertia)."""
+        return estimator_model(
+            self.case, FDI_DESIGNS["thesis"] if self.design is None else self.design
+        ).state_names
 
     def outcome(self) -> dict:
         """Return the run's performance indices by the thesis' definitions (3.2.2, 5.2).
@@ -463,7 +494,7 @@ class RunResult:
             cols[f"thruster{i + 1}_command"] = sched[:, i]
             cols[f"thruster{i + 1}_opening"] = tr.thrust_opening[:, i]
             cols[f"thruster{i + 1}_force_N"] = tr.thrust_force[:, i]
-        for j, name in enumerate(STATE_NAMES):
+        for j, name in enumerate(self.state_names):
             cols[f"est_{name}"] = tr.estimate[:, j]
             cols[f"est_{name}_sigma"] = tr.sigma[:, j]
         e_hat = quats_to_euler_xyz(tr.q_hat)
@@ -484,10 +515,10 @@ class RunResult:
 SIMULATE_PARAMETERS = {
     "case": InstanceOf(StudyCase, "an aocs.StudyCase"),
     "fault": InstanceOf(Fault, "an aocs.Fault"),
-    "uncertain": Boolean(),
+    "uncertain": [Boolean(), Subset(UNCERTAINTY_SOURCES, everything="all")],
     "record_every": Integer(0),
     "record_covariance": Boolean(),
-    "fdi": Boolean(),
+    "fdi": FDI_CHOICES,
     "calibration": [None, InstanceOf(Calibration, "an aocs.fdi.calibration.Calibration")],
 }
 
@@ -495,12 +526,12 @@ SIMULATE_PARAMETERS = {
 def simulate(
     fault: Fault | None = None,
     seed: int | np.random.SeedSequence = 0,
-    uncertain: bool = False,
+    uncertain: bool | str | tuple[str, ...] = False,
     case: StudyCase | None = None,
     record_every: int = 1,
     calibration: Calibration | None = None,
     record_covariance: bool = False,
-    fdi: bool = True,
+    fdi: bool | str = True,
 ) -> RunResult:
     """Run the 9000-s closed-loop scenario once (3.1, 5.1).
 
@@ -511,8 +542,12 @@ def simulate(
     seed : int or numpy.random.SeedSequence, default 0
         Seed of the run's noise (and of its uncertain parameters when ``uncertain``).
         The same seed gives a bit-identical run.
-    uncertain : bool, default False
-        Draw the inertia and misalignments of the second campaign (3.1.5).
+    uncertain : bool, str or tuple of str, default False
+        Draw the inertia and misalignments of the second campaign (3.1.5). Names of
+        :data:`aocs.model.uncertainty.UNCERTAINTY_SOURCES` (a tuple, or one
+        comma-separated string; ``"all"`` is ``True``) draw the same values from the
+        seed but apply only those sources, every other error zero: the attribution of an
+        effect to each source on the same seeds.
     case : StudyCase, optional
         The study case; the shipped one when omitted.
     record_every : int, default 1
@@ -524,10 +559,12 @@ def simulate(
     record_covariance : bool, default False
         Also keep the full filter covariance with the traces (``traces.covariance``,
         shape (m, 14, 14)); for consistency checks such as the NEES.
-    fdi : bool, default True
-        Run the FDI system (chapter 4) in the loop. Without it the wheel friction
-        compensation uses the friction model at the measured speed, and the estimates,
-        residuals and decisions are not computed (dynamics and control only).
+    fdi : bool or str, default True
+        The FDI system in the loop: a design of :data:`aocs.fdi.designs.FDI_DESIGNS`
+        (``"thesis"``, chapter 4, is what ``True`` means; ``"robust"`` the design of
+        issue 12). ``False`` runs none: the wheel friction compensation uses the friction
+        model at the measured speed, and the estimates, residuals and decisions are not
+        computed (dynamics and control only).
 
     Returns
     -------
@@ -540,8 +577,9 @@ def simulate(
         Before any computation, naming the argument and what it allows: a fault the case
         rejects (:meth:`aocs.model.faults.Fault.validate`, e.g. a ``t_f_s`` at or after the end
         of the run), a seed that is not an int >= 0 or a SeedSequence, a
-        ``record_every`` that is not an int >= 0, a switch that is not True or False, a
-        case or calibration of the wrong type. Numpy integers and ``np.bool_`` are
+        ``record_every`` that is not an int >= 0, a switch that is not True or False, an
+        ``fdi`` that is no design name, a case or calibration of the wrong type, a
+        calibration made for another FDI design. Numpy integers and ``np.bool_`` are
         accepted where an int or a bool is meant.
 
     Examples
@@ -566,23 +604,37 @@ def simulate(
         SIMULATE_PARAMETERS,
     )
     uncertain, record_every = checked["uncertain"], checked["record_every"]
-    record_covariance, fdi = checked["record_covariance"], checked["fdi"]
+    sources = UNCERTAINTY_SOURCES if uncertain is True else uncertain or ()
+    uncertain = bool(sources)
+    record_covariance = checked["record_covariance"]
+    design = fdi_design(checked["fdi"])
     # the fault time is checked here, where the case gives the end of the run
     fault.validate(case)
     noise_seed, unc_seed = run_seeds(seed)
-    cal = default_calibration(case) if calibration is None else calibration
+    cal = (
+        default_calibration(case, fdi=design.name if design else True)
+        if calibration is None
+        else calibration
+    )
+    if design is not None and calibration_design(cal) != design.name:
+        raise ValueError(
+            f"the calibration was made for the FDI design {calibration_design(cal)!r}, not "
+            f"{design.name!r}: give fdi={calibration_design(cal)!r} or a calibration of "
+            f"{design.name!r} (aocs calibrate --fdi {design.name})"
+        )
     scenario = scenario_for(case)
     unc = (
-        draw_uncertainty(case, np.random.default_rng(unc_seed))
+        draw_uncertainty(case, np.random.default_rng(unc_seed)).restricted_to(tuple(sources))
         if uncertain
         else nominal_uncertainty(case)
     )
     noise = _draw_noise(case, np.random.default_rng(noise_seed))
-    params = _loop_params(case, scenario, fault, unc, cal, record_covariance, fdi)
+    params = _loop_params(case, scenario, fault, unc, cal, record_covariance, design)
     n = case.simulation.n_steps
     rows = 0 if record_every == 0 else -(-n // record_every)
     summary = empty_summary(params.fdi.log_steps)
-    traces = empty_traces(rows, rows if record_covariance else 0)
+    n_states = params.fdi_model.p0_diag.shape[0]
+    traces = empty_traces(rows, rows if record_covariance else 0, n_states)
     t0 = time.perf_counter()
     x_final = run_closed_loop(params, noise, int(record_every), summary, traces)
     wall = time.perf_counter() - t0
@@ -601,6 +653,7 @@ def simulate(
         x_final=x_final,
         wall_s=wall,
         calibration=cal,
+        design=design,
         fdi=summary,
         traces=traces,
         _scenario=scenario,

@@ -36,7 +36,9 @@ from aocs.core.dynamics import rk4_step
 from aocs.core.estimator import (
     attitude_measurement,
     discrete_process_noise,
+    estimated_inertia,
     filter_jacobian,
+    inertia_jacobian,
     measurement_update,
     propagate_covariance,
     propagate_state,
@@ -124,14 +126,20 @@ class FdiModel(NamedTuple):
 
     inertia: np.ndarray  # (3, 3) nominal J
     inertia_inv: np.ndarray  # (3, 3)
+    # states 14..16, if p0_diag has 17 entries: relative errors of diag J (issue 12)
+    estimate_inertia: bool
     wheel_axes: np.ndarray  # (3, 4) nominal M
     wheel_inertia: float
     disturbance: np.ndarray  # (3,) T_D, N m
     thrust_torque: np.ndarray  # (12, 3) nominal F_i (r_i x f_i)
     friction: np.ndarray  # (3,) nominal ζ_c, ζ_v, p: the pseudo-measurement (4.32)
-    q_psd: np.ndarray  # (14, 14) process noise PSD Q
+    q_psd: np.ndarray  # (n, n) process noise PSD Q, n = 14 or 17 states
+    # (12, 3, 3) body-torque PSD of each thruster's misalignment per opening² (issue 12),
+    # added to Q's rate block at each step's openings when thruster_noise is set
+    thruster_error_psd: np.ndarray
+    thruster_noise: bool
     r_diag: np.ndarray  # (13,) measurement noise variances
-    p0_diag: np.ndarray  # (14,) initial covariance
+    p0_diag: np.ndarray  # (n,) initial covariance
     gamma: float  # friction sign threshold, N m s (4.28)
 
 
@@ -144,6 +152,10 @@ class FdiTuning(NamedTuple):
     sigma: np.ndarray  # (17,) fault-free residual standard deviations
     thresholds: np.ndarray  # (17,) decision thresholds Υ
     arm_step: int  # decisions, GLR maxima and residual moments count from this step on
+    # (17,) bool: residuals tested against their per-run running mean (issue 12)
+    baseline: np.ndarray
+    baseline_steps: float  # its forgetting time, steps (0: no baseline)
+    friction_hold_steps: int  # friction tests held this long after a wheel's γ band (0: none)
     log_steps: int  # length of the decision log (4.38), steps
 
 
@@ -188,7 +200,8 @@ class LoopNoise(NamedTuple):
 
 
 #: The recorded signals, one row per recorded step (every ``record_every`` steps): name ->
-#: shape of one row. :class:`LoopTraces` has these fields, in this order.
+#: shape of one row, ``"n_states"`` the filter's state count (14, or 17 with the inertia
+#: states). :class:`LoopTraces` has these fields, in this order.
 TRACE_SHAPES: dict[str, tuple[int, ...]] = {
     "q": (4,),  # true attitude at t_k
     "rate": (3,),
@@ -203,15 +216,15 @@ TRACE_SHAPES: dict[str, tuple[int, ...]] = {
     "torque_cmd": (3,),  # body torque command, N m
     "wheel_cmd": (N_WHEELS,),  # motor torque commands, N m
     "rcs_torque": (3,),  # delivered thruster torque over step k, N m
-    "estimate": (N_STATES,),  # filter state after the update (δg reset to 0)
-    "sigma": (N_STATES,),  # sqrt(diag P) after the update
+    "estimate": ("n_states",),  # filter state after the update (δg reset to 0)
+    "sigma": ("n_states",),  # sqrt(diag P) after the update
     "q_hat": (4,),  # estimated attitude after the update
     "innovation": (N_MEASUREMENTS,),  # z - H x̂⁻
     "innovation_sigma": (N_MEASUREMENTS,),  # sqrt(diag(H P⁻ Hᵀ + R))
     "residual": (N_RESIDUALS,),  # residuals (4.35)
     "glr": (N_RESIDUALS,),  # GLR statistics (4.36)
     "decision": (N_RESIDUALS,),  # decisions (4.37), 0/1
-    "covariance": (N_STATES, N_STATES),  # P after the update, if asked for (else no rows)
+    "covariance": ("n_states", "n_states"),  # P after the update, if asked for (else none)
 }
 
 #: The per-run figures the kernel keeps whatever it records (the campaign path): name ->
@@ -235,7 +248,7 @@ LoopSummary = NamedTuple("LoopSummary", [(name, np.ndarray) for name in SUMMARY_
 LoopSummary.__doc__ = "A run's figures kept whatever it records (:data:`SUMMARY_FIELDS`)."
 
 
-def empty_traces(rows: int, covariance_rows: int = 0) -> LoopTraces:
+def empty_traces(rows: int, covariance_rows: int = 0, n_states: int = N_STATES) -> LoopTraces:
     """Allocate the traces of a run, by keyword from :data:`TRACE_SHAPES`.
 
     Parameters
@@ -244,6 +257,8 @@ def empty_traces(rows: int, covariance_rows: int = 0) -> LoopTraces:
         Recorded steps (0 records nothing).
     covariance_rows : int, default 0
         Rows of the ``covariance`` trace (``rows`` to record P, else 0).
+    n_states : int, default 14
+        The filter's state count (17 with the inertia states).
 
     Returns
     -------
@@ -252,7 +267,10 @@ def empty_traces(rows: int, covariance_rows: int = 0) -> LoopTraces:
     """
     return LoopTraces(
         **{
-            name: _allocate(covariance_rows if name == "covariance" else rows, *shape)
+            name: _allocate(
+                covariance_rows if name == "covariance" else rows,
+                *(n_states if n == "n_states" else n for n in shape),
+            )
             for name, shape in TRACE_SHAPES.items()
         }
     )
@@ -377,8 +395,17 @@ def run_closed_loop(
     q_str = np.empty((2, 4))
     true_friction = np.empty(N_WHEELS)
     # FDI system state
-    xh = np.zeros(N_STATES)
-    ph = np.zeros((N_STATES, N_STATES))
+    n_states = p.fdi_model.p0_diag.shape[0]
+    xh = np.zeros(n_states)
+    ph = np.zeros((n_states, n_states))
+    inertia = p.fdi_model.inertia.copy()  # the filter's Ĵ: nominal, or of the inertia states
+    inertia_inv = p.fdi_model.inertia_inv.copy()
+    nominal_diagonal = np.empty(3)
+    for a in range(3):
+        nominal_diagonal[a] = p.fdi_model.inertia[a, a]
+    ext_cmd = np.empty(3)
+    q_step = p.fdi_model.q_psd.copy()  # Q of the step: with the thruster term, if any
+    torque_psd = np.empty((3, 3))
     qh = np.zeros(N_WHEELS)
     z = np.empty(N_MEASUREMENTS)
     innov = np.zeros(N_MEASUREMENTS)
@@ -389,6 +416,8 @@ def run_closed_loop(
     lam_log = np.zeros(N_RESIDUALS)  # unheld decisions for the isolation log
     glr_buffer = np.zeros((N_RESIDUALS, p.fdi.glr_length))
     glr_sums = np.zeros(N_RESIDUALS)
+    mu = p.fdi.mu.copy()  # the GLR's means: calibrated, or the run's baseline
+    hold_until = np.zeros(N_WHEELS, dtype=np.int64)
     u_rw = np.zeros(N_WHEELS)
     thr_torque_cmd = np.empty(3)
     wheel_inertia = p.fdi_model.wheel_inertia  # the filter's
@@ -428,7 +457,7 @@ def run_closed_loop(
             xh[:] = 0.0
             xh[3:6] = rate_m
             xh[6:10] = speed_m
-            for i in range(N_STATES):
+            for i in range(n_states):
                 ph[i, i] = p.fdi_model.p0_diag[i]
         else:
             for s in range(2):
@@ -451,7 +480,20 @@ def run_closed_loop(
         # ... residuals (4.31)-(4.35) and the GLR test (4.36)-(4.37) ...
         if p.fdi.enabled:
             _residuals(qh, q_str, xh, rate_m, speed_m, p.fdi_model.friction, res)
-            glr_update(glr_buffer, glr_sums, k, res, p.fdi.mu, p.fdi.sigma, g)
+            glr_update(glr_buffer, glr_sums, k, res, mu, p.fdi.sigma, g)
+            if p.fdi.baseline_steps > 0.0:
+                # the run's running mean, after the step: the window never tests itself
+                alpha = max(1.0 / (k + 1.0), 1.0 / p.fdi.baseline_steps)
+                for i in range(N_RESIDUALS):
+                    if p.fdi.baseline[i]:
+                        mu[i] += alpha * (res[i] - mu[i])
+            if p.fdi.friction_hold_steps > 0:
+                # no friction test across a zero crossing of the wheel (4.28's γ band)
+                for i in range(N_WHEELS):
+                    if abs(wheel_inertia * xh[6 + i]) < p.fdi_model.gamma:
+                        hold_until[i] = k + p.fdi.friction_hold_steps
+                    if k < hold_until[i]:
+                        g[13 + i] = 0.0
         else:
             res[:] = 0.0
             g[:] = 0.0
@@ -563,7 +605,7 @@ def run_closed_loop(
             tr.wheel_cmd[r] = u_rw
             tr.rcs_torque[r] = t_thr
             tr.estimate[r] = xh
-            for i in range(N_STATES):
+            for i in range(n_states):
                 tr.sigma[r, i] = math.sqrt(ph[i, i])
             tr.q_hat[r] = qh
             tr.innovation[r] = innov
@@ -580,18 +622,53 @@ def run_closed_loop(
                 for i in range(p.fdi_model.thrust_torque.shape[0]):
                     acc += p.reference.schedule[k, i] * p.fdi_model.thrust_torque[i, j]
                 thr_torque_cmd[j] = acc
+            if p.fdi_model.estimate_inertia:
+                inertia = estimated_inertia(p.fdi_model.inertia, xh[14:17])
+                inertia_inv = np.linalg.inv(inertia)
             f = filter_jacobian(
                 xh[3:6],
                 xh[6:10],
-                p.fdi_model.inertia,
-                p.fdi_model.inertia_inv,
+                inertia,
+                inertia_inv,
                 p.fdi_model.wheel_axes,
                 wheel_inertia,
             )
+            if p.fdi_model.estimate_inertia:
+                for j in range(3):
+                    ext_cmd[j] = thr_torque_cmd[j] + p.fdi_model.disturbance[j]
+                f = inertia_jacobian(
+                    f,
+                    xh[3:6],
+                    xh[6:10],
+                    xh[10:14],
+                    ext_cmd,
+                    u_rw,
+                    inertia,
+                    inertia_inv,
+                    nominal_diagonal,
+                    p.fdi_model.wheel_axes,
+                    wheel_inertia,
+                )
+            if p.fdi_model.thruster_noise:
+                # the misalignments' torque error at the commanded openings, in ω̇ (issue 12)
+                torque_psd[:, :] = 0.0
+                for i in range(p.fdi_model.thruster_error_psd.shape[0]):
+                    u2 = p.reference.schedule[k, i] * p.reference.schedule[k, i]
+                    if u2 > 0.0:
+                        for a in range(3):
+                            for b in range(3):
+                                torque_psd[a, b] += u2 * p.fdi_model.thruster_error_psd[i, a, b]
+                for a in range(3):
+                    for b in range(3):
+                        acc = 0.0
+                        for c in range(3):
+                            for d in range(3):
+                                acc += inertia_inv[a, c] * torque_psd[c, d] * inertia_inv[b, d]
+                        q_step[3 + a, 3 + b] = p.fdi_model.q_psd[3 + a, 3 + b] + acc
             ph = propagate_covariance(
                 ph,
                 transition_matrix(f, p.reference.dt),
-                discrete_process_noise(f, p.fdi_model.q_psd, p.reference.dt),
+                discrete_process_noise(f, q_step, p.reference.dt),
             )
             qh, w_new, v_new = propagate_state(
                 qh,
@@ -601,8 +678,8 @@ def run_closed_loop(
                 thr_torque_cmd,
                 u_rw,
                 p.reference.dt,
-                p.fdi_model.inertia,
-                p.fdi_model.inertia_inv,
+                inertia,
+                inertia_inv,
                 p.fdi_model.disturbance,
                 p.fdi_model.wheel_axes,
                 wheel_inertia,

@@ -34,6 +34,8 @@ from aocs.core.quaternion import (
 __all__ = [
     "MEASURED_STATE",
     "filter_jacobian",
+    "estimated_inertia",
+    "inertia_jacobian",
     "transition_matrix",
     "discrete_process_noise",
     "propagate_state",
@@ -141,6 +143,101 @@ def filter_jacobian(
     for i in range(4):
         f[6 + i, 10 + i] = 1.0 / wheel_inertia
     return f
+
+
+@njit(cache=True)
+def estimated_inertia(inertia: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """The filter's inertia ``Ĵ = J_0 + diag(θ̂ ∘ diag J_0)`` of the inertia states (issue 12).
+
+    The second campaign scales the diagonal inertias, ``J(i,i) = (1 + δ_i) J_0(i,i)``
+    (3.1.5); the robust filter estimates δ as θ̂.
+
+    Parameters
+    ----------
+    inertia : ndarray, shape (3, 3)
+        Nominal J_0.
+    theta : ndarray, shape (3,)
+        Estimated relative errors θ̂ of the diagonal.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        Ĵ.
+    """
+    j = inertia.copy()
+    for a in range(3):
+        j[a, a] = inertia[a, a] * (1.0 + theta[a])
+    return j
+
+
+@njit(cache=True)
+def inertia_jacobian(
+    f: np.ndarray,
+    w: np.ndarray,
+    wheel_speed: np.ndarray,
+    friction: np.ndarray,
+    external_torque: np.ndarray,
+    wheel_command: np.ndarray,
+    inertia: np.ndarray,
+    inertia_inv: np.ndarray,
+    nominal_diagonal: np.ndarray,
+    wheel_axes: np.ndarray,
+    wheel_inertia: float,
+) -> np.ndarray:
+    """The Jacobian with the three inertia states appended: ``F`` of 17 states (issue 12).
+
+    From ``J ω̇ = τ - ω × (J ω + h)`` with ``∂J/∂θ_a = J_0(a,a) e_a e_aᵀ``:
+    ``∂ω̇/∂θ_a = -J_0(a,a) J⁻¹ (ω̇_a e_a + ω_a ω × e_a)``, ω̇ of the model (4.17) at the
+    estimate; θ is a random walk, so its rows are zero.
+
+    Parameters
+    ----------
+    f : ndarray, shape (14, 14)
+        :func:`filter_jacobian` at the estimate, with Ĵ.
+    w, wheel_speed, friction : ndarray
+        ω̂ (3), ω̂_w (4), T̂_f (4).
+    external_torque : ndarray, shape (3,)
+        Commanded thruster torque plus T_D, N m.
+    wheel_command : ndarray, shape (4,)
+        u, N m.
+    inertia, inertia_inv : ndarray, shape (3, 3)
+        Ĵ (:func:`estimated_inertia`) and its inverse.
+    nominal_diagonal : ndarray, shape (3,)
+        diag J_0.
+    wheel_axes : ndarray, shape (3, 4)
+        Nominal M.
+    wheel_inertia : float
+        J_w.
+
+    Returns
+    -------
+    ndarray, shape (17, 17)
+        F of the 17-state filter.
+    """
+    n0 = f.shape[0]
+    out = np.zeros((n0 + 3, n0 + 3))
+    out[:n0, :n0] = f
+    h = _mv3(inertia, w) + wheel_inertia * _mv3(wheel_axes, wheel_speed)
+    t_rw = _mv3(wheel_axes, wheel_command + friction)
+    tau = np.empty(3)
+    tau[0] = external_torque[0] - t_rw[0] - (w[1] * h[2] - w[2] * h[1])
+    tau[1] = external_torque[1] - t_rw[1] - (w[2] * h[0] - w[0] * h[2])
+    tau[2] = external_torque[2] - t_rw[2] - (w[0] * h[1] - w[1] * h[0])
+    w_dot = _mv3(inertia_inv, tau)
+    v = np.empty(3)
+    for a in range(3):
+        # v = ω̇_a e_a + ω_a (ω × e_a)
+        v[:] = 0.0
+        v[a] = w_dot[a]
+        e = np.zeros(3)
+        e[a] = 1.0
+        v[0] += w[a] * (w[1] * e[2] - w[2] * e[1])
+        v[1] += w[a] * (w[2] * e[0] - w[0] * e[2])
+        v[2] += w[a] * (w[0] * e[1] - w[1] * e[0])
+        col = _mv3(inertia_inv, v)
+        for i in range(3):
+            out[3 + i, n0 + a] = -nominal_diagonal[a] * col[i]
+    return out
 
 
 @njit(cache=True)

@@ -18,6 +18,7 @@ import numpy as np
 
 from aocs._validate import Boolean, check_parameters
 from aocs.core.dimensions import N_RESIDUALS
+from aocs.fdi.designs import DEFAULT_DESIGN, fdi_design
 from aocs.model.case import VARIANTS_DIR, StudyCase
 
 __all__ = [
@@ -26,6 +27,8 @@ __all__ = [
     "calibration_fingerprint",
     "default_calibration",
     "shipped_calibration_files",
+    "calibration_file",
+    "calibration_design",
     "starting_calibration",
     "load_calibration",
     "CALIBRATION_FILES",
@@ -162,12 +165,43 @@ def starting_calibration(case: StudyCase) -> Calibration:
     return Calibration(np.zeros(17), sigma, thresholds, {"source": "uncalibrated (Table 5.2)"})
 
 
-#: The shipped calibration files: thresholds from nominal fault-free runs (Table 5.2, the
-#: thesis' choice) and, as an option for the second campaign, from uncertain ones.
+#: The shipped calibration files of the thesis' design: thresholds from nominal fault-free
+#: runs (Table 5.2, the thesis' choice) and, as an option for the second campaign, from
+#: uncertain ones. Another design's are :func:`calibration_file`.
 CALIBRATION_FILES = {False: "data/calibration.json", True: "data/calibration_uncertain.json"}
 
 
-def default_calibration(case: StudyCase, uncertain: bool = False) -> Calibration:
+def calibration_file(uncertain: bool = False, fdi: bool | str = DEFAULT_DESIGN) -> str:
+    """The package path of a design's shipped calibration file.
+
+    Parameters
+    ----------
+    uncertain : bool, default False
+        The calibration on uncertain fault-free runs.
+    fdi : bool or str, default "thesis"
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`).
+
+    Returns
+    -------
+    str
+        ``data/calibration[_<design>][_uncertain].json``, below the package.
+    """
+    design = fdi_design(fdi)
+    if design is None:
+        raise ValueError("fdi=False runs no FDI system: it has no calibration")
+    if design.name == DEFAULT_DESIGN:
+        return CALIBRATION_FILES[bool(uncertain)]
+    return f"data/calibration_{design.name}{'_uncertain' if uncertain else ''}.json"
+
+
+def calibration_design(cal: Calibration) -> str:
+    """The FDI design a calibration was made for (``"thesis"`` if it does not say)."""
+    return str(cal.provenance.get("fdi_design", DEFAULT_DESIGN))
+
+
+def default_calibration(
+    case: StudyCase, uncertain: bool = False, fdi: bool | str = DEFAULT_DESIGN
+) -> Calibration:
     """The shipped calibration of the study case, or the starting point if none fits.
 
     Parameters
@@ -178,40 +212,49 @@ def default_calibration(case: StudyCase, uncertain: bool = False) -> Calibration
         The calibration made on fault-free runs *with* the second campaign's
         uncertainties (``aocs/data/calibration_uncertain.json``) instead of the thesis'
         nominal one (``aocs/data/calibration.json``).
+    fdi : bool or str, default "thesis"
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`); each has its own files
+        (:func:`calibration_file`).
 
     Returns
     -------
     Calibration
-        The shipped file when its case fingerprint matches, else
+        The shipped file when its case fingerprint and design match, else
         :func:`starting_calibration`.
     """
     uncertain = check_parameters({"uncertain": uncertain}, {"uncertain": Boolean()})["uncertain"]
+    design = fdi_design(fdi)
+    name = DEFAULT_DESIGN if design is None else design.name
     key = calibration_key(case)
-    for ref in shipped_calibration_files(bool(uncertain)):
+    for ref in shipped_calibration_files(bool(uncertain), name):
         cal = load_calibration(ref)
-        if cal.provenance.get("case_fingerprint") == key:
+        if cal.provenance.get("case_fingerprint") == key and calibration_design(cal) == name:
             return cal
     return starting_calibration(case)
 
 
-def shipped_calibration_files(uncertain: bool = False) -> list[Path]:
+def shipped_calibration_files(
+    uncertain: bool = False, fdi: bool | str = DEFAULT_DESIGN
+) -> list[Path]:
     """The shipped calibration files: today's first, then those of the case variants.
 
     A variant of the study case (:func:`aocs.model.case.case_variants`) ships its
     calibrations beside it as ``data/variants/<name>.calibration.json`` and
-    ``<name>.calibration_uncertain.json``.
+    ``<name>.calibration_uncertain.json`` (the thesis' design only).
 
     Parameters
     ----------
     uncertain : bool, default False
         The calibrations made on uncertain fault-free runs instead of nominal ones.
+    fdi : bool or str, default "thesis"
+        The FDI design.
 
     Returns
     -------
     list of pathlib.Path
     """
     files = []
-    ref = resources.files("aocs").joinpath(CALIBRATION_FILES[bool(uncertain)])
+    ref = resources.files("aocs").joinpath(calibration_file(uncertain, fdi))
     if ref.is_file():
         files.append(Path(str(ref)))
     folder = resources.files("aocs").joinpath(VARIANTS_DIR)

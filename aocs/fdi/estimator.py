@@ -21,9 +21,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from aocs._cache import per_case
+from aocs.fdi.designs import DEFAULT_DESIGN, FDI_DESIGNS, FdiDesign
 from aocs.model.case import StudyCase
 
-__all__ = ["EstimatorModel", "estimator_model", "worst_case_thrusters", "STATE_NAMES"]
+__all__ = [
+    "EstimatorModel",
+    "estimator_model",
+    "worst_case_thrusters",
+    "STATE_NAMES",
+    "INERTIA_STATE_NAMES",
+    "thruster_error_psd",
+]
 
 #: Names of the 14 filter states (4.16).
 STATE_NAMES = (
@@ -36,6 +44,10 @@ STATE_NAMES = (
     *(f"wheel{i}_speed" for i in range(1, 5)),
     *(f"wheel{i}_friction" for i in range(1, 5)),
 )
+
+#: Names of the inertia states of the designs that estimate them (issue 12): the relative
+#: errors θ of the diagonal inertias, ``J(a,a) = (1 + θ_a) J_0(a,a)``.
+INERTIA_STATE_NAMES = ("inertia_x_rel_error", "inertia_y_rel_error", "inertia_z_rel_error")
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,16 +66,23 @@ class EstimatorModel:
         J_w, kg m^2.
     thrust_torque : ndarray, shape (12, 3)
         ``F_i (r_i × f_i)``: torque of each fully open thruster, nominal (4.17's T̂_thr).
-    q_psd : ndarray, shape (14, 14)
-        Process noise PSD Q (4.19)/(A.18).
+    q_psd : ndarray, shape (n, n)
+        Process noise PSD Q (4.19)/(A.18); n = 14, or 17 with the inertia states, whose
+        block is the design's random walk.
     r_diag : ndarray, shape (13,)
         Diagonal of R (4.24): tracker variances / 4, RMU and tachometer variances.
-    p0_diag : ndarray, shape (14,)
-        Diagonal of the initial covariance (4.30).
+    p0_diag : ndarray, shape (n,)
+        Diagonal of the initial covariance (4.30); the inertia states start at θ = 0
+        with the uncertainty table's variance (Table 5.3).
     gamma : float
         Friction sign threshold γ (4.28), N m s.
     worst_case : tuple of int
         The thrusters (1-based) of the worst-case combination used in Q (A.1).
+    design : FdiDesign
+        The FDI design the matrices are for.
+    thruster_error_psd : ndarray, shape (12, 3, 3)
+        Per thruster, the body-torque PSD its misalignment adds per unit opening squared
+        (:func:`thruster_error_psd`); zeros for a design without it.
     """
 
     inertia: np.ndarray
@@ -77,6 +96,13 @@ class EstimatorModel:
     p0_diag: np.ndarray
     gamma: float
     worst_case: tuple[int, ...]
+    design: FdiDesign
+    thruster_error_psd: np.ndarray
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the filter states, :data:`STATE_NAMES` then any inertia states."""
+        return STATE_NAMES + (INERTIA_STATE_NAMES if self.design.estimate_inertia else ())
 
 
 def worst_case_thrusters(case: StudyCase) -> tuple[int, ...]:
@@ -104,7 +130,43 @@ def worst_case_thrusters(case: StudyCase) -> tuple[int, ...]:
     return tuple(int(i) + 1 for i in np.flatnonzero(best))
 
 
-def _model(case: StudyCase) -> EstimatorModel:
+def thruster_error_psd(case: StudyCase, correlation_s: float) -> np.ndarray:
+    """Body-torque PSD of each thruster's misalignment per unit opening² (issue 12).
+
+    A thruster misaligned by a small rotation δ normal to its direction (3.8, Table 5.3:
+    angle σ_ε about a random normal axis, so ``E[δ δᵀ] = σ_ε²/2 (I - f fᵀ)``) delivers
+    the torque error ``F u r × (δ × f) = -F u [r×][f×] δ`` at opening u. The error is a
+    bias while the same thrusters fire; the filter takes it as white noise of
+    correlation time τ: PSD ``τ F² A E[δ δᵀ] Aᵀ`` per u², ``A = -[r×][f×]``.
+
+    Parameters
+    ----------
+    case : StudyCase
+        Nominal geometry and the uncertainty table's thruster σ.
+    correlation_s : float
+        τ, s.
+
+    Returns
+    -------
+    ndarray, shape (12, 3, 3)
+        N² m² s per unit opening squared.
+    """
+    thr = case.thrusters
+    sigma = np.deg2rad(case.uncertainty.thruster_misalignment_deg)
+    out = np.zeros((thr.count, 3, 3))
+    for i in range(thr.count):
+        f = thr.force_directions[i]
+        a = -_cross_matrix(thr.positions_m[i]) @ _cross_matrix(f)
+        cov = 0.5 * sigma**2 * (np.eye(3) - np.outer(f, f))
+        out[i] = correlation_s * thr.max_thrust_N[i] ** 2 * a @ cov @ a.T
+    return out
+
+
+def _cross_matrix(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _model(case: StudyCase, design: FdiDesign) -> EstimatorModel:
     dt = case.simulation.dt_s
     fdi = case.fdi
     j = np.array(case.spacecraft.inertia_kg_m2)
@@ -143,6 +205,11 @@ def _model(case: StudyCase) -> EstimatorModel:
             [fdi.initial_friction_sigma_Nm**2] * 4,
         ]
     )
+    if design.estimate_inertia:
+        # θ: a random walk from 0 with the prior of Table 5.3 (issue 12)
+        q = np.pad(q, (0, 3))
+        q[14:17, 14:17] = design.inertia_random_walk_per_sqrt_s**2 * np.eye(3)
+        p0 = np.concatenate([p0, [case.uncertainty.inertia_rel_sigma**2] * 3])
     for a in (j, j_inv, m, q, r, p0):
         a.flags.writeable = False
     arms = thr.torque_directions * thr.max_thrust_N[:, None]
@@ -159,21 +226,28 @@ def _model(case: StudyCase) -> EstimatorModel:
         p0_diag=p0,
         gamma=fdi.friction_sign_threshold_Nms,
         worst_case=worst,
+        design=design,
+        thruster_error_psd=thruster_error_psd(case, design.thruster_error_correlation_s),
     )
 
 
-@per_case(("simulation", "spacecraft", "wheels", "thrusters", "sensors", "fdi"))
-def estimator_model(case: StudyCase) -> EstimatorModel:
+@per_case(("simulation", "spacecraft", "wheels", "thrusters", "sensors", "fdi", "uncertainty"))
+def estimator_model(
+    case: StudyCase, design: FdiDesign = FDI_DESIGNS[DEFAULT_DESIGN]
+) -> EstimatorModel:
     """Return the filter matrices of a study case (cached per parameter set).
 
     Parameters
     ----------
     case : StudyCase
-        The study case; only nominal values are used.
+        The study case; only nominal values are used (and, for a design that estimates
+        the inertia, the uncertainty table's inertia σ as the prior).
+    design : FdiDesign, default the thesis' design
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`).
 
     Returns
     -------
     EstimatorModel
         Q (4.19), R (4.24), P0 (4.30) and the nominal model terms of (4.17).
     """
-    return _model(case)
+    return _model(case, design)

@@ -10,6 +10,7 @@ a random axis. The FDI system, guidance and control always use the nominal value
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -19,7 +20,19 @@ from aocs._validate import check_float, plain
 from aocs.core.quaternion import axis_angle_quat, rotate_about_axis
 from aocs.model.case import StudyCase
 
-__all__ = ["Uncertainty", "nominal_uncertainty", "draw_uncertainty"]
+__all__ = ["UNCERTAINTY_SOURCES", "Uncertainty", "nominal_uncertainty", "draw_uncertainty"]
+
+#: The uncertainty sources of Table 5.3, each switchable on its own
+#: (:meth:`Uncertainty.restricted_to`): the inertia diagonal, each star tracker's
+#: misalignment, the rate unit's, the wheels' and the thrusters'.
+UNCERTAINTY_SOURCES = (
+    "inertia",
+    "star_tracker_1",
+    "star_tracker_2",
+    "rate_unit",
+    "wheels",
+    "thrusters",
+)
 
 
 @dataclass(frozen=True)
@@ -90,6 +103,56 @@ class Uncertainty:
                 "Uncertainty.inertia_rel_error must be > -1 (a positive true inertia), got "
                 f"{self.inertia_rel_error.tolist()}"
             )
+
+    def restricted_to(self, sources: tuple[str, ...]) -> Uncertainty:
+        """The same draw with only the named sources kept, every other error zero.
+
+        The drawn values of the kept sources are unchanged, so switching sources on one at
+        a time on the same seed attributes an effect to each (issue 12's attribution).
+
+        Parameters
+        ----------
+        sources : tuple of str
+            Names from :data:`UNCERTAINTY_SOURCES`.
+
+        Returns
+        -------
+        Uncertainty
+            A copy; the misalignment axes are kept, only the angles of dropped sources
+            (and the inertia errors, if dropped) are zero.
+
+        Raises
+        ------
+        ValueError
+            For a name not in :data:`UNCERTAINTY_SOURCES`.
+
+        Examples
+        --------
+        >>> import numpy as np, aocs
+        >>> u = draw_uncertainty(aocs.load_case(), np.random.default_rng(1))
+        >>> only = u.restricted_to(("rate_unit",))
+        >>> bool(only.rmu_angle_rad == u.rmu_angle_rad), float(abs(only.inertia_rel_error).max())
+        (True, 0.0)
+        """
+        unknown = [s for s in sources if s not in UNCERTAINTY_SOURCES]
+        if unknown or isinstance(sources, str):
+            raise ValueError(
+                f"uncertainty sources must be a tuple of names among "
+                f"{', '.join(UNCERTAINTY_SOURCES)}; got {plain(sources)}"
+            )
+        keep = set(sources)
+        str_angles = self.star_tracker_angles_rad.copy()
+        for s in range(str_angles.shape[0]):
+            if f"star_tracker_{s + 1}" not in keep:
+                str_angles[s] = 0.0
+        return dataclasses.replace(
+            self,
+            inertia_rel_error=self.inertia_rel_error * ("inertia" in keep),
+            star_tracker_angles_rad=str_angles,
+            rmu_angle_rad=self.rmu_angle_rad * ("rate_unit" in keep),
+            wheel_angles_rad=self.wheel_angles_rad * ("wheels" in keep),
+            thruster_angles_rad=self.thruster_angles_rad * ("thrusters" in keep),
+        )
 
     def inertia(self, case: StudyCase) -> np.ndarray:
         """True inertia: the nominal one with its diagonal scaled, kg m^2 (3.1.5)."""

@@ -23,11 +23,12 @@ import numpy as np
 from aocs._validate import Boolean, InstanceOf, Integer, Real, check_parameters
 from aocs._version import __version__
 from aocs.fdi.calibration import (
-    CALIBRATION_FILES,
     Calibration,
+    calibration_file,
     calibration_key,
     starting_calibration,
 )
+from aocs.fdi.designs import DEFAULT_DESIGN, FDI_CHOICES, FDI_DESIGNS
 from aocs.model.case import StudyCase, load_case
 from aocs.simulation import simulate
 
@@ -40,8 +41,10 @@ DEFAULT_MARGIN = 2.0
 
 
 def _fault_free_run(args: tuple) -> tuple[np.ndarray, np.ndarray]:
-    seed, case, cal, uncertain = args
-    run = simulate(seed=seed, case=case, record_every=0, calibration=cal, uncertain=uncertain)
+    seed, case, cal, uncertain, fdi = args
+    run = simulate(
+        seed=seed, case=case, record_every=0, calibration=cal, uncertain=uncertain, fdi=fdi
+    )
     return run.fdi.residual_moments.copy(), run.fdi.glr_max_before.copy()
 
 
@@ -60,6 +63,7 @@ def calibrate(
     margin: float = DEFAULT_MARGIN,
     workers: int | None = None,
     uncertain: bool = False,
+    fdi: bool | str = DEFAULT_DESIGN,
 ) -> Calibration:
     """Calibrate μ_i, σ_i and Υ_i of the 17 residuals on fault-free runs (5.2, Table 5.2).
 
@@ -84,6 +88,9 @@ def calibrate(
         Calibrate on runs with the second campaign's uncertainties drawn (each run from
         its seed) instead of nominal ones. The shipped calibration is nominal, as the
         thesis' Table 5.2; with it nearly every uncertain run raises a false alarm.
+    fdi : bool or str, default "thesis"
+        The FDI design to calibrate (:data:`aocs.fdi.designs.FDI_DESIGNS`); the
+        calibration records it and runs of another design refuse it.
 
     Returns
     -------
@@ -106,20 +113,24 @@ def calibrate(
             "margin": Real(1.0, low_open=True),
             "workers": [None, Integer(1)],
             "uncertain": Boolean(),
+            "fdi": FDI_CHOICES[1:],
         },
     )
     n_runs, seed_base, margin = checked["n_runs"], checked["seed_base"], checked["margin"]
     workers, uncertain = checked["workers"], checked["uncertain"]
+    design = checked["fdi"]
+    tag = {"fdi_design": design}
     case = load_case() if case is None else case
     seeds = [seed_base + i for i in range(n_runs)]
     start = starting_calibration(case)
-    first = _map(_fault_free_run, [(s, case, start, uncertain) for s in seeds], workers)
+    start = Calibration(start.mu, start.sigma, start.thresholds, {**start.provenance, **tag})
+    first = _map(_fault_free_run, [(s, case, start, uncertain, design) for s in seeds], workers)
     moments = np.sum([m for m, _ in first], axis=0)
     n, s1, s2 = moments
     mu = s1 / n
     sigma = np.sqrt(np.maximum(s2 / n - mu**2, 0.0))
-    pooled = Calibration(mu, sigma, start.thresholds, {})
-    second = _map(_fault_free_run, [(s, case, pooled, uncertain) for s in seeds], workers)
+    pooled = Calibration(mu, sigma, start.thresholds, tag)
+    second = _map(_fault_free_run, [(s, case, pooled, uncertain, design) for s in seeds], workers)
     g_max = np.max([g for _, g in second], axis=0)
     provenance = {
         "source": "aocs.montecarlo.calibrate.calibrate",
@@ -127,6 +138,7 @@ def calibrate(
         "seeds": [seeds[0], seeds[-1]],
         "margin": margin,
         "uncertain": uncertain,
+        "fdi_design": design,
         "case_fingerprint": calibration_key(case),
         "package_version": __version__,
         "max_fault_free_glr": [float(v) for v in g_max],
@@ -149,17 +161,26 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--margin", type=float, default=DEFAULT_MARGIN)
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--uncertain", action="store_true", help="calibrate on uncertain runs")
+    parser.add_argument(
+        "--fdi", default=DEFAULT_DESIGN, choices=tuple(FDI_DESIGNS), help="the FDI design"
+    )
     parser.add_argument("--out", default=None, help="default: the package's shipped file")
     args = parser.parse_args(argv)
     if args.out is None:
-        args.out = str(resources.files("aocs") / CALIBRATION_FILES[args.uncertain])
+        args.out = str(resources.files("aocs") / calibration_file(args.uncertain, args.fdi))
     t0 = time.perf_counter()
     cal = calibrate(
-        n_runs=args.runs, margin=args.margin, workers=args.workers, uncertain=args.uncertain
+        n_runs=args.runs,
+        margin=args.margin,
+        workers=args.workers,
+        uncertain=args.uncertain,
+        fdi=args.fdi,
     )
     cal.provenance["wall_s"] = round(time.perf_counter() - t0, 1)
-    cal.provenance["command"] = f"aocs calibrate --runs {args.runs}" + (
-        " --uncertain" if args.uncertain else ""
+    cal.provenance["command"] = (
+        f"aocs calibrate --runs {args.runs}"
+        + (" --uncertain" if args.uncertain else "")
+        + (f" --fdi {args.fdi}" if args.fdi != DEFAULT_DESIGN else "")
     )
     cal.to_json(args.out)
     print(f"wrote {args.out}: {args.runs} fault-free runs, margin {args.margin}")

@@ -55,6 +55,7 @@ import pyarrow as pa
 from aocs._cache import code_fingerprint
 from aocs._validate import Options, check_bool, check_int, check_parameters
 from aocs.fdi.calibration import Calibration, calibration_fingerprint, default_calibration
+from aocs.fdi.designs import DEFAULT_DESIGN, FDI_DESIGNS, fdi_design
 from aocs.fdi.isolation import RESIDUAL_NAMES
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import FAULT_KINDS
@@ -98,6 +99,7 @@ _STRING_COLUMNS = frozenset(
         "case_fingerprint",
         "calibration_fingerprint",
         "code_fingerprint",
+        "fdi_design",
     }
 )
 
@@ -108,7 +110,17 @@ _STATUS_FAILED = "failed"
 # --------------------------------------------------------------------------- names, paths
 
 
-def campaign_name(seed: int, uncertain: bool) -> str:
+def _design_name(fdi: Any) -> str:
+    design = fdi_design(fdi)
+    if design is None:
+        raise ValueError(
+            f"fdi must name an FDI design for a campaign (allowed: True, "
+            f"{', '.join(FDI_DESIGNS)}), got False"
+        )
+    return design.name
+
+
+def campaign_name(seed: int, uncertain: bool, fdi: bool | str = DEFAULT_DESIGN) -> str:
     """Name of a campaign: its directory under ``out_dir``.
 
     Parameters
@@ -117,11 +129,15 @@ def campaign_name(seed: int, uncertain: bool) -> str:
         The campaign seed.
     uncertain : bool
         Whether the uncertain parameters are drawn (the second campaign of 5.4).
+    fdi : bool or str, default "thesis"
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`); another than the thesis'
+        gets its own folder, so the designs' rows never mix.
 
     Returns
     -------
     str
-        ``seed<seed>_nominal`` or ``seed<seed>_uncertain``.
+        ``seed<seed>_nominal`` or ``seed<seed>_uncertain``, with ``_<design>`` for a
+        design other than the thesis'.
 
     Examples
     --------
@@ -129,10 +145,14 @@ def campaign_name(seed: int, uncertain: bool) -> str:
     'seed2019_nominal'
     >>> campaign_name(2019, True)
     'seed2019_uncertain'
+    >>> campaign_name(2019, True, fdi="robust")
+    'seed2019_uncertain_robust'
     """
     _check_seed(seed)
     check_bool("uncertain", uncertain)
-    return f"seed{int(seed)}_{'uncertain' if uncertain else 'nominal'}"
+    name = _design_name(fdi)
+    suffix = "" if name == DEFAULT_DESIGN else f"_{name}"
+    return f"seed{int(seed)}_{'uncertain' if uncertain else 'nominal'}{suffix}"
 
 
 def _result_path(root: Path, kind: str) -> Path:
@@ -178,6 +198,7 @@ def run_one(
     row: Mapping[str, Any],
     case: StudyCase | None = None,
     calibration: Calibration | None = None,
+    fdi: bool | str = DEFAULT_DESIGN,
 ) -> dict[str, Any]:
     """Simulate one campaign run and return its result row; never raises for a run error.
 
@@ -201,11 +222,13 @@ def run_one(
         The study case; the shipped one when omitted.
     calibration : Calibration, optional
         The GLR calibration; the case default when omitted.
+    fdi : bool or str, default "thesis"
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`).
 
     Returns
     -------
     dict
-        The sampled parameters, ``uncertain``, the run seed (``seed_entropy``,
+        The sampled parameters, ``uncertain``, ``fdi_design``, the run seed (``seed_entropy``,
         ``seed_spawn_key``), the outcome indices (:func:`aocs.fdi.outcome.run_outcome`), the
         drawn uncertain values, ``glr_max_before_<r>``, ``glr_max_after_<r>`` and
         ``first_cross_s_<r>`` of the 17 residuals, the pointing RMS per axis (arcsec),
@@ -225,6 +248,7 @@ def run_one(
     out.update(kind=kind, run_index=int(run_index), campaign_seed=int(campaign_seed))
     out["run_id"] = out["run_id"] or f"{kind}-{int(run_index):05d}"
     out["uncertain"] = bool(uncertain)
+    out["fdi_design"] = str(fdi if isinstance(fdi, str) else DEFAULT_DESIGN)
     t0 = time.perf_counter()
     try:
         seed = sampling.run_seed(int(campaign_seed), kind, int(run_index))
@@ -238,6 +262,7 @@ def run_one(
             case=case,
             record_every=0,
             calibration=calibration,
+            fdi=fdi,
         )
         out.update(result.outcome())
         out.update(result.uncertainty.as_dict())
@@ -449,6 +474,7 @@ def load(
     seed: int = 2019,
     uncertain: bool = False,
     kind: str = "all",
+    fdi: bool | str = DEFAULT_DESIGN,
 ) -> pd.DataFrame:
     """Read a finished or partial campaign (consolidated rows and parts).
 
@@ -462,6 +488,8 @@ def load(
         Which of the two campaigns of 5.4.
     kind : str, default "all"
         A fault kind or ``"all"``.
+    fdi : bool or str, default "thesis"
+        The FDI design the campaign was run with (:func:`campaign_name`).
 
     Returns
     -------
@@ -482,7 +510,7 @@ def load(
     >>> df.groupby("kind")["detected"].mean()                          # doctest: +SKIP
     """
     kinds = _kinds(kind)
-    root = Path(out_dir) / campaign_name(seed, uncertain)
+    root = Path(out_dir) / campaign_name(seed, uncertain, fdi)
     frames = [_read_kind(root, k) for k in kinds]
     if all(f is None for f in frames):
         raise FileNotFoundError(f"no campaign rows of kind {kind!r} under {root}")
@@ -493,7 +521,12 @@ def load(
 
 
 def _check_consistent(
-    df: pd.DataFrame | None, case_fp: str, cal_fp: str, code_fp: str, where: Path
+    df: pd.DataFrame | None,
+    case_fp: str,
+    cal_fp: str,
+    code_fp: str,
+    where: Path,
+    design: str = DEFAULT_DESIGN,
 ) -> None:
     """Refuse to add runs to stored rows made with another case, calibration or code."""
     if df is None or not len(df):
@@ -509,6 +542,7 @@ def _check_consistent(
             f"resuming would mix their rows with this code's: {fresh}"
         )
     for col, fp, what in (
+        ("fdi_design", design, "FDI design"),
         ("case_fingerprint", case_fp, "study case"),
         ("calibration_fingerprint", cal_fp, "calibration"),
         ("code_fingerprint", code_fp, "code"),
@@ -537,6 +571,7 @@ def run(
     out_dir: str | Path = "results",
     progress: bool = True,
     retry_failed: bool = False,
+    fdi: bool | str = DEFAULT_DESIGN,
 ) -> pd.DataFrame:
     """Run (or resume, or extend) a Monte Carlo campaign (3.2.1, 5.4).
 
@@ -581,6 +616,10 @@ def run(
         ``papermill`` (also without ``--log-output``) or of ``jupyter lab``, not the cell.
     retry_failed : bool, default False
         Recompute stored runs whose ``status`` is ``"failed"``.
+    fdi : bool or str, default "thesis"
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`; ``True`` is the thesis').
+        Each design's rows go to their own folder (:func:`campaign_name`), and carry
+        ``fdi_design``; the default calibration is the design's.
 
     Returns
     -------
@@ -608,6 +647,7 @@ def run(
     >>> df.groupby("kind")[["detected", "false_alarm"]].mean()          # doctest: +SKIP
     """
     kinds = _kinds(kind)
+    design = _design_name(fdi)
     check_int("n_runs", n_runs, 1)
     check_bool("uncertain", uncertain)
     _check_seed(seed)
@@ -634,16 +674,16 @@ def run(
     case = load_case() if case is None else case
     case_fp = case.fingerprint()[:16]
     cal_fp = calibration_fingerprint(
-        default_calibration(case) if calibration is None else calibration
+        default_calibration(case, fdi=design) if calibration is None else calibration
     )
     code_fp = code_fingerprint()
-    root = Path(out_dir) / campaign_name(seed, uncertain)
+    root = Path(out_dir) / campaign_name(seed, uncertain, design)
 
     # what is stored, and what is left to do
     todo: list[tuple[str, dict[str, Any]]] = []
     for k in kinds:
         stored = _read_kind(root, k)
-        _check_consistent(stored, case_fp, cal_fp, code_fp, root)
+        _check_consistent(stored, case_fp, cal_fp, code_fp, root, design)
         done: set[str] = set()
         if stored is not None:
             keep = stored if not retry_failed else stored[stored["status"] != _STATUS_FAILED]
@@ -672,6 +712,7 @@ def run(
             workers,
             progress,
             finish,
+            design,
         )
 
     frames = []
@@ -902,6 +943,7 @@ def _execute(
     workers: int | None,
     progress: bool,
     finish,
+    design: str = DEFAULT_DESIGN,
 ) -> None:
     """Run the tasks, calling ``finish(row)`` for each as soon as it completes."""
     bar, lines = _progress(len(todo), progress)
@@ -912,7 +954,10 @@ def _execute(
         if lines is not None:
             lines.update()
 
-    args = [(k, int(r["run_index"]), seed, bool(uncertain), r, case, calibration) for k, r in todo]
+    args = [
+        (k, int(r["run_index"]), seed, bool(uncertain), r, case, calibration, design)
+        for k, r in todo
+    ]
     try:
         if executor is None and scheduler is None and workers == 1:
             for a in args:  # in the calling process (debugging, monkeypatching)

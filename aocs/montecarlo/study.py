@@ -21,6 +21,7 @@ import pandas as pd
 from aocs._cache import PACKAGE_DIR
 from aocs._validate import Boolean, Integer, NonEmptyPath, Options, check_parameters
 from aocs.fdi.calibration import default_calibration
+from aocs.fdi.designs import FDI_DESIGNS
 from aocs.model.case import load_case
 from aocs.model.faults import FAULT_KINDS
 from aocs.montecarlo import campaign, reference_study
@@ -205,6 +206,13 @@ def main(argv: list[str] | None = None) -> None:
         "--out", default="results", help="root folder of the result files (default: results)"
     )
     parser.add_argument(
+        "--fdi",
+        default="thesis",
+        choices=tuple(FDI_DESIGNS),
+        help="the FDI design of a single campaign (default: thesis); --study runs the "
+        "thesis' design",
+    )
+    parser.add_argument(
         "--study",
         action="store_true",
         help="both campaigns of all cases and the uncertain campaign with thresholds "
@@ -244,6 +252,7 @@ def main(argv: list[str] | None = None) -> None:
             args.seed,
             workers=args.workers,
             out_dir=args.out,
+            fdi=args.fdi,
         )
         print(case_summary(rows).filter(like="_pct").round(2).to_string())
     print(f"\nwall time {time.perf_counter() - t0:.1f} s")

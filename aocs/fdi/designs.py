@@ -1,0 +1,145 @@
+"""The FDI designs the workbench can run: the thesis' one and the robust ones (issue 12).
+
+A design is what the FDI system *is*, beside the study case it watches: which states its
+filter estimates and how its test reads the residuals. ``aocs.simulate(..., fdi=name)``
+selects one by name (:data:`FDI_DESIGNS`); ``fdi=True`` is the thesis' design and
+``fdi=False`` runs no FDI system at all.
+
+* ``"thesis"``: chapter 4 as printed: the 14-state hybrid EKF/MEKF (4.16) on the
+  nominal model, the windowed GLR (4.36) against fixed thresholds (Table 5.2).
+* ``"inertia"``: the *estimation* remedy. The filter also estimates the relative errors
+  of the three diagonal inertias, ``J = J_0 + diag(θ ∘ diag J_0)``, as slowly varying
+  states (17 states), which the slews make observable; the thesis' conclusions
+  recommend this online inertia estimation. Their prior is the uncertainty table's
+  (Table 5.3, ``case.uncertainty.inertia_rel_sigma``), the FDI system's only knowledge
+  of the second campaign.
+* ``"robust"``: the best combination found (see ``environment-notes.md``).
+
+Examples
+--------
+>>> from aocs.fdi.designs import FDI_DESIGNS, fdi_design
+>>> sorted(FDI_DESIGNS)
+['baseline', 'inertia', 'robust', 'thesis', 'thruster_noise']
+>>> fdi_design(True).name, fdi_design(False)
+('thesis', None)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from aocs._validate import Boolean, Options, check_parameters
+
+__all__ = ["FdiDesign", "FDI_DESIGNS", "DEFAULT_DESIGN", "FDI_CHOICES", "fdi_design"]
+
+
+@dataclass(frozen=True)
+class FdiDesign:
+    """One FDI design: its filter states and its test.
+
+    Attributes
+    ----------
+    name : str
+        Its name in :data:`FDI_DESIGNS`.
+    description : str
+        One line for tables and result folders.
+    estimate_inertia : bool
+        The filter estimates the relative errors θ of the diagonal inertias (3 more
+        states after the thesis' 14).
+    inertia_random_walk_per_sqrt_s : float
+        1σ growth of θ per √s (a slow random walk: a constant parameter that the filter
+        must not freeze at its first, slew-limited estimate).
+    thruster_error_correlation_s : float
+        0 for none, else the filter's process noise of the body rate grows with the
+        commanded openings by the torque error the thruster misalignments of Table 5.3
+        can cause (:func:`aocs.fdi.estimator.thruster_error_psd`), a bias treated as
+        white noise of this correlation time.
+    baseline_time_constant_s : float
+        0 for none, else the GLR of the residuals of ``baseline_groups`` is taken
+        against a per-run baseline: their running mean, from the run's start (a plain
+        mean while it holds fewer samples than this time, then exponentially forgetting
+        with it), instead of the calibrated fault-free mean μ_i (4.36). A constant bias
+        of the run (a tracker misalignment) goes into the baseline; a fault, which the
+        10-s window sees within seconds, does not have the time to.
+    baseline_groups : tuple of str
+        Residual groups (:data:`aocs.fdi.isolation.RESIDUAL_GROUPS`) with the baseline.
+    friction_hold_s : float
+        0 for none, else a wheel's friction residual is not tested (its GLR reads 0)
+        while the wheel's momentum is inside the sign-ambiguity band of (4.28),
+        ``J_w |ω̂_w| < γ``, and for this long after: at a zero crossing the Coulomb
+        friction changes sign faster than the estimate can follow, a transient of the
+        known excitation that no fault-free nominal run shows.
+    """
+
+    name: str
+    description: str
+    estimate_inertia: bool = False
+    inertia_random_walk_per_sqrt_s: float = 0.0
+    thruster_error_correlation_s: float = 0.0
+    baseline_time_constant_s: float = 0.0
+    baseline_groups: tuple[str, ...] = ()
+    friction_hold_s: float = 0.0
+
+    @property
+    def n_states(self) -> int:
+        """Number of filter states: 14 (4.16), 17 with the inertia states."""
+        return 14 + (3 if self.estimate_inertia else 0)
+
+
+_INERTIA = dict(estimate_inertia=True, inertia_random_walk_per_sqrt_s=1.0e-5)
+_THRUSTER = dict(thruster_error_correlation_s=30.0)
+_BASELINE = dict(baseline_time_constant_s=1000.0, baseline_groups=("attitude",))
+
+#: The designs by name.
+FDI_DESIGNS: dict[str, FdiDesign] = {
+    "thesis": FdiDesign("thesis", "thesis chapter 4: 14-state EKF/MEKF, GLR, fixed thresholds"),
+    "inertia": FdiDesign("inertia", "thesis + inertia diagonal as filter states", **_INERTIA),
+    "thruster_noise": FdiDesign(
+        "thruster_noise",
+        "thesis + rate process noise of the thruster misalignments, by the openings",
+        **_THRUSTER,
+    ),
+    "baseline": FdiDesign(
+        "baseline", "thesis + per-run baseline of the attitude residuals", **_BASELINE
+    ),
+    "robust": FdiDesign(
+        "robust",
+        "inertia states + thruster-misalignment process noise + attitude baseline",
+        **_INERTIA,
+        **_THRUSTER,
+        **_BASELINE,
+        friction_hold_s=30.0,
+    ),
+}
+
+#: The design ``fdi=True`` means, and every function's default.
+DEFAULT_DESIGN = "thesis"
+
+#: What an ``fdi`` argument may be: a switch or a design name.
+FDI_CHOICES = [Boolean(), Options(tuple(FDI_DESIGNS))]
+
+
+def fdi_design(fdi: Any) -> FdiDesign | None:
+    """The design an ``fdi`` argument names, checked.
+
+    Parameters
+    ----------
+    fdi : bool or str
+        ``True`` (the thesis' design), ``False`` (no FDI system) or a name of
+        :data:`FDI_DESIGNS`.
+
+    Returns
+    -------
+    FdiDesign or None
+        None for ``False``.
+
+    Raises
+    ------
+    ValueError
+        For anything else, naming the allowed values.
+    """
+    value = check_parameters({"fdi": fdi}, {"fdi": FDI_CHOICES})["fdi"]
+    if value is False:
+        return None
+    return FDI_DESIGNS[DEFAULT_DESIGN if value is True else value]
