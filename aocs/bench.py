@@ -13,6 +13,9 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
   campaign path), median of 5;
 - ``fdi_run_traced_wall_s``: the same with every step recorded and the DataFrame built
   (the notebook path);
+- ``fdi_robust_run_wall_s``: ``fdi_run_wall_s`` with the robust FDI design
+  (``fdi="robust"``, issue 12) in the loop, measured in the same call, and its ratio to
+  the thesis' design, ``fdi_robust_over_thesis``;
 - ``fdi_batch150_wall_s``: 150 FDI runs on all cores (``--quick``: 12 runs, scaled to
   150 and reported as ``fdi_batch150_estimate_wall_s``);
 - ``campaign_runs_per_s`` and ``campaign_peak_rss_mb``: a 150-run leakage campaign through
@@ -64,8 +67,7 @@ def _fresh_process(_: bool) -> Iterator[Figure]:
     yield "fresh_process_first_run_s", t_import + t_first, "s"
 
 
-def _run_once(seed: int, record_every: int = 0, fdi: bool = True) -> float:
-
+def _run_once(seed: int, record_every: int = 0, fdi: bool | str = True) -> float:
     t0 = time.perf_counter()
     run = aocs.simulate(seed=seed, record_every=record_every, fdi=fdi)
     if record_every:
@@ -73,7 +75,7 @@ def _run_once(seed: int, record_every: int = 0, fdi: bool = True) -> float:
     return time.perf_counter() - t0
 
 
-def _median(repeats: int, record_every: int, fdi: bool) -> float:
+def _median(repeats: int, record_every: int, fdi: bool | str) -> float:
     _run_once(0, record_every, fdi)  # warm-up: compilation and scenario
     return statistics.median(_run_once(s, record_every, fdi) for s in range(1, repeats + 1))
 
@@ -81,8 +83,12 @@ def _median(repeats: int, record_every: int, fdi: bool) -> float:
 def _single_run(quick: bool) -> Iterator[Figure]:
     repeats = 3 if quick else 5
     yield "closed_loop_run_wall_s", _median(repeats, 0, False), "s"
-    yield "fdi_run_wall_s", _median(repeats, 0, True), "s"
+    thesis = _median(repeats, 0, True)
+    yield "fdi_run_wall_s", thesis, "s"
     yield "fdi_run_traced_wall_s", _median(repeats, 1, True), "s"
+    robust = _median(repeats, 0, "robust")
+    yield "fdi_robust_run_wall_s", robust, "s"
+    yield "fdi_robust_over_thesis", robust / thesis, "-"
 
 
 def _no_fdi(seed: int) -> float:

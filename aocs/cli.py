@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from aocs import bench, figures
 from aocs._version import __version__
 from aocs.fdi.isolation import RESIDUAL_NAMES
-from aocs.montecarlo import calibrate, reconstruction, study
+from aocs.montecarlo import attribution, calibrate, reconstruction, study
 from aocs.simulation import simulate
 
 __all__ = ["COMMANDS", "main", "run"]
@@ -81,6 +81,10 @@ COMMANDS: dict[str, tuple[Callable[[list[str]], object], str]] = {
     "reconstruction": (
         reconstruction.main,
         "how far each reconstructed value's alternatives lie from the thesis",
+    ),
+    "attribution": (
+        attribution.main,
+        "which uncertainty source raises the second campaign's false alarms",
     ),
     "figures": (figures.main, "regenerate the report figures"),
     "bench": (bench.main, "the speed figures as JSON lines"),

@@ -21,6 +21,8 @@ def test_bench_quick_prints_one_json_figure_per_line():
         "closed_loop_run_wall_s",
         "closed_loop_runs_per_s",
         "fdi_run_wall_s",
+        "fdi_robust_run_wall_s",
+        "fdi_robust_over_thesis",
         "explorer_rerun_s",
         "explorer_redraw_s",
     } <= names

@@ -560,6 +560,7 @@ BAD_PARAMETERS = {
         "margin": 1.0,
         "workers": 0,
         "uncertain": "yes",
+        "fdi": "robst",
         "output": "",
     },
     "campaigns/correlation.ipynb": {
@@ -576,6 +577,7 @@ BAD_PARAMETERS = {
         "fault": "leak",
         "n_runs": 0,
         "uncertain": 1,
+        "fdi": True,
         "seed": -1,
         "workers": 0,
         "scheduler": 8786,
