@@ -209,3 +209,188 @@ def test_thruster_error_psd_matches_drawn_misalignments(case):
 def test_designs_without_the_thruster_term_have_none(case):
     assert not estimator_model(case).thruster_error_psd.any()
     assert estimator_model(case, FDI_DESIGNS["robust"]).thruster_error_psd.any()
+
+
+# ---------------------------------------------------------------- filterpy cross-check
+
+
+K0 = 6000  # 600 s: the first slew starts, the thrusters fire, θ is being observed
+N_CROSS = 600
+
+
+def _robust_inputs(case, run, model):
+    """What the filter is fed: tracker quaternions, RMU, tachometers, u, commanded torque."""
+    tr = run.traces
+    sched = run._scenario.schedule
+    prod = sched[:, :, None] * model.thrust_torque[None, :, :]
+    thr = np.cumsum(prod, axis=1)[:, -1, :]  # the kernel's summation order, bit for bit
+    return tr.q_str, tr.rate_meas, tr.wheel_speed_meas, tr.wheel_cmd, thr, sched
+
+
+def _robust_predict_inputs(model, x, thr_k, u_k, sched_k, dt):
+    """Ĵ(θ̂), F (17×17), Φ, Q_d of the step, as the kernel forms them (issue 12)."""
+    j = est.estimated_inertia(model.inertia, x[14:17])
+    j_inv = np.linalg.inv(j)
+    f14 = est.filter_jacobian(x[3:6], x[6:10], j, j_inv, model.wheel_axes, model.wheel_inertia)
+    f = est.inertia_jacobian(
+        f14,
+        x[3:6],
+        x[6:10],
+        x[10:14],
+        thr_k + model.disturbance,
+        u_k,
+        j,
+        j_inv,
+        np.diag(model.inertia).copy(),
+        model.wheel_axes,
+        model.wheel_inertia,
+    )
+    q = model.q_psd.copy()
+    torque = np.einsum("i,iab->ab", sched_k**2, model.thruster_error_psd)
+    q[3:6, 3:6] += j_inv @ torque @ j_inv.T
+    return j, j_inv, f, est.transition_matrix(f, dt), est.discrete_process_noise(f, q, dt)
+
+
+def _robust_prior(model, x, q_hat, thr_k, u_k, j, j_inv, dt):
+    q_new, w, v = est.propagate_state(
+        q_hat,
+        x[3:6].copy(),
+        x[6:10].copy(),
+        x[10:14].copy(),
+        thr_k,
+        u_k,
+        dt,
+        j,
+        j_inv,
+        model.disturbance,
+        model.wheel_axes,
+        model.wheel_inertia,
+    )
+    x_new = x.copy()
+    x_new[3:6], x_new[6:10] = w, v
+    return x_new, q_new
+
+
+def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
+    """The 17-state filter's sequential updates against filterpy's batch EKF, to 1e-9.
+
+    Both start at K0 from the kernel's recorded posterior (P = diag σ²) and are fed the
+    recorded measurements and inputs. Reference: ``filterpy.kalman.predict``/``update``
+    (13×13 S, H of (4.24) with zero columns for θ), the MEKF reset (4.25)-(4.26) and the
+    friction sign logic (4.27)-(4.29) written out; shared: the model, F, Φ and Q_d.
+    """
+    from filterpy.kalman import predict, update
+
+    run = aocs.simulate(seed=7, fdi="robust", calibration=calibration_for(case, "robust"))
+    model = estimator_model(case, FDI_DESIGNS["robust"])
+    q_str, rate, wheel, u, thr, sched = _robust_inputs(case, run, model)
+    dt = case.simulation.dt_s
+    h = np.zeros((13, 17))
+    h[0:3, 0:3] = h[3:6, 0:3] = np.eye(3)
+    h[6:9, 3:6] = np.eye(3)
+    h[9:13, 6:10] = np.eye(4)
+    r = np.diag(model.r_diag)
+    tr = run.traces
+    xr, qr = tr.estimate[K0].copy(), tr.q_hat[K0].copy()
+    pr = np.diag(tr.sigma[K0] ** 2)
+    xf, qf, pf = xr.copy(), qr.copy(), pr.copy()
+    jw, gamma = model.wheel_inertia, model.gamma
+    worst = {"x": 0.0, "P": 0.0, "q": 0.0}
+    theta_moved = 0.0
+    for k in range(K0, K0 + N_CROSS):
+        # reference
+        j, j_inv, _, phi, qd = _robust_predict_inputs(model, xr, thr[k], u[k], sched[k], dt)
+        x_prior, q_prior = _robust_prior(model, xr, qr, thr[k], u[k], j, j_inv, dt)
+        _, p_prior = predict(xr, pr, F=phi, Q=qd)
+        z = np.r_[
+            est.attitude_measurement(q_str[k + 1, 0], q_prior),
+            est.attitude_measurement(q_str[k + 1, 1], q_prior),
+            rate[k + 1],
+            wheel[k + 1],
+        ]
+        tf_prior = x_prior[10:14].copy()
+        x_post, pr = update(x_prior, p_prior, z, r, h)
+        dg = x_post[0:3].copy()
+        e = np.r_[dg, 1.0] / np.sqrt(1.0 + dg @ dg)
+        qv, q4, pv, p4 = e[:3], e[3], q_prior[:3], q_prior[3]
+        qr = np.r_[q4 * pv + p4 * qv - np.cross(qv, pv), q4 * p4 - qv @ pv]
+        qr /= np.linalg.norm(qr)
+        x_post[0:3] = 0.0
+        for i in range(4):
+            inc = x_post[10 + i] - tf_prior[i]
+            if abs(jw * x_post[6 + i]) < gamma:
+                sgn = -np.copysign(1.0, u[k][i] + tf_prior[i])
+            else:
+                sgn = -np.copysign(1.0, x_post[6 + i])
+            x_post[10 + i] = sgn * (abs(tf_prior[i]) + sgn * inc)
+        theta_moved = max(theta_moved, float(np.abs(x_post[14:17] - xr[14:17]).max()))
+        xr = x_post
+        # package fast path
+        j, j_inv, _, phi, qd = _robust_predict_inputs(model, xf, thr[k], u[k], sched[k], dt)
+        pf = est.propagate_covariance(pf, phi, qd)
+        xf, qf = _robust_prior(model, xf, qf, thr[k], u[k], j, j_inv, dt)
+        zf = np.r_[
+            est.attitude_measurement(q_str[k + 1, 0], qf),
+            est.attitude_measurement(q_str[k + 1, 1], qf),
+            rate[k + 1],
+            wheel[k + 1],
+        ]
+        qf = est.measurement_update(
+            xf, pf, qf, zf, model.r_diag, u[k], jw, gamma, np.zeros(13), np.zeros(13)
+        )
+        scale = np.abs(xr) + 1e-3 * np.abs(tr.estimate[K0 : K0 + N_CROSS]).max(0) + 1e-300
+        worst["x"] = max(worst["x"], float(np.max(np.abs(xf - xr) / scale)))
+        d = np.sqrt(np.diag(pr))
+        worst["P"] = max(
+            worst["P"], float(np.max(np.abs(pf - pr) / (np.abs(pr) + 1e-6 * np.outer(d, d))))
+        )
+        worst["q"] = max(worst["q"], float(np.max(np.abs(qf - qr))))
+    print(f"\n[robust cross-check] {N_CROSS} steps from {K0}: {worst}, θ moved {theta_moved:.2e}")
+    assert theta_moved > 0.0  # the inertia states were updated
+    assert max(worst.values()) <= 1e-9
+
+
+def test_robust_fast_path_reproduces_the_kernel_from_its_start(case):
+    """From the kernel's initialisation, the offline fast path gives the recorded filter."""
+    run = aocs.simulate(seed=8, fdi="robust", calibration=calibration_for(case, "robust"))
+    model = estimator_model(case, FDI_DESIGNS["robust"])
+    q_str, rate, wheel, u, thr, sched = _robust_inputs(case, run, model)
+    dt = case.simulation.dt_s
+    tr = run.traces
+    x = np.zeros(17)
+    x[3:6], x[6:10] = rate[0], wheel[0]
+    q = q_str[0, 0].copy()
+    p = np.diag(model.p0_diag)
+    limit = 0.045 + 2e-4 * 68.0 / 0.1  # never reached in a fault-free run
+    worst = 0.0
+    for k in range(6500):  # through the start of the first slew
+        j, j_inv, _, phi, qd = _robust_predict_inputs(model, x, thr[k], u[k], sched[k], dt)
+        p = est.propagate_covariance(p, phi, qd)
+        x, q = _robust_prior(model, x, q, thr[k], u[k], j, j_inv, dt)
+        z = np.r_[
+            est.attitude_measurement(q_str[k + 1, 0], q),
+            est.attitude_measurement(q_str[k + 1, 1], q),
+            rate[k + 1],
+            wheel[k + 1],
+        ]
+        q = est.measurement_update(
+            x,
+            p,
+            q,
+            z,
+            model.r_diag,
+            u[k],
+            model.wheel_inertia,
+            model.gamma,
+            np.zeros(13),
+            np.zeros(13),
+            limit,
+        )
+        b = tr.estimate[k + 1]
+        scale = np.abs(b) + 1e-3 * np.abs(tr.estimate[: k + 2]).max(0) + 1e-300
+        worst = max(worst, float(np.max(np.abs(x - b) / scale)))
+        worst = max(
+            worst, float(np.max(np.abs(np.sqrt(np.diag(p)) - tr.sigma[k + 1]) / tr.sigma[k + 1]))
+        )
+    print(f"\n[robust replay] 6500 steps, max relative difference {worst:.2e}")
+    assert worst <= 1e-9
