@@ -49,7 +49,7 @@ from aocs.fdi.calibration import Calibration, calibration_design, default_calibr
 from aocs.fdi.designs import FDI_CHOICES, FDI_DESIGNS, FdiDesign, fdi_design
 from aocs.fdi.estimator import INERTIA_STATE_NAMES, STATE_NAMES, estimator_model
 from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES, isolation_log_steps
-from aocs.fdi.outcome import first_effect_step, run_outcome
+from aocs.fdi.outcome import CROSSING_SCALES, first_effect_step, run_outcome
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import Fault
 from aocs.model.scenario import Scenario, scenario_for
@@ -292,6 +292,7 @@ def _loop_params(
             baseline=_baseline_mask(design),
             baseline_steps=0.0 if design is None else design.baseline_time_constant_s / sim.dt_s,
             friction_hold_steps=0 if design is None else round(design.friction_hold_s / sim.dt_s),
+            crossing_scales=np.array(CROSSING_SCALES),
             log_steps=isolation_log_steps(sim.dt_s),
         ),
         fault=FaultInjection(
@@ -400,6 +401,18 @@ class RunResult:
     def first_cross_s(self) -> np.ndarray:
         """First time each residual's decision was 1, s (NaN if never), shape (17,)."""
         steps = self.fdi.first_cross.astype(float)
+        steps[steps < 0] = np.nan
+        return steps * self.case.simulation.dt_s
+
+    @property
+    def scale_crossings_s(self) -> np.ndarray:
+        """First armed time each residual's GLR reached ``s Υ_i``, s (NaN if never).
+
+        Shape ``(len(CROSSING_SCALES), 17)``, one row per scale of
+        :data:`aocs.fdi.outcome.CROSSING_SCALES`; the row of scale 1 is
+        :attr:`first_cross_s`.
+        """
+        steps = self.fdi.scale_crossings.astype(float)
         steps[steps < 0] = np.nan
         return steps * self.case.simulation.dt_s
 
@@ -632,7 +645,7 @@ def simulate(
     params = _loop_params(case, scenario, fault, unc, cal, record_covariance, design)
     n = case.simulation.n_steps
     rows = 0 if record_every == 0 else -(-n // record_every)
-    summary = empty_summary(params.fdi.log_steps)
+    summary = empty_summary(params.fdi.log_steps, len(CROSSING_SCALES))
     n_states = params.fdi_model.p0_diag.shape[0]
     traces = empty_traces(rows, rows if record_covariance else 0, n_states)
     t0 = time.perf_counter()

@@ -394,3 +394,55 @@ def test_robust_fast_path_reproduces_the_kernel_from_its_start(case):
         )
     print(f"\n[robust replay] 6500 steps, max relative difference {worst:.2e}")
     assert worst <= 1e-9
+
+
+# ---------------------------------------------------------------- exact re-thresholding
+
+
+@pytest.mark.parametrize("fdi", ["thesis", "robust"])
+def test_rethresholding_at_kept_scales_equals_the_kernel_and_a_rerun(tmp_path, case, fdi):
+    """Scale 1 reproduces the kernel's outcome; other kept scales equal a full rerun."""
+    from aocs.fdi.outcome import CROSSING_SCALES
+    from aocs.fdi.redecide import group_thresholds
+    from aocs.montecarlo import sampling
+    from aocs.montecarlo.thresholds import rethreshold_at_scales
+
+    cal = default_calibration(case, fdi=fdi)
+    rows = pd.concat(
+        [
+            campaign.run(k, 2, out_dir=tmp_path, workers=1, progress=False, fdi=fdi)
+            for k in ("leakage", "rw_friction")
+        ],
+        ignore_index=True,
+    )
+    same = rethreshold_at_scales(rows, cal.thresholds, {}, case)
+    for c in ("false_alarm", "detected", "missed"):
+        assert same[c].tolist() == rows[c].tolist(), c
+    np.testing.assert_array_equal(same["detection_time_s"], rows["detection_time_s"])
+    assert rows["detected"].any()
+
+    scales = {"rate": 0.5, "wheel_friction": CROSSING_SCALES[-1], "attitude": 0.25}
+    other = rethreshold_at_scales(rows, cal.thresholds, scales, case)
+    thr = group_thresholds(cal.thresholds, scales)
+    for i, row in rows.iterrows():
+        fault = sampling.row_fault(row.to_dict(), case)
+        seed = sampling.run_seed(2019, row["kind"], int(row["run_index"]))
+        rerun = aocs.simulate(
+            fault,
+            seed=seed,
+            case=case,
+            record_every=0,
+            calibration=cal.with_thresholds(thr),
+            fdi=fdi,
+        ).outcome()
+        for c in ("false_alarm", "detected", "missed"):
+            assert bool(other[c].iat[i]) == rerun[c], (i, c)
+        a, b = other["detection_time_s"].iat[i], rerun["detection_time_s"]
+        assert a == b or (np.isnan(a) and np.isnan(b)), (i, a, b)
+
+
+def test_rethresholding_refuses_a_scale_that_is_not_kept(case):
+    from aocs.montecarlo.thresholds import rethreshold_at_scales
+
+    with pytest.raises(ValueError, match="one of the kept crossing scales"):
+        rethreshold_at_scales(pd.DataFrame(), np.ones(17), {"rate": 0.7}, case)

@@ -156,6 +156,7 @@ class FdiTuning(NamedTuple):
     baseline: np.ndarray
     baseline_steps: float  # its forgetting time, steps (0: no baseline)
     friction_hold_steps: int  # friction tests held this long after a wheel's γ band (0: none)
+    crossing_scales: np.ndarray  # (m,) increasing threshold scales kept in scale_crossings
     log_steps: int  # length of the decision log (4.38), steps
 
 
@@ -228,7 +229,8 @@ TRACE_SHAPES: dict[str, tuple[int, ...]] = {
 }
 
 #: The per-run figures the kernel keeps whatever it records (the campaign path): name ->
-#: (shape, initial value, dtype); ``"log_steps"`` in a shape is the decision log's length.
+#: (shape, initial value, dtype); ``"log_steps"`` in a shape is the decision log's length,
+#: ``"n_scales"`` the number of crossing scales.
 #: :class:`LoopSummary` has these fields, in this order.
 SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
     "pointing_sq": ((4,), 0.0, np.float64),  # Σ squared true pointing error per axis, count
@@ -240,6 +242,8 @@ SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
     "est_error_sq": ((4,), 0.0, np.float64),  # Σ squared attitude estimation error, count
     "decision_log": (("log_steps", N_RESIDUALS), 0.0, np.float64),  # λ(k) from the log start
     "log_start": ((1,), -1, np.int64),  # step of the first logged λ, -1 if none
+    # first armed step with g_i >= s_j Υ_i at each crossing scale s_j, -1 if none
+    "scale_crossings": (("n_scales", N_RESIDUALS), -1, np.int64),
 }
 
 LoopTraces = NamedTuple("LoopTraces", [(name, np.ndarray) for name in TRACE_SHAPES])
@@ -297,13 +301,15 @@ def _empty_3d(rows: int, n: int, m: int) -> np.ndarray:
     return np.empty((rows, n, m))
 
 
-def empty_summary(log_steps: int) -> LoopSummary:
+def empty_summary(log_steps: int, n_scales: int = 0) -> LoopSummary:
     """Allocate a run's summary, by keyword from :data:`SUMMARY_FIELDS`.
 
     Parameters
     ----------
     log_steps : int
         Length of the decision log (4.38), steps.
+    n_scales : int, default 0
+        Number of threshold scales whose first crossings are kept.
 
     Returns
     -------
@@ -312,7 +318,11 @@ def empty_summary(log_steps: int) -> LoopSummary:
     """
     return LoopSummary(
         **{
-            name: np.full(tuple(log_steps if n == "log_steps" else n for n in shape), v, dtype)
+            name: np.full(
+                tuple({"log_steps": log_steps, "n_scales": n_scales}.get(n, n) for n in shape),
+                v,
+                dtype,
+            )
             for name, (shape, v, dtype) in SUMMARY_FIELDS.items()
         }
     )
@@ -418,6 +428,8 @@ def run_closed_loop(
     glr_sums = np.zeros(N_RESIDUALS)
     mu = p.fdi.mu.copy()  # the GLR's means: calibrated, or the run's baseline
     hold_until = np.zeros(N_WHEELS, dtype=np.int64)
+    n_scales = p.fdi.crossing_scales.shape[0]
+    next_scale = np.zeros(N_RESIDUALS, dtype=np.int64)  # lowest scale not yet crossed
     u_rw = np.zeros(N_WHEELS)
     thr_torque_cmd = np.empty(3)
     wheel_inertia = p.fdi_model.wheel_inertia  # the filter's
@@ -502,6 +514,13 @@ def run_closed_loop(
         if armed:
             decisions(g, p.fdi.thresholds, lam)
             record_first_crossings(lam, k, summary.first_cross)
+            # the same first crossing at every kept scale of Υ (increasing): O(1) a step
+            for i in range(N_RESIDUALS):
+                j = next_scale[i]
+                while j < n_scales and g[i] >= p.fdi.crossing_scales[j] * p.fdi.thresholds[i]:
+                    summary.scale_crossings[j, i] = k
+                    j += 1
+                next_scale[i] = j
         # the decision log for isolation (4.38), from the first crossing after the fault's
         # first effect; a fault acting before arming is logged from its own first rate or
         # wheel crossing, not from the arming step, where its effect has spread to nearly

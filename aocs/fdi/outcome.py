@@ -59,7 +59,32 @@ from aocs.fdi.isolation import (
 )
 from aocs.model.faults import THRUSTER_FAULTS, WHEEL_FAULTS, Fault
 
-__all__ = ["expected_label", "first_effect_step", "run_outcome"]
+__all__ = [
+    "CROSSING_SCALES",
+    "crossing_column",
+    "expected_label",
+    "first_effect_step",
+    "run_outcome",
+]
+
+#: Threshold scales at which every run keeps each residual's first crossing (issue 12):
+#: ``2^(j/3)``, j = -6..6, from a quarter to four times the calibrated Υ_i, 1 included
+#: exactly. The first armed step with ``g_i >= s Υ_i`` at each of them makes a stored
+#: row's detection, false alarm and detection time exact at these scales, without a
+#: rerun (:func:`aocs.fdi.redecide.rethreshold_row`): the thresholds do not act back
+#: on the loop.
+CROSSING_SCALES = tuple(float(2.0 ** (j / 3.0)) for j in range(-6, 7))
+
+
+def crossing_column(residual: str, scale: float) -> str:
+    """Name of a row's column: first crossing time of ``residual`` at ``scale`` × Υ, s.
+
+    Examples
+    --------
+    >>> crossing_column("rate_x", 1.0)
+    'first_cross_s_rate_x_at_1.000'
+    """
+    return f"first_cross_s_{residual}_at_{scale:.3f}"
 
 
 def expected_label(fault: Fault) -> str | None:

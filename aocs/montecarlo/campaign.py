@@ -57,6 +57,7 @@ from aocs._validate import Options, check_bool, check_int, check_parameters
 from aocs.fdi.calibration import Calibration, calibration_fingerprint, default_calibration
 from aocs.fdi.designs import DEFAULT_DESIGN, FDI_DESIGNS, fdi_design
 from aocs.fdi.isolation import RESIDUAL_NAMES
+from aocs.fdi.outcome import CROSSING_SCALES, crossing_column
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import FAULT_KINDS
 from aocs.montecarlo import sampling
@@ -231,7 +232,9 @@ def run_one(
         The sampled parameters, ``uncertain``, ``fdi_design``, the run seed (``seed_entropy``,
         ``seed_spawn_key``), the outcome indices (:func:`aocs.fdi.outcome.run_outcome`), the
         drawn uncertain values, ``glr_max_before_<r>``, ``glr_max_after_<r>`` and
-        ``first_cross_s_<r>`` of the 17 residuals, the pointing RMS per axis (arcsec),
+        ``first_cross_s_<r>`` of the 17 residuals, their first crossing times at each
+        scale of :data:`aocs.fdi.outcome.CROSSING_SCALES`
+        (:func:`aocs.fdi.outcome.crossing_column`), the pointing RMS per axis (arcsec),
         the largest wheel speed and command, ``wall_s``, ``status`` (``"ok"``) and
         ``error`` (``""``). If the run raises: the sampled parameters, the seed,
         ``wall_s``, ``status="failed"`` and ``error`` (exception type and message, then
@@ -274,6 +277,10 @@ def run_one(
         ):
             for name, v in zip(RESIDUAL_NAMES, np.asarray(values, dtype=float), strict=True):
                 out[f"{prefix}_{name}"] = float(v)
+        # exact re-decision at other thresholds (aocs.fdi.redecide.rethreshold_row)
+        for scale, times in zip(CROSSING_SCALES, result.scale_crossings_s, strict=True):
+            for name, v in zip(RESIDUAL_NAMES, times, strict=True):
+                out[crossing_column(name, scale)] = float(v)
         for a, v in zip("xyz", result.pointing_rms_arcsec, strict=True):
             out[f"pointing_rms_{a}_arcsec"] = float(v)
         out["max_wheel_speed_rad_s"] = float(result.max_wheel_speed_rad_s)

@@ -4,6 +4,9 @@ Without rerunning, from the per-residual GLR maxima every campaign row keeps:
 
 - :func:`rethreshold_rows` and :func:`threshold_rates` -- the indices of Tables 5.4/5.5
   for other thresholds (see the caveats there);
+- :func:`rethreshold_at_scales` -- the same at scales of
+  :data:`aocs.fdi.outcome.CROSSING_SCALES`, where false alarm, detection and detection
+  time are exact (issue 12);
 - :func:`scale_for_false_alarm_rate`, :func:`rethreshold_at_false_alarm_rate` -- the
   threshold scale of a wanted false-alarm rate;
 - :func:`roc_curve`, :func:`roc_auc` -- the ROC curve of one residual group.
@@ -23,13 +26,22 @@ from aocs.fdi.isolation import (
     equipment_of,
     isolate,
 )
-from aocs.fdi.outcome import expected_label
-from aocs.fdi.redecide import GROUPS, check_thresholds
+from aocs.fdi.outcome import (
+    CROSSING_SCALES,
+    crossing_column,
+    expected_label,
+    run_outcome,
+)
+from aocs.fdi.redecide import GROUPS, check_thresholds, group_thresholds
+from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import FAULT_KINDS, WHEEL_FAULTS, Fault
+from aocs.model.scenario import scenario_for
+from aocs.montecarlo import sampling
 from aocs.montecarlo.metrics import case_summary
 
 __all__ = [
     "rethreshold_rows",
+    "rethreshold_at_scales",
     "threshold_rates",
     "scale_for_false_alarm_rate",
     "rethreshold_at_false_alarm_rate",
@@ -144,6 +156,104 @@ _RECOMPUTED = (
     "equipment_isolated",
     "fault_type_isolated",
     "fired",
+)
+
+
+def rethreshold_at_scales(
+    rows: pd.DataFrame,
+    base_thresholds: np.ndarray,
+    scales: dict[str, float],
+    case: StudyCase | None = None,
+) -> pd.DataFrame:
+    """Campaign rows re-decided at kept threshold scales: detection exact (issue 12).
+
+    Every row keeps each residual's first armed crossing of ``s Υ_i`` at every scale s of
+    :data:`aocs.fdi.outcome.CROSSING_SCALES`. With one such scale per residual group, the
+    first crossings of the new thresholds are known exactly, and so, by the rule of
+    :func:`aocs.fdi.outcome.run_outcome`, are ``false_alarm``, ``detected``, ``missed``,
+    ``first_alarm_s`` and ``detection_time_s``, for every fault kind: what a rerun at
+    those thresholds gives (the thresholds do not act back on the loop). The isolation
+    columns are :func:`rethreshold_rows`' approximation (a row keeps no decision log).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows with the crossing columns (made by this version's
+        :func:`aocs.montecarlo.campaign.run_one`).
+    base_thresholds : ndarray, shape (17,)
+        The calibrated thresholds Υ_i the rows were made with.
+    scales : dict of str to float
+        Scale per residual group of :data:`GROUPS` (others 1), each one of
+        :data:`aocs.fdi.outcome.CROSSING_SCALES`.
+    case : StudyCase, optional
+        The study case of the rows; the shipped one when omitted.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy of ``rows`` with the outcome columns recomputed (failed runs untouched).
+
+    Raises
+    ------
+    ValueError
+        For a scale not kept (the message lists the kept ones), an unknown group, or rows
+        without the crossing columns.
+    """
+    allowed = ", ".join(f"{c:.4g}" for c in CROSSING_SCALES)
+    index = {}
+    for group, value in scales.items():
+        check_parameters({"scales key": group}, {"scales key": Options(GROUPS)})
+        hits = [j for j, c in enumerate(CROSSING_SCALES) if abs(float(value) - c) <= 1e-9 * c]
+        if not hits:
+            raise ValueError(
+                f"scale of {group!r} must be one of the kept crossing scales ({allowed}), "
+                f"got {value!r}; other scales: rethreshold_rows (approximate)"
+            )
+        index[group] = hits[0]
+    scale_of = np.full(len(RESIDUAL_NAMES), CROSSING_SCALES.index(1.0))
+    for group, j in index.items():
+        scale_of[list(RESIDUAL_GROUPS[group])] = j
+    cols = [
+        crossing_column(n, CROSSING_SCALES[j])
+        for n, j in zip(RESIDUAL_NAMES, scale_of, strict=True)
+    ]
+    missing = [c for c in cols if c not in rows.columns]
+    if missing:
+        raise ValueError(f"rows lack the crossing columns, e.g. {missing[0]!r}: rerun them")
+    case = load_case() if case is None else case
+    out = rethreshold_rows(rows, group_thresholds(base_thresholds, scales))
+    schedule = scenario_for(case).schedule
+    dt = case.simulation.dt_s
+    times = rows[cols].to_numpy(dtype=float)
+    exact = {c: out[c].astype(object).to_numpy().copy() for c in _EXACT}
+    for i in np.flatnonzero(out["status"].eq("ok").to_numpy()):
+        row = rows.iloc[i]
+        fault = sampling.row_fault(row.to_dict(), case)
+        first = np.where(np.isfinite(times[i]), np.round(times[i] / dt), -1).astype(np.int64)
+        res = run_outcome(fault, schedule, dt, first, None)
+        for c in _EXACT:
+            exact[c][i] = res[c]
+        truth = expected_label(fault)
+        label = str(out["isolated_as"].iat[i])
+        exact["equipment_isolated"][i] = bool(
+            res["detected"] and truth is not None and equipment_of(label) == equipment_of(truth)
+        )
+    for c, values in exact.items():
+        out[c] = values
+    for c in ("false_alarm", "detected", "missed", "equipment_isolated"):
+        out[c] = pd.array([None if v is None else bool(v) for v in out[c]], dtype="boolean")
+    for c in ("detection_time_s", "first_alarm_s"):
+        out[c] = pd.to_numeric(out[c], errors="coerce")
+    return out
+
+
+_EXACT = (
+    "false_alarm",
+    "detected",
+    "missed",
+    "detection_time_s",
+    "first_alarm_s",
+    "equipment_isolated",
 )
 
 
