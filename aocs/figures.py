@@ -15,7 +15,10 @@ uncertainty     Figs. 5.34-5.38, C.4                         its uncertain campa
 reconstruction  each reconstructed value's distance          ``aocs reconstruction``
 ==============  ===========================================  ==============================
 
-The uncertainty figures are also drawn with the suffix ``_thesis_false_alarm_rate``, from
+The campaign and uncertainty figures of the robust FDI design (issue 12,
+``fdi="robust"``) carry the suffix ``_robust``, drawn when its study is stored (``python
+-m aocs campaign --study --fdi robust``). The uncertainty figures are also drawn with
+the suffix ``_thesis_false_alarm_rate``, from
 the same runs re-decided at the uniform threshold scale that gives the thesis' 25 %
 fault-free false alarms (:func:`aocs.montecarlo.thresholds.rethreshold_at_false_alarm_rate`), and
 with
@@ -111,8 +114,14 @@ def save_figures(
     return written
 
 
-def _study_rows(results: Path | None, seed: int, uncertain: bool, other_thresholds: bool = False):
-    """The stored campaign rows, or a string saying why there are none.
+def _study_rows(
+    results: Path | None,
+    seed: int,
+    uncertain: bool,
+    other_thresholds: bool = False,
+    fdi: str = "thesis",
+):
+    """The stored campaign rows (of an FDI design), or a string saying why there are none.
 
     ``results`` None means the shipped reference study (:mod:`aocs.montecarlo.reference_study`),
     used only when it was made by the installed code, case and calibration.
@@ -129,7 +138,7 @@ def _study_rows(results: Path | None, seed: int, uncertain: bool, other_threshol
         if other_thresholds:
             root = root / "uncertain_thresholds"
     try:
-        return load_campaign(root, seed=seed, uncertain=uncertain)
+        return load_campaign(root, seed=seed, uncertain=uncertain, fdi=fdi)
     except FileNotFoundError:
         return (
             f"no stored campaign under {root} (seed {seed}); run `python -m aocs campaign "
@@ -145,7 +154,21 @@ def _makers(results: Path | None, seed: int) -> dict[str, Callable[[], dict | st
         if isinstance(nominal, str):
             return nominal
         uncertain = _study_rows(results, seed, True)
-        return campaign.report_figures(nominal, None if isinstance(uncertain, str) else uncertain)
+        figures = campaign.report_figures(
+            nominal, None if isinstance(uncertain, str) else uncertain
+        )
+        # the robust FDI design's (issue 12), when its study is stored
+        robust = _study_rows(results, seed, False, fdi="robust")
+        if not isinstance(robust, str):
+            robust_uncertain = _study_rows(results, seed, True, fdi="robust")
+            extra = campaign.report_figures(
+                robust,
+                None if isinstance(robust_uncertain, str) else robust_uncertain,
+                thresholds=default_calibration(load_case(), fdi="robust").thresholds,
+                design="robust",
+            )
+            figures.update({f"{stem}_robust": f for stem, f in extra.items()})
+        return figures
 
     def uncertainty_figures() -> dict | str:
         rows = _study_rows(results, seed, True)
@@ -166,6 +189,11 @@ def _makers(results: Path | None, seed: int) -> dict[str, Callable[[], dict | st
         if not isinstance(other, str):
             extra = uncertainty.report_figures(other)
             figures.update({f"{stem}_uncertain_thresholds": f for stem, f in extra.items()})
+        # the robust FDI design's (issue 12), when its study is stored
+        robust = _study_rows(results, seed, True, fdi="robust")
+        if not isinstance(robust, str):
+            extra = uncertainty.report_figures(robust)
+            figures.update({f"{stem}_robust": f for stem, f in extra.items()})
         return figures
 
     def reconstruction_figures() -> dict | str:

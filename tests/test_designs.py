@@ -416,7 +416,7 @@ def test_rethresholding_at_kept_scales_equals_the_kernel_and_a_rerun(tmp_path, c
         ignore_index=True,
     )
     same = rethreshold_at_scales(rows, cal.thresholds, {}, case)
-    for c in ("false_alarm", "detected", "missed"):
+    for c in ("false_alarm", "detected", "missed", "isolated_as", "equipment_isolated"):
         assert same[c].tolist() == rows[c].tolist(), c
     np.testing.assert_array_equal(same["detection_time_s"], rows["detection_time_s"])
     assert rows["detected"].any()
@@ -446,3 +446,15 @@ def test_rethresholding_refuses_a_scale_that_is_not_kept(case):
 
     with pytest.raises(ValueError, match="one of the kept crossing scales"):
         rethreshold_at_scales(pd.DataFrame(), np.ones(17), {"rate": 0.7}, case)
+
+
+def test_studies_refuse_a_bad_design_before_running(tmp_path):
+    from aocs.montecarlo import study
+
+    with pytest.raises(ValueError, match="robust"):
+        study.study(1, out_dir=tmp_path, fdi="robst")
+    with pytest.raises(ValueError, match="robust"):
+        study.design_comparison(1, designs="thesis,robst", out_dir=tmp_path)
+    with pytest.raises(ValueError, match="thesis' FDI design only"):
+        study.load_or_run(tmp_path, thresholds="uncertain", fdi="robust")
+    assert not any(tmp_path.iterdir())

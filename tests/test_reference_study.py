@@ -242,3 +242,36 @@ def test_write_keeps_rows_with_the_fingerprints_they_were_made_with(tmp_path):
     (results / "seed5_nominal" / "loe.parts" / "x.parquet").write_bytes(b"")
     with pytest.raises(FileNotFoundError, match="no finished, consolidated campaign"):
         reference_study.write(results, 5, 1, {"seed5_nominal": 1.0}, command="t", folder=target)
+
+
+def test_write_adds_another_designs_campaigns_beside_the_shipped_ones(tmp_path):
+    """replace=False (issue 12): the robust design's folders join the thesis' ones."""
+    results = tmp_path / "results"
+    for name in ("seed5_nominal", "seed5_nominal_robust"):
+        (results / name).mkdir(parents=True)
+        pd.DataFrame({"run_id": ["none-00000"], "run_index": [0]}).to_parquet(
+            results / name / "none.parquet"
+        )
+    target = tmp_path / "reference"
+    taken = reference_study.current_fingerprints()
+    reference_study.write(results, 5, 1, {"seed5_nominal": 2.0}, command="a", folder=target)
+    reference_study.write(
+        results, 5, 1, {"seed5_nominal_robust": 3.0}, command="b", folder=target, replace=False
+    )
+    written = reference_study.manifest(target)
+    assert set(written["campaigns"]) == {"seed5_nominal", "seed5_nominal_robust"}
+    assert written["command"] == "a; b" and written["fingerprints"] == taken
+    assert (target / "seed5_nominal" / "none.parquet").is_file()
+    assert (target / "seed5_nominal_robust" / "none.parquet").is_file()
+    # another seed (or code) cannot be added: the whole study must be made again
+    with pytest.raises(RuntimeError, match="run the whole study again"):
+        reference_study.write(
+            results,
+            6,
+            1,
+            {"seed5_nominal_robust": 3.0},
+            command="c",
+            folder=target,
+            replace=False,
+        )
+    assert reference_study.manifest(target)["command"] == "a; b"

@@ -571,6 +571,7 @@ BAD_PARAMETERS = {
         "figures_folder": 1,
         "correlations_csv": "",
         "thresholds": "loose",
+        "fdi": "Robust",
         "false_alarm_rate": 1.5,
     },
     "campaigns/mc.ipynb": {

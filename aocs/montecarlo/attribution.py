@@ -601,7 +601,7 @@ def main(argv: list[str] | None = None) -> None:
         go to ``FILE_runs.csv`` beside it), ``--force`` to write over existing files.
     """
     parser = argparse.ArgumentParser(
-        prog="python -m aocs.montecarlo.attribution",
+        prog="aocs attribution",
         description=(
             "Attribute the second campaign's fault-free false alarms to each uncertainty "
             "source, switched on one at a time on the same seeds (issue 12)."

@@ -56,13 +56,14 @@ _MANIFEST = "manifest.json"
 
 
 def current_fingerprints() -> dict[str, str]:
-    """The fingerprints of the installed code, study case and both calibrations.
+    """The fingerprints of the installed code, study case and the shipped calibrations.
 
     Returns
     -------
     dict of str to str
         ``code`` (:func:`aocs._cache.code_fingerprint`), ``case``, ``calibration_nominal``,
-        ``calibration_uncertain`` (16 hex digits each).
+        ``calibration_uncertain`` (the thesis' design) and ``calibration_robust`` (the
+        robust design's, issue 12), 16 hex digits each.
     """
     case = load_case()
     return {
@@ -72,6 +73,7 @@ def current_fingerprints() -> dict[str, str]:
         "calibration_uncertain": calibration_fingerprint(
             default_calibration(case, uncertain=True)
         ),
+        "calibration_robust": calibration_fingerprint(default_calibration(case, fdi="robust")),
     }
 
 
@@ -202,8 +204,9 @@ def write(
     command: str,
     fingerprints: dict[str, str] | None = None,
     folder: str | Path = REFERENCE_DIR,
+    replace: bool = True,
 ) -> Path:
-    """Replace the reference study with the consolidated campaigns of a results folder.
+    """Replace (or add to) the reference study the consolidated campaigns of a results folder.
 
     Parameters
     ----------
@@ -222,7 +225,11 @@ def write(
         The fingerprints taken when the study started (:func:`current_fingerprints`); the
         installed ones when omitted.
     folder : str or Path, default :data:`REFERENCE_DIR`
-        The reference folder (emptied first).
+        The reference folder (emptied first, unless ``replace`` is False).
+    replace : bool, default True
+        False keeps the shipped campaigns and adds these (the robust design's beside the
+        thesis', issue 12); the shipped ones must have been made by the same code, case
+        and calibrations, and the same seed and run count.
 
     Returns
     -------
@@ -235,7 +242,8 @@ def write(
         If a campaign has no consolidated rows, or a run is still in a part file.
     RuntimeError
         If the installed code, case or calibration changed since ``fingerprints`` were
-        taken: the rows would be credited to code that did not make them.
+        taken: the rows would be credited to code that did not make them; or, when
+        adding, if the shipped campaigns were made otherwise.
     """
     now = current_fingerprints()
     if fingerprints is not None and fingerprints != now:
@@ -251,6 +259,21 @@ def write(
     staging = folder.with_name(folder.name + ".new")
     shutil.rmtree(staging, ignore_errors=True)
     entries = {}
+    kept = manifest(folder) if not replace else None
+    if kept is not None:
+        old = kept.get("fingerprints", {})
+        differ = [k for k in old if old[k] != now.get(k)]
+        if differ or (int(kept["seed"]), int(kept["n_runs"])) != (int(seed), int(n_runs)):
+            raise RuntimeError(
+                f"the shipped reference study was made with another "
+                f"{', '.join(differ) or 'seed or run count'}: run the whole study again "
+                "instead of adding to it"
+            )
+        shutil.copytree(folder, staging)
+        (staging / _MANIFEST).unlink()
+        entries = {k: v for k, v in kept["campaigns"].items() if k not in campaigns}
+        for rel in campaigns:
+            shutil.rmtree(staging / rel, ignore_errors=True)
     for rel, wall_s in campaigns.items():
         (staging / rel).mkdir(parents=True)
         files = sorted((results / rel).glob("*.parquet"))
@@ -259,7 +282,7 @@ def write(
         entries[rel] = {"kinds": [f.stem for f in files], "wall_s": round(float(wall_s), 1)}
     record = {
         "created": datetime.date.today().isoformat(),
-        "command": command,
+        "command": command if kept is None else f"{kept['command']}; {command}",
         "seed": int(seed),
         "n_runs": int(n_runs),
         "fingerprints": now,

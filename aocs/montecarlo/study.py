@@ -4,6 +4,8 @@
   campaign with thresholds calibrated on uncertain runs, the summary tables 5.4-5.6 and,
   at the reference seed and size, the shipped reference study
   (:mod:`aocs.montecarlo.reference_study`);
+- :func:`design_comparison` -- the FDI designs of issue 12 (each remedy alone, the robust
+  combination, the thesis') on the same runs of both campaigns, one table;
 - :func:`load_or_run` -- what the notebooks call: a complete stored campaign, the shipped
   reference study when it was made by the installed code, or a fresh campaign;
 - :func:`main` -- ``aocs campaign`` (``python -m aocs campaign``).
@@ -19,7 +21,7 @@ from pathlib import Path
 import pandas as pd
 
 from aocs._cache import PACKAGE_DIR
-from aocs._validate import Boolean, Integer, NonEmptyPath, Options, check_parameters
+from aocs._validate import Boolean, Integer, NonEmptyPath, Options, Subset, check_parameters
 from aocs.fdi.calibration import default_calibration
 from aocs.fdi.designs import FDI_DESIGNS
 from aocs.model.case import load_case
@@ -41,6 +43,7 @@ def study(
     progress: bool = True,
     uncertain_thresholds: bool = True,
     refresh_reference: bool = False,
+    fdi: bool | str = "thesis",
 ) -> dict[str, pd.DataFrame]:
     """Run the thesis' full study: both campaigns, all 7 cases (3.2.1, 5.4).
 
@@ -56,7 +59,8 @@ def study(
         Where the campaigns' result files go.
     summary_dir : str or Path, optional
         If given, the summary tables are written there as ``summary_no_uncertainty.csv``,
-        ``summary_uncertainty.csv`` and ``summary_difference.csv`` (Tables 5.4-5.6).
+        ``summary_uncertainty.csv`` and ``summary_difference.csv`` (Tables 5.4-5.6), with
+        ``_<design>`` before ``.csv`` for an FDI design other than the thesis'.
     progress : bool, default True
         Show progress.
     uncertain_thresholds : bool, default True
@@ -68,7 +72,12 @@ def study(
         Replace the shipped rows (:mod:`aocs.montecarlo.reference_study`) with this study's. Only
         the
         reference study (seed :data:`REFERENCE_SEED`, :data:`REFERENCE_RUNS` runs, with
-        ``uncertain_thresholds``) may: anything else raises before running.
+        ``uncertain_thresholds`` for the thesis' design) may: anything else raises before
+        running. Another design's campaigns are added beside the thesis' shipped ones.
+    fdi : bool or str, default "thesis"
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`). A design other than the
+        thesis' runs the two campaigns only (``uncertain_thresholds`` does not apply),
+        into folders of its own (:func:`aocs.montecarlo.campaign.campaign_name`).
 
     Returns
     -------
@@ -93,11 +102,17 @@ def study(
             "progress": Boolean(),
             "uncertain_thresholds": Boolean(),
             "refresh_reference": Boolean(),
+            "fdi": Options(tuple(FDI_DESIGNS)),
         },
     )
     n_runs, seed, workers = checked["n_runs"], checked["seed"], checked["workers"]
+    design = checked["fdi"]
+    thesis_design = design == "thesis"
+    uncertain_thresholds = uncertain_thresholds and thesis_design
     if refresh_reference and (
-        seed != REFERENCE_SEED or n_runs != REFERENCE_RUNS or not uncertain_thresholds
+        seed != REFERENCE_SEED
+        or n_runs != REFERENCE_RUNS
+        or (thesis_design and not uncertain_thresholds)
     ):
         raise ValueError(
             f"only the reference study (seed {REFERENCE_SEED}, {REFERENCE_RUNS} runs per case, "
@@ -124,29 +139,112 @@ def study(
             workers=workers,
             out_dir=root,
             progress=progress,
+            fdi=design,
         )
-        walls[(root / campaign.campaign_name(seed, uncertain)).relative_to(out).as_posix()] = (
-            time.perf_counter() - t0
-        )
+        name = campaign.campaign_name(seed, uncertain, design)
+        walls[(root / name).relative_to(out).as_posix()] = time.perf_counter() - t0
         if label != "uncertain_thresholds":
             tables[label] = case_summary(rows)
     tables["difference"] = campaign_difference(tables["no_uncertainty"], tables["uncertainty"])
     if summary_dir is not None:
         folder = Path(summary_dir)
         folder.mkdir(parents=True, exist_ok=True)
+        suffix = "" if thesis_design else f"_{design}"
         for label, table in tables.items():
-            table.to_csv(folder / f"summary_{label}.csv", float_format="%.4g")
+            table.to_csv(folder / f"summary_{label}{suffix}.csv", float_format="%.4g")
     if refresh_reference:
         path = reference_study.write(
             out,
             seed,
             n_runs,
             walls,
-            command="python -m aocs campaign --study",
+            command="python -m aocs campaign --study"
+            + ("" if thesis_design else f" --fdi {design}"),
             fingerprints=fingerprints,
+            replace=thesis_design,
         )
         print(f"shipped reference study refreshed: {path.parent}", flush=True)
     return tables
+
+
+#: The FDI designs :func:`design_comparison` compares: the thesis', each remedy alone and
+#: their combination (:data:`aocs.fdi.designs.FDI_DESIGNS`).
+COMPARED_DESIGNS = ("thesis", "inertia", "thruster_noise", "baseline", "robust")
+
+
+def design_comparison(
+    n_runs: int = 30,
+    seed: int = 2019,
+    *,
+    designs: tuple[str, ...] = COMPARED_DESIGNS,
+    workers: int | None = None,
+    out_dir: str | Path = "results",
+    progress: bool = True,
+) -> pd.DataFrame:
+    """Both campaigns of every case for several FDI designs, on the same runs (issue 12).
+
+    Each design runs the runs ``0 .. n_runs-1`` of both campaigns with its shipped
+    calibration (:func:`aocs.fdi.calibration.default_calibration`): the same sampled
+    faults, seeds and drawn uncertainties for every design. Runs already stored under
+    ``out_dir`` (e.g. by the full study) are reused.
+
+    Parameters
+    ----------
+    n_runs : int, default 30
+        Runs per case and campaign.
+    seed : int, default 2019
+        Campaign seed.
+    designs : tuple of str, default :data:`COMPARED_DESIGNS`
+        Names of :data:`aocs.fdi.designs.FDI_DESIGNS` (a tuple or a comma-separated
+        string).
+    workers : int, optional
+        Worker processes (default: all cores).
+    out_dir : str or Path, default "results"
+        Where the campaigns' result files are (and go).
+    progress : bool, default True
+        Show progress.
+
+    Returns
+    -------
+    pandas.DataFrame
+        :func:`aocs.montecarlo.metrics.case_summary` of each design and campaign, stacked:
+        columns ``fdi_design``, ``campaign`` (``no_uncertainty``/``uncertainty``),
+        ``kind`` and the summary's.
+
+    Raises
+    ------
+    ValueError
+        Before anything runs, for a parameter outside its domain.
+    """
+    checked = check_parameters(
+        locals(),
+        {
+            "n_runs": Integer(1),
+            "seed": Integer(0),
+            "designs": Subset(tuple(FDI_DESIGNS)),
+            "workers": [None, Integer(1)],
+            "out_dir": NonEmptyPath(),
+            "progress": Boolean(),
+        },
+    )
+    frames = []
+    for design in checked["designs"]:
+        for label, uncertain in (("no_uncertainty", False), ("uncertainty", True)):
+            rows = campaign.run(
+                "all",
+                n_runs=checked["n_runs"],
+                uncertain=uncertain,
+                seed=checked["seed"],
+                workers=checked["workers"],
+                out_dir=checked["out_dir"],
+                progress=progress,
+                fdi=design,
+            )
+            table = case_summary(rows).reset_index()
+            table.insert(0, "campaign", label)
+            table.insert(0, "fdi_design", design)
+            frames.append(table)
+    return pd.concat(frames, ignore_index=True)
 
 
 # shown verbatim (RawDescriptionHelpFormatter): lines kept under 80 characters
@@ -209,14 +307,20 @@ def main(argv: list[str] | None = None) -> None:
         "--fdi",
         default="thesis",
         choices=tuple(FDI_DESIGNS),
-        help="the FDI design of a single campaign (default: thesis); --study runs the "
-        "thesis' design",
+        help="the FDI design (default: thesis); with --study at the reference seed and size, "
+        "another design's campaigns are added to the shipped reference study",
     )
     parser.add_argument(
         "--study",
         action="store_true",
         help="both campaigns of all cases and the uncertain campaign with thresholds "
         "calibrated on uncertain runs; at seed 2019 and 150 runs the reference study",
+    )
+    parser.add_argument(
+        "--compare",
+        default=None,
+        help="comma-separated FDI designs to compare on the same --runs of both campaigns "
+        f"(e.g. {','.join(COMPARED_DESIGNS)}); writes <summary-dir>/design_comparison.csv",
     )
     parser.add_argument(
         "--summary-dir",
@@ -227,7 +331,21 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     t0 = time.perf_counter()
-    if args.study:
+    if args.compare:
+        table = design_comparison(
+            args.runs,
+            args.seed,
+            designs=args.compare,
+            workers=args.workers,
+            out_dir=args.out,
+        )
+        folder = Path(args.summary_dir or Path(args.out) / "summaries")
+        folder.mkdir(parents=True, exist_ok=True)
+        table.to_csv(folder / "design_comparison.csv", index=False, float_format="%.4g")
+        shown = ["fdi_design", "campaign", "kind", "detection_pct", "false_alarm_pct"]
+        print(table[[*shown, "equipment_isolation_pct"]].round(1).to_string(index=False))
+        print(f"wrote {folder / 'design_comparison.csv'}")
+    elif args.study:
         # only the reference study (seed 2019, 150 runs) replaces the committed summaries
         # and the shipped rows; any other study writes next to its results
         is_reference = (args.seed, args.runs) == (REFERENCE_SEED, REFERENCE_RUNS)
@@ -241,6 +359,7 @@ def main(argv: list[str] | None = None) -> None:
             out_dir=args.out,
             summary_dir=summary_dir,
             refresh_reference=is_reference,
+            fdi=args.fdi,
         )
         for label, table in tables.items():
             print(f"\n{label}\n{table.filter(like='_pct').round(2).to_string()}")
@@ -299,6 +418,7 @@ def load_or_run(
     thresholds: str = "nominal",
     progress: bool = True,
     reference: bool = True,
+    fdi: bool | str = "thesis",
 ) -> pd.DataFrame:
     """Rows of runs ``0 .. n_runs-1`` of all seven cases, computing only what is missing.
 
@@ -337,6 +457,9 @@ def load_or_run(
         terminal).
     reference : bool, default True
         Allow the shipped reference study to stand in for a missing campaign.
+    fdi : bool or str, default "thesis"
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`); thresholds calibrated on
+        uncertain runs exist for the thesis' design only.
 
     Returns
     -------
@@ -360,11 +483,18 @@ def load_or_run(
             "uncertain": Boolean(),
             "progress": Boolean(),
             "reference": Boolean(),
+            "fdi": [Boolean(), Options(tuple(FDI_DESIGNS))],
         },
     )
     seed, n_runs, workers = checked["seed"], checked["n_runs"], checked["workers"]
-    name = campaign.campaign_name(seed, uncertain)
+    name = campaign.campaign_name(seed, uncertain, checked["fdi"])
+    design = name.removeprefix(f"seed{seed}_{'uncertain' if uncertain else 'nominal'}")
+    design = design.removeprefix("_") or "thesis"
     other_thresholds = thresholds == "uncertain"
+    if other_thresholds and design != "thesis":
+        raise ValueError(
+            f"thresholds='uncertain' exists for the thesis' FDI design only, not {design!r}"
+        )
     folder = resolve_results_folder(results_folder)
     calibration = None
     if other_thresholds:
@@ -374,7 +504,7 @@ def load_or_run(
 
     def complete(root: Path) -> pd.DataFrame | None:
         try:
-            rows = campaign.load(root, seed=seed, uncertain=uncertain)
+            rows = campaign.load(root, seed=seed, uncertain=uncertain, fdi=design)
         except FileNotFoundError:
             return None
         rows = rows[rows["run_index"] < n_runs].reset_index(drop=True)
@@ -404,7 +534,9 @@ def load_or_run(
             why_not = "the shipped reference study does not hold this campaign"
     try:
         stored = len(
-            campaign.load(folder, seed=seed, uncertain=uncertain).query("run_index < @n_runs")
+            campaign.load(folder, seed=seed, uncertain=uncertain, fdi=design).query(
+                "run_index < @n_runs"
+            )
         )
     except FileNotFoundError:
         stored = 0
@@ -423,4 +555,5 @@ def load_or_run(
         out_dir=folder,
         workers=workers,
         progress=progress,
+        fdi=design,
     )

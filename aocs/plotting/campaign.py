@@ -411,6 +411,7 @@ def report_figures(
     rows_nominal: pd.DataFrame,
     rows_uncertain: pd.DataFrame | None = None,
     thresholds: np.ndarray | None = None,
+    design: str = "thesis",
 ) -> dict[str, plt.Figure]:
     """The report figures of 5.4.1 from the stored campaign(s).
 
@@ -427,6 +428,8 @@ def report_figures(
     thresholds : ndarray, shape (17,), optional
         Reference thresholds of the ROC figures; the study case's calibrated ones
         (``aocs.fdi.calibration.default_calibration``) when omitted.
+    design : str, default "thesis"
+        The FDI design that made the rows, named in the ROC titles.
 
     Returns
     -------
@@ -440,10 +443,14 @@ def report_figures(
         thresholds = default_calibration(case).thresholds
     figures = kind_figures(rows_nominal, case=case)
     figures["roc_residual_groups"] = roc_figure(
-        rows_nominal, thresholds, title="ROC of each residual group, without uncertainties"
+        rows_nominal,
+        thresholds,
+        title=f"ROC of each residual group, without uncertainties ({design} FDI design)",
     )
     if rows_uncertain is not None:
         figures["roc_residual_groups_uncertainty"] = roc_figure(
-            rows_uncertain, thresholds, title="ROC of each residual group, with uncertainties"
+            rows_uncertain,
+            thresholds,
+            title=f"ROC of each residual group, with uncertainties ({design} FDI design)",
         )
     return figures
