@@ -271,6 +271,34 @@ def _robust_prior(model, x, q_hat, thr_k, u_k, j, j_inv, dt):
     return x_new, q_new
 
 
+def _robust_fast_step(model, inputs, k, x, p, q, dt, limit=np.inf):
+    """One kernel cycle of the 17-state filter: predict from step k, update with k+1."""
+    q_str, rate, wheel, u, thr, sched = inputs
+    j, j_inv, _, phi, qd = _robust_predict_inputs(model, x, thr[k], u[k], sched[k], dt)
+    p = est.propagate_covariance(p, phi, qd)
+    x, q = _robust_prior(model, x, q, thr[k], u[k], j, j_inv, dt)
+    z = np.r_[
+        est.attitude_measurement(q_str[k + 1, 0], q),
+        est.attitude_measurement(q_str[k + 1, 1], q),
+        rate[k + 1],
+        wheel[k + 1],
+    ]
+    q = est.measurement_update(
+        x,
+        p,
+        q,
+        z,
+        model.r_diag,
+        u[k],
+        model.wheel_inertia,
+        model.gamma,
+        np.zeros(13),
+        np.zeros(13),
+        limit,
+    )
+    return x, p, q
+
+
 def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
     """The 17-state filter's sequential updates against filterpy's batch EKF, to 1e-9.
 
@@ -283,7 +311,8 @@ def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
 
     run = aocs.simulate(seed=7, fdi="robust", calibration=calibration_for(case, "robust"))
     model = estimator_model(case, FDI_DESIGNS["robust"])
-    q_str, rate, wheel, u, thr, sched = _robust_inputs(case, run, model)
+    inputs = _robust_inputs(case, run, model)
+    q_str, rate, wheel, u, thr, sched = inputs
     dt = case.simulation.dt_s
     h = np.zeros((13, 17))
     h[0:3, 0:3] = h[3:6, 0:3] = np.eye(3)
@@ -326,18 +355,7 @@ def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
         theta_moved = max(theta_moved, float(np.abs(x_post[14:17] - xr[14:17]).max()))
         xr = x_post
         # package fast path
-        j, j_inv, _, phi, qd = _robust_predict_inputs(model, xf, thr[k], u[k], sched[k], dt)
-        pf = est.propagate_covariance(pf, phi, qd)
-        xf, qf = _robust_prior(model, xf, qf, thr[k], u[k], j, j_inv, dt)
-        zf = np.r_[
-            est.attitude_measurement(q_str[k + 1, 0], qf),
-            est.attitude_measurement(q_str[k + 1, 1], qf),
-            rate[k + 1],
-            wheel[k + 1],
-        ]
-        qf = est.measurement_update(
-            xf, pf, qf, zf, model.r_diag, u[k], jw, gamma, np.zeros(13), np.zeros(13)
-        )
+        xf, pf, qf = _robust_fast_step(model, inputs, k, xf, pf, qf, dt)
         scale = np.abs(xr) + 1e-3 * np.abs(tr.estimate[K0 : K0 + N_CROSS]).max(0) + 1e-300
         worst["x"] = max(worst["x"], float(np.max(np.abs(xf - xr) / scale)))
         d = np.sqrt(np.diag(pr))
@@ -354,7 +372,8 @@ def test_robust_fast_path_reproduces_the_kernel_from_its_start(case):
     """From the kernel's initialisation, the offline fast path gives the recorded filter."""
     run = aocs.simulate(seed=8, fdi="robust", calibration=calibration_for(case, "robust"))
     model = estimator_model(case, FDI_DESIGNS["robust"])
-    q_str, rate, wheel, u, thr, sched = _robust_inputs(case, run, model)
+    inputs = _robust_inputs(case, run, model)
+    q_str, rate, wheel = inputs[:3]
     dt = case.simulation.dt_s
     tr = run.traces
     x = np.zeros(17)
@@ -364,28 +383,7 @@ def test_robust_fast_path_reproduces_the_kernel_from_its_start(case):
     limit = 0.045 + 2e-4 * 68.0 / 0.1  # never reached in a fault-free run
     worst = 0.0
     for k in range(6500):  # through the start of the first slew
-        j, j_inv, _, phi, qd = _robust_predict_inputs(model, x, thr[k], u[k], sched[k], dt)
-        p = est.propagate_covariance(p, phi, qd)
-        x, q = _robust_prior(model, x, q, thr[k], u[k], j, j_inv, dt)
-        z = np.r_[
-            est.attitude_measurement(q_str[k + 1, 0], q),
-            est.attitude_measurement(q_str[k + 1, 1], q),
-            rate[k + 1],
-            wheel[k + 1],
-        ]
-        q = est.measurement_update(
-            x,
-            p,
-            q,
-            z,
-            model.r_diag,
-            u[k],
-            model.wheel_inertia,
-            model.gamma,
-            np.zeros(13),
-            np.zeros(13),
-            limit,
-        )
+        x, p, q = _robust_fast_step(model, inputs, k, x, p, q, dt, limit)
         b = tr.estimate[k + 1]
         scale = np.abs(b) + 1e-3 * np.abs(tr.estimate[: k + 2]).max(0) + 1e-300
         worst = max(worst, float(np.max(np.abs(x - b) / scale)))
