@@ -395,3 +395,37 @@ def test_side_by_side(summary):
     assert unc.loc["none", ("false_alarm_pct", "thesis")] == pytest.approx(25.3)
     with pytest.raises(ValueError, match="no_uncertainty"):
         side_by_side(summary, "both")
+
+
+def test_designs_side_by_side_puts_the_printed_values_beside_each_source():
+    from aocs.montecarlo.metrics import designs_side_by_side
+
+    ref = pd.DataFrame(
+        {
+            "campaign": ["uncertainty", "uncertainty"],
+            "case": ["none", "leakage"],
+            "detection_pct": [np.nan, 66.0],
+            "equipment_isolation_pct": [np.nan, 44.67],
+            "false_alarm_pct": [25.3, 28.67],
+        }
+    )
+    ours = pd.DataFrame(
+        {
+            "detection_pct": [np.nan, 90.0],
+            "detection_pct_lo": [np.nan, 80.0],
+            "detection_pct_hi": [np.nan, 95.0],
+            "equipment_isolation_pct": [np.nan, 85.0],
+            "false_alarm_pct": [1.0, 0.0],
+            "n_runs": [150, 150],
+        },
+        index=pd.Index(["none", "leakage"], name="kind"),
+    )
+    table = designs_side_by_side({"robust": {"uncertainty": ours}}, reference=ref)
+    got = table.set_index(["campaign", "kind", "index", "source"])
+    assert got.loc[("uncertainty", "leakage", "detection_pct", "thesis"), "value"] == 66.0
+    row = got.loc[("uncertainty", "leakage", "detection_pct", "robust")]
+    assert (row["value"], row["lo"], row["hi"], row["n_runs"]) == (90.0, 80.0, 95.0, 150.0)
+    assert got.loc[("uncertainty", "none", "false_alarm_pct", "robust"), "value"] == 1.0
+    assert set(table["campaign"]) == {"uncertainty"}  # no printed rows of the other
+    with pytest.raises(ValueError, match="campaign"):
+        designs_side_by_side({"robust": {"nominal": ours}}, reference=ref)

@@ -275,3 +275,32 @@ def test_write_adds_another_designs_campaigns_beside_the_shipped_ones(tmp_path):
             replace=False,
         )
     assert reference_study.manifest(target)["command"] == "a; b"
+
+
+@needs_shipped
+@pytest.mark.parametrize(
+    ("uncertain", "csv"),
+    [(False, "summary_no_uncertainty_robust.csv"), (True, "summary_uncertainty_robust.csv")],
+)
+def test_shipped_robust_rows_summarise_to_the_committed_summary(uncertain, csv):
+    """The robust design's study (issue 12) ships beside the thesis' and its summaries."""
+    rows = campaign.load(
+        reference_study.REFERENCE_DIR, seed=SHIPPED["seed"], uncertain=uncertain, fdi="robust"
+    )
+    assert (rows["status"] == "ok").all() and set(rows["fdi_design"]) == {"robust"}
+    counts = rows.groupby("kind")["run_id"].nunique()
+    assert all(counts[k] == SHIPPED["n_runs"] for k in FAULT_KINDS)
+    cal = default_calibration(aocs.load_case(), fdi="robust")
+    assert set(rows["calibration_fingerprint"]) == {calibration_fingerprint(cal)}
+    ours = pd.read_csv(io.StringIO(case_summary(rows).to_csv(float_format="%.4g")), index_col=0)
+    committed = pd.read_csv(REPO / "campaigns" / csv, index_col=0)
+    pd.testing.assert_frame_equal(ours, committed, check_dtype=False)
+
+
+@needs_shipped
+def test_the_designs_table_is_the_shipped_rows_beside_the_thesis():
+    ours = study.designs_summary()
+    ours = pd.read_csv(io.StringIO(ours.to_csv(index=False, float_format="%.4g")))
+    committed = pd.read_csv(REPO / "campaigns" / "summary_designs.csv")
+    pd.testing.assert_frame_equal(ours, committed, check_dtype=False)
+    assert set(committed["source"]) == {"thesis", *study.DESIGN_SOURCES}

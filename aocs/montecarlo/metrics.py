@@ -41,6 +41,7 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
@@ -59,6 +60,7 @@ __all__ = [
     "case_summary",
     "campaign_difference",
     "side_by_side",
+    "designs_side_by_side",
 ]
 
 #: The percentage indices (each with ``_lo``/``_hi`` Wilson bounds in :func:`case_summary`).
@@ -348,3 +350,67 @@ def side_by_side(
     frame = pd.DataFrame(data, index=pd.Index(cases, name="kind"))
     frame.columns = pd.MultiIndex.from_tuples(frame.columns, names=["index", "source"])
     return frame
+
+
+def designs_side_by_side(
+    summaries: Mapping[str, Mapping[str, pd.DataFrame]],
+    reference: pd.DataFrame | None = None,
+) -> pd.DataFrame:
+    """The thesis' printed indices beside several sources' case summaries, long format.
+
+    The table of issue 12: the thesis, the thesis' design with its two calibrations and
+    the robust design, per campaign, case and index, with the Wilson intervals of ours.
+
+    Parameters
+    ----------
+    summaries : Mapping of str to Mapping of str to pandas.DataFrame
+        Per source (e.g. ``"thesis design"``), per campaign of :data:`CAMPAIGNS`, a case
+        summary (:func:`case_summary`); a campaign may be left out.
+    reference : pandas.DataFrame, optional
+        The thesis' tables (:func:`aocs.thesis.result_tables` by default).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``campaign``, ``kind``, ``index`` (``detection_pct``,
+        ``equipment_isolation_pct``, ``false_alarm_pct``), ``source`` (``"thesis"`` for
+        the printed value, then the keys of ``summaries``), ``value``, ``lo``, ``hi``
+        (NaN for the thesis), ``n_runs``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown campaign.
+    """
+    ref = thesis.result_tables() if reference is None else reference
+    shown = ("detection_pct", "equipment_isolation_pct", "false_alarm_pct")
+    for per_campaign in summaries.values():
+        for campaign in per_campaign:
+            check_parameters({"campaign": campaign}, {"campaign": Options(CAMPAIGNS)})
+    records = []
+    for campaign in CAMPAIGNS:
+        printed = ref[ref["campaign"] == campaign].set_index("case")
+        for kind in _ordered(pd.Index(printed.index)):
+            for column in shown:
+                value = printed.at[kind, column] if column in printed else math.nan
+                records.append((campaign, kind, column, "thesis", float(value), *[math.nan] * 3))
+                for source, per_campaign in summaries.items():
+                    table = per_campaign.get(campaign)
+                    if table is None or kind not in table.index:
+                        continue
+                    row = table.loc[kind]
+                    records.append(
+                        (
+                            campaign,
+                            kind,
+                            column,
+                            source,
+                            float(row[column]),
+                            float(row.get(f"{column}_lo", math.nan)),
+                            float(row.get(f"{column}_hi", math.nan)),
+                            float(row.get("n_runs", math.nan)),
+                        )
+                    )
+    return pd.DataFrame(
+        records, columns=["campaign", "kind", "index", "source", "value", "lo", "hi", "n_runs"]
+    )

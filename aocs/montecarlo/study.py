@@ -27,7 +27,7 @@ from aocs.fdi.designs import FDI_DESIGNS
 from aocs.model.case import load_case
 from aocs.model.faults import FAULT_KINDS
 from aocs.montecarlo import campaign, reference_study
-from aocs.montecarlo.metrics import campaign_difference, case_summary
+from aocs.montecarlo.metrics import campaign_difference, case_summary, designs_side_by_side
 
 #: Seed and runs per case of the reference study (the committed summaries, the shipped rows).
 REFERENCE_SEED, REFERENCE_RUNS = 2019, 150
@@ -152,6 +152,11 @@ def study(
         suffix = "" if thesis_design else f"_{design}"
         for label, table in tables.items():
             table.to_csv(folder / f"summary_{label}{suffix}.csv", float_format="%.4g")
+    if refresh_reference and summary_dir is not None and not thesis_design:
+        # the thesis, its design's two options and this design side by side
+        designs_summary(out, seed).to_csv(
+            Path(summary_dir) / "summary_designs.csv", index=False, float_format="%.4g"
+        )
     if refresh_reference:
         path = reference_study.write(
             out,
@@ -165,6 +170,45 @@ def study(
         )
         print(f"shipped reference study refreshed: {path.parent}", flush=True)
     return tables
+
+
+#: The sources of :func:`designs_summary`: label -> (campaign folder below the reference
+#: study, FDI design); the thesis' design with both of its calibrations, and the robust one.
+DESIGN_SOURCES = {
+    "thesis design": ("", "thesis"),
+    "thesis design, uncertain thresholds": ("uncertain_thresholds", "thesis"),
+    "robust design": ("", "robust"),
+}
+
+
+def designs_summary(folder: str | Path | None = None, seed: int = REFERENCE_SEED) -> pd.DataFrame:
+    """Tables 5.4/5.5 of the thesis, its design's two options and the robust design (issue 12).
+
+    Parameters
+    ----------
+    folder : str or Path, optional
+        A study's results folder (``--out`` of ``aocs campaign --study``, with and without
+        ``--fdi robust``); the shipped reference study when omitted.
+    seed : int, default :data:`REFERENCE_SEED`
+        The campaign seed.
+
+    Returns
+    -------
+    pandas.DataFrame
+        :func:`aocs.montecarlo.metrics.designs_side_by_side` of the sources of
+        :data:`DESIGN_SOURCES` whose campaigns are stored (the uncertain-threshold option
+        has the second campaign only).
+    """
+    root = reference_study.REFERENCE_DIR if folder is None else resolve_results_folder(folder)
+    summaries: dict[str, dict[str, pd.DataFrame]] = {}
+    for label, (sub, design) in DESIGN_SOURCES.items():
+        for campaign_label, uncertain in (("no_uncertainty", False), ("uncertainty", True)):
+            try:
+                rows = campaign.load(root / sub, seed=seed, uncertain=uncertain, fdi=design)
+            except FileNotFoundError:
+                continue
+            summaries.setdefault(label, {})[campaign_label] = case_summary(rows)
+    return designs_side_by_side(summaries)
 
 
 #: The FDI designs :func:`design_comparison` compares: the thesis', each remedy alone and
