@@ -287,7 +287,11 @@ def test_shipped_robust_rows_summarise_to_the_committed_summary(uncertain, csv):
     rows = campaign.load(
         reference_study.REFERENCE_DIR, seed=SHIPPED["seed"], uncertain=uncertain, fdi="robust"
     )
-    assert (rows["status"] == "ok").all() and set(rows["fdi_design"]) == {"robust"}
+    assert set(rows["fdi_design"]) == {"robust"}
+    # a run that raised is a row with its error, counted in the summary's n_failed
+    failed = rows[rows["status"] != "ok"]
+    assert set(failed["status"]) <= {"failed"} and failed["error"].str.len().gt(0).all()
+    print(f"\n[robust, uncertain={uncertain}] failed runs: {failed['run_id'].tolist()}")
     counts = rows.groupby("kind")["run_id"].nunique()
     assert all(counts[k] == SHIPPED["n_runs"] for k in FAULT_KINDS)
     cal = default_calibration(aocs.load_case(), fdi="robust")
