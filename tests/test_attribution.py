@@ -228,6 +228,7 @@ ALLOWED = "none, inertia, star_tracker_1, star_tracker_2, rate_unit, wheels, thr
         ({"configurations": ()}, "configurations must be None or one or more"),
         ({"case": "study"}, "case must be None or an aocs.StudyCase"),
         ({"progress": "yes"}, "progress must be"),
+        ({"fdi": "robst"}, "fdi must be one of the valid values: thesis, inertia"),
     ],
 )
 def test_bad_arguments_are_refused_naming_the_allowed(kwargs, message, no_simulation):
@@ -311,3 +312,17 @@ def test_end_to_end_table_is_consistent_with_its_runs_whatever_the_workers(tmp_p
     fresh = att.attribution_runs(1, configurations=("inertia", "none"), workers=1)
     drop = ["wall_s"]
     pd.testing.assert_frame_equal(pooled.drop(columns=drop), fresh.drop(columns=drop))
+
+
+def test_the_design_reaches_the_simulation(monkeypatch):
+    """``fdi=`` of the attribution is the run's FDI design (issue 12)."""
+    seen = {}
+
+    def fake(**kwargs):
+        seen.update(kwargs)
+        raise RuntimeError("stop after the call")
+
+    monkeypatch.setattr(att, "simulate", fake)
+    with pytest.raises(RuntimeError, match="stop after the call"):
+        att.attribution_run("inertia", 0, fdi="robust")
+    assert seen["fdi"] == "robust" and seen["uncertain"] == ("inertia",)

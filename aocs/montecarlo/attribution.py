@@ -86,6 +86,7 @@ from aocs._validate import (
     check_parameters,
 )
 from aocs.fdi.calibration import Calibration
+from aocs.fdi.designs import FDI_DESIGNS
 from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
 from aocs.model.case import StudyCase, load_case
 from aocs.model.scenario import scenario_for
@@ -219,6 +220,7 @@ def attribution_run(
     campaign_seed: int = SEED,
     case: StudyCase | None = None,
     calibration: Calibration | None = None,
+    fdi: str = "thesis",
 ) -> dict[str, Any]:
     """Simulate one fault-free run of one configuration and summarise its alarms.
 
@@ -239,7 +241,9 @@ def attribution_run(
     case : StudyCase, optional
         The study case; the shipped one when omitted.
     calibration : Calibration, optional
-        The GLR calibration; the case's shipped (nominal) one when omitted.
+        The GLR calibration; the design's shipped (nominal) one when omitted.
+    fdi : str, default "thesis"
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`).
 
     Returns
     -------
@@ -269,6 +273,7 @@ def attribution_run(
             "campaign_seed": campaign_seed,
             "case": case,
             "calibration": calibration,
+            "fdi": fdi,
         },
         {
             "configuration": Options(tuple(SOURCE_SETS)),
@@ -276,6 +281,7 @@ def attribution_run(
             "campaign_seed": Integer(0),
             "case": [None, InstanceOf(StudyCase, "an aocs.StudyCase")],
             "calibration": [None, InstanceOf(Calibration, "an aocs Calibration")],
+            "fdi": Options(tuple(FDI_DESIGNS)),
         },
     )
     name = checked["configuration"]
@@ -289,6 +295,7 @@ def attribution_run(
         case=case,
         record_every=1,
         calibration=calibration,
+        fdi=checked["fdi"],
     )
     dt = case.simulation.dt_s
     arm_step = int(round(case.fdi.arm_after_s / dt))
@@ -365,6 +372,7 @@ def attribution_runs(
     workers: int | None = None,
     configurations: Sequence[str] | str | None = None,
     progress: bool = False,
+    fdi: str = "thesis",
 ) -> pd.DataFrame:
     """Every configuration's fault-free runs on the same seeds, one row per run.
 
@@ -386,6 +394,9 @@ def attribution_runs(
         Names of :data:`SOURCE_SETS` (or one comma-separated string); all when omitted.
     progress : bool, default False
         Print a progress line to stderr now and then.
+    fdi : str, default "thesis"
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`), e.g. ``"robust"`` to see
+        what is left of each source's effect (issue 12).
 
     Returns
     -------
@@ -413,6 +424,7 @@ def attribution_runs(
             "workers": workers,
             "configurations": configurations,
             "progress": progress,
+            "fdi": fdi,
         },
         {
             "n_runs": Integer(1),
@@ -422,13 +434,15 @@ def attribution_runs(
             "workers": [None, Integer(1)],
             "configurations": [None, Subset(tuple(SOURCE_SETS))],
             "progress": Boolean(),
+            "fdi": Options(tuple(FDI_DESIGNS)),
         },
     )
     n, seed_value = checked["n_runs"], checked["campaign_seed"]
     chosen = checked["configurations"] or tuple(SOURCE_SETS)
     chosen = tuple(c for c in SOURCE_SETS if c in chosen)
     case = load_case() if case is None else case
-    tasks = [(c, i, seed_value, case, calibration) for i in range(n) for c in chosen]
+    design = checked["fdi"]
+    tasks = [(c, i, seed_value, case, calibration, design) for i in range(n) for c in chosen]
     n_workers = checked["workers"] or os.cpu_count() or 1
     lines = None
     if checked["progress"]:
@@ -598,7 +612,8 @@ def main(argv: list[str] | None = None) -> None:
     argv : list of str, optional
         ``--runs N`` (default 30), ``--seed S`` (default 2019), ``--workers W``,
         ``--configurations a,b`` (default all), ``--out FILE.csv`` (the table; the runs
-        go to ``FILE_runs.csv`` beside it), ``--force`` to write over existing files.
+        go to ``FILE_runs.csv`` beside it), ``--force`` to write over existing files,
+        ``--fdi DESIGN`` (default ``thesis``).
     """
     parser = argparse.ArgumentParser(
         prog="aocs attribution",
@@ -617,6 +632,9 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--out", default="attribution_uncertain.csv", help="the table's CSV file")
     parser.add_argument("--force", action="store_true", help="write over existing files")
+    parser.add_argument(
+        "--fdi", default="thesis", choices=tuple(FDI_DESIGNS), help="the FDI design"
+    )
     args = parser.parse_args(argv)
     out = Path(check_parameters({"out": args.out}, {"out": NonEmptyPath()})["out"])
     targets = (out, runs_path(out))
@@ -631,6 +649,7 @@ def main(argv: list[str] | None = None) -> None:
             workers=args.workers,
             configurations=args.configurations,
             progress=True,
+            fdi=args.fdi,
         )
         wall = time.perf_counter() - t0
     except ValueError as exc:  # a bad argument, refused before any run
