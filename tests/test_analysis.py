@@ -357,8 +357,8 @@ def test_load_or_run_runs_only_when_runs_are_missing(monkeypatch, tmp_path) -> N
 
     stored: dict[str, pd.DataFrame | None] = {"rows": None}
 
-    def fake_load(out_dir, seed, uncertain):
-        assert uncertain is True and seed == 7
+    def fake_load(out_dir, seed, uncertain, fdi="thesis"):
+        assert uncertain is True and seed == 7 and fdi == "thesis"
         if stored["rows"] is None:
             raise FileNotFoundError(out_dir)
         return stored["rows"]
@@ -392,7 +392,7 @@ def test_load_or_run_keeps_uncertain_thresholds_apart(monkeypatch, tmp_path) -> 
     calls = []
     monkeypatch.setattr(campaign, "run", lambda kind, **kw: calls.append(kw) or _stored(1))
 
-    def no_rows(out_dir, seed, uncertain):
+    def no_rows(out_dir, seed, uncertain, fdi="thesis"):
         raise FileNotFoundError(out_dir)
 
     monkeypatch.setattr(campaign, "load", no_rows)
