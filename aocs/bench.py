@@ -2,6 +2,9 @@
 
 Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
 
+- ``cold_compile_s``: the first ``aocs.simulate`` call in a fresh process with an empty
+  cache (``AOCS_CACHE_DIR`` a new folder): every kernel compiled, the scenario built,
+  the first thing a new user waits for (issue 13; not with ``--quick``);
 - ``compile_s``: the first ``aocs.simulate`` call in a fresh process (numba compilation,
   or loading it from the on-disk cache, plus the scenario from its cache);
 - ``fresh_process_first_run_s``: import plus that first call, the start-up a user sees;
@@ -20,7 +23,14 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
   150 and reported as ``fdi_batch150_estimate_wall_s``);
 - ``campaign_runs_per_s`` and ``campaign_peak_rss_mb``: a 150-run leakage campaign through
   ``aocs.montecarlo.campaign.run`` into a temporary folder (``--quick``: 8 runs), with the peak
-  resident memory of the whole process tree (sampled every 0.2 s);
+  resident memory of the whole process tree (sampled every 0.2 s), and
+  ``campaign_cpu_efficiency``: the rows' summed run wall times over workers × wall, the
+  share of the workers' time spent simulating;
+- ``stage_<name>_us_per_step``: µs per 0.1-s step of each stage of the closed-loop kernel
+  with the thesis' FDI design (:mod:`aocs.stage_profile`: truth, sensors, rcs,
+  wheel_command, filter_propagation, measurement_update, residuals_glr, recording, other,
+  and kernel, the whole untraced step), and ``stage_robust_<name>_us_per_step`` of the
+  robust design's filter stages and kernel (not with ``--quick``);
 - ``explorer_rerun_s`` and ``explorer_redraw_s``: the sample-run explorer's callbacks
   (:class:`aocs.explore.SampleRunExplorer`): a simulation control changed (a traced
   9000-s run) and a threshold slider moved (re-decide and draw the figure, not yet
@@ -51,6 +61,25 @@ from aocs.montecarlo import campaign, study
 __all__ = ["main", "FIGURES"]
 
 Figure = tuple[str, float, str]
+
+
+def _cold_compile(quick: bool) -> Iterator[Figure]:
+    import tempfile
+
+    if quick:
+        return  # a minute of compilation: only the full benchmark
+
+    code = (
+        "import time, aocs; t0 = time.perf_counter(); aocs.simulate(seed=0, record_every=0); "
+        "print(time.perf_counter() - t0)"
+    )
+    with tempfile.TemporaryDirectory() as empty:
+        env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+        env["AOCS_CACHE_DIR"] = empty
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env
+        ).stdout.split()
+    yield "cold_compile_s", float(out[-1]), "s"
 
 
 def _fresh_process(_: bool) -> Iterator[Figure]:
@@ -150,12 +179,14 @@ def _campaign(quick: bool) -> Iterator[Figure]:
     import tempfile
 
     n = 8 if quick else 150
+    workers = os.cpu_count() or 1
     with tempfile.TemporaryDirectory() as tmp, _PeakRss() as rss:
         t0 = time.perf_counter()
-        campaign.run("leakage", n_runs=n, out_dir=tmp, progress=False)
+        rows = campaign.run("leakage", n_runs=n, out_dir=tmp, progress=False, workers=workers)
         wall = time.perf_counter() - t0
         size = sum(p.stat().st_size for p in Path(tmp).rglob("*.parquet"))
     yield "campaign_runs_per_s", n / wall, "1/s"
+    yield "campaign_cpu_efficiency", float(rows["wall_s"].sum()) / (workers * wall), "-"
     yield "campaign_peak_rss_mb", rss.peak / 2**20, "MB"
     yield "campaign_result_file_mb", size / 2**20, "MB"
 
@@ -191,12 +222,27 @@ def _explorer(quick: bool) -> Iterator[Figure]:
     yield "explorer_redraw_s", statistics.median(redraws), "s"
 
 
+def _stages(quick: bool) -> Iterator[Figure]:
+    from aocs.stage_profile import stage_profile
+
+    steps = 5_000 if quick else 20_000
+    for name, value in stage_profile(True, steps).items():
+        yield f"stage_{name}_us_per_step", value, "us"
+    if quick:
+        return
+    robust = stage_profile("robust", steps)
+    for name in ("filter_propagation", "measurement_update", "other", "kernel"):
+        yield f"stage_robust_{name}_us_per_step", robust[name], "us"
+
+
 FIGURES: list[Callable[[bool], Iterator[Figure]]] = [
+    _cold_compile,
     _fresh_process,
     _single_run,
     _batch,
     _campaign,
     _explorer,
+    _stages,
 ]
 
 

@@ -269,7 +269,7 @@ def _loop_params(
         fdi_model=FdiModel(
             inertia=est.inertia,
             inertia_inv=est.inertia_inv,
-            estimate_inertia=est.design.estimate_inertia,
+            inertia_bound=est.design.inertia_bound,
             wheel_axes=est.wheel_axes,
             wheel_inertia=w.inertia_kg_m2,
             disturbance=np.array(case.spacecraft.disturbance_torque_Nm),
@@ -372,24 +372,51 @@ class RunResult:
             self.case, FDI_DESIGNS["thesis"] if self.design is None else self.design
         ).state_names
 
-    def outcome(self) -> dict:
+    def outcome(self, scale: float = 1.0) -> dict:
         """Return the run's performance indices by the thesis' definitions (3.2.2, 5.2).
+
+        Parameters
+        ----------
+        scale : float, default 1
+            Every threshold at ``scale`` × Υ_i: 1, or one of the kept scales
+            :data:`aocs.fdi.outcome.CROSSING_SCALES`, whose first crossings and decision
+            logs the kernel keeps (issue 12), so the indices are exactly what a run at
+            those thresholds gives.
 
         Returns
         -------
         dict
             See :func:`aocs.fdi.outcome.run_outcome`; isolation uses the first logged decision
             vector after the first alarm that matches a signature of Table 4.1.
+
+        Raises
+        ------
+        ValueError
+            For a scale that is not kept, naming the kept ones.
         """
-        start = int(self.fdi.log_start[0])
-        log = self.fdi.decision_log > 0.5 if start >= 0 else None
+        if scale == 1.0:
+            first, start, log = self.fdi.first_cross, self.fdi.log_start[0], self.fdi.decision_log
+        else:
+            hits = [j for j, c in enumerate(CROSSING_SCALES) if abs(float(scale) - c) <= 1e-9 * c]
+            if not hits or self.fdi.scale_crossings.shape[0] != len(CROSSING_SCALES):
+                kept = ", ".join(f"{c:.4g}" for c in CROSSING_SCALES)
+                raise ValueError(f"scale must be one of the kept scales ({kept}), got {scale!r}")
+            j = hits[0]
+            first = self.fdi.scale_crossings[j]
+            start, log = self.fdi.scale_log_start[j], self.fdi.scale_decision_log[j]
         return run_outcome(
             self.fault,
             self._scenario.schedule,
             self.case.simulation.dt_s,
-            self.fdi.first_cross,
-            log,
+            first,
+            log > 0.5 if start >= 0 else None,
         )
+
+    @property
+    def filter_diverged_s(self) -> float:
+        """Time at which the filter diverged (then every residual alarms), s; NaN if never."""
+        k = int(self.fdi.filter_diverged[0])
+        return k * self.case.simulation.dt_s if k >= 0 else float("nan")
 
     @property
     def attitude_estimate_rms_rad(self) -> np.ndarray:

@@ -4,6 +4,10 @@ import json
 import subprocess
 import sys
 
+import pytest
+
+from aocs.stage_profile import STAGES
+
 
 def test_bench_quick_prints_one_json_figure_per_line():
     out = subprocess.run(
@@ -25,7 +29,22 @@ def test_bench_quick_prints_one_json_figure_per_line():
         "fdi_robust_over_thesis",
         "explorer_rerun_s",
         "explorer_redraw_s",
+        "campaign_cpu_efficiency",
+        "stage_kernel_us_per_step",
+        *(f"stage_{s}_us_per_step" for s in STAGES),
     } <= names
     for r in rows:
         assert set(r) == {"figure", "value", "unit"}
-        assert isinstance(r["value"], float) and r["value"] > 0
+        assert isinstance(r["value"], float)
+        # differences of measured times (the kernel's remainder, what recording adds) may
+        # come out either side of 0 on a busy machine
+        if r["figure"] not in ("stage_other_us_per_step", "stage_recording_us_per_step"):
+            assert r["value"] > 0, r
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [({"fdi": False}, "fdi"), ({"steps": 1}, "steps")])
+def test_the_stage_profile_refuses_bad_input(kwargs, match):
+    from aocs.stage_profile import stage_profile
+
+    with pytest.raises(ValueError, match=match):
+        stage_profile(**kwargs)

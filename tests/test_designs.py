@@ -394,6 +394,50 @@ def test_robust_fast_path_reproduces_the_kernel_from_its_start(case):
     assert worst <= 1e-9
 
 
+def test_a_diverged_filter_alarms_on_every_residual_and_the_loop_holds(case, monkeypatch):
+    """A filter that is no longer finite raises an alarm everywhere, never an exception."""
+    import aocs.simulation as sim
+
+    real = sim._loop_params
+
+    def broken(*args, **kwargs):
+        # an impossible initial covariance: the first update makes the state NaN
+        p = real(*args, **kwargs)
+        p0 = p.fdi_model.p0_diag.copy()
+        p0[3] = np.nan
+        return p._replace(fdi_model=p.fdi_model._replace(p0_diag=p0))
+
+    monkeypatch.setattr(sim, "_loop_params", broken)
+    run = aocs.simulate(aocs.Fault(), seed=11, case=case, record_every=0, fdi="robust")
+    monkeypatch.undo()
+    dt = case.simulation.dt_s
+    assert run.filter_diverged_s == pytest.approx(dt)
+    # every residual alarms at the arming time
+    np.testing.assert_allclose(run.first_cross_s, case.fdi.arm_after_s, atol=dt / 2)
+    assert run.outcome()["false_alarm"]
+    # the wheels fall back on the model's friction compensation: the loop of no FDI system
+    assert np.isfinite(run.x_final).all()
+    alone = aocs.simulate(aocs.Fault(), seed=11, case=case, record_every=0, fdi=False)
+    np.testing.assert_allclose(run.pointing_rms_arcsec, alone.pointing_rms_arcsec, rtol=1e-3)
+
+
+def test_the_inertia_states_stay_inside_their_bound(case):
+    """θ̂ is projected onto the physical set after every update, even after a fault.
+
+    The study's uncertain stuck-open run 29 once drove θ̂ below -1 (a singular Ĵ) and
+    stopped with an exception.
+    """
+    from aocs.montecarlo import sampling
+
+    bound = FDI_DESIGNS["robust"].inertia_bound
+    fault = aocs.Fault("stuck_open", component=12, t_f_s=1660.9353283565204)
+    seed = sampling.run_seed(2019, "stuck_open", 29)
+    run = aocs.simulate(fault, seed=seed, case=case, uncertain=True, record_every=50, fdi="robust")
+    theta = run.traces.estimate[:, 14:17]
+    assert np.isfinite(theta).all()
+    assert (np.abs(theta) <= bound).all()
+
+
 # ---------------------------------------------------------------- exact re-thresholding
 
 
@@ -401,7 +445,7 @@ def test_robust_fast_path_reproduces_the_kernel_from_its_start(case):
 def test_rethresholding_at_kept_scales_equals_the_kernel_and_a_rerun(tmp_path, case, fdi):
     """Scale 1 reproduces the kernel's outcome; other kept scales equal a full rerun."""
     from aocs.fdi.outcome import CROSSING_SCALES
-    from aocs.fdi.redecide import group_thresholds
+    from aocs.fdi.redecide import GROUPS, group_thresholds
     from aocs.montecarlo import sampling
     from aocs.montecarlo.thresholds import rethreshold_at_scales
 
@@ -437,6 +481,23 @@ def test_rethresholding_at_kept_scales_equals_the_kernel_and_a_rerun(tmp_path, c
             assert bool(other[c].iat[i]) == rerun[c], (i, c)
         a, b = other["detection_time_s"].iat[i], rerun["detection_time_s"]
         assert a == b or (np.isnan(a) and np.isnan(b)), (i, a, b)
+
+    # one scale for every group: the isolation is exact too
+    scale = CROSSING_SCALES[4]
+    uniform = rethreshold_at_scales(rows, cal.thresholds, dict.fromkeys(GROUPS, scale), case)
+    for i, row in rows.iterrows():
+        fault = sampling.row_fault(row.to_dict(), case)
+        seed = sampling.run_seed(2019, row["kind"], int(row["run_index"]))
+        rerun = aocs.simulate(
+            fault,
+            seed=seed,
+            case=case,
+            record_every=0,
+            calibration=cal.with_thresholds(scale * cal.thresholds),
+            fdi=fdi,
+        ).outcome()
+        for c in ("false_alarm", "detected", "isolated_as", "equipment_isolated"):
+            assert uniform[c].iat[i] == rerun[c], (i, c)
 
 
 def test_rethresholding_refuses_a_scale_that_is_not_kept(case):

@@ -126,8 +126,9 @@ class FdiModel(NamedTuple):
 
     inertia: np.ndarray  # (3, 3) nominal J
     inertia_inv: np.ndarray  # (3, 3)
-    # states 14..16, if p0_diag has 17 entries: relative errors of diag J (issue 12)
-    estimate_inertia: bool
+    # states 14..16, if p0_diag has 17 entries: relative errors θ of diag J (issue 12),
+    # kept in [-inertia_bound, inertia_bound] (a projection onto the physical set)
+    inertia_bound: float
     wheel_axes: np.ndarray  # (3, 4) nominal M
     wheel_inertia: float
     disturbance: np.ndarray  # (3,) T_D, N m
@@ -244,6 +245,11 @@ SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
     "log_start": ((1,), -1, np.int64),  # step of the first logged λ, -1 if none
     # first armed step with g_i >= s_j Υ_i at each crossing scale s_j, -1 if none
     "scale_crossings": (("n_scales", N_RESIDUALS), -1, np.int64),
+    # the decision log (4.38) and its start at each crossing scale: isolation at s Υ
+    "scale_decision_log": (("n_scales", "log_steps", N_RESIDUALS), 0.0, np.float64),
+    "scale_log_start": (("n_scales",), -1, np.int64),
+    # first step at which the filter's state or covariance was not finite, -1 if never
+    "filter_diverged": ((1,), -1, np.int64),
 }
 
 LoopTraces = NamedTuple("LoopTraces", [(name, np.ndarray) for name in TRACE_SHAPES])
@@ -326,6 +332,18 @@ def empty_summary(log_steps: int, n_scales: int = 0) -> LoopSummary:
             for name, (shape, v, dtype) in SUMMARY_FIELDS.items()
         }
     )
+
+
+@njit(cache=True)
+def _filter_finite(x_hat: np.ndarray, p_hat: np.ndarray, q_hat: np.ndarray) -> bool:
+    """Whether the filter's state, covariance diagonal and quaternion are all finite."""
+    for i in range(x_hat.shape[0]):
+        if not (math.isfinite(x_hat[i]) and math.isfinite(p_hat[i, i])):
+            return False
+    for i in range(4):
+        if not math.isfinite(q_hat[i]):
+            return False
+    return True
 
 
 @njit(cache=True)
@@ -430,6 +448,11 @@ def run_closed_loop(
     hold_until = np.zeros(N_WHEELS, dtype=np.int64)
     n_scales = p.fdi.crossing_scales.shape[0]
     next_scale = np.zeros(N_RESIDUALS, dtype=np.int64)  # lowest scale not yet crossed
+    scaled_thresholds = np.empty((n_scales, N_RESIDUALS))
+    for j in range(n_scales):
+        for i in range(N_RESIDUALS):
+            scaled_thresholds[j, i] = p.fdi.crossing_scales[j] * p.fdi.thresholds[i]
+    diverged = False
     u_rw = np.zeros(N_WHEELS)
     thr_torque_cmd = np.empty(3)
     wheel_inertia = p.fdi_model.wheel_inertia  # the filter's
@@ -453,7 +476,40 @@ def run_closed_loop(
         rate_m = rate_unit(x[4:7], p.truth.rmu_axis, p.truth.rmu_angle, noise.rate[k])
         speed_m = tachometers(x[7:11], tacho_scale, noise.tachometer[k])
         # 2. FDI: initialisation (4.30) or update (4.21)-(4.29) ...
-        if not p.fdi.enabled:
+        if p.fdi.enabled and not diverged:
+            if k == 0:
+                qh[:] = q_str[0]
+                xh[:] = 0.0
+                xh[3:6] = rate_m
+                xh[6:10] = speed_m
+                for i in range(n_states):
+                    ph[i, i] = p.fdi_model.p0_diag[i]
+            else:
+                for s in range(2):
+                    z[3 * s : 3 * s + 3] = attitude_measurement(q_str[s], qh)
+                z[6:9] = rate_m
+                z[9:13] = speed_m
+                qh = measurement_update(
+                    xh,
+                    ph,
+                    qh,
+                    z,
+                    p.fdi_model.r_diag,
+                    u_rw,
+                    wheel_inertia,
+                    p.fdi_model.gamma,
+                    innov,
+                    innov_var,
+                    friction_sign_limit,
+                )
+                for a in range(N_STATES, n_states):
+                    xh[a] = min(max(xh[a], -p.fdi_model.inertia_bound), p.fdi_model.inertia_bound)
+                if not _filter_finite(xh, ph, qh):
+                    # a diverged filter is an alarm on every residual from here on, and the
+                    # wheels fall back on the model's friction compensation
+                    diverged = True
+                    summary.filter_diverged[0] = k
+        if not p.fdi.enabled or diverged:
             # no estimator: compensate the friction model at the measured speed (3.11)
             for i in range(N_WHEELS):
                 xh[10 + i] = friction_torque(
@@ -464,33 +520,11 @@ def run_closed_loop(
                     1.0,
                     1.0,
                 )
-        elif k == 0:
-            qh[:] = q_str[0]
-            xh[:] = 0.0
-            xh[3:6] = rate_m
-            xh[6:10] = speed_m
-            for i in range(n_states):
-                ph[i, i] = p.fdi_model.p0_diag[i]
-        else:
-            for s in range(2):
-                z[3 * s : 3 * s + 3] = attitude_measurement(q_str[s], qh)
-            z[6:9] = rate_m
-            z[9:13] = speed_m
-            qh = measurement_update(
-                xh,
-                ph,
-                qh,
-                z,
-                p.fdi_model.r_diag,
-                u_rw,
-                wheel_inertia,
-                p.fdi_model.gamma,
-                innov,
-                innov_var,
-                friction_sign_limit,
-            )
         # ... residuals (4.31)-(4.35) and the GLR test (4.36)-(4.37) ...
-        if p.fdi.enabled:
+        if diverged:
+            res[:] = 0.0
+            g[:] = np.inf
+        elif p.fdi.enabled:
             _residuals(qh, q_str, xh, rate_m, speed_m, p.fdi_model.friction, res)
             glr_update(glr_buffer, glr_sums, k, res, mu, p.fdi.sigma, g)
             if p.fdi.baseline_steps > 0.0:
@@ -529,6 +563,18 @@ def run_closed_loop(
             log_decisions(
                 k, g, p.fdi.thresholds, armed, lam_log, summary.decision_log, summary.log_start
             )
+            for j in range(n_scales):
+                start = summary.scale_log_start[j]
+                if start < 0 or k - start < p.fdi.log_steps:
+                    log_decisions(
+                        k,
+                        g,
+                        scaled_thresholds[j],
+                        armed,
+                        lam_log,
+                        summary.scale_decision_log[j],
+                        summary.scale_log_start[j : j + 1],
+                    )
         if armed:
             for i in range(N_RESIDUALS):
                 if active:
@@ -635,13 +681,13 @@ def run_closed_loop(
             if p.record_covariance:
                 tr.covariance[r] = ph
         # 5. filter prediction from the commanded inputs (4.17)-(4.20) ...
-        if p.fdi.enabled:
+        if p.fdi.enabled and not diverged:
             for j in range(3):
                 acc = 0.0
                 for i in range(p.fdi_model.thrust_torque.shape[0]):
                     acc += p.reference.schedule[k, i] * p.fdi_model.thrust_torque[i, j]
                 thr_torque_cmd[j] = acc
-            if p.fdi_model.estimate_inertia:
+            if n_states > N_STATES:
                 inertia = estimated_inertia(p.fdi_model.inertia, xh[14:17])
                 inertia_inv = np.linalg.inv(inertia)
             f = filter_jacobian(
@@ -652,7 +698,7 @@ def run_closed_loop(
                 p.fdi_model.wheel_axes,
                 wheel_inertia,
             )
-            if p.fdi_model.estimate_inertia:
+            if n_states > N_STATES:
                 for j in range(3):
                     ext_cmd[j] = thr_torque_cmd[j] + p.fdi_model.disturbance[j]
                 f = inertia_jacobian(

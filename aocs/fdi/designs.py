@@ -50,6 +50,11 @@ class FdiDesign:
     inertia_random_walk_per_sqrt_s : float
         1σ growth of θ per √s (a slow random walk: a constant parameter that the filter
         must not freeze at its first, slew-limited estimate).
+    inertia_bound : float
+        After every update θ̂ is projected onto ``[-inertia_bound, inertia_bound]``: an
+        inertia that far off is not physical (Table 5.3 draws σ = 5 %), and an
+        estimate beyond it means the filter is following a fault, not the inertia; the
+        bound keeps Ĵ positive definite.
     thruster_error_correlation_s : float
         0 for none, else the filter's process noise of the body rate grows with the
         commanded openings by the torque error the thruster misalignments of Table 5.3
@@ -76,6 +81,7 @@ class FdiDesign:
     description: str
     estimate_inertia: bool = False
     inertia_random_walk_per_sqrt_s: float = 0.0
+    inertia_bound: float = 0.5
     thruster_error_correlation_s: float = 0.0
     baseline_time_constant_s: float = 0.0
     baseline_groups: tuple[str, ...] = ()
@@ -88,7 +94,7 @@ class FdiDesign:
 
 
 _INERTIA = dict(estimate_inertia=True, inertia_random_walk_per_sqrt_s=1.0e-5)
-_THRUSTER = dict(thruster_error_correlation_s=30.0)
+_THRUSTER = dict(thruster_error_correlation_s=10.0)
 _BASELINE = dict(baseline_time_constant_s=1000.0, baseline_groups=("attitude",))
 
 #: The designs by name.

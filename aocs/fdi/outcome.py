@@ -61,6 +61,7 @@ from aocs.model.faults import THRUSTER_FAULTS, WHEEL_FAULTS, Fault
 
 __all__ = [
     "CROSSING_SCALES",
+    "isolation_column",
     "crossing_column",
     "expected_label",
     "first_effect_step",
@@ -85,6 +86,17 @@ def crossing_column(residual: str, scale: float) -> str:
     'first_cross_s_rate_x_at_1.000'
     """
     return f"first_cross_s_{residual}_at_{scale:.3f}"
+
+
+def isolation_column(scale: float) -> str:
+    """Name of a row's column: the isolation label with every threshold at ``scale`` × Υ.
+
+    Examples
+    --------
+    >>> isolation_column(0.5)
+    'isolated_as_at_0.500'
+    """
+    return f"isolated_as_at_{scale:.3f}"
 
 
 def expected_label(fault: Fault) -> str | None:
@@ -169,6 +181,7 @@ def run_outcome(
     dt_s: float,
     first_cross_step: np.ndarray,
     decision_log: np.ndarray | None,
+    isolated_as: str | None = None,
 ) -> dict:
     """Performance indices of one run (3.2.2, 5.2); see the module docstring.
 
@@ -189,6 +202,10 @@ def run_outcome(
         ``g >= Υ`` from its first rate or wheel crossing, which may precede the first
         alarm (module docstring). None when the log never opened. The isolation is
         :func:`aocs.fdi.isolation.isolate_sequence` of it.
+    isolated_as : str, optional
+        The label the log gave, when it was read already (a stored row's
+        ``isolated_as_at_<scale>``, :func:`isolation_column`); then ``decision_log`` is
+        not read and ``fired`` is ``""``.
 
     Returns
     -------
@@ -242,7 +259,9 @@ def run_outcome(
     else:
         detection_time_s = math.nan
 
-    if decision_log is None:
+    if isolated_as is not None:
+        fired = np.zeros(N_RESIDUALS, dtype=bool)
+    elif decision_log is None:
         fired = np.zeros(N_RESIDUALS, dtype=bool)
         isolated_as = "unknown"
     else:

@@ -57,7 +57,7 @@ from aocs._validate import Options, check_bool, check_int, check_parameters
 from aocs.fdi.calibration import Calibration, calibration_fingerprint, default_calibration
 from aocs.fdi.designs import DEFAULT_DESIGN, FDI_DESIGNS, fdi_design
 from aocs.fdi.isolation import RESIDUAL_NAMES
-from aocs.fdi.outcome import CROSSING_SCALES, crossing_column
+from aocs.fdi.outcome import CROSSING_SCALES, crossing_column, isolation_column
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import FAULT_KINDS
 from aocs.montecarlo import sampling
@@ -101,6 +101,7 @@ _STRING_COLUMNS = frozenset(
         "calibration_fingerprint",
         "code_fingerprint",
         "fdi_design",
+        *(isolation_column(scale) for scale in CROSSING_SCALES),
     }
 )
 
@@ -281,6 +282,9 @@ def run_one(
         for scale, times in zip(CROSSING_SCALES, result.scale_crossings_s, strict=True):
             for name, v in zip(RESIDUAL_NAMES, times, strict=True):
                 out[crossing_column(name, scale)] = float(v)
+            # ... and exact isolation with every threshold at that scale
+            out[isolation_column(scale)] = result.outcome(scale)["isolated_as"]
+        out["filter_diverged_s"] = result.filter_diverged_s
         for a, v in zip("xyz", result.pointing_rms_arcsec, strict=True):
             out[f"pointing_rms_{a}_arcsec"] = float(v)
         out["max_wheel_speed_rad_s"] = float(result.max_wheel_speed_rad_s)

@@ -30,6 +30,7 @@ from aocs.fdi.outcome import (
     CROSSING_SCALES,
     crossing_column,
     expected_label,
+    isolation_column,
     run_outcome,
 )
 from aocs.fdi.redecide import GROUPS, check_thresholds, group_thresholds
@@ -172,8 +173,10 @@ def rethreshold_at_scales(
     first crossings of the new thresholds are known exactly, and so, by the rule of
     :func:`aocs.fdi.outcome.run_outcome`, are ``false_alarm``, ``detected``, ``missed``,
     ``first_alarm_s`` and ``detection_time_s``, for every fault kind: what a rerun at
-    those thresholds gives (the thresholds do not act back on the loop). The isolation
-    columns are :func:`rethreshold_rows`' approximation (a row keeps no decision log).
+    those thresholds gives (the thresholds do not act back on the loop). With one scale
+    for every group the isolation is exact too: a row keeps the label of the decision
+    log at each kept scale (:func:`aocs.fdi.outcome.isolation_column`). With different
+    scales per group the isolation columns are :func:`rethreshold_rows`' approximation.
 
     Parameters
     ----------
@@ -225,23 +228,38 @@ def rethreshold_at_scales(
     schedule = scenario_for(case).schedule
     dt = case.simulation.dt_s
     times = rows[cols].to_numpy(dtype=float)
-    exact = {c: out[c].astype(object).to_numpy().copy() for c in _EXACT}
+    # one scale for all: the row's label of that scale's decision log makes isolation exact
+    used = set(scale_of.tolist())
+    uniform = CROSSING_SCALES[used.pop()] if len(used) == 1 else None
+    if uniform is not None and isolation_column(uniform) not in rows.columns:
+        raise ValueError(f"rows lack {isolation_column(uniform)!r}: rerun them")
+    labels = rows[isolation_column(uniform)].to_numpy() if uniform is not None else None
+    exact = {c: out[c].astype(object).to_numpy().copy() for c in _EXACT + _EXACT_ISOLATION}
     for i in np.flatnonzero(out["status"].eq("ok").to_numpy()):
         row = rows.iloc[i]
         fault = sampling.row_fault(row.to_dict(), case)
         first = np.where(np.isfinite(times[i]), np.round(times[i] / dt), -1).astype(np.int64)
-        res = run_outcome(fault, schedule, dt, first, None)
-        for c in _EXACT:
+        if uniform is not None:
+            res = run_outcome(fault, schedule, dt, first, None, str(labels[i]))
+            for c in _EXACT_ISOLATION:
+                exact[c][i] = res[c]
+        else:
+            res = run_outcome(fault, schedule, dt, first, None)
+            truth = expected_label(fault)
+            label = str(out["isolated_as"].iat[i])
+            exact["equipment_isolated"][i] = bool(
+                res["detected"]
+                and truth is not None
+                and equipment_of(label) == equipment_of(truth)
+            )
+        for c in _EXACT[:-1]:
             exact[c][i] = res[c]
-        truth = expected_label(fault)
-        label = str(out["isolated_as"].iat[i])
-        exact["equipment_isolated"][i] = bool(
-            res["detected"] and truth is not None and equipment_of(label) == equipment_of(truth)
-        )
     for c, values in exact.items():
         out[c] = values
-    for c in ("false_alarm", "detected", "missed", "equipment_isolated"):
-        out[c] = pd.array([None if v is None else bool(v) for v in out[c]], dtype="boolean")
+    for c in ("false_alarm", "detected", "missed", "equipment_isolated", "fault_type_isolated"):
+        out[c] = pd.array(
+            [None if v is None or v is pd.NA else bool(v) for v in out[c]], dtype="boolean"
+        )
     for c in ("detection_time_s", "first_alarm_s"):
         out[c] = pd.to_numeric(out[c], errors="coerce")
     return out
@@ -255,6 +273,8 @@ _EXACT = (
     "first_alarm_s",
     "equipment_isolated",
 )
+# exact too when one scale holds for every group
+_EXACT_ISOLATION = ("isolated_as", "equipment_isolated", "fault_type_isolated")
 
 
 def _fired_mask(fired: object) -> np.ndarray:

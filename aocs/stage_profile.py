@@ -1,0 +1,333 @@
+"""Where a closed-loop step's time goes: µs per step of each stage of the kernel (issue 13).
+
+:func:`stage_profile` replays every stage of :func:`aocs.core.closed_loop.run_closed_loop`
+on the inputs a recorded run gave it, one stage at a time, each in its own compiled loop
+over the same steps:
+
+``truth``
+    the RK4 step of the rigid body with wheels (3.10)-(3.19);
+``sensors``
+    both star trackers, the rate unit and the tachometers (3.14)-(3.16);
+``rcs``
+    the thruster faults and the delivered force and torque (3.7)-(3.9), (3.21);
+``wheel_command``
+    the wheel commanding with friction compensation (4.1.7);
+``filter_propagation``
+    Jacobian, Φ, Q_d, ``Φ P Φᵀ + Q_d`` and the state prediction (4.17)-(4.20), with the
+    inertia columns for a design with inertia states;
+``measurement_update``
+    the tracker attitude measurements and the sequential scalar updates (4.21)-(4.29);
+``residuals_glr``
+    the 17 residuals, the windowed GLR, the decisions and the isolation logs
+    (4.31)-(4.38), the logs at every kept threshold scale included.
+
+Two figures come from whole kernel runs (:attr:`aocs.simulation.RunResult.wall_s`, the
+kernel alone): ``kernel``, an untraced run's time per step, and ``recording``, what
+recording every step adds. ``other`` is ``kernel`` minus the replayed stages: the
+controller's state update, the thruster term of the robust design's process noise, the
+run's statistics and the loop's own bookkeeping, all written inline in the kernel. A
+replayed stage runs in a tight loop with its inputs in cache, so the sum of the stages
+may differ from the kernel's time by the kernel's memory traffic either way.
+
+``python -m aocs.bench`` reports them as ``stage_<name>_us_per_step``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from aocs._validate import Integer, check_parameters
+from aocs.core.closed_loop import _residuals
+from aocs.core.dynamics import rk4_step
+from aocs.core.estimator import (
+    attitude_measurement,
+    discrete_process_noise,
+    estimated_inertia,
+    filter_jacobian,
+    inertia_jacobian,
+    measurement_update,
+    propagate_covariance,
+    propagate_state,
+    transition_matrix,
+)
+from aocs.core.glr import decisions, glr_update, record_first_crossings
+from aocs.core.isolation import log_decisions
+from aocs.core.sensors import rate_unit, star_tracker, tachometers
+from aocs.core.thrusters import delivered_force_torque, faulty_openings
+from aocs.core.wheels import command_wheels
+from aocs.fdi.designs import FDI_CHOICES
+from aocs.model.case import load_case
+from aocs.model.faults import Fault
+from aocs.model.scenario import scenario_for
+from aocs.model.uncertainty import nominal_uncertainty
+from aocs.simulation import _draw_noise, _loop_params, run_seeds, simulate
+
+__all__ = ["STAGES", "stage_profile"]
+
+#: The replayed stages, in the kernel's order.
+STAGES = (
+    "truth",
+    "sensors",
+    "rcs",
+    "wheel_command",
+    "filter_propagation",
+    "measurement_update",
+    "residuals_glr",
+)
+
+
+@njit(cache=True)
+def _truth(n, x, dt, ext, u, wn, j, j_inv, axes, jw, friction):
+    factors = np.ones((4, 2))
+    acc = 0.0
+    for k in range(n):
+        acc += rk4_step(x[k], dt, ext[k], u[k], wn[k], j, j_inv, axes, jw, friction, factors)[0]
+    return acc
+
+
+@njit(cache=True)
+def _sensors(n, x, str_mis, str_noise, rmu_axis, rmu_angle, rate_noise, tacho_noise):
+    scale = np.ones(4)
+    acc = 0.0
+    for k in range(n):
+        for s in range(2):
+            acc += star_tracker(x[k, 0:4], str_mis[s], str_noise[k, s])[0]
+        acc += rate_unit(x[k, 4:7], rmu_axis, rmu_angle, rate_noise[k])[0]
+        acc += tachometers(x[k, 7:11], scale, tacho_noise[k])[0]
+    return acc
+
+
+@njit(cache=True)
+def _rcs(n, schedule, thrust, thrust_noise, directions, positions):
+    acc = 0.0
+    for k in range(n):
+        openings = faulty_openings(schedule[k], 0, 0, 0.0, False)
+        _, t_thr, _ = delivered_force_torque(
+            openings, thrust, thrust_noise[k], directions, positions
+        )
+        acc += t_thr[0]
+    return acc
+
+
+@njit(cache=True)
+def _wheel_command(n, torque, allocation, friction_hat, speed, t_lim, w_lim, c_lim, p):
+    acc = 0.0
+    for k in range(n):
+        acc += command_wheels(
+            torque[k], allocation, friction_hat[k], speed[k], t_lim, w_lim, c_lim, p
+        )[0]
+    return acc
+
+
+@njit(cache=True)
+def _propagation(
+    n,
+    xh,
+    ph,
+    qh,
+    schedule,
+    thrust_torque,
+    u,
+    dt,
+    j0,
+    j0_inv,
+    disturbance,
+    axes,
+    jw,
+    q_psd,
+):
+    n_states = xh.shape[1]
+    diag = np.empty(3)
+    for a in range(3):
+        diag[a] = j0[a, a]
+    torque = np.empty(3)
+    ext = np.empty(3)
+    inertia, inertia_inv = j0, j0_inv
+    acc = 0.0
+    for k in range(n):
+        for c in range(3):
+            s = 0.0
+            for i in range(thrust_torque.shape[0]):
+                s += schedule[k, i] * thrust_torque[i, c]
+            torque[c] = s
+        if n_states > 14:
+            inertia = estimated_inertia(j0, xh[k, 14:17])
+            inertia_inv = np.linalg.inv(inertia)
+        f = filter_jacobian(xh[k, 3:6], xh[k, 6:10], inertia, inertia_inv, axes, jw)
+        if n_states > 14:
+            for c in range(3):
+                ext[c] = torque[c] + disturbance[c]
+            f = inertia_jacobian(
+                f, xh[k, 3:6], xh[k, 6:10], xh[k, 10:14], ext, u[k], inertia, inertia_inv,
+                diag, axes, jw,
+            )  # fmt: skip
+        p_new = propagate_covariance(
+            ph[k], transition_matrix(f, dt), discrete_process_noise(f, q_psd, dt)
+        )
+        q_new, w_new, _ = propagate_state(
+            qh[k], xh[k, 3:6], xh[k, 6:10], xh[k, 10:14], torque, u[k], dt, inertia,
+            inertia_inv, disturbance, axes, jw,
+        )  # fmt: skip
+        acc += p_new[0, 0] + q_new[0] + w_new[0]
+    return acc
+
+
+@njit(cache=True)
+def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit):
+    n_states = xh.shape[1]
+    x = np.empty(n_states)
+    p = np.empty((n_states, n_states))
+    z = np.empty(13)
+    innov = np.empty(13)
+    innov_var = np.empty(13)
+    acc = 0.0
+    for k in range(1, n):
+        # the previous step's posterior as this step's prior: the same work as the kernel's
+        x[:] = xh[k - 1]
+        p[:, :] = ph[k - 1]
+        for s in range(2):
+            z[3 * s : 3 * s + 3] = attitude_measurement(q_str[k, s], qh[k - 1])
+        z[6:9] = rate_m[k]
+        z[9:13] = speed_m[k]
+        q_new = measurement_update(
+            x, p, qh[k - 1], z, r_diag, u[k - 1], jw, gamma, innov, innov_var, limit
+        )
+        acc += q_new[0] + x[0]
+    return acc
+
+
+@njit(cache=True)
+def _residuals_glr(
+    n, qh, q_str, xh, rate_m, speed_m, friction, length, mu, sigma, thresholds, scales, log_steps
+):
+    res = np.empty(17)
+    g = np.empty(17)
+    lam = np.zeros(17)
+    lam_log = np.zeros(17)
+    buffer = np.zeros((17, length))
+    sums = np.zeros(17)
+    first = np.full(17, -1, dtype=np.int64)
+    log = np.zeros((log_steps, 17))
+    start = np.full(1, -1, dtype=np.int64)
+    n_scales = scales.shape[0]
+    scaled = np.empty((n_scales, 17))
+    for j in range(n_scales):
+        for i in range(17):
+            scaled[j, i] = scales[j] * thresholds[i]
+    logs = np.zeros((n_scales, log_steps, 17))
+    starts = np.full(n_scales, -1, dtype=np.int64)
+    acc = 0.0
+    for k in range(n):
+        _residuals(qh[k], q_str[k], xh[k], rate_m[k], speed_m[k], friction, res)
+        glr_update(buffer, sums, k, res, mu, sigma, g)
+        decisions(g, thresholds, lam)
+        record_first_crossings(lam, k, first)
+        log_decisions(k, g, thresholds, True, lam_log, log, start)
+        for j in range(n_scales):
+            if starts[j] < 0 or k - starts[j] < log_steps:
+                log_decisions(k, g, scaled[j], True, lam_log, logs[j], starts[j : j + 1])
+        acc += g[0]
+    return acc
+
+
+def _per_step_us(fn: Callable[..., float], *args: Any) -> float:
+    fn(*args)  # compile or load, then warm the caches
+    t0 = time.perf_counter()
+    fn(*args)
+    return (time.perf_counter() - t0) / args[0] * 1e6
+
+
+def stage_profile(fdi: bool | str = True, steps: int = 20_000, seed: int = 0) -> dict[str, float]:
+    """µs per step of each stage of the kernel, of the kernel and of its recording.
+
+    Parameters
+    ----------
+    fdi : bool or str, default True
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`; ``True`` the thesis').
+    steps : int, default 20000
+        Steps replayed per stage, from the run's start (the first slew starts at 600 s).
+    seed : int, default 0
+        Seed of the recorded fault-free nominal run.
+
+    Returns
+    -------
+    dict of str to float
+        ``{stage: µs per step}`` for :data:`STAGES`, ``kernel``, ``recording`` and
+        ``other`` (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        For a bad ``fdi`` or a ``steps`` outside 2..n_steps.
+    """
+    case = load_case()
+    n_all = case.simulation.n_steps
+    check_parameters(
+        {"fdi": fdi, "steps": steps},
+        {"fdi": FDI_CHOICES, "steps": Integer(2, n_all)},
+    )
+    if fdi is False:
+        raise ValueError("fdi must name an FDI system (True or a design name), got False")
+    simulate(Fault(), seed=seed, record_every=0, fdi=fdi)  # compile or load, warm
+    bare = simulate(Fault(), seed=seed, record_every=0, fdi=fdi)
+    run = simulate(Fault(), seed=seed, record_every=1, record_covariance=True, fdi=fdi)
+    traced = simulate(Fault(), seed=seed, record_every=1, fdi=fdi)
+    noise = _draw_noise(case, np.random.default_rng(run_seeds(seed)[0]))
+    p = _loop_params(
+        case, scenario_for(case), Fault(), nominal_uncertainty(case), run.calibration, True,
+        run.design,
+    )  # fmt: skip
+    tr = run.traces
+    n = int(steps)
+    x = np.ascontiguousarray(np.concatenate([tr.q, tr.rate, tr.wheel_speed], axis=1)[:n])
+    ext = tr.rcs_torque[:n] + p.truth.disturbance
+    u = np.ascontiguousarray(tr.wheel_cmd[:n])
+    xh = np.ascontiguousarray(tr.estimate[:n])
+    ph = np.ascontiguousarray(tr.covariance[:n])
+    qh = np.ascontiguousarray(tr.q_hat[:n])
+    q_str = np.ascontiguousarray(tr.q_str[:n])
+    rate_m = np.ascontiguousarray(tr.rate_meas[:n])
+    speed_m = np.ascontiguousarray(tr.wheel_speed_meas[:n])
+    t, c, m, f = p.truth, p.control, p.fdi_model, p.fdi
+    sign_limit = c.compensation_limit[0] + c.compensation_limit[1] * c.speed_limit ** c.friction[2]
+    out = {
+        "truth": _per_step_us(
+            _truth, n, x, p.reference.dt, ext, u, noise.wheel_torque, t.inertia,
+            t.inertia_inv, t.wheel_axes, t.wheel_inertia, t.friction,
+        ),
+        "sensors": _per_step_us(
+            _sensors, n, x, t.str_misalignment, noise.star_tracker, t.rmu_axis, t.rmu_angle,
+            noise.rate, noise.tachometer,
+        ),
+        "rcs": _per_step_us(
+            _rcs, n, p.reference.schedule, t.thrust, noise.thrust, t.thrust_directions,
+            t.thrust_positions,
+        ),
+        "wheel_command": _per_step_us(
+            _wheel_command, n, np.ascontiguousarray(tr.torque_cmd[:n]), c.wheel_allocation,
+            np.ascontiguousarray(xh[:, 10:14]), speed_m, c.torque_limit, c.speed_limit,
+            c.compensation_limit, c.friction[2],
+        ),
+        "filter_propagation": _per_step_us(
+            _propagation, n, xh, ph, qh, p.reference.schedule, m.thrust_torque, u,
+            p.reference.dt, m.inertia, m.inertia_inv, m.disturbance, m.wheel_axes,
+            m.wheel_inertia, m.q_psd,
+        ),
+        "measurement_update": _per_step_us(
+            _update, n, xh, ph, qh, q_str, rate_m, speed_m, m.r_diag, u, m.wheel_inertia,
+            m.gamma, sign_limit,
+        ),
+        "residuals_glr": _per_step_us(
+            _residuals_glr, n, qh, q_str, xh, rate_m, speed_m, m.friction, f.glr_length,
+            f.mu, f.sigma, f.thresholds, f.crossing_scales, f.log_steps,
+        ),
+    }  # fmt: skip
+    out["kernel"] = bare.wall_s / n_all * 1e6
+    out["recording"] = (traced.wall_s - bare.wall_s) / n_all * 1e6
+    out["other"] = out["kernel"] - sum(out[s] for s in STAGES)
+    return out
