@@ -22,11 +22,12 @@ import numpy as np
 import pandas as pd
 
 from aocs._validate import Options, check_parameters
-from aocs.fdi.calibration import Calibration, default_calibration
+from aocs.fdi.calibration import Calibration, calibration_fingerprint, default_calibration
 from aocs.fdi.redecide import GROUPS, group_thresholds, rethreshold
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import FAULT_KINDS, WHEEL_FAULTS, Fault
-from aocs.montecarlo.thresholds import threshold_rates
+from aocs.montecarlo.metrics import case_summary
+from aocs.montecarlo.thresholds import kept_scales, rethreshold_at_scales, threshold_rates
 from aocs.plotting.campaign import roc_figure
 from aocs.plotting.sample_runs import glr_overview
 from aocs.simulation import simulate
@@ -594,13 +595,20 @@ class CampaignThresholdExplorer(_DeferredRedraws):
 
     One scale factor per residual group of :data:`GROUPS` multiplies the calibrated
     thresholds Υ_i (Table 5.2); for each setting the explorer recomputes the indices of
-    Tables 5.4/5.5 from the GLR maxima the rows keep (:func:`threshold_rates`, with the
-    caveats of :func:`rethreshold_rows`: false alarm and detection exact for faults whose
-    first effect is at t_f, isolation approximated, no detection times), puts
-    them beside the same indices at the calibrated thresholds, and draws the ROC curve of
+    Tables 5.4/5.5 from the rows, puts them beside the same indices at the calibrated
+    thresholds, and draws the ROC curve of
     each group (:func:`aocs.plotting.campaign.roc_figure`) with the current operating
-    points marked. Nothing is simulated. :meth:`update` is the plain callback that tests
-    call without a browser; :meth:`widget` builds the ipywidgets UI around it.
+    points marked. Nothing is simulated. At the kept threshold scales
+    (:data:`aocs.fdi.outcome.CROSSING_SCALES`, 0.25-4 in steps of 2^(1/3), which the
+    rows of this version keep) the indices are exact
+    (:func:`aocs.montecarlo.thresholds.rethreshold_at_scales`: what a rerun gives,
+    isolation exact when every group has the same scale); at other scales they come
+    from the GLR maxima (:func:`threshold_rates`, with the caveats of
+    :func:`rethreshold_rows`: false alarm and detection exact for faults whose first
+    effect is at t_f, isolation approximated), and also when ``calibration`` is not the
+    one the rows were made with. ``exact`` says which the last :meth:`rates` was.
+    :meth:`update` is the plain callback that tests call without a browser;
+    :meth:`widget` builds the ipywidgets UI around it.
 
     Parameters
     ----------
@@ -638,6 +646,7 @@ class CampaignThresholdExplorer(_DeferredRedraws):
         # the rates at scale 1 through the same approximation, so that a difference in
         # the table is the effect of the new thresholds alone
         self.reference = threshold_rates(self.rows, self.calibration.thresholds)
+        self.exact = False
         self.table: pd.DataFrame | None = None
 
     def thresholds(self, scales: Mapping[str, float] | None = None) -> np.ndarray:
@@ -659,11 +668,23 @@ class CampaignThresholdExplorer(_DeferredRedraws):
             with ``source`` ``"current"`` or ``"calibrated"`` for each of
             :data:`EXPLORER_COLUMNS`, in %.
         """
-        current = threshold_rates(self.rows, self.thresholds(scales))
+        kept = kept_scales(self.rows, dict(scales or {}))
+        # the kept crossings are relative to the thresholds the rows were made with
+        made_with = set(self.rows.get("calibration_fingerprint", pd.Series(dtype=str)).dropna())
+        self.exact = kept is not None and made_with == {calibration_fingerprint(self.calibration)}
+        if self.exact:
+            current = case_summary(
+                rethreshold_at_scales(self.rows, self.calibration.thresholds, kept, self.case),
+                with_times=False,
+            )
+            reference = case_summary(self.rows, with_times=False)
+        else:
+            current = threshold_rates(self.rows, self.thresholds(scales))
+            reference = self.reference
         data = {}
         for column in EXPLORER_COLUMNS:
             data[(column, "current")] = current[column].astype(float)
-            data[(column, "calibrated")] = self.reference[column].astype(float)
+            data[(column, "calibrated")] = reference[column].astype(float)
         frame = pd.DataFrame(data, index=current.index)
         frame.columns = pd.MultiIndex.from_tuples(frame.columns, names=["index", "source"])
         return frame

@@ -485,6 +485,7 @@ def test_rethresholding_at_kept_scales_equals_the_kernel_and_a_rerun(tmp_path, c
     # one scale for every group: the isolation is exact too
     scale = CROSSING_SCALES[4]
     uniform = rethreshold_at_scales(rows, cal.thresholds, dict.fromkeys(GROUPS, scale), case)
+    reruns = []
     for i, row in rows.iterrows():
         fault = sampling.row_fault(row.to_dict(), case)
         seed = sampling.run_seed(2019, row["kind"], int(row["run_index"]))
@@ -498,6 +499,20 @@ def test_rethresholding_at_kept_scales_equals_the_kernel_and_a_rerun(tmp_path, c
         ).outcome()
         for c in ("false_alarm", "detected", "isolated_as", "equipment_isolated"):
             assert uniform[c].iat[i] == rerun[c], (i, c)
+        reruns.append({**row.to_dict(), **rerun})
+
+    # the campaign explorer is exact at that scale: its table is the reruns' indices
+    from aocs.explore import EXPLORER_COLUMNS, CampaignThresholdExplorer
+    from aocs.montecarlo.metrics import case_summary
+
+    explorer = CampaignThresholdExplorer(rows, case=case, calibration=cal)
+    table = explorer.rates(dict.fromkeys(GROUPS, scale))
+    assert explorer.exact
+    expected = case_summary(pd.DataFrame(reruns), with_times=False)
+    for c in EXPLORER_COLUMNS:
+        np.testing.assert_array_equal(table[(c, "current")], expected[c].astype(float))
+    explorer.rates({"rate": 0.7})
+    assert not explorer.exact
 
 
 def test_rethresholding_refuses_a_scale_that_is_not_kept(case):

@@ -44,6 +44,7 @@ __all__ = [
     "rethreshold_rows",
     "rethreshold_at_scales",
     "threshold_rates",
+    "kept_scales",
     "scale_for_false_alarm_rate",
     "rethreshold_at_false_alarm_rate",
     "roc_curve",
@@ -109,6 +110,11 @@ def rethreshold_rows(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame
     detectable = out["detectable"].astype(object).where(out["detectable"].notna(), False)
     detectable = detectable.astype(bool).to_numpy()
     cols = {c: out[c].astype(object).to_numpy().copy() for c in _RECOMPUTED}
+    components = (
+        out["component"].to_numpy(dtype=object)
+        if "component" in out.columns
+        else np.full(len(out), None, dtype=object)
+    )
     for i in np.flatnonzero(ok):
         kind = kinds[i]
         fault_free = kind == "none"
@@ -124,7 +130,7 @@ def rethreshold_rows(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame
             label = str(out["isolated_as"].iat[i])  # unchanged (may be the first-symptom rule)
         else:
             label = isolate(fired) if fired.any() else "unknown"
-        truth = expected_label(_kind_fault(kind, out.iloc[i]))
+        truth = expected_label(_kind_fault(kind, components[i]))
         cols["false_alarm"][i] = fa
         cols["detected"][i] = det
         # exclusive as in aocs.fdi.outcome: a run with a false alarm is neither detected nor missed
@@ -235,9 +241,11 @@ def rethreshold_at_scales(
         raise ValueError(f"rows lack {isolation_column(uniform)!r}: rerun them")
     labels = rows[isolation_column(uniform)].to_numpy() if uniform is not None else None
     exact = {c: out[c].astype(object).to_numpy().copy() for c in _EXACT + _EXACT_ISOLATION}
+    # the columns a fault is made of, as plain records: far cheaper than a row per iloc
+    fault_columns = [c for c in _FAULT_COLUMNS if c in rows.columns]
+    records = rows[fault_columns].to_dict("records")
     for i in np.flatnonzero(out["status"].eq("ok").to_numpy()):
-        row = rows.iloc[i]
-        fault = sampling.row_fault(row.to_dict(), case)
+        fault = sampling.row_fault(records[i], case)
         first = np.where(np.isfinite(times[i]), np.round(times[i] / dt), -1).astype(np.int64)
         if uniform is not None:
             res = run_outcome(fault, schedule, dt, first, None, str(labels[i]))
@@ -273,6 +281,15 @@ _EXACT = (
     "first_alarm_s",
     "equipment_isolated",
 )
+# the columns of a row that make its fault (aocs.montecarlo.sampling.row_fault)
+_FAULT_COLUMNS = (
+    "kind",
+    "component",
+    "magnitude",
+    "coulomb_magnitude",
+    "viscous_magnitude",
+    "t_f_s",
+)
 # exact too when one scale holds for every group
 _EXACT_ISOLATION = ("isolated_as", "equipment_isolated", "fault_type_isolated")
 
@@ -283,11 +300,10 @@ def _fired_mask(fired: object) -> np.ndarray:
     return np.array([name in names for name in RESIDUAL_NAMES])
 
 
-def _kind_fault(kind: str, row: pd.Series) -> Fault:
+def _kind_fault(kind: str, component: object) -> Fault:
     """A Fault of the row's kind and component, enough for :func:`expected_label`."""
     if kind == "none":
         return Fault()
-    component = row.get("component")
     comp = None if component is None or pd.isna(component) else int(component)
     return Fault(kind, component=comp) if kind not in ("loe",) else Fault(kind)
 
@@ -311,6 +327,41 @@ def threshold_rates(rows: pd.DataFrame, thresholds: np.ndarray) -> pd.DataFrame:
         As :func:`aocs.montecarlo.metrics.case_summary`.
     """
     return case_summary(rethreshold_rows(rows, thresholds), with_times=False)
+
+
+def kept_scales(rows: pd.DataFrame, scales: dict[str, float]) -> dict[str, float] | None:
+    """The scales as kept crossing scales, if the rows can be re-decided at them exactly.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows.
+    scales : dict of str to float
+        Threshold scale per residual group (others 1).
+
+    Returns
+    -------
+    dict of str to float or None
+        ``scales`` with each value replaced by the kept scale of
+        :data:`aocs.fdi.outcome.CROSSING_SCALES` it equals (to 1e-9), for
+        :func:`rethreshold_at_scales`; None when a scale is not kept or the rows lack
+        the crossing or isolation columns (rows of an older version).
+
+    Examples
+    --------
+    >>> kept_scales(pd.DataFrame(), {"rate": 0.7}) is None
+    True
+    """
+    out = {}
+    for group, value in scales.items():
+        hits = [c for c in CROSSING_SCALES if abs(float(value) - c) <= 1e-9 * c]
+        if not hits:
+            return None
+        out[group] = hits[0]
+    used = {1.0, *out.values()}
+    needed = [crossing_column(RESIDUAL_NAMES[0], c) for c in used]
+    needed += [isolation_column(c) for c in used]
+    return out if all(c in rows.columns for c in needed) else None
 
 
 def scale_for_false_alarm_rate(rows: pd.DataFrame, thresholds: np.ndarray, rate: float) -> float:
