@@ -57,6 +57,7 @@ from pathlib import Path
 import aocs
 from aocs.explore import SampleRunExplorer
 from aocs.montecarlo import campaign, study
+from aocs.stage_profile import stage_profile
 
 __all__ = ["main", "FIGURES"]
 
@@ -223,8 +224,6 @@ def _explorer(quick: bool) -> Iterator[Figure]:
 
 
 def _stages(quick: bool) -> Iterator[Figure]:
-    from aocs.stage_profile import stage_profile
-
     steps = 5_000 if quick else 20_000
     for name, value in stage_profile(True, steps).items():
         yield f"stage_{name}_us_per_step", value, "us"

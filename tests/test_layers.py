@@ -31,7 +31,15 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("plotting", ("aocs.plotting",)),
     (
         "applications",
-        ("aocs", "aocs.__main__", "aocs.explore", "aocs.figures", "aocs.bench", "aocs.cli"),
+        (
+            "aocs",
+            "aocs.__main__",
+            "aocs.explore",
+            "aocs.figures",
+            "aocs.bench",
+            "aocs.stage_profile",
+            "aocs.cli",
+        ),
     ),
 )
 

@@ -44,6 +44,7 @@ STEMS = {
     "figB_10_rate_innovation_consistency",
     "figB_11_wheel_rate_innovation_consistency",
     "fdi_glr_explained",
+    "structural_isolability",
 }
 
 

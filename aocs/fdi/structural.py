@@ -1,4 +1,4 @@
-"""Structural analysis of the study case (chapter 3 models, Table 4.1) with the Fault Diagnosis Toolbox.
+"""Structural analysis of the study case's model (chapter 3) beside Table 4.1's signatures.
 
 The thesis' model equations (3.7)-(3.23) are written as a *structural* model: for each
 equation only which unknown variables, known variables (measurements and commands) and
@@ -30,18 +30,18 @@ disturbance are not part of the FDI model; T_D is a known constant):
 =================  ========================================================  ==========
 equations          content                                                   thesis
 =================  ========================================================  ==========
-``dyn_k``          J ω̇ = T_thr + T_D − T_rw − ω × (J ω + h)                  (3.17)
+``dyn_k``          J dω/dt = T_thr + T_D − T_rw − ω × (J ω + h)              (3.17)
 ``h_k``            h = Σ_i m_i J_w ω_w,i                                     (3.18)
 ``kin_k``          attitude kinematics, in the Euler angles A of (4.33)      (3.19)
 ``T_rw_k``         T_rw = Σ_i m_i c_i                                        (3.13)
 ``T_thr_k``        T_thr = Σ_i (r_i × f_i) F_i                               (3.7, 3.9)
 ``thr<i>``         F_i = F_max,i u_i (+ fault)                               (3.8, 3.21)
 ``wheel<i>_*``     c_i = u_i + T_f,i; T_f,i = friction(ω_w,i) (+ fault);     (3.10-3.12,
-                   ω̇_w,i = c_i / J_w                                          3.23)
+                   dω_w,i/dt = c_i / J_w                                      3.23)
 ``str<s>_k``       star tracker s measures A                                 (3.14)
 ``rmu_k``          the rate unit measures ω                                  (3.15)
 ``tacho<i>``       tachometer i measures ω_w,i (+ fault)                     (3.16, 3.22)
-``diff_*``         the differential constraints ẋ = d/dt x                   --
+``diff_*``         the differential constraints dx = d/dt x                  --
 =================  ========================================================  ==========
 
 Faults are one additive fault variable per faulty component, named as the isolation
@@ -61,6 +61,17 @@ integrate or differentiate), ``"int"`` (integration only: a derivative may not b
 computed from its variable) or ``"der"`` (differentiation only: no state may be
 integrated from its derivative).
 
+**What it finds** (the tests check each against a derivation by hand): every fault is
+structurally detectable under each causality; with mixed or derivative causality every
+equipment fault of Table 4.1 is isolable from every other, and each thruster from each
+other (:func:`single_thruster_isolability`); with integral causality a tachometer fault
+and the thrusters are not isolable from a friction fault of a wheel, nor one thruster
+from another, since without the friction model the wheel torque comes only from
+differentiating the tachometer. Table 4.1 read the same way leaves a friction fault not
+isolable from the same wheel's tachometer fault (:func:`compare_with_table_4_1`): the
+model has a residual the thesis' filter does not build, the wheel simulated from its
+command through the friction model against the body's rate.
+
 Examples
 --------
 >>> from aocs.fdi import structural
@@ -73,10 +84,12 @@ True
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from types import ModuleType
+from typing import TYPE_CHECKING
 
-import faultdiagnosistoolbox as fdt
 import numpy as np
 import pandas as pd
 
@@ -84,10 +97,24 @@ from aocs._validate import Boolean, InstanceOf, Integer, Options, check_paramete
 from aocs.fdi.isolation import LABELS, signature_matrix
 from aocs.model.case import StudyCase, load_case
 
+if TYPE_CHECKING:
+    import faultdiagnosistoolbox as fdt
+
+
+@functools.cache
+def _toolbox() -> ModuleType:
+    # imported when an analysis runs: it takes seconds (scikit-learn, sympy), and
+    # aocs.plotting, the figures and the command line import this module
+    import faultdiagnosistoolbox
+
+    return faultdiagnosistoolbox
+
+
 __all__ = [
     "THRUSTER_MODES",
     "CAUSALITIES",
     "RESIDUAL_SET_KINDS",
+    "MSO_MAX_REDUNDANCY",
     "EQUIPMENT",
     "Equation",
     "DulmageMendelsohn",
@@ -116,6 +143,12 @@ CAUSALITIES = ("mixed", "int", "der")
 
 #: The minimal equation sets the toolbox finds: MSO sets or MTES sets.
 RESIDUAL_SET_KINDS = ("mso", "mtes")
+
+#: The highest model redundancy :func:`minimal_residual_sets` enumerates MSO sets for.
+#: The study case without its star trackers (redundancy 7) has about 30 000 MSO sets
+#: (under 2 s, under 0.5 GB); with them (redundancy 13) the enumeration had not ended
+#: after 12 minutes and 7 GB of memory.
+MSO_MAX_REDUNDANCY = 8
 
 #: The equipment-level faults of Table 4.1, in its column order.
 EQUIPMENT = LABELS[:-1]
@@ -309,7 +342,9 @@ def _options(value: object, name: str, allowed: Sequence[str]) -> str:
     return check_parameters({name: value}, {name: Options(tuple(allowed))})[name]
 
 
-def study_case_equations(thrusters: str = "grouped", case: StudyCase | None = None) -> list[Equation]:
+def study_case_equations(
+    thrusters: str = "grouped", case: StudyCase | None = None, star_trackers: bool = True
+) -> list[Equation]:
     """The study case's model equations (3.7)-(3.23) as structural equations.
 
     Which variable enters which component equation follows the nominal geometry of
@@ -326,15 +361,21 @@ def study_case_equations(thrusters: str = "grouped", case: StudyCase | None = No
         ``thruster<i>`` per thruster on its delivered force F_i (3.8), (3.21).
     case : StudyCase, optional
         The study case whose geometry gives the incidence; the shipped one by default.
+    star_trackers : bool, default True
+        Include the attitude: the kinematics (3.19), its differential constraints and
+        the two star trackers (3.14). They add only fault-free redundancy (tracker 1
+        against tracker 2, the trackers against the rate unit), so leaving them out
+        changes no detectability or isolability but makes the MSO sets few enough to
+        enumerate (:func:`minimal_residual_sets`).
 
     Returns
     -------
     list of Equation
-        62 equations (63 grouped): per axis the rigid body (3.17), its differential
-        constraint, the wheels' momentum (3.18) and torque (3.13), the thrusters' torque
-        (3.9), the kinematics (3.19) and its differential constraint, the rate unit
-        (3.15) and the two star trackers (3.14); per thruster its force (3.8); per wheel
-        :func:`wheel_equations`.
+        62 equations (63 grouped; 12 fewer without the star trackers): per axis the
+        rigid body (3.17), its differential constraint, the wheels' momentum (3.18) and
+        torque (3.13), the thrusters' torque (3.9), the kinematics (3.19) and its
+        differential constraint, the rate unit (3.15) and the two star trackers (3.14);
+        per thruster its force (3.8); per wheel :func:`wheel_equations`.
 
     Raises
     ------
@@ -351,6 +392,9 @@ def study_case_equations(thrusters: str = "grouped", case: StudyCase | None = No
     (the nominal model has no misalignment).
     """
     mode = _options(thrusters, "thrusters", THRUSTER_MODES)
+    attitude = check_parameters({"star_trackers": star_trackers}, {"star_trackers": Boolean()})[
+        "star_trackers"
+    ]
     c = _check_case(case)
     J = _nonzero(c.spacecraft.inertia_kg_m2)
     M = _nonzero(c.wheels.axes)  # (3, 4)
@@ -419,7 +463,7 @@ def study_case_equations(thrusters: str = "grouped", case: StudyCase | None = No
         "y": ("A_z", "w_x", "w_y"),
         "z": ("A_y", "A_z", "w_x", "w_y", "w_z"),
     }
-    for a in _AXES:
+    for a in _AXES if attitude else ():
         eqs.append(
             Equation(
                 f"kin_{a}", (f"dA_{a}", *kin[a]), (), (), "(3.19)", f"dA_{a} = (E(A)^-1 w)_{a}"
@@ -428,7 +472,7 @@ def study_case_equations(thrusters: str = "grouped", case: StudyCase | None = No
         eqs.append(Equation.diff(f"dA_{a}", f"A_{a}"))
     for a in _AXES:
         eqs.append(Equation(f"rmu_{a}", (f"w_{a}",), (f"y_rmu_{a}",), (), "(3.15)", "y = w"))
-    for s in (1, 2):
+    for s in (1, 2) if attitude else ():
         for a in _AXES:
             eqs.append(
                 Equation(f"str{s}_{a}", (f"A_{a}",), (f"y_str{s}_{a}",), (), "(3.14)", "y = A")
@@ -508,18 +552,21 @@ def diagnosis_model(equations: Iterable[Equation], name: str = "") -> fdt.Diagno
         if len(holders) != 1:
             raise ValueError(f"fault {fault} must lie in exactly one equation, got {holders}")
     rels = [
-        fdt.DiffConstraint(*e.derivative)
+        _toolbox().DiffConstraint(*e.derivative)
         if e.derivative is not None
         else [*e.unknowns, *e.known, *e.faults]
         for e in eqs
     ]
-    model = fdt.DiagnosisModel({"type": "VarStruc", "x": x, "f": f, "z": z, "rels": rels}, name)
+    definition = {"type": "VarStruc", "x": x, "f": f, "z": z, "rels": rels}
+    model = _toolbox().DiagnosisModel(definition, name)
     # the toolbox numbers its equations e1, e2, ...; ours carry names (used in its plots)
     model.e = names
     return model
 
 
-def structural_model(thrusters: str = "grouped", case: StudyCase | None = None) -> fdt.DiagnosisModel:
+def structural_model(
+    thrusters: str = "grouped", case: StudyCase | None = None, star_trackers: bool = True
+) -> fdt.DiagnosisModel:
     """The structural model of the study case, (3.7)-(3.23), as a toolbox ``DiagnosisModel``.
 
     Parameters
@@ -528,6 +575,9 @@ def structural_model(thrusters: str = "grouped", case: StudyCase | None = None) 
         One RCS fault or one fault per thruster (:func:`study_case_equations`).
     case : StudyCase, optional
         The study case whose geometry gives the incidence; the shipped one by default.
+    star_trackers : bool, default True
+        Include the attitude kinematics and the star trackers
+        (:func:`study_case_equations`).
 
     Returns
     -------
@@ -535,15 +585,18 @@ def structural_model(thrusters: str = "grouped", case: StudyCase | None = None) 
         :func:`diagnosis_model` of :func:`study_case_equations`: 49 unknowns (50
         grouped), 62 equations (63 grouped) of which 10 differential constraints,
         redundancy 13, the number of sensor equations (6 star-tracker, 3 rate-unit, 4
-        tachometer) since the model without them is just determined.
+        tachometer) since the model without them is just determined; without the star
+        trackers 6 unknowns and 12 equations fewer, redundancy 7.
 
     Raises
     ------
     ValueError
-        For a ``thrusters`` value not in :data:`THRUSTER_MODES`.
+        For a ``thrusters`` value not in :data:`THRUSTER_MODES` or a ``star_trackers``
+        that is not a bool.
     """
-    eqs = study_case_equations(thrusters, case)
-    return diagnosis_model(eqs, name=f"study case ({thrusters} thrusters)")
+    eqs = study_case_equations(thrusters, case, star_trackers)
+    suffix = "" if star_trackers else ", no star trackers"
+    return diagnosis_model(eqs, name=f"study case ({thrusters} thrusters{suffix})")
 
 
 def equations_table(equations: Iterable[Equation]) -> pd.DataFrame:
@@ -580,7 +633,9 @@ def _check_model(model: object, causality: str = "mixed") -> tuple[fdt.Diagnosis
     c = check_parameters(
         {"model": model, "causality": causality},
         {
-            "model": InstanceOf(fdt.DiagnosisModel, "a faultdiagnosistoolbox.DiagnosisModel"),
+            "model": InstanceOf(
+                _toolbox().DiagnosisModel, "a faultdiagnosistoolbox.DiagnosisModel"
+            ),
             "causality": Options(CAUSALITIES),
         },
     )
@@ -655,7 +710,9 @@ def isolability_matrix(model: fdt.DiagnosisModel, causality: str = "mixed") -> p
     return pd.DataFrame(im == 0, index=faults, columns=pd.Index(list(m.f), name="from_fault"))
 
 
-def minimal_residual_sets(model: fdt.DiagnosisModel, kind: str = "mso") -> list[tuple[str, ...]]:
+def minimal_residual_sets(
+    model: fdt.DiagnosisModel, kind: str = "mso", max_redundancy: int = MSO_MAX_REDUNDANCY
+) -> list[tuple[str, ...]]:
     """The minimal equation sets residuals can be built from: MSO or MTES sets.
 
     Parameters
@@ -666,7 +723,11 @@ def minimal_residual_sets(model: fdt.DiagnosisModel, kind: str = "mso") -> list[
         ``"mso"``: the minimal structurally overdetermined sets (redundancy 1; Krysander,
         Åslund and Nyberg 2008), every residual candidate; ``"mtes"``: the minimal test
         equation supports (Krysander, Åslund and Frisk 2010), the smallest sets for
-        each distinct fault signature, fewer and possibly of higher redundancy.
+        each distinct fault signature, fewer and possibly of higher redundancy. An MTES
+        keeps the fault-free redundant equations (star trackers, rate unit) of M+.
+    max_redundancy : int, default :data:`MSO_MAX_REDUNDANCY`
+        For ``"mso"``, refuse a model of higher redundancy: the number of MSO sets grows
+        combinatorially with it (see :data:`MSO_MAX_REDUNDANCY`).
 
     Returns
     -------
@@ -676,10 +737,21 @@ def minimal_residual_sets(model: fdt.DiagnosisModel, kind: str = "mso") -> list[
     Raises
     ------
     ValueError
-        For a ``model`` that is not a ``DiagnosisModel`` or an unknown ``kind``.
+        For a ``model`` that is not a ``DiagnosisModel``, an unknown ``kind``, or MSO sets
+        asked of a model whose redundancy exceeds ``max_redundancy``.
     """
     m, _ = _check_model(model)
     kind = _options(kind, "kind", RESIDUAL_SET_KINDS)
+    limit = check_parameters({"max_redundancy": max_redundancy}, {"max_redundancy": Integer(0)})[
+        "max_redundancy"
+    ]
+    if kind == "mso" and m.Redundancy() > limit:
+        raise ValueError(
+            f"the model has redundancy {m.Redundancy()} > max_redundancy={limit}: its MSO "
+            "sets are too many to enumerate (the full study case, redundancy 13, outgrew 7 "
+            "GB); use kind='mtes', or structural_model(star_trackers=False) "
+            "(redundancy 7, about 30 000 MSO sets)"
+        )
     sets = m.MSO() if kind == "mso" else m.MTES()
     return [tuple(sorted(m.e[int(i)] for i in s)) for s in sets]
 
@@ -846,6 +918,15 @@ def table_4_1_isolability(exoneration: bool = False) -> pd.DataFrame:
         isolable from the column fault; diagonal False. From
         :func:`aocs.fdi.isolation.signature_matrix` as printed (the rate residuals 0 in
         the wheel columns).
+
+    Notes
+    -----
+    Without exoneration, a friction fault of wheel i is not isolable from its
+    tachometer fault: the friction column (``wheel<i>_friction``) lies inside the
+    tachometer column (``wheel<i>_speed``, ``wheel<i>_friction``); every other pair is.
+    The rule of :mod:`aocs.core.isolation` also reads the rate residuals as *don't care*
+    for the wheel columns; read as "may fire", that would also make the thrusters not
+    isolable from any wheel fault without exoneration.
     """
     ex = check_parameters({"exoneration": exoneration}, {"exoneration": Boolean()})["exoneration"]
     s = signature_matrix().loc[:, list(EQUIPMENT)].to_numpy().astype(bool)

@@ -44,6 +44,7 @@ from aocs.fdi.isolation import (
     signature_matrix,
 )
 from aocs.model.case import StudyCase, load_case
+from aocs.plotting.structural import isolability_comparison_figure
 from aocs.simulation import RunResult, simulate
 from aocs.thesis import SAMPLE_FAULTS
 
@@ -455,10 +456,14 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
     Returns
     -------
     dict of str to matplotlib.figure.Figure
-        See :func:`fdi_figures`.
+        See :func:`fdi_figures`, and ``structural_isolability``
+        (:func:`aocs.plotting.structural.isolability_comparison_figure`).
     """
     seed = check_parameters({"seed": seed}, {"seed": Integer(0)})["seed"]
     case = load_case() if case is None else case
     fault_free = simulate(seed=seed, case=case)
     faulty = simulate(SAMPLE_FAULTS["leakage"], seed=seed, case=case)
-    return fdi_figures(fault_free, faulty)
+    figures = fdi_figures(fault_free, faulty)
+    # what the model's structure allows beside what Table 4.1 isolates (issue 15)
+    figures["structural_isolability"] = isolability_comparison_figure()
+    return figures
