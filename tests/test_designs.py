@@ -463,20 +463,23 @@ def test_rethresholding_at_kept_scales_equals_the_kernel_and_a_rerun(tmp_path, c
     np.testing.assert_array_equal(same["detection_time_s"], rows["detection_time_s"])
     assert rows["detected"].any()
 
+    def reruns_at(thresholds):
+        for i, row in rows.iterrows():
+            fault = sampling.row_fault(row.to_dict(), case)
+            seed = sampling.run_seed(2019, row["kind"], int(row["run_index"]))
+            run = aocs.simulate(
+                fault,
+                seed=seed,
+                case=case,
+                record_every=0,
+                calibration=cal.with_thresholds(thresholds),
+                fdi=fdi,
+            )
+            yield i, row, run.outcome()
+
     scales = {"rate": 0.5, "wheel_friction": CROSSING_SCALES[-1], "attitude": 0.25}
     other = rethreshold_at_scales(rows, cal.thresholds, scales, case)
-    thr = group_thresholds(cal.thresholds, scales)
-    for i, row in rows.iterrows():
-        fault = sampling.row_fault(row.to_dict(), case)
-        seed = sampling.run_seed(2019, row["kind"], int(row["run_index"]))
-        rerun = aocs.simulate(
-            fault,
-            seed=seed,
-            case=case,
-            record_every=0,
-            calibration=cal.with_thresholds(thr),
-            fdi=fdi,
-        ).outcome()
+    for i, _, rerun in reruns_at(group_thresholds(cal.thresholds, scales)):
         for c in ("false_alarm", "detected", "missed"):
             assert bool(other[c].iat[i]) == rerun[c], (i, c)
         a, b = other["detection_time_s"].iat[i], rerun["detection_time_s"]
@@ -486,17 +489,7 @@ def test_rethresholding_at_kept_scales_equals_the_kernel_and_a_rerun(tmp_path, c
     scale = CROSSING_SCALES[4]
     uniform = rethreshold_at_scales(rows, cal.thresholds, dict.fromkeys(GROUPS, scale), case)
     reruns = []
-    for i, row in rows.iterrows():
-        fault = sampling.row_fault(row.to_dict(), case)
-        seed = sampling.run_seed(2019, row["kind"], int(row["run_index"]))
-        rerun = aocs.simulate(
-            fault,
-            seed=seed,
-            case=case,
-            record_every=0,
-            calibration=cal.with_thresholds(scale * cal.thresholds),
-            fdi=fdi,
-        ).outcome()
+    for i, row, rerun in reruns_at(scale * cal.thresholds):
         for c in ("false_alarm", "detected", "isolated_as", "equipment_isolated"):
             assert uniform[c].iat[i] == rerun[c], (i, c)
         reruns.append({**row.to_dict(), **rerun})
