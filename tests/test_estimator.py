@@ -789,3 +789,59 @@ def test_friction_sign_logic_leaves_estimates_beyond_physical_friction_alone(mod
     # beyond it: no sign flip, T̂_f⁻ + ΔT̂_f; without the limit the sign flips
     np.testing.assert_allclose(limited[12:14], tf_prior[2:] + inc[2:], rtol=1e-14)
     np.testing.assert_array_equal(np.sign(thesis[12:14]), -np.sign(w_prior[2:]))
+
+
+# ---------------------------------------------------- the structured fast path (issue 13)
+
+
+@pytest.mark.parametrize("n_states", [14, 17])
+def test_the_block_structure_covers_every_non_zero_of_f_and_q(case, n_states):
+    """The patterns the kernel iterates over hold every entry the model can make non-zero."""
+    from aocs.fdi.designs import FDI_DESIGNS
+
+    design = FDI_DESIGNS["thesis" if n_states == 14 else "robust"]
+    m = estimator_model(case, design)
+    rng = np.random.default_rng(3)
+    seen = np.zeros((n_states, n_states), dtype=bool)
+    for _ in range(20):
+        w, speed = rng.normal(0, 0.01, 3), rng.normal(0, 100, 4)
+        f = est.filter_jacobian(w, speed, m.inertia, m.inertia_inv, m.wheel_axes, m.wheel_inertia)
+        if n_states == 17:
+            diag = np.diag(m.inertia).copy()
+            f = est.inertia_jacobian(
+                f, w, speed, rng.normal(0, 0.01, 4), rng.normal(0, 0.1, 3),
+                rng.normal(0, 0.1, 4), m.inertia, m.inertia_inv, diag, m.wheel_axes,
+                m.wheel_inertia,
+            )  # fmt: skip
+        seen |= f != 0.0
+        phi = scipy.linalg.expm(f * 0.1)
+        assert not (np.abs(phi[~est.transition_pattern(n_states)]) > 1e-9 * np.abs(phi).max()).any()
+    structure = est.jacobian_structure(n_states)
+    assert not (seen & ~structure).any()
+    assert (seen == structure).all()  # and no more than the model fills
+    assert not (m.q_psd != 0.0)[~est.process_noise_structure(n_states)].any()
+
+
+@pytest.mark.parametrize("n_states", [14, 17])
+def test_the_structured_prediction_equals_the_dense_textbook_one(case, n_states):
+    """Φ, Q_d and Φ P Φᵀ + Q_d on the patterns equal the dense (4.18)-(4.19) to round-off."""
+    rng = np.random.default_rng(5)
+    dt = 0.1
+    s = est.jacobian_structure(n_states)
+    f = np.where(s, rng.normal(size=(n_states, n_states)), 0.0)
+    q = np.where(est.process_noise_structure(n_states), rng.normal(size=(n_states,) * 2), 0.0)
+    q = q @ q.T * est.process_noise_structure(n_states)  # symmetric on its pattern
+    a = rng.normal(size=(n_states, n_states))
+    p = a @ a.T
+    f_index, f_count = est.row_pattern(s)
+    q_index, q_count = est.row_pattern(est.process_noise_structure(n_states))
+    phi_index, phi_count = est.row_pattern(est.transition_pattern(n_states))
+    phi, qd, work = (np.empty((n_states, n_states)) for _ in range(3))
+    est.transition_matrix_into(f, f_index, f_count, dt, phi)
+    np.testing.assert_allclose(phi, est.transition_matrix(f, dt), rtol=0, atol=1e-14)
+    est.discrete_process_noise_into(f, f_index, f_count, q, q_index, q_count, dt, work, qd)
+    np.testing.assert_allclose(qd, est.discrete_process_noise(f, q, dt), rtol=0, atol=1e-14)
+    expected = est.propagate_covariance(p, phi, qd)
+    est.propagate_covariance_into(p, phi, phi_index, phi_count, qd, work)
+    np.testing.assert_allclose(p, expected, rtol=1e-13, atol=1e-13 * np.abs(expected).max())
+    assert (p == p.T).all()

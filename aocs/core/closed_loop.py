@@ -35,14 +35,18 @@ from aocs.core.dimensions import (
 from aocs.core.dynamics import rk4_step
 from aocs.core.estimator import (
     attitude_measurement,
-    discrete_process_noise,
+    discrete_process_noise_into,
     estimated_inertia,
     filter_jacobian,
     inertia_jacobian,
     measurement_update,
-    propagate_covariance,
+    jacobian_structure,
+    process_noise_structure,
+    propagate_covariance_into,
     propagate_state,
-    transition_matrix,
+    row_pattern,
+    transition_matrix_into,
+    transition_pattern,
 )
 from aocs.core.glr import decisions, glr_update, record_first_crossings
 from aocs.core.isolation import log_decisions
@@ -433,6 +437,13 @@ def run_closed_loop(
         nominal_diagonal[a] = p.fdi_model.inertia[a, a]
     ext_cmd = np.empty(3)
     q_step = p.fdi_model.q_psd.copy()  # Q of the step: with the thruster term, if any
+    # the sparsity of F, Q and Φ, fixed by the model's blocks, and the work arrays
+    f_index, f_count = row_pattern(jacobian_structure(n_states))
+    q_index, q_count = row_pattern(process_noise_structure(n_states))
+    phi_index, phi_count = row_pattern(transition_pattern(n_states))
+    phi = np.empty((n_states, n_states))
+    qd = np.empty((n_states, n_states))
+    work = np.empty((n_states, n_states))
     torque_psd = np.empty((3, 3))
     qh = np.zeros(N_WHEELS)
     z = np.empty(N_MEASUREMENTS)
@@ -730,11 +741,12 @@ def run_closed_loop(
                             for d in range(3):
                                 acc += inertia_inv[a, c] * torque_psd[c, d] * inertia_inv[b, d]
                         q_step[3 + a, 3 + b] = p.fdi_model.q_psd[3 + a, 3 + b] + acc
-            ph = propagate_covariance(
-                ph,
-                transition_matrix(f, p.reference.dt),
-                discrete_process_noise(f, q_step, p.reference.dt),
+            # Φ, Q_d and Φ P Φᵀ + Q_d on their non-zero patterns, in place (issue 13)
+            transition_matrix_into(f, f_index, f_count, p.reference.dt, phi)
+            discrete_process_noise_into(
+                f, f_index, f_count, q_step, q_index, q_count, p.reference.dt, work, qd
             )
+            propagate_covariance_into(ph, phi, phi_index, phi_count, qd, work)
             qh, w_new, v_new = propagate_state(
                 qh,
                 xh[3:6],

@@ -36,10 +36,17 @@ __all__ = [
     "filter_jacobian",
     "estimated_inertia",
     "inertia_jacobian",
+    "jacobian_structure",
+    "process_noise_structure",
+    "row_pattern",
+    "transition_pattern",
     "transition_matrix",
+    "transition_matrix_into",
     "discrete_process_noise",
+    "discrete_process_noise_into",
     "propagate_state",
     "propagate_covariance",
+    "propagate_covariance_into",
     "attitude_measurement",
     "measurement_update",
 ]
@@ -238,6 +245,265 @@ def inertia_jacobian(
         for i in range(3):
             out[3 + i, n0 + a] = -nominal_diagonal[a] * col[i]
     return out
+
+
+@njit(cache=True)
+def jacobian_structure(n_states: int) -> np.ndarray:
+    """Where F (4.18) can be non-zero: its blocks, from :func:`filter_jacobian` (issue 13).
+
+    With the blocks g (δg, 0:3), w (ω, 3:6), s (ω_w, 6:10), t (T_f, 10:14) and i (θ,
+    14:17, the inertia states of :func:`inertia_jacobian`): ``F_gg = -[ω×]``,
+    ``F_gw = ½ I``, ``F_ww``, ``F_ws``, ``F_wt``, ``F_wi`` dense, ``F_st = I / J_w``;
+    every other block is zero (T_f and θ are random walks, ω_w sees only T_f).
+
+    Parameters
+    ----------
+    n_states : int
+        14 (4.16) or 17 (with the inertia states); the blocks beyond 14 are θ's.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_states, n_states)
+        True where F may be non-zero.
+
+    Examples
+    --------
+    >>> int(jacobian_structure(14).sum()), int(jacobian_structure(17).sum())
+    (48, 57)
+    """
+    s = np.zeros((n_states, n_states), dtype=np.bool_)
+    for a in range(3):
+        for b in range(3):
+            s[a, b] = a != b  # -[ω×]
+        s[a, 3 + a] = True  # ½ I
+        for b in range(3, n_states):
+            s[3 + a, b] = True  # ω̇ on ω, ω_w, T_f (and θ)
+    for w in range(4):
+        s[6 + w, 10 + w] = True  # I / J_w
+    return s
+
+
+@njit(cache=True)
+def process_noise_structure(n_states: int) -> np.ndarray:
+    """Where Q (4.19) can be non-zero: block-diagonal over δg, ω, ω_w, T_f (and θ).
+
+    The ω block is dense (the thruster term of the robust design, issue 12); the others
+    are diagonal.
+
+    Parameters
+    ----------
+    n_states : int
+        14 or 17.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_states, n_states)
+
+    Examples
+    --------
+    >>> int(process_noise_structure(14).sum())
+    20
+    """
+    s = np.zeros((n_states, n_states), dtype=np.bool_)
+    for i in range(n_states):
+        s[i, i] = True
+    for a in range(3):
+        for b in range(3):
+            s[3 + a, 3 + b] = True
+    return s
+
+
+@njit(cache=True)
+def row_pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Column indices of each row's possible non-zeros: a sparse row pattern.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (n, m)
+
+    Returns
+    -------
+    index : ndarray of int, shape (n, m)
+        ``index[i, :count[i]]`` are the columns of row i where ``mask`` is True.
+    count : ndarray of int, shape (n,)
+    """
+    n, m = mask.shape
+    index = np.zeros((n, m), dtype=np.int64)
+    count = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        for j in range(m):
+            if mask[i, j]:
+                index[i, count[i]] = j
+                count[i] += 1
+    return index, count
+
+
+@njit(cache=True)
+def transition_pattern(n_states: int) -> np.ndarray:
+    """Where ``Φ = I + F Δt + (F Δt)²/2`` can be non-zero, from :func:`jacobian_structure`.
+
+    Parameters
+    ----------
+    n_states : int
+        14 or 17.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_states, n_states)
+
+    Examples
+    --------
+    >>> int(transition_pattern(14).sum())  # of 196
+    87
+    """
+    f = jacobian_structure(n_states)
+    s = np.zeros((n_states, n_states), dtype=np.bool_)
+    for i in range(n_states):
+        s[i, i] = True
+        for k in range(n_states):
+            if f[i, k]:
+                s[i, k] = True
+                for j in range(n_states):
+                    if f[k, j]:
+                        s[i, j] = True
+    return s
+
+
+@njit(cache=True)
+def transition_matrix_into(
+    f: np.ndarray, f_index: np.ndarray, f_count: np.ndarray, dt: float, phi: np.ndarray
+) -> None:
+    """Φ ≈ I + F Δt + (F Δt)²/2 of (4.18) into ``phi``, on F's non-zeros only (issue 13).
+
+    Parameters
+    ----------
+    f : ndarray, shape (n, n)
+        Jacobian F.
+    f_index, f_count : ndarray of int
+        :func:`row_pattern` of :func:`jacobian_structure`.
+    dt : float
+        Step, s.
+    phi : ndarray, shape (n, n)
+        Output Φ.
+    """
+    n = f.shape[0]
+    h = 0.5 * dt * dt
+    for i in range(n):
+        for j in range(n):
+            phi[i, j] = 0.0
+        phi[i, i] = 1.0
+        for kk in range(f_count[i]):
+            k = f_index[i, kk]
+            fik = f[i, k]
+            phi[i, k] += fik * dt
+            for jj in range(f_count[k]):
+                j = f_index[k, jj]
+                phi[i, j] += h * fik * f[k, j]
+
+
+@njit(cache=True)
+def discrete_process_noise_into(
+    f: np.ndarray,
+    f_index: np.ndarray,
+    f_count: np.ndarray,
+    q: np.ndarray,
+    q_index: np.ndarray,
+    q_count: np.ndarray,
+    dt: float,
+    fq: np.ndarray,
+    qd: np.ndarray,
+) -> None:
+    """Q_d of :func:`discrete_process_noise` into ``qd``, on the non-zeros (issue 13).
+
+    ``Q_d ≈ Q Δt + (F Q + Q Fᵀ) Δt²/2 + F Q Fᵀ Δt³/3``, the upper triangle computed
+    and mirrored.
+
+    Parameters
+    ----------
+    f : ndarray, shape (n, n)
+        Jacobian F.
+    f_index, f_count : ndarray of int
+        :func:`row_pattern` of :func:`jacobian_structure`.
+    q : ndarray, shape (n, n)
+        Process noise PSD Q (4.19), symmetric.
+    q_index, q_count : ndarray of int
+        :func:`row_pattern` of :func:`process_noise_structure`.
+    dt : float
+        Step, s.
+    fq : ndarray, shape (n, n)
+        Work array: receives F Q.
+    qd : ndarray, shape (n, n)
+        Output Q_d.
+    """
+    n = f.shape[0]
+    for i in range(n):
+        for j in range(n):
+            fq[i, j] = 0.0
+        for kk in range(f_count[i]):
+            k = f_index[i, kk]
+            fik = f[i, k]
+            for jj in range(q_count[k]):
+                j = q_index[k, jj]
+                fq[i, j] += fik * q[k, j]
+    h2 = 0.5 * dt * dt
+    h3 = dt**3 / 3.0
+    for i in range(n):
+        for j in range(i, n):
+            acc = 0.0  # (F Q Fᵀ)_ij = Σ_k (F Q)_ik F_jk
+            for kk in range(f_count[j]):
+                k = f_index[j, kk]
+                acc += fq[i, k] * f[j, k]
+            v = q[i, j] * dt + (fq[i, j] + fq[j, i]) * h2 + acc * h3
+            qd[i, j] = v
+            qd[j, i] = v
+
+
+@njit(cache=True)
+def propagate_covariance_into(
+    p: np.ndarray,
+    phi: np.ndarray,
+    phi_index: np.ndarray,
+    phi_count: np.ndarray,
+    qd: np.ndarray,
+    m: np.ndarray,
+) -> None:
+    """``P ← Φ P Φᵀ + Q_d`` (4.18) in place, on Φ's non-zeros (issue 13).
+
+    ``M = Φ P`` row by row over Φ's pattern, then the upper triangle of ``M Φᵀ + Q_d``,
+    mirrored: the result is symmetric by construction.
+
+    Parameters
+    ----------
+    p : ndarray, shape (n, n)
+        Covariance after the update; replaced by the predicted one.
+    phi : ndarray, shape (n, n)
+        Transition Φ.
+    phi_index, phi_count : ndarray of int
+        :func:`row_pattern` of :func:`transition_pattern`.
+    qd : ndarray, shape (n, n)
+        Discrete process noise, symmetric.
+    m : ndarray, shape (n, n)
+        Work array: receives Φ P.
+    """
+    n = p.shape[0]
+    for i in range(n):
+        for j in range(n):
+            m[i, j] = 0.0
+        for kk in range(phi_count[i]):
+            k = phi_index[i, kk]
+            a = phi[i, k]
+            for j in range(n):
+                m[i, j] += a * p[k, j]
+    for i in range(n):
+        for j in range(i, n):
+            acc = qd[i, j]
+            for kk in range(phi_count[j]):
+                k = phi_index[j, kk]
+                acc += m[i, k] * phi[j, k]
+            p[i, j] = acc
+    for i in range(n):
+        for j in range(i + 1, n):
+            p[j, i] = p[i, j]
 
 
 @njit(cache=True)
@@ -474,17 +740,21 @@ def measurement_update(
         innovation_var[j] = p[s, s] + r_diag[j]
     tf_prior = x[10:14].copy()
     col = np.empty(n)
+    # P is symmetric: the scalar updates work on its upper triangle, mirrored at the end
     for j in range(N_MEASUREMENTS):
         s = MEASURED_STATE[j]
         nu = z[j] - x[s]  # against the state updated by the previous scalars
         ss = p[s, s] + r_diag[j]
         for a in range(n):
-            col[a] = p[a, s]
+            col[a] = p[a, s] if a <= s else p[s, a]
         for a in range(n):
             ka = col[a] / ss  # gain K_a
             x[a] += ka * nu
-            for b in range(n):
-                p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P_s P_sᵀ / S, symmetric
+            for b in range(a, n):
+                p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P_s P_sᵀ / S
+    for a in range(n):
+        for b in range(a + 1, n):
+            p[b, a] = p[a, b]
 
     # MEKF reset (4.25)-(4.26)
     q_new = quat_normalize(quat_multiply(gibbs_to_quat(x[0:3]), q_hat))
