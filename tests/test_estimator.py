@@ -815,7 +815,8 @@ def test_the_block_structure_covers_every_non_zero_of_f_and_q(case, n_states):
             )  # fmt: skip
         seen |= f != 0.0
         phi = scipy.linalg.expm(f * 0.1)
-        assert not (np.abs(phi[~est.transition_pattern(n_states)]) > 1e-9 * np.abs(phi).max()).any()
+        outside = np.abs(phi[~est.transition_pattern(n_states)])
+        assert not (outside > 1e-9 * np.abs(phi).max()).any()
     structure = est.jacobian_structure(n_states)
     assert not (seen & ~structure).any()
     assert (seen == structure).all()  # and no more than the model fills
