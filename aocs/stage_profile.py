@@ -46,14 +46,18 @@ from aocs.core.closed_loop import _residuals
 from aocs.core.dynamics import rk4_step
 from aocs.core.estimator import (
     attitude_measurement,
-    discrete_process_noise,
+    discrete_process_noise_into,
     estimated_inertia,
     filter_jacobian,
     inertia_jacobian,
+    jacobian_structure,
     measurement_update,
-    propagate_covariance,
+    process_noise_structure,
+    propagate_covariance_into,
     propagate_state,
-    transition_matrix,
+    row_pattern,
+    transition_matrix_into,
+    transition_pattern,
 )
 from aocs.core.glr import decisions, glr_update, record_first_crossings
 from aocs.core.isolation import log_decisions
@@ -148,6 +152,13 @@ def _propagation(
     torque = np.empty(3)
     ext = np.empty(3)
     inertia, inertia_inv = j0, j0_inv
+    f_index, f_count = row_pattern(jacobian_structure(n_states))
+    q_index, q_count = row_pattern(process_noise_structure(n_states))
+    phi_index, phi_count = row_pattern(transition_pattern(n_states))
+    p = np.empty((n_states, n_states))
+    phi = np.empty((n_states, n_states))
+    qd = np.empty((n_states, n_states))
+    work = np.empty((n_states, n_states))
     acc = 0.0
     for k in range(n):
         for c in range(3):
@@ -166,14 +177,15 @@ def _propagation(
                 f, xh[k, 3:6], xh[k, 6:10], xh[k, 10:14], ext, u[k], inertia, inertia_inv,
                 diag, axes, jw,
             )  # fmt: skip
-        p_new = propagate_covariance(
-            ph[k], transition_matrix(f, dt), discrete_process_noise(f, q_psd, dt)
-        )
+        p[:, :] = ph[k]
+        transition_matrix_into(f, f_index, f_count, dt, phi)
+        discrete_process_noise_into(f, f_index, f_count, q_psd, q_index, q_count, dt, work, qd)
+        propagate_covariance_into(p, phi, phi_index, phi_count, qd, work)
         q_new, w_new, _ = propagate_state(
             qh[k], xh[k, 3:6], xh[k, 6:10], xh[k, 10:14], torque, u[k], dt, inertia,
             inertia_inv, disturbance, axes, jw,
         )  # fmt: skip
-        acc += p_new[0, 0] + q_new[0] + w_new[0]
+        acc += p[0, 0] + q_new[0] + w_new[0]
     return acc
 
 
