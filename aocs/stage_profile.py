@@ -22,18 +22,20 @@ over the same steps:
     (4.31)-(4.38), the logs at every kept threshold scale included.
 
 Two figures come from whole kernel runs (:attr:`aocs.simulation.RunResult.wall_s`, the
-kernel alone): ``kernel``, an untraced run's time per step, and ``recording``, what
-recording every step adds. ``other`` is ``kernel`` minus the replayed stages: the
-controller's state update, the thruster term of the robust design's process noise, the
-run's statistics and the loop's own bookkeeping, all written inline in the kernel. A
-replayed stage runs in a tight loop with its inputs in cache, so the sum of the stages
-may differ from the kernel's time by the kernel's memory traffic either way.
+kernel alone, median of three): ``kernel``, an untraced run's time per step, and
+``recording``, what recording every step adds. ``other`` is ``kernel`` minus the
+replayed stages: the controller's state update, the thruster term of the robust design's
+process noise, the run's statistics and the loop's own bookkeeping, all written inline
+in the kernel. A replayed stage runs in a tight loop with its inputs in cache, so the
+sum of the stages may differ from the kernel's time by the kernel's memory traffic
+either way.
 
 ``python -m aocs.bench`` reports them as ``stage_<name>_us_per_step``.
 """
 
 from __future__ import annotations
 
+import statistics
 import time
 from collections.abc import Callable
 from typing import Any
@@ -286,9 +288,14 @@ def stage_profile(fdi: bool | str = True, steps: int = 20_000, seed: int = 0) ->
     if fdi is False:
         raise ValueError("fdi must name an FDI system (True or a design name), got False")
     simulate(Fault(), seed=seed, record_every=0, fdi=fdi)  # compile or load, warm
-    bare = simulate(Fault(), seed=seed, record_every=0, fdi=fdi)
+    # whole runs vary by tens of per cent on a shared machine: the median of three
+    bare = statistics.median(
+        simulate(Fault(), seed=seed, record_every=0, fdi=fdi).wall_s for _ in range(3)
+    )
+    traced = statistics.median(
+        simulate(Fault(), seed=seed, record_every=1, fdi=fdi).wall_s for _ in range(3)
+    )
     run = simulate(Fault(), seed=seed, record_every=1, record_covariance=True, fdi=fdi)
-    traced = simulate(Fault(), seed=seed, record_every=1, fdi=fdi)
     noise = _draw_noise(case, np.random.default_rng(run_seeds(seed)[0]))
     p = _loop_params(
         case, scenario_for(case), Fault(), nominal_uncertainty(case), run.calibration, True,
@@ -339,7 +346,7 @@ def stage_profile(fdi: bool | str = True, steps: int = 20_000, seed: int = 0) ->
             f.mu, f.sigma, f.thresholds, f.crossing_scales, f.log_steps,
         ),
     }  # fmt: skip
-    out["kernel"] = bare.wall_s / n_all * 1e6
-    out["recording"] = (traced.wall_s - bare.wall_s) / n_all * 1e6
+    out["kernel"] = bare / n_all * 1e6
+    out["recording"] = (traced - bare) / n_all * 1e6
     out["other"] = out["kernel"] - sum(out[s] for s in STAGES)
     return out

@@ -740,21 +740,17 @@ def measurement_update(
         innovation_var[j] = p[s, s] + r_diag[j]
     tf_prior = x[10:14].copy()
     col = np.empty(n)
-    # P is symmetric: the scalar updates work on its upper triangle, mirrored at the end
     for j in range(N_MEASUREMENTS):
         s = MEASURED_STATE[j]
         nu = z[j] - x[s]  # against the state updated by the previous scalars
         ss = p[s, s] + r_diag[j]
         for a in range(n):
-            col[a] = p[a, s] if a <= s else p[s, a]
+            col[a] = p[a, s]
         for a in range(n):
             ka = col[a] / ss  # gain K_a
             x[a] += ka * nu
-            for b in range(a, n):
-                p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P_s P_sᵀ / S
-    for a in range(n):
-        for b in range(a + 1, n):
-            p[b, a] = p[a, b]
+            for b in range(n):
+                p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P_s P_sᵀ / S, symmetric
 
     # MEKF reset (4.25)-(4.26)
     q_new = quat_normalize(quat_multiply(gibbs_to_quat(x[0:3]), q_hat))
