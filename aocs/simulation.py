@@ -47,7 +47,12 @@ from aocs.core.glr import window_length
 from aocs.core.quaternion import error_angles_xyz, quats_to_euler_xyz
 from aocs.fdi.calibration import Calibration, calibration_design, default_calibration
 from aocs.fdi.designs import FDI_CHOICES, FDI_DESIGNS, FdiDesign, fdi_design
-from aocs.fdi.estimator import INERTIA_STATE_NAMES, STATE_NAMES, estimator_model
+from aocs.fdi.estimator import (
+    INERTIA_STATE_NAMES,
+    RATE_UNIT_STATE_NAMES,
+    STATE_NAMES,
+    estimator_model,
+)
 from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES, isolation_log_steps
 from aocs.fdi.outcome import CROSSING_SCALES, first_effect_step, run_outcome
 from aocs.model.case import StudyCase, load_case
@@ -107,8 +112,9 @@ def _column_docs() -> dict[str, str]:
         cols[f"thruster{i}_command"] = f"commanded opening of thruster {i}, 0..1"
         cols[f"thruster{i}_opening"] = f"delivered (faulty) opening of thruster {i}, 0..1"
         cols[f"thruster{i}_force_N"] = f"delivered force magnitude of thruster {i}, N"
-    units = ["rad"] * 3 + ["rad/s"] * 7 + ["N m"] * 4 + ["-"] * 3
-    for name, unit in zip(STATE_NAMES + INERTIA_STATE_NAMES, units, strict=True):
+    units = ["rad"] * 3 + ["rad/s"] * 7 + ["N m"] * 4 + ["-"] * 3 + ["rad"] * 3
+    names = STATE_NAMES + INERTIA_STATE_NAMES + RATE_UNIT_STATE_NAMES
+    for name, unit in zip(names, units, strict=True):
         cols[f"est_{name}"] = f"filter estimate of {name} after the update, {unit}"
         cols[f"est_{name}_sigma"] = f"filter 1-sigma of {name}, sqrt(P_ii), {unit}"
     for a in "xyz":
@@ -269,7 +275,9 @@ def _loop_params(
         fdi_model=FdiModel(
             inertia=est.inertia,
             inertia_inv=est.inertia_inv,
+            inertia_states=est.design.inertia_states,
             inertia_bound=est.design.inertia_bound,
+            rate_unit_states=est.design.rate_unit_states,
             wheel_axes=est.wheel_axes,
             wheel_inertia=w.inertia_kg_m2,
             disturbance=np.array(case.spacecraft.disturbance_torque_Nm),

@@ -54,9 +54,11 @@ from aocs.core.estimator import (
     inertia_jacobian,
     jacobian_structure,
     measurement_update,
+    padded_jacobian,
     process_noise_structure,
     propagate_covariance_into,
     propagate_state,
+    rate_unit_prediction,
     row_pattern,
     transition_matrix_into,
     transition_pattern,
@@ -146,17 +148,20 @@ def _propagation(
     axes,
     jw,
     q_psd,
+    i0,
+    r0,
 ):
     n_states = xh.shape[1]
+    n_constant = 3 if r0 >= 0 else 0
     diag = np.empty(3)
     for a in range(3):
         diag[a] = j0[a, a]
     torque = np.empty(3)
     ext = np.empty(3)
     inertia, inertia_inv = j0, j0_inv
-    f_index, f_count = row_pattern(jacobian_structure(n_states))
+    f_index, f_count = row_pattern(jacobian_structure(n_states, n_constant))
     q_index, q_count = row_pattern(process_noise_structure(n_states))
-    phi_index, phi_count = row_pattern(transition_pattern(n_states))
+    phi_index, phi_count = row_pattern(transition_pattern(n_states, n_constant))
     p = np.empty((n_states, n_states))
     phi = np.empty((n_states, n_states))
     qd = np.empty((n_states, n_states))
@@ -168,17 +173,18 @@ def _propagation(
             for i in range(thrust_torque.shape[0]):
                 s += schedule[k, i] * thrust_torque[i, c]
             torque[c] = s
-        if n_states > 14:
-            inertia = estimated_inertia(j0, xh[k, 14:17])
+        if i0 >= 0:
+            inertia = estimated_inertia(j0, xh[k, i0 : i0 + 3])
             inertia_inv = np.linalg.inv(inertia)
         f = filter_jacobian(xh[k, 3:6], xh[k, 6:10], inertia, inertia_inv, axes, jw)
-        if n_states > 14:
+        if i0 >= 0:
             for c in range(3):
                 ext[c] = torque[c] + disturbance[c]
             f = inertia_jacobian(
                 f, xh[k, 3:6], xh[k, 6:10], xh[k, 10:14], ext, u[k], inertia, inertia_inv,
                 diag, axes, jw,
             )  # fmt: skip
+        f = padded_jacobian(f, n_states)
         p[:, :] = ph[k]
         transition_matrix_into(f, f_index, f_count, dt, phi)
         discrete_process_noise_into(f, f_index, f_count, q_psd, q_index, q_count, dt, work, qd)
@@ -192,7 +198,7 @@ def _propagation(
 
 
 @njit(cache=True)
-def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit):
+def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit, r0):
     n_states = xh.shape[1]
     x = np.empty(n_states)
     p = np.empty((n_states, n_states))
@@ -209,7 +215,7 @@ def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit):
         z[6:9] = rate_m[k]
         z[9:13] = speed_m[k]
         q_new = measurement_update(
-            x, p, qh[k - 1], z, r_diag, u[k - 1], jw, gamma, innov, innov_var, limit
+            x, p, qh[k - 1], z, r_diag, u[k - 1], jw, gamma, innov, innov_var, limit, r0
         )
         acc += q_new[0] + x[0]
     return acc
@@ -217,8 +223,9 @@ def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit):
 
 @njit(cache=True)
 def _residuals_glr(
-    n, qh, q_str, xh, rate_m, speed_m, friction, length, mu, sigma, thresholds, scales, log_steps
-):
+    n, qh, q_str, xh, rate_m, speed_m, friction, length, mu, sigma, thresholds, scales, log_steps,
+    r0,
+):  # fmt: skip
     res = np.empty(17)
     g = np.empty(17)
     lam = np.zeros(17)
@@ -237,7 +244,11 @@ def _residuals_glr(
     starts = np.full(n_scales, -1, dtype=np.int64)
     acc = 0.0
     for k in range(n):
-        _residuals(qh[k], q_str[k], xh[k], rate_m[k], speed_m[k], friction, res)
+        if r0 >= 0:
+            rate_hat = rate_unit_prediction(xh[k, 3:6], xh[k, r0 : r0 + 3])
+        else:
+            rate_hat = xh[k, 3:6]
+        _residuals(qh[k], q_str[k], xh[k], rate_hat, rate_m[k], speed_m[k], friction, res)
         glr_update(buffer, sums, k, res, mu, sigma, g)
         decisions(g, thresholds, lam)
         record_first_crossings(lam, k, first)
@@ -335,15 +346,15 @@ def stage_profile(fdi: bool | str = True, steps: int = 20_000, seed: int = 0) ->
         "filter_propagation": _per_step_us(
             _propagation, n, xh, ph, qh, p.reference.schedule, m.thrust_torque, u,
             p.reference.dt, m.inertia, m.inertia_inv, m.disturbance, m.wheel_axes,
-            m.wheel_inertia, m.q_psd,
+            m.wheel_inertia, m.q_psd, m.inertia_states, m.rate_unit_states,
         ),
         "measurement_update": _per_step_us(
             _update, n, xh, ph, qh, q_str, rate_m, speed_m, m.r_diag, u, m.wheel_inertia,
-            m.gamma, sign_limit,
+            m.gamma, sign_limit, m.rate_unit_states,
         ),
         "residuals_glr": _per_step_us(
             _residuals_glr, n, qh, q_str, xh, rate_m, speed_m, m.friction, f.glr_length,
-            f.mu, f.sigma, f.thresholds, f.crossing_scales, f.log_steps,
+            f.mu, f.sigma, f.thresholds, f.crossing_scales, f.log_steps, m.rate_unit_states,
         ),
     }  # fmt: skip
     out["kernel"] = bare / n_all * 1e6

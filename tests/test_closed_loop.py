@@ -62,12 +62,12 @@ def test_same_seed_gives_bit_identical_run(nominal):
 
 
 def test_frame_columns_documented_and_index(nominal):
-    from aocs.fdi.estimator import INERTIA_STATE_NAMES
+    from aocs.fdi.estimator import INERTIA_STATE_NAMES, RATE_UNIT_STATE_NAMES
 
     df = nominal.to_frame()
-    # the thesis' design has no inertia states (issue 12): every other column, in order
-    inertia = tuple(f"est_{n}" for n in INERTIA_STATE_NAMES)
-    assert list(df.columns) == [c for c in aocs.COLUMNS if not c.startswith(inertia)]
+    # the thesis' design has no inertia or rate-unit states (issue 12): every other column
+    extra = tuple(f"est_{n}" for n in INERTIA_STATE_NAMES + RATE_UNIT_STATE_NAMES)
+    assert list(df.columns) == [c for c in aocs.COLUMNS if not c.startswith(extra)]
     assert df.index.name == "t_s" and len(df) == 90_000
     assert df.index[1] == pytest.approx(0.1)
     sparse = aocs.simulate(seed=SEED, record_every=10).to_frame()

@@ -19,7 +19,7 @@ from aocs.fdi.calibration import Calibration, default_calibration
 from aocs.fdi.consistency import consistency_table
 from aocs.fdi.designs import FDI_DESIGNS, fdi_design
 from aocs.fdi.estimator import estimator_model, thruster_error_psd
-from aocs.model.uncertainty import draw_uncertainty
+from aocs.model.uncertainty import UNCERTAINTY_SOURCES, draw_uncertainty
 from aocs.montecarlo import campaign
 from aocs.montecarlo.calibrate import calibrate
 
@@ -155,11 +155,23 @@ def test_inertia_columns_of_the_jacobian_match_central_differences(case):
     assert not f[14:].any()
 
 
-@pytest.mark.parametrize("seed", [11, 12])
-def test_inertia_states_converge_to_the_drawn_inertia_within_3_sigma(case, seed):
+#: Every source of Table 5.3 but the thrusters': their misalignments' torque during the
+#: firings is a per-firing bias the filter takes as white noise (the thruster term), and
+#: the inertia states, observable only through the same accelerations, take part of it
+#: up (environment-notes.md, item 82).
+ALL_BUT_THRUSTERS = tuple(s for s in UNCERTAINTY_SOURCES if s != "thrusters")
+
+
+@pytest.mark.parametrize(
+    "seed, design, uncertain",
+    [(11, "inertia", "inertia"), (12, "inertia", "inertia"), (21, "robust", ALL_BUT_THRUSTERS)],
+)
+def test_inertia_states_converge_to_the_drawn_inertia_within_3_sigma(
+    case, seed, design, uncertain
+):
     """On runs with the inertia errors of Table 5.3, θ̂ stays within 3σ of the drawn δ."""
     run = aocs.simulate(
-        seed=seed, uncertain="inertia", fdi="inertia", calibration=calibration_for(case, "inertia")
+        seed=seed, uncertain=uncertain, fdi=design, calibration=calibration_for(case, design)
     )
     truth = run.uncertainty.inertia_rel_error
     est_ = run.traces.estimate[:, 14:17]
@@ -172,14 +184,34 @@ def test_inertia_states_converge_to_the_drawn_inertia_within_3_sigma(case, seed)
     assert np.all(sig[-1] < 0.2 * case.uncertainty.inertia_rel_sigma)
 
 
-@pytest.mark.parametrize("uncertain", [False, "inertia"])
+@pytest.mark.parametrize("seed", [12, 31])
+def test_rate_unit_states_converge_to_the_drawn_misalignment_within_3_sigma(case, seed):
+    """With every source of Table 5.3 on, ε̂ stays within 3σ of the drawn rotation vector."""
+    run = aocs.simulate(
+        seed=seed, uncertain=True, fdi="robust", calibration=calibration_for(case, "robust")
+    )
+    u = run.uncertainty
+    truth = u.rmu_angle_rad * np.asarray(u.rmu_axis)  # (3.15): the angle about the axis
+    r0 = FDI_DESIGNS["robust"].rate_unit_states
+    est_ = run.traces.estimate[:, r0 : r0 + 3]
+    sig = run.traces.sigma[:, r0 : r0 + 3]
+    after_slew = run.t_s >= 2400.0
+    z = np.abs(est_[after_slew] - truth) / sig[after_slew]
+    print(f"\n[rate-unit states, seed {seed}] ε {truth}, max |ε̂ - ε|/σ {z.max(0).round(2)}")
+    assert np.all(z <= 3.0)
+    # informative: the slews shrink σ below the prior's (σ_angle / √3 per component)
+    prior = np.deg2rad(case.uncertainty.rmu_misalignment_deg) / np.sqrt(3.0)
+    assert np.all(sig[-1] < 0.6 * prior)
+
+
+@pytest.mark.parametrize("uncertain", [False, "inertia", True])
 def test_robust_filter_consistency_app_b2(case, uncertain):
-    """App. B.2 with the 17-state filter: ≥ 99.5 % inside ±3σ, nominal and inertia runs."""
+    """App. B.2 with the robust filter: ≥ 99.5 % inside ±3σ, nominal and uncertain runs."""
     run = aocs.simulate(
         seed=21, uncertain=uncertain, fdi="robust", calibration=calibration_for(case, "robust")
     )
     frame = run.to_frame()
-    assert list(frame.columns) == list(aocs.COLUMNS)  # the inertia states included
+    assert list(frame.columns) == list(aocs.COLUMNS)  # the inertia and rate-unit states
     table = consistency_table(frame)
     print(f"\n[robust consistency, {uncertain}]\n{table['within_pct'].round(2).to_string()}")
     assert (table["within_pct"] >= 99.5).all()
@@ -228,7 +260,7 @@ def _robust_inputs(case, run, model):
 
 
 def _robust_predict_inputs(model, x, thr_k, u_k, sched_k, dt):
-    """Ĵ(θ̂), F (17×17), Φ, Q_d of the step, as the kernel forms them (issue 12)."""
+    """Ĵ(θ̂), F (n×n), Φ, Q_d of the step, as the kernel forms them (issue 12)."""
     j = est.estimated_inertia(model.inertia, x[14:17])
     j_inv = np.linalg.inv(j)
     f14 = est.filter_jacobian(x[3:6], x[6:10], j, j_inv, model.wheel_axes, model.wheel_inertia)
@@ -245,6 +277,7 @@ def _robust_predict_inputs(model, x, thr_k, u_k, sched_k, dt):
         model.wheel_axes,
         model.wheel_inertia,
     )
+    f = est.padded_jacobian(f, model.p0_diag.shape[0])  # the rate-unit states: constants
     q = model.q_psd.copy()
     torque = np.einsum("i,iab->ab", sched_k**2, model.thruster_error_psd)
     q[3:6, 3:6] += j_inv @ torque @ j_inv.T
@@ -272,7 +305,7 @@ def _robust_prior(model, x, q_hat, thr_k, u_k, j, j_inv, dt):
 
 
 def _robust_fast_step(model, inputs, k, x, p, q, dt, limit=np.inf):
-    """One kernel cycle of the 17-state filter: predict from step k, update with k+1."""
+    """One kernel cycle of the robust filter: predict from step k, update with k+1."""
     q_str, rate, wheel, u, thr, sched = inputs
     j, j_inv, _, phi, qd = _robust_predict_inputs(model, x, thr[k], u[k], sched[k], dt)
     p = est.propagate_covariance(p, phi, qd)
@@ -295,17 +328,21 @@ def _robust_fast_step(model, inputs, k, x, p, q, dt, limit=np.inf):
         np.zeros(13),
         np.zeros(13),
         limit,
+        model.design.rate_unit_states,
     )
     return x, p, q
 
 
 def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
-    """The 17-state filter's sequential updates against filterpy's batch EKF, to 1e-9.
+    """The robust filter's sequential updates against filterpy's batch EKF, to 1e-9.
 
     Both start at K0 from the kernel's recorded posterior (P = diag σ²) and are fed the
     recorded measurements and inputs. Reference: ``filterpy.kalman.predict``/``update``
-    (13×13 S, H of (4.24) with zero columns for θ), the MEKF reset (4.25)-(4.26) and the
-    friction sign logic (4.27)-(4.29) written out; shared: the model, F, Φ and Q_d.
+    (13×13 S; H of (4.24) with zero columns for θ, and the rate unit's rows of the
+    misalignment states, ``h = ω + ε × ω`` linearised at the prior: the EKF's
+    ``y = z - h(x⁻)`` is passed to filterpy's linear update as ``z - h(x⁻) + H x⁻``), the
+    MEKF reset (4.25)-(4.26) and the friction sign logic (4.27)-(4.29) written out;
+    shared: the model, F, Φ and Q_d.
     """
     from filterpy.kalman import predict, update
 
@@ -314,10 +351,16 @@ def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
     inputs = _robust_inputs(case, run, model)
     q_str, rate, wheel, u, thr, sched = inputs
     dt = case.simulation.dt_s
-    h = np.zeros((13, 17))
-    h[0:3, 0:3] = h[3:6, 0:3] = np.eye(3)
-    h[6:9, 3:6] = np.eye(3)
-    h[9:13, 6:10] = np.eye(4)
+    n = model.p0_diag.shape[0]
+    r0 = model.design.rate_unit_states
+    assert n == 20 and r0 == 17  # the inertia and the rate-unit states
+    h_lin = np.zeros((13, n))
+    h_lin[0:3, 0:3] = h_lin[3:6, 0:3] = np.eye(3)
+    h_lin[9:13, 6:10] = np.eye(4)
+
+    def skew(v):
+        return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
     r = np.diag(model.r_diag)
     tr = run.traces
     xr, qr = tr.estimate[K0].copy(), tr.q_hat[K0].copy()
@@ -325,7 +368,7 @@ def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
     xf, qf, pf = xr.copy(), qr.copy(), pr.copy()
     jw, gamma = model.wheel_inertia, model.gamma
     worst = {"x": 0.0, "P": 0.0, "q": 0.0}
-    theta_moved = 0.0
+    theta_moved = eps_moved = 0.0
     for k in range(K0, K0 + N_CROSS):
         # reference
         j, j_inv, _, phi, qd = _robust_predict_inputs(model, xr, thr[k], u[k], sched[k], dt)
@@ -338,7 +381,13 @@ def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
             wheel[k + 1],
         ]
         tf_prior = x_prior[10:14].copy()
-        x_post, pr = update(x_prior, p_prior, z, r, h)
+        w_p, eps_p = x_prior[3:6], x_prior[r0 : r0 + 3]
+        h = h_lin.copy()
+        h[6:9, 3:6] = np.eye(3) + skew(eps_p)  # ∂(ω + ε × ω)/∂ω
+        h[6:9, r0 : r0 + 3] = -skew(w_p)  # ∂(ε × ω)/∂ε
+        hx = h_lin @ x_prior
+        hx[6:9] = w_p + np.cross(eps_p, w_p)
+        x_post, pr = update(x_prior, p_prior, z - hx + h @ x_prior, r, h)
         dg = x_post[0:3].copy()
         e = np.r_[dg, 1.0] / np.sqrt(1.0 + dg @ dg)
         qv, q4, pv, p4 = e[:3], e[3], q_prior[:3], q_prior[3]
@@ -353,6 +402,7 @@ def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
                 sgn = -np.copysign(1.0, x_post[6 + i])
             x_post[10 + i] = sgn * (abs(tf_prior[i]) + sgn * inc)
         theta_moved = max(theta_moved, float(np.abs(x_post[14:17] - xr[14:17]).max()))
+        eps_moved = max(eps_moved, float(np.abs(x_post[r0 : r0 + 3] - xr[r0 : r0 + 3]).max()))
         xr = x_post
         # package fast path
         xf, pf, qf = _robust_fast_step(model, inputs, k, xf, pf, qf, dt)
@@ -363,8 +413,11 @@ def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
             worst["P"], float(np.max(np.abs(pf - pr) / (np.abs(pr) + 1e-6 * np.outer(d, d))))
         )
         worst["q"] = max(worst["q"], float(np.max(np.abs(qf - qr))))
-    print(f"\n[robust cross-check] {N_CROSS} steps from {K0}: {worst}, θ moved {theta_moved:.2e}")
-    assert theta_moved > 0.0  # the inertia states were updated
+    print(
+        f"\n[robust cross-check] {N_CROSS} steps from {K0}: {worst}, θ moved {theta_moved:.2e},"
+        f" ε moved {eps_moved:.2e}"
+    )
+    assert theta_moved > 0.0 and eps_moved > 0.0  # the added states were updated
     assert max(worst.values()) <= 1e-9
 
 
@@ -376,7 +429,7 @@ def test_robust_fast_path_reproduces_the_kernel_from_its_start(case):
     q_str, rate, wheel = inputs[:3]
     dt = case.simulation.dt_s
     tr = run.traces
-    x = np.zeros(17)
+    x = np.zeros(model.p0_diag.shape[0])
     x[3:6], x[6:10] = rate[0], wheel[0]
     q = q_str[0, 0].copy()
     p = np.diag(model.p0_diag)

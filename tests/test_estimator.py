@@ -794,36 +794,40 @@ def test_friction_sign_logic_leaves_estimates_beyond_physical_friction_alone(mod
 # ---------------------------------------------------- the structured fast path (issue 13)
 
 
-@pytest.mark.parametrize("n_states", [14, 17])
-def test_the_block_structure_covers_every_non_zero_of_f_and_q(case, n_states):
+@pytest.mark.parametrize("name", ["thesis", "inertia", "rate_unit", "robust"])
+def test_the_block_structure_covers_every_non_zero_of_f_and_q(case, name):
     """The patterns the kernel iterates over hold every entry the model can make non-zero."""
     from aocs.fdi.designs import FDI_DESIGNS
 
-    design = FDI_DESIGNS["thesis" if n_states == 14 else "robust"]
+    design = FDI_DESIGNS[name]
+    n_states = design.n_states
+    n_constant = 3 if design.rate_unit_states >= 0 else 0
     m = estimator_model(case, design)
+    assert m.q_psd.shape == (n_states, n_states)
     rng = np.random.default_rng(3)
     seen = np.zeros((n_states, n_states), dtype=bool)
     for _ in range(20):
         w, speed = rng.normal(0, 0.01, 3), rng.normal(0, 100, 4)
         f = est.filter_jacobian(w, speed, m.inertia, m.inertia_inv, m.wheel_axes, m.wheel_inertia)
-        if n_states == 17:
+        if design.estimate_inertia:
             diag = np.diag(m.inertia).copy()
             f = est.inertia_jacobian(
                 f, w, speed, rng.normal(0, 0.01, 4), rng.normal(0, 0.1, 3),
                 rng.normal(0, 0.1, 4), m.inertia, m.inertia_inv, diag, m.wheel_axes,
                 m.wheel_inertia,
             )  # fmt: skip
+        f = est.padded_jacobian(f, n_states)
         seen |= f != 0.0
         phi = scipy.linalg.expm(f * 0.1)
-        outside = np.abs(phi[~est.transition_pattern(n_states)])
+        outside = np.abs(phi[~est.transition_pattern(n_states, n_constant)])
         assert not (outside > 1e-9 * np.abs(phi).max()).any()
-    structure = est.jacobian_structure(n_states)
+    structure = est.jacobian_structure(n_states, n_constant)
     assert not (seen & ~structure).any()
     assert (seen == structure).all()  # and no more than the model fills
     assert not (m.q_psd != 0.0)[~est.process_noise_structure(n_states)].any()
 
 
-@pytest.mark.parametrize("n_states", [14, 17])
+@pytest.mark.parametrize("n_states", [14, 17, 20])
 def test_the_structured_prediction_equals_the_dense_textbook_one(case, n_states):
     """Φ, Q_d and Φ P Φᵀ + Q_d on the patterns equal the dense (4.18)-(4.19) to round-off."""
     rng = np.random.default_rng(5)

@@ -41,9 +41,11 @@ from aocs.core.estimator import (
     inertia_jacobian,
     jacobian_structure,
     measurement_update,
+    padded_jacobian,
     process_noise_structure,
     propagate_covariance_into,
     propagate_state,
+    rate_unit_prediction,
     row_pattern,
     transition_matrix_into,
     transition_pattern,
@@ -130,15 +132,18 @@ class FdiModel(NamedTuple):
 
     inertia: np.ndarray  # (3, 3) nominal J
     inertia_inv: np.ndarray  # (3, 3)
-    # states 14..16, if p0_diag has 17 entries: relative errors θ of diag J (issue 12),
+    # first of the 3 inertia states θ, relative errors of diag J (issue 12), or -1;
     # kept in [-inertia_bound, inertia_bound] (a projection onto the physical set)
+    inertia_states: int
     inertia_bound: float
+    # first of the 3 rate-unit misalignment states ε (issue 12), or -1
+    rate_unit_states: int
     wheel_axes: np.ndarray  # (3, 4) nominal M
     wheel_inertia: float
     disturbance: np.ndarray  # (3,) T_D, N m
     thrust_torque: np.ndarray  # (12, 3) nominal F_i (r_i x f_i)
     friction: np.ndarray  # (3,) nominal ζ_c, ζ_v, p: the pseudo-measurement (4.32)
-    q_psd: np.ndarray  # (n, n) process noise PSD Q, n = 14 or 17 states
+    q_psd: np.ndarray  # (n, n) process noise PSD Q, n = 14, 17 or 20 states
     # (12, 3, 3) body-torque PSD of each thruster's misalignment per opening² (issue 12),
     # added to Q's rate block at each step's openings when thruster_noise is set
     thruster_error_psd: np.ndarray
@@ -355,6 +360,7 @@ def _residuals(
     q_hat: np.ndarray,
     q_str: np.ndarray,
     x_hat: np.ndarray,
+    rate_hat: np.ndarray,
     rate_m: np.ndarray,
     speed_m: np.ndarray,
     friction: np.ndarray,
@@ -363,7 +369,8 @@ def _residuals(
     """The 17 residuals ``r = x̂ - z`` (4.31)-(4.35), into ``out``.
 
     Euler angles of the estimate minus those of each tracker (wrapped), estimated minus
-    measured body rate and wheel speeds, and the friction estimate minus the
+    measured body rate (``rate_hat``: ω̂, or the rate unit's predicted reading with the
+    rate-unit states) and wheel speeds, and the friction estimate minus the
     pseudo-measured friction (3.11) at the estimated wheel speed (4.32).
     """
     e_hat = quat_to_euler_xyz(q_hat)
@@ -372,7 +379,7 @@ def _residuals(
         for a in range(3):
             out[3 * s + a] = wrap_angle(e_hat[a] - e_m[a])
     for a in range(3):
-        out[6 + a] = x_hat[3 + a] - rate_m[a]
+        out[6 + a] = rate_hat[a] - rate_m[a]
     for i in range(N_WHEELS):
         out[9 + i] = x_hat[6 + i] - speed_m[i]
         out[13 + i] = x_hat[10 + i] - friction_torque(
@@ -428,6 +435,9 @@ def run_closed_loop(
     true_friction = np.empty(N_WHEELS)
     # FDI system state
     n_states = p.fdi_model.p0_diag.shape[0]
+    i0 = p.fdi_model.inertia_states
+    r0 = p.fdi_model.rate_unit_states
+    n_constant = 3 if r0 >= 0 else 0  # the rate-unit states come last (FdiDesign)
     xh = np.zeros(n_states)
     ph = np.zeros((n_states, n_states))
     inertia = p.fdi_model.inertia.copy()  # the filter's Ĵ: nominal, or of the inertia states
@@ -438,9 +448,9 @@ def run_closed_loop(
     ext_cmd = np.empty(3)
     q_step = p.fdi_model.q_psd.copy()  # Q of the step: with the thruster term, if any
     # the sparsity of F, Q and Φ, fixed by the model's blocks, and the work arrays
-    f_index, f_count = row_pattern(jacobian_structure(n_states))
+    f_index, f_count = row_pattern(jacobian_structure(n_states, n_constant))
     q_index, q_count = row_pattern(process_noise_structure(n_states))
-    phi_index, phi_count = row_pattern(transition_pattern(n_states))
+    phi_index, phi_count = row_pattern(transition_pattern(n_states, n_constant))
     phi = np.empty((n_states, n_states))
     qd = np.empty((n_states, n_states))
     work = np.empty((n_states, n_states))
@@ -512,9 +522,13 @@ def run_closed_loop(
                     innov,
                     innov_var,
                     friction_sign_limit,
+                    p.fdi_model.rate_unit_states,
                 )
-                for a in range(N_STATES, n_states):
-                    xh[a] = min(max(xh[a], -p.fdi_model.inertia_bound), p.fdi_model.inertia_bound)
+                if i0 >= 0:
+                    for a in range(i0, i0 + 3):
+                        xh[a] = min(
+                            max(xh[a], -p.fdi_model.inertia_bound), p.fdi_model.inertia_bound
+                        )
                 if not _filter_finite(xh, ph, qh):
                     # a diverged filter is an alarm on every residual from here on, and the
                     # wheels fall back on the model's friction compensation
@@ -536,7 +550,11 @@ def run_closed_loop(
             res[:] = 0.0
             g[:] = np.inf
         elif p.fdi.enabled:
-            _residuals(qh, q_str, xh, rate_m, speed_m, p.fdi_model.friction, res)
+            if r0 >= 0:
+                rate_hat = rate_unit_prediction(xh[3:6], xh[r0 : r0 + 3])
+            else:
+                rate_hat = xh[3:6]
+            _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, p.fdi_model.friction, res)
             glr_update(glr_buffer, glr_sums, k, res, mu, p.fdi.sigma, g)
             if p.fdi.baseline_steps > 0.0:
                 # the run's running mean, after the step: the window never tests itself
@@ -698,8 +716,8 @@ def run_closed_loop(
                 for i in range(p.fdi_model.thrust_torque.shape[0]):
                     acc += p.reference.schedule[k, i] * p.fdi_model.thrust_torque[i, j]
                 thr_torque_cmd[j] = acc
-            if n_states > N_STATES:
-                inertia = estimated_inertia(p.fdi_model.inertia, xh[14:17])
+            if i0 >= 0:
+                inertia = estimated_inertia(p.fdi_model.inertia, xh[i0 : i0 + 3])
                 inertia_inv = np.linalg.inv(inertia)
             f = filter_jacobian(
                 xh[3:6],
@@ -709,7 +727,7 @@ def run_closed_loop(
                 p.fdi_model.wheel_axes,
                 wheel_inertia,
             )
-            if n_states > N_STATES:
+            if i0 >= 0:
                 for j in range(3):
                     ext_cmd[j] = thr_torque_cmd[j] + p.fdi_model.disturbance[j]
                 f = inertia_jacobian(
@@ -725,6 +743,7 @@ def run_closed_loop(
                     p.fdi_model.wheel_axes,
                     wheel_inertia,
                 )
+            f = padded_jacobian(f, n_states)  # the rate-unit states are constants
             if p.fdi_model.thruster_noise:
                 # the misalignments' torque error at the commanded openings, in ω̇ (issue 12)
                 torque_psd[:, :] = 0.0

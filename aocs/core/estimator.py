@@ -48,6 +48,8 @@ __all__ = [
     "propagate_covariance",
     "propagate_covariance_into",
     "attitude_measurement",
+    "rate_unit_prediction",
+    "padded_jacobian",
     "measurement_update",
 ]
 
@@ -193,6 +195,8 @@ def inertia_jacobian(
 ) -> np.ndarray:
     """The Jacobian with the three inertia states appended: ``F`` of 17 states (issue 12).
 
+    A design with the rate-unit states pads it further (:func:`padded_jacobian`).
+
     From ``J ω̇ = τ - ω × (J ω + h)`` with ``∂J/∂θ_a = J_0(a,a) e_a e_aᵀ``:
     ``∂ω̇/∂θ_a = -J_0(a,a) J⁻¹ (ω̇_a e_a + ω_a ω × e_a)``, ω̇ of the model (4.17) at the
     estimate; θ is a random walk, so its rows are zero.
@@ -248,18 +252,22 @@ def inertia_jacobian(
 
 
 @njit(cache=True)
-def jacobian_structure(n_states: int) -> np.ndarray:
+def jacobian_structure(n_states: int, constant_states: int = 0) -> np.ndarray:
     """Where F (4.18) can be non-zero: its blocks, from :func:`filter_jacobian` (issue 13).
 
     With the blocks g (δg, 0:3), w (ω, 3:6), s (ω_w, 6:10), t (T_f, 10:14) and i (θ,
     14:17, the inertia states of :func:`inertia_jacobian`): ``F_gg = -[ω×]``,
     ``F_gw = ½ I``, ``F_ww``, ``F_ws``, ``F_wt``, ``F_wi`` dense, ``F_st = I / J_w``;
-    every other block is zero (T_f and θ are random walks, ω_w sees only T_f).
+    every other block is zero (T_f and θ are random walks, ω_w sees only T_f). The last
+    ``constant_states`` states (the rate unit's misalignment, issue 12) are constants
+    the dynamics do not see: their rows and columns are zero.
 
     Parameters
     ----------
     n_states : int
-        14 (4.16) or 17 (with the inertia states); the blocks beyond 14 are θ's.
+        14 (4.16), 17 or 20; the blocks beyond 14 are θ's, then the constants.
+    constant_states : int, default 0
+        How many of the last states are constants.
 
     Returns
     -------
@@ -270,13 +278,15 @@ def jacobian_structure(n_states: int) -> np.ndarray:
     --------
     >>> int(jacobian_structure(14).sum()), int(jacobian_structure(17).sum())
     (48, 57)
+    >>> int(jacobian_structure(20, constant_states=3).sum())
+    57
     """
     s = np.zeros((n_states, n_states), dtype=np.bool_)
     for a in range(3):
         for b in range(3):
             s[a, b] = a != b  # -[ω×]
         s[a, 3 + a] = True  # ½ I
-        for b in range(3, n_states):
+        for b in range(3, n_states - constant_states):
             s[3 + a, b] = True  # ω̇ on ω, ω_w, T_f (and θ)
     for w in range(4):
         s[6 + w, 10 + w] = True  # I / J_w
@@ -293,7 +303,7 @@ def process_noise_structure(n_states: int) -> np.ndarray:
     Parameters
     ----------
     n_states : int
-        14 or 17.
+        14, 17 or 20.
 
     Returns
     -------
@@ -339,13 +349,15 @@ def row_pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def transition_pattern(n_states: int) -> np.ndarray:
+def transition_pattern(n_states: int, constant_states: int = 0) -> np.ndarray:
     """Where ``Φ = I + F Δt + (F Δt)²/2`` can be non-zero, from :func:`jacobian_structure`.
 
     Parameters
     ----------
     n_states : int
-        14 or 17.
+        14, 17 or 20.
+    constant_states : int, default 0
+        As for :func:`jacobian_structure`.
 
     Returns
     -------
@@ -356,7 +368,7 @@ def transition_pattern(n_states: int) -> np.ndarray:
     >>> int(transition_pattern(14).sum())  # of 196
     87
     """
-    f = jacobian_structure(n_states)
+    f = jacobian_structure(n_states, constant_states)
     s = np.zeros((n_states, n_states), dtype=np.bool_)
     for i in range(n_states):
         s[i, i] = True
@@ -679,6 +691,78 @@ def attitude_measurement(q_meas: np.ndarray, q_hat: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def rate_unit_prediction(w: np.ndarray, misalignment: np.ndarray) -> np.ndarray:
+    """The rate unit's predicted measurement ``ω + ε × ω``: (3.15) to first order in ε.
+
+    Parameters
+    ----------
+    w : ndarray, shape (3,)
+        Estimated body rate ω̂, rad/s.
+    misalignment : ndarray, shape (3,)
+        Estimated misalignment rotation vector ε̂ (angle times axis), rad.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        Predicted rate-unit reading, rad/s.
+    """
+    out = np.empty(3)
+    out[0] = w[0] + misalignment[1] * w[2] - misalignment[2] * w[1]
+    out[1] = w[1] + misalignment[2] * w[0] - misalignment[0] * w[2]
+    out[2] = w[2] + misalignment[0] * w[1] - misalignment[1] * w[0]
+    return out
+
+
+@njit(cache=True)
+def padded_jacobian(f: np.ndarray, n_states: int) -> np.ndarray:
+    """F with zero rows and columns appended up to ``n_states``: constant states.
+
+    The rate-unit states ε (issue 12) are constants the dynamics (4.17) do not see.
+
+    Parameters
+    ----------
+    f : ndarray, shape (m, m)
+        Jacobian of the first m states.
+    n_states : int
+        The filter's state count, ``>= m``.
+
+    Returns
+    -------
+    ndarray, shape (n_states, n_states)
+    """
+    m = f.shape[0]
+    if m == n_states:
+        return f
+    out = np.zeros((n_states, n_states))
+    out[:m, :m] = f
+    return out
+
+
+@njit(cache=True)
+def _rate_unit_row(x: np.ndarray, a: int, r0: int, h: np.ndarray, idx: np.ndarray) -> float:
+    """H row of rate-unit axis a with the misalignment states at r0, and the prediction.
+
+    ``h_a = ω_a + (ε × ω)_a``: ``∂h_a/∂ω = e_a + [ε×]_a``, ``∂h_a/∂ε = -[ω×]_a``.
+    """
+    w0, w1, w2 = x[3], x[4], x[5]
+    e0, e1, e2 = x[r0], x[r0 + 1], x[r0 + 2]
+    for b in range(3):
+        idx[b] = 3 + b
+        idx[3 + b] = r0 + b
+    if a == 0:
+        h[0], h[1], h[2] = 1.0, -e2, e1
+        h[3], h[4], h[5] = 0.0, w2, -w1
+        return w0 + e1 * w2 - e2 * w1
+    if a == 1:
+        h[0], h[1], h[2] = e2, 1.0, -e0
+        h[3], h[4], h[5] = -w2, 0.0, w0
+        return w1 + e2 * w0 - e0 * w2
+    h[0], h[1], h[2] = -e1, e0, 1.0
+    h[3], h[4], h[5] = w1, -w0, 0.0
+    return w2 + e0 * w1 - e1 * w0
+
+
+@njit(cache=True)
 def measurement_update(
     x: np.ndarray,
     p: np.ndarray,
@@ -691,6 +775,7 @@ def measurement_update(
     innovation: np.ndarray,
     innovation_var: np.ndarray,
     friction_sign_limit: float = math.inf,
+    rate_unit_states: int = -1,
 ) -> np.ndarray:
     """Measurement update (4.23)-(4.24), MEKF reset (4.25)-(4.26) and friction sign (4.27)-(4.29).
 
@@ -727,6 +812,11 @@ def measurement_update(
         Output: innovations ``z - H x̂⁻`` and their variances ``diag(H P⁻ Hᵀ + R)``.
     friction_sign_limit : float, default inf
         Largest friction estimate magnitude the sign logic (4.28) acts on, N m.
+    rate_unit_states : int, default -1
+        Index of the rate-unit misalignment states ε (issue 12), or -1 for none. With
+        them the three rate-unit scalars predict ``ω̂ + ε̂ × ω̂`` (:func:`rate_unit_prediction`)
+        and their H rows have six entries, all linearised at the prior, so that the
+        sequence equals the batch EKF update.
 
     Returns
     -------
@@ -734,23 +824,57 @@ def measurement_update(
         Updated global attitude q̂⁺.
     """
     n = x.shape[0]
+    # the rate unit's rows with the misalignment states, linearised once at the prior:
+    # the scalars then equal the batch EKF update (4.23)-(4.24) exactly
+    h = np.empty((3, 6))
+    idx = np.empty(6, dtype=np.int64)
+    pred = np.empty(3)
+    x_lin = np.empty(6)
+    if rate_unit_states >= 0:
+        for a in range(3):
+            pred[a] = _rate_unit_row(x, a, rate_unit_states, h[a], idx)
+        for c in range(6):
+            x_lin[c] = x[idx[c]]
     for j in range(N_MEASUREMENTS):
         s = MEASURED_STATE[j]
-        innovation[j] = z[j] - x[s]
-        innovation_var[j] = p[s, s] + r_diag[j]
+        if rate_unit_states >= 0 and 6 <= j < 9:
+            var = 0.0
+            for c in range(6):
+                for d in range(6):
+                    var += h[j - 6, c] * p[idx[c], idx[d]] * h[j - 6, d]
+            innovation[j] = z[j] - pred[j - 6]
+            innovation_var[j] = var + r_diag[j]
+        else:
+            innovation[j] = z[j] - x[s]
+            innovation_var[j] = p[s, s] + r_diag[j]
     tf_prior = x[10:14].copy()
     col = np.empty(n)
     for j in range(N_MEASUREMENTS):
         s = MEASURED_STATE[j]
-        nu = z[j] - x[s]  # against the state updated by the previous scalars
-        ss = p[s, s] + r_diag[j]
-        for a in range(n):
-            col[a] = p[a, s]
+        if rate_unit_states >= 0 and 6 <= j < 9:
+            hj = h[j - 6]
+            # against the state updated by the previous scalars; col = P hᵀ
+            nu = z[j] - pred[j - 6]
+            for c in range(6):
+                nu -= hj[c] * (x[idx[c]] - x_lin[c])
+            for a in range(n):
+                acc = 0.0
+                for c in range(6):
+                    acc += p[a, idx[c]] * hj[c]
+                col[a] = acc
+            ss = r_diag[j]
+            for c in range(6):
+                ss += hj[c] * col[idx[c]]
+        else:
+            nu = z[j] - x[s]  # against the state updated by the previous scalars
+            ss = p[s, s] + r_diag[j]
+            for a in range(n):
+                col[a] = p[a, s]
         for a in range(n):
             ka = col[a] / ss  # gain K_a
             x[a] += ka * nu
             for b in range(n):
-                p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P_s P_sᵀ / S, symmetric
+                p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P hᵀ h P / S, symmetric
 
     # MEKF reset (4.25)-(4.26)
     q_new = quat_normalize(quat_multiply(gibbs_to_quat(x[0:3]), q_hat))

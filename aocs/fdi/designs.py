@@ -13,13 +13,16 @@ selects one by name (:data:`FDI_DESIGNS`); ``fdi=True`` is the thesis' design an
   recommend this online inertia estimation. Their prior is the uncertainty table's
   (Table 5.3, ``case.uncertainty.inertia_rel_sigma``), the FDI system's only knowledge
   of the second campaign.
+* ``"rate_unit"``: the estimation remedy for the rate unit: the filter also estimates the
+  rate unit's small misalignment rotation ε (3 constant states), ``ω_m = ω + ε × ω``
+  (3.15 to first order), observable whenever the body turns.
 * ``"robust"``: the best combination found (see ``environment-notes.md``).
 
 Examples
 --------
 >>> from aocs.fdi.designs import FDI_DESIGNS, fdi_design
 >>> sorted(FDI_DESIGNS)
-['baseline', 'inertia', 'robust', 'thesis', 'thruster_noise']
+['baseline', 'inertia', 'rate_unit', 'robust', 'thesis', 'thruster_noise']
 >>> fdi_design(True).name, fdi_design(False)
 ('thesis', None)
 """
@@ -55,6 +58,10 @@ class FdiDesign:
         inertia that far off is not physical (Table 5.3 draws σ = 5 %), and an
         estimate beyond it means the filter is following a fault, not the inertia; the
         bound keeps Ĵ positive definite.
+    estimate_rate_unit_alignment : bool
+        The filter estimates the rate unit's misalignment rotation ε (3 more states after
+        any inertia states), ``ω_m = ω + ε × ω`` to first order in ε (3.15); a constant,
+        with the uncertainty table's prior (Table 5.3).
     thruster_error_correlation_s : float
         0 for none, else the filter's process noise of the body rate grows with the
         commanded openings by the torque error the thruster misalignments of Table 5.3
@@ -82,6 +89,7 @@ class FdiDesign:
     estimate_inertia: bool = False
     inertia_random_walk_per_sqrt_s: float = 0.0
     inertia_bound: float = 0.5
+    estimate_rate_unit_alignment: bool = False
     thruster_error_correlation_s: float = 0.0
     baseline_time_constant_s: float = 0.0
     baseline_groups: tuple[str, ...] = ()
@@ -89,13 +97,26 @@ class FdiDesign:
 
     @property
     def n_states(self) -> int:
-        """Number of filter states: 14 (4.16), 17 with the inertia states."""
-        return 14 + (3 if self.estimate_inertia else 0)
+        """Number of filter states: 14 (4.16), 3 more for each of two sets of states."""
+        return 14 + 3 * self.estimate_inertia + 3 * self.estimate_rate_unit_alignment
+
+    @property
+    def inertia_states(self) -> int:
+        """Index of the first inertia state, or -1 for a design without them."""
+        return 14 if self.estimate_inertia else -1
+
+    @property
+    def rate_unit_states(self) -> int:
+        """Index of the first rate-unit misalignment state, or -1 for none."""
+        if not self.estimate_rate_unit_alignment:
+            return -1
+        return 14 + 3 * self.estimate_inertia
 
 
 _INERTIA = dict(estimate_inertia=True, inertia_random_walk_per_sqrt_s=1.0e-5)
 _THRUSTER = dict(thruster_error_correlation_s=10.0)
 _BASELINE = dict(baseline_time_constant_s=1000.0, baseline_groups=("attitude",))
+_RATE_UNIT = dict(estimate_rate_unit_alignment=True)
 
 #: The designs by name.
 FDI_DESIGNS: dict[str, FdiDesign] = {
@@ -109,10 +130,14 @@ FDI_DESIGNS: dict[str, FdiDesign] = {
     "baseline": FdiDesign(
         "baseline", "thesis + per-run baseline of the attitude residuals", **_BASELINE
     ),
+    "rate_unit": FdiDesign(
+        "rate_unit", "thesis + rate-unit misalignment as filter states", **_RATE_UNIT
+    ),
     "robust": FdiDesign(
         "robust",
-        "inertia states + thruster-misalignment process noise + attitude baseline",
+        "inertia and rate-unit states + thruster-misalignment process noise + attitude baseline",
         **_INERTIA,
+        **_RATE_UNIT,
         **_THRUSTER,
         **_BASELINE,
         friction_hold_s=30.0,

@@ -30,6 +30,7 @@ __all__ = [
     "worst_case_thrusters",
     "STATE_NAMES",
     "INERTIA_STATE_NAMES",
+    "RATE_UNIT_STATE_NAMES",
     "thruster_error_psd",
 ]
 
@@ -49,6 +50,14 @@ STATE_NAMES = (
 #: errors θ of the diagonal inertias, ``J(a,a) = (1 + θ_a) J_0(a,a)``.
 INERTIA_STATE_NAMES = ("inertia_x_rel_error", "inertia_y_rel_error", "inertia_z_rel_error")
 
+#: Names of the rate-unit states of the designs that estimate them (issue 12): the rate
+#: unit's misalignment rotation vector ε, ``ω_m = ω + ε × ω`` (3.15, first order), rad.
+RATE_UNIT_STATE_NAMES = (
+    "rate_unit_misalignment_x",
+    "rate_unit_misalignment_y",
+    "rate_unit_misalignment_z",
+)
+
 
 @dataclass(frozen=True, eq=False)
 class EstimatorModel:
@@ -67,13 +76,13 @@ class EstimatorModel:
     thrust_torque : ndarray, shape (12, 3)
         ``F_i (r_i × f_i)``: torque of each fully open thruster, nominal (4.17's T̂_thr).
     q_psd : ndarray, shape (n, n)
-        Process noise PSD Q (4.19)/(A.18); n = 14, or 17 with the inertia states, whose
-        block is the design's random walk.
+        Process noise PSD Q (4.19)/(A.18); n = 14, 3 more for the inertia states (the
+        design's random walk) and 3 more for the rate-unit states (constants, zero).
     r_diag : ndarray, shape (13,)
         Diagonal of R (4.24): tracker variances / 4, RMU and tachometer variances.
     p0_diag : ndarray, shape (n,)
-        Diagonal of the initial covariance (4.30); the inertia states start at θ = 0
-        with the uncertainty table's variance (Table 5.3).
+        Diagonal of the initial covariance (4.30); the inertia and rate-unit states start
+        at 0 with the uncertainty table's variance (Table 5.3).
     gamma : float
         Friction sign threshold γ (4.28), N m s.
     worst_case : tuple of int
@@ -101,8 +110,12 @@ class EstimatorModel:
 
     @property
     def state_names(self) -> tuple[str, ...]:
-        """Names of the filter states, :data:`STATE_NAMES` then any inertia states."""
-        return STATE_NAMES + (INERTIA_STATE_NAMES if self.design.estimate_inertia else ())
+        """Names of the filter states: the thesis', any inertia, any rate-unit states."""
+        return (
+            STATE_NAMES
+            + (INERTIA_STATE_NAMES if self.design.estimate_inertia else ())
+            + (RATE_UNIT_STATE_NAMES if self.design.estimate_rate_unit_alignment else ())
+        )
 
 
 def worst_case_thrusters(case: StudyCase) -> tuple[int, ...]:
@@ -210,6 +223,12 @@ def _model(case: StudyCase, design: FdiDesign) -> EstimatorModel:
         q = np.pad(q, (0, 3))
         q[14:17, 14:17] = design.inertia_random_walk_per_sqrt_s**2 * np.eye(3)
         p0 = np.concatenate([p0, [case.uncertainty.inertia_rel_sigma**2] * 3])
+    if design.estimate_rate_unit_alignment:
+        # ε: a constant from 0; the table draws an angle of σ about an axis uniform on the
+        # sphere (aocs.model.uncertainty), so each component has the variance σ²/3
+        q = np.pad(q, (0, 3))
+        sigma_rmu = np.deg2rad(case.uncertainty.rmu_misalignment_deg)
+        p0 = np.concatenate([p0, [sigma_rmu**2 / 3.0] * 3])
     for a in (j, j_inv, m, q, r, p0):
         a.flags.writeable = False
     arms = thr.torque_directions * thr.max_thrust_N[:, None]
