@@ -11,6 +11,7 @@ study_case      layout, Figs. 5.4-5.6, B.1-B.6               the study case (sim
 fdi             Table 4.1, Figs. B.7-B.11, GLR explained     two runs (simulated)
 sample_runs     Figs. 5.7-5.19                               seven runs (simulated)
 campaign        Figs. 5.20-5.33, ROC of the residual groups  the reference study's rows
+                and the measured isolability (issue 15)
 uncertainty     Figs. 5.34-5.38, C.4                         its uncertain campaigns
 reconstruction  each reconstructed value's distance          ``aocs reconstruction``
 ==============  ===========================================  ==============================
@@ -60,9 +61,11 @@ from aocs.model.case import load_case
 from aocs.montecarlo import reconstruction as reconstruction_study
 from aocs.montecarlo import reference_study
 from aocs.montecarlo.campaign import load as load_campaign
+from aocs.montecarlo.metrics import isolation_confusion
 from aocs.montecarlo.study import resolve_results_folder
 from aocs.montecarlo.thresholds import rethreshold_at_false_alarm_rate
 from aocs.plotting import campaign, fdi, reconstruction, sample_runs, study_case, uncertainty
+from aocs.plotting.structural import measured_isolation_figure
 
 __all__ = ["GROUPS", "save_figures", "regenerate", "main"]
 
@@ -168,6 +171,14 @@ def _makers(results: Path | None, seed: int) -> dict[str, Callable[[], dict | st
                 design="robust",
             )
             figures.update({f"{stem}_robust": f for stem, f in extra.items()})
+        # what the campaigns isolate beside what the structure allows (issue 15); the
+        # thesis design's second campaign alarms in almost every run, so it is left out
+        measured = {"thesis design, 1st campaign": isolation_confusion(nominal)}
+        if not isinstance(robust, str):
+            measured["robust design, 1st campaign"] = isolation_confusion(robust)
+            if not isinstance(robust_uncertain, str):
+                measured["robust design, 2nd campaign"] = isolation_confusion(robust_uncertain)
+        figures["isolability_measured"] = measured_isolation_figure(measured)
         return figures
 
     def uncertainty_figures() -> dict | str:

@@ -429,3 +429,60 @@ def test_designs_side_by_side_puts_the_printed_values_beside_each_source():
     assert set(table["campaign"]) == {"uncertainty"}  # no printed rows of the other
     with pytest.raises(ValueError, match="campaign"):
         designs_side_by_side({"robust": {"nominal": ours}}, reference=ref)
+
+
+# ------------------------------------------------ the campaign's isolation (issue 15)
+
+
+def test_isolation_confusion_counts_detected_finished_fault_runs_by_hand(isolation_rows):
+    from aocs.fdi.isolation import LABELS
+    from aocs.montecarlo.metrics import isolation_confusion
+
+    c = isolation_confusion(isolation_rows.copy())
+    assert list(c.columns) == list(LABELS)
+    assert list(c.index) == ["thrusters", "rw1_tachometer", "rw2_friction", "rw4_friction"]
+    expected = {
+        ("thrusters", "thrusters"): 2,
+        ("thrusters", "rw2_friction"): 1,
+        ("rw2_friction", "thrusters"): 1,
+        ("rw2_friction", "rw2_friction"): 2,
+        ("rw4_friction", "unknown"): 1,
+        ("rw1_tachometer", "rw1_tachometer"): 1,
+        ("rw1_tachometer", "rw1_friction"): 1,
+    }
+    for (a, b), k in expected.items():
+        assert c.loc[a, b] == k
+    assert int(c.to_numpy().sum()) == sum(expected.values()) == 9
+
+
+def test_isolation_confusion_reads_a_kept_scale_column(isolation_rows):
+    from aocs.montecarlo.metrics import isolation_confusion
+
+    rows = isolation_rows.copy()
+    rows["isolated_as_at_0.5"] = "unknown"
+    c = isolation_confusion(rows, "isolated_as_at_0.5")
+    assert c["unknown"].sum() == 9 and c.drop(columns="unknown").to_numpy().sum() == 0
+
+
+@pytest.mark.parametrize(
+    "rows, column, message",
+    [
+        ("rows", "isolated_as", "rows must be a pandas DataFrame"),
+        (None, "isolated_as_at_3", r"need the columns \['isolated_as_at_3'\]"),
+        (None, 3, "column must be"),
+    ],
+)
+def test_isolation_confusion_refuses_bad_input(isolation_rows, rows, column, message):
+    from aocs.montecarlo.metrics import isolation_confusion
+
+    with pytest.raises(ValueError, match=message):
+        isolation_confusion(isolation_rows.copy() if rows is None else rows, column)
+
+
+def test_isolation_confusion_refuses_unknown_labels(isolation_rows):
+    from aocs.montecarlo.metrics import isolation_confusion
+
+    rows = isolation_rows.copy()
+    rows.loc[0, "isolated_as"] = "rw9_friction"
+    with pytest.raises(ValueError, match=r"must be one of .*got \['rw9_friction'\]"):
+        isolation_confusion(rows)

@@ -258,3 +258,48 @@ def test_bad_input_errors():
         run_seed(1, "explosion", 0)
     with pytest.raises(ValueError, match="run_index"):
         run_seed(1, "loe", -1)
+
+
+# ------------------------------------------------- the study sized by Wald (issue 15)
+
+
+@pytest.mark.parametrize(
+    "confidence, half_width",
+    [(0.95, 0.05), (0.99, 0.05), (0.9, 0.02), (0.95, 0.01)],
+)
+def test_runs_wald_is_the_closed_form_of_3_24(confidence, half_width):
+    """``--runs wald`` = ceil(z² p (1 - p) / Δ²) at p = 0.5, z the two-decimal quantile."""
+    from scipy import stats
+
+    from aocs.montecarlo.study import runs_per_case
+
+    z = round(float(stats.norm.ppf(0.5 + confidence / 2.0)), 2)
+    expected = math.ceil(round(z * z * 0.25 / half_width**2, 6))
+    assert runs_per_case("wald", confidence, half_width) == expected
+    assert runs_per_case(7) == 7
+
+
+def test_runs_wald_for_5_percent_at_95_percent_is_385():
+    from aocs.montecarlo.study import runs_per_case
+
+    assert runs_per_case("wald") == 385  # 1.96² · 0.25 / 0.05² = 384.16
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--runs", "wold"], "positive run count or 'wald'"),
+        (["--runs", "0"], "positive run count or 'wald'"),
+        (["--runs", "wald", "--confidence", "1.5"], "confidence"),
+        (["--runs", "wald", "--half-width", "0"], "half_width"),
+        (["--runs", "10", "--confidence", "0.9"], "only with --runs wald"),
+    ],
+)
+def test_bad_runs_options_are_refused_before_anything_runs(argv, message, capsys, tmp_path):
+    from aocs.montecarlo.study import main
+
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--out", str(tmp_path / "r")])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()

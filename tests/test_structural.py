@@ -366,3 +366,34 @@ def test_comparison_figure_frames_the_differences():
 def test_bad_parameters_are_refused(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_measured_isolation_figure_frames_every_confusion_and_writes_the_shares(isolation_rows):
+    from aocs.montecarlo.metrics import isolation_confusion
+    from aocs.plotting.structural import measured_isolation_figure
+
+    conf = isolation_confusion(isolation_rows)
+    fig = measured_isolation_figure({"hand-made": conf})
+    assert len(fig.axes) == 2
+    ax = fig.axes[1]
+    share = ax.images[0].get_array()
+    assert share.shape == (9, 10)
+    rows = [str(c) for c in st.equipment_isolability().index]
+    r, c = rows.index("rw2_friction"), 0  # 1 of its 3 runs isolated as thrusters
+    assert share[r, c] == pytest.approx(100.0 / 3.0)
+    # one frame per off-diagonal non-zero count: 4 confusions of the hand-made rows
+    frames = {(p.get_x() + 0.5, p.get_y() + 0.5) for p in ax.patches if isinstance(p, Rectangle)}
+    assert len(frames) == 4
+    assert (float(c), float(r)) in frames
+    assert len(ax.texts) == int((conf.to_numpy() > 0).sum())
+
+
+@pytest.mark.parametrize(
+    "measured, message",
+    [({}, "non-empty mapping"), ({"a": 1}, "must be a pandas DataFrame")],
+)
+def test_measured_isolation_figure_refuses_bad_input(measured, message):
+    from aocs.plotting.structural import measured_isolation_figure
+
+    with pytest.raises(ValueError, match=message):
+        measured_isolation_figure(measured)

@@ -48,8 +48,10 @@ import pandas as pd
 from scipy import stats
 
 from aocs import thesis
-from aocs._validate import Integer, Options, Real, check_parameters
-from aocs.model.faults import FAULT_KINDS, WHEEL_FAULTS
+from aocs._validate import InstanceOf, Integer, Options, Real, check_parameters
+from aocs.fdi.isolation import LABELS
+from aocs.fdi.outcome import expected_label
+from aocs.model.faults import FAULT_KINDS, WHEEL_FAULTS, Fault
 from aocs.thesis import CAMPAIGNS, INDEX_COLUMNS
 
 __all__ = [
@@ -61,6 +63,7 @@ __all__ = [
     "campaign_difference",
     "side_by_side",
     "designs_side_by_side",
+    "isolation_confusion",
 ]
 
 #: The percentage indices (each with ``_lo``/``_hi`` Wilson bounds in :func:`case_summary`).
@@ -414,3 +417,70 @@ def designs_side_by_side(
     return pd.DataFrame(
         records, columns=["campaign", "kind", "index", "source", "value", "lo", "hi", "n_runs"]
     )
+
+
+def isolation_confusion(rows: pd.DataFrame, column: str = "isolated_as") -> pd.DataFrame:
+    """How a campaign isolated the detected runs of each fault: its confusion matrix.
+
+    Each finished (``status == "ok"``), detected run of a fault case counts once, in the
+    row of the label a correct FDI system gives its fault
+    (:func:`aocs.fdi.outcome.expected_label`: ``thrusters``, ``rw<i>_friction``,
+    ``rw<i>_tachometer``) and the column of the label it was isolated as.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows with ``kind``, ``component``, ``status``, ``detected`` and
+        ``column`` (any number of fault kinds; ``none`` rows are left out).
+    column : str, default "isolated_as"
+        The isolation column: ``isolated_as``, or ``isolated_as_at_<scale>`` of a kept
+        threshold scale (:func:`aocs.fdi.outcome.isolation_column`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Counts (int), index the true labels present, in :data:`aocs.fdi.isolation.LABELS`
+        order (name ``fault``), columns every label of :data:`~aocs.fdi.isolation.LABELS`
+        (name ``isolated_as``).
+
+    Raises
+    ------
+    ValueError
+        When a column is missing or an isolation label is not one of ``LABELS``.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> rows = pd.DataFrame({"kind": ["leakage", "rw_friction", "rw_friction", "none"],
+    ...                      "component": [3, 2, 2, pd.NA], "status": "ok",
+    ...                      "detected": [True, True, False, False],
+    ...                      "isolated_as": ["thrusters", "thrusters", "", ""]})
+    >>> c = isolation_confusion(rows)
+    >>> c.loc["thrusters", "thrusters"], c.loc["rw2_friction", "thrusters"], int(c.sum().sum())
+    (np.int64(1), np.int64(1), 2)
+    """
+    checked = check_parameters(
+        {"rows": rows, "column": column},
+        {"rows": [InstanceOf(pd.DataFrame, "a pandas DataFrame")], "column": [InstanceOf(str)]},
+    )
+    rows, column = checked["rows"], checked["column"]
+    missing = [c for c in ("kind", "component", "status", "detected", column) if c not in rows]
+    if missing:
+        raise ValueError(f"campaign rows need the columns {missing}; have {list(rows.columns)}")
+    faulty = rows[(rows["kind"] != "none") & (rows["status"] == "ok")]
+    counted = faulty[faulty["detected"].astype(bool)]
+    labels = counted[column].astype(str)
+    bad = sorted(set(labels) - set(LABELS))
+    if bad:
+        raise ValueError(f"isolation labels must be one of {list(LABELS)}, got {bad}")
+    truth = [
+        expected_label(Fault(str(k), None if pd.isna(c) else int(c)))
+        for k, c in zip(counted["kind"], counted["component"], strict=True)
+    ]
+    out = pd.crosstab(
+        pd.Series(truth, name="fault"), pd.Series(labels.to_numpy(), name="isolated_as")
+    )
+    present = [lab for lab in LABELS if lab in out.index]
+    out = out.reindex(index=present, columns=list(LABELS), fill_value=0).astype(np.int64)
+    out.index.name, out.columns.name = "fault", "isolated_as"
+    return out

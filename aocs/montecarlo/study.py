@@ -28,6 +28,7 @@ from aocs.model.case import load_case
 from aocs.model.faults import FAULT_KINDS
 from aocs.montecarlo import campaign, reference_study
 from aocs.montecarlo.metrics import campaign_difference, case_summary, designs_side_by_side
+from aocs.montecarlo.sampling import wald_runs
 
 #: Seed and runs per case of the reference study (the committed summaries, the shipped rows).
 REFERENCE_SEED, REFERENCE_RUNS = 2019, 150
@@ -213,7 +214,7 @@ def designs_summary(folder: str | Path | None = None, seed: int = REFERENCE_SEED
 
 #: The FDI designs :func:`design_comparison` compares: the thesis', each remedy alone and
 #: their combination (:data:`aocs.fdi.designs.FDI_DESIGNS`).
-COMPARED_DESIGNS = ("thesis", "inertia", "thruster_noise", "baseline", "robust")
+COMPARED_DESIGNS = ("thesis", "inertia", "rate_unit", "thruster_noise", "baseline", "robust")
 
 
 def design_comparison(
@@ -312,6 +313,56 @@ files (<name> is seed<S>_nominal or seed<S>_uncertain):
 """
 
 
+def runs_per_case(runs: int | str, confidence: float = 0.95, half_width: float = 0.05) -> int:
+    """The runs per case a ``--runs`` value asks for: a count, or ``"wald"``.
+
+    ``"wald"`` sizes the study by Wald's run count (3.24) for a proportion known to
+    ``±half_width`` at ``confidence`` in the worst case p = 0.5
+    (:func:`aocs.montecarlo.sampling.wald_runs`): 385 runs per case for ±5 % at 95 %.
+
+    Parameters
+    ----------
+    runs : int or "wald"
+        A positive run count, or ``"wald"``.
+    confidence : float, default 0.95
+        Confidence level of the Wald interval, in (0, 1); only with ``"wald"``.
+    half_width : float, default 0.05
+        Its half width, in (0, 1); only with ``"wald"``.
+
+    Returns
+    -------
+    int
+        Runs per case.
+
+    Raises
+    ------
+    ValueError
+        For a ``runs`` that is neither, or a confidence or half width out of range.
+
+    Examples
+    --------
+    >>> runs_per_case(150), runs_per_case("wald"), runs_per_case("wald", 0.99, 0.05)
+    (150, 385, 666)
+    """
+    checked = check_parameters({"runs": runs}, {"runs": [Integer(1), Options(("wald",))]})["runs"]
+    if checked == "wald":
+        return wald_runs(confidence, half_width)
+    return int(checked)
+
+
+def _runs_argument(text: str) -> int | str:
+    """The type of ``--runs``: a positive count or ``wald``."""
+    if text == "wald":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive run count or 'wald', got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> None:
     """``python -m aocs campaign``: one campaign, or ``--study`` for both campaigns.
 
@@ -336,7 +387,25 @@ def main(argv: list[str] | None = None) -> None:
         choices=campaign.CAMPAIGN_KINDS,
         help="fault kind of the campaign, or all seven cases (default: all)",
     )
-    parser.add_argument("--runs", type=int, default=150, help="runs per case (default: 150)")
+    parser.add_argument(
+        "--runs",
+        type=_runs_argument,
+        default=150,
+        help="runs per case (default: 150), or 'wald': Wald's run count (3.24) for "
+        "--half-width at --confidence (385 for the defaults)",
+    )
+    parser.add_argument(
+        "--confidence",
+        type=float,
+        default=0.95,
+        help="confidence of the Wald interval of --runs wald (default: 0.95)",
+    )
+    parser.add_argument(
+        "--half-width",
+        type=float,
+        default=0.05,
+        help="half width of the Wald interval of --runs wald, a fraction (default: 0.05)",
+    )
     parser.add_argument(
         "--uncertain", action="store_true", help="draw the uncertain parameters (3.1.5)"
     )
@@ -373,6 +442,19 @@ def main(argv: list[str] | None = None) -> None:
         "study, which also refreshes the shipped rows; <out>/summaries otherwise)",
     )
     args = parser.parse_args(argv)
+    # before anything runs: a stated interval without --runs wald would do nothing
+    if args.runs != "wald" and (args.confidence, args.half_width) != (0.95, 0.05):
+        parser.error("--confidence and --half-width size the study only with --runs wald")
+    sized = args.runs == "wald"
+    try:
+        args.runs = runs_per_case(args.runs, args.confidence, args.half_width)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if sized:
+        print(
+            f"Wald's run count (3.24), ±{args.half_width:.1%} at {args.confidence:.0%}: "
+            f"{args.runs} runs per case"
+        )
 
     t0 = time.perf_counter()
     if args.compare:

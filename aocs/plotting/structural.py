@@ -3,6 +3,9 @@
 - :func:`isolability_comparison_figure` -- the equipment-level isolability matrix of the
   structural model (:func:`aocs.fdi.structural.equipment_isolability`) beside the one
   the fault signatures of Table 4.1 allow, the cells where they differ framed.
+- :func:`measured_isolation_figure` -- the structural matrix beside what campaigns
+  measured (:func:`aocs.montecarlo.metrics.isolation_confusion`), the confusions the
+  structure would have allowed to avoid framed.
 
 The analysis itself is :mod:`aocs.fdi.structural`; this module only draws it.
 
@@ -20,16 +23,24 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.colors import ListedColormap
 from matplotlib.patches import Rectangle
 
 from aocs._validate import InstanceOf, check_parameters
-from aocs.fdi.structural import IsolabilityComparison, compare_with_table_4_1
+from aocs.fdi.isolation import LABELS
+from aocs.fdi.structural import (
+    IsolabilityComparison,
+    compare_with_table_4_1,
+    equipment_isolability,
+)
 
-__all__ = ["isolability_comparison_figure"]
+__all__ = ["isolability_comparison_figure", "measured_isolation_figure"]
 
 _CAUSALITY_WORDS = {"mixed": "mixed", "int": "integral", "der": "derivative"}
 
@@ -110,6 +121,107 @@ def isolability_comparison_figure(comparison: IsolabilityComparison | None = Non
         f"Single-fault isolability: X = row fault isolable from column fault "
         f"({n_diff} cells differ, framed)",
         fontsize=10,
+    )
+    fig.tight_layout()
+    return fig
+
+
+def measured_isolation_figure(
+    measured: Mapping[str, pd.DataFrame], structural: pd.DataFrame | None = None
+) -> plt.Figure:
+    """The structural isolability beside what campaigns measured, at the equipment level.
+
+    Left the structural matrix (:func:`aocs.fdi.structural.equipment_isolability`, grey
+    X: the row fault isolable from the column fault); then one panel per campaign: the
+    share of the row fault's detected runs isolated as the column label
+    (:func:`aocs.montecarlo.metrics.isolation_confusion`), in %, with the row's run count.
+    A red frame marks a confusion (row fault isolated as another fault) that the
+    structure would allow to avoid; a confusion the structure cannot avoid would be
+    framed in black (there is none in the study case's structure with mixed causality).
+
+    Parameters
+    ----------
+    measured : mapping of str to pandas.DataFrame
+        Panel title -> confusion counts (index true labels, columns
+        :data:`aocs.fdi.isolation.LABELS`), at least one.
+    structural : pandas.DataFrame, optional
+        The structural matrix; ``equipment_isolability()`` (grouped thrusters, mixed
+        causality) when omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``1 + len(measured)`` axes; the measured ones carry one image each
+        (``ax.images[0]``, shares in %) and one Rectangle per framed cell.
+
+    Raises
+    ------
+    ValueError
+        For an empty ``measured``, a panel that is not a DataFrame, or labels outside
+        :data:`aocs.fdi.isolation.LABELS`.
+    """
+    if not isinstance(measured, Mapping) or not measured:
+        raise ValueError("measured must be a non-empty mapping of panel title to confusion counts")
+    for title, conf in measured.items():
+        if not isinstance(conf, pd.DataFrame):
+            raise ValueError(f"measured[{title!r}] must be a pandas DataFrame, got {type(conf)}")
+        bad = sorted(set(map(str, conf.index)) - set(LABELS)) + sorted(
+            set(map(str, conf.columns)) - set(LABELS)
+        )
+        if bad:
+            raise ValueError(f"measured[{title!r}]: labels must be of {list(LABELS)}, got {bad}")
+    struct = equipment_isolability() if structural is None else structural
+    rows = [str(c) for c in struct.index]
+    cols = list(LABELS)
+    n_panels = 1 + len(measured)
+    fig, axes = plt.subplots(
+        1, n_panels, figsize=(3.2 + 4.6 * n_panels, 5.6), sharey=False, squeeze=False
+    )
+    axes = axes[0]
+    s = struct.loc[rows, rows].to_numpy(dtype=bool)
+    _draw_matrix(axes[0], s, rows, "structural model (grouped thrusters, mixed causality)")
+    axes[0].set_ylabel("fault (row) [-]")
+    for ax, (title, conf) in zip(axes[1:], measured.items(), strict=True):
+        counts = conf.reindex(index=rows, columns=cols, fill_value=0).to_numpy(dtype=float)
+        n = counts.sum(axis=1)
+        share = np.divide(
+            100.0 * counts, n[:, None], out=np.zeros_like(counts), where=n[:, None] > 0
+        )
+        ax.imshow(share, cmap="Greys", vmin=0, vmax=100, interpolation="nearest", aspect="auto")
+        for r in range(len(rows)):
+            for c in range(len(cols)):
+                if counts[r, c] > 0:
+                    colour = "white" if share[r, c] > 60 else "black"
+                    ax.text(
+                        c,
+                        r,
+                        f"{share[r, c]:.0f}",
+                        ha="center",
+                        va="center",
+                        fontsize=7,
+                        color=colour,
+                    )
+                wrong = cols[c] != rows[r] and counts[r, c] > 0
+                if wrong:
+                    avoidable = cols[c] == "unknown" or bool(struct.loc[rows[r], cols[c]])
+                    ax.add_patch(
+                        Rectangle(
+                            (c - 0.5, r - 0.5), 1, 1, fill=False,
+                            edgecolor="tab:red" if avoidable else "black", lw=1.4,
+                        )
+                    )  # fmt: skip
+        ax.set_xticks(range(len(cols)), cols, rotation=45, ha="right")
+        ax.set_yticks(
+            range(len(rows)), [f"{lab} ({int(k)})" for lab, k in zip(rows, n, strict=True)]
+        )
+        ax.tick_params(labelsize=8)
+        ax.set_xlabel("isolated as [-]")
+        ax.set_title(title, fontsize=9)
+    fig.suptitle(
+        "Structural isolability (X) beside the campaigns' isolation: % of the row fault's "
+        "detected runs (run count) isolated as the column; red frame: a confusion the "
+        "structure allows to avoid",
+        fontsize=9,
     )
     fig.tight_layout()
     return fig

@@ -1,0 +1,292 @@
+"""Which thruster, and how large: a hypothesis bank on the momentum balance (issue 14).
+
+Table 4.1 stops at "a thruster fault". After a thruster alarm, the body's angular
+momentum tells more: with ``H = J ω + J_w M ω_w`` (3.17)-(3.18, wheels inside the
+body), the internal motor and friction torques cancel and
+
+``H(t_b) - H(t_a) = ∫ (T_thr + T_D - ω × H) dt``,
+
+so, from the rate unit, the tachometers and the commanded openings alone (the signals the
+FDI system has), the integral of the thrusters' torque *error* over a segment of the
+window is ``y = ΔH - Σ (T̂_thr(u_k) + T_D - ω_k × H_k) Δt``, with ``T̂_thr`` the torque of
+the commanded openings on the nominal geometry (4.17). Each fault of (3.21) makes that
+error a known function of the openings, scaled by one magnitude:
+
+* thruster i leaking with opening m (stuck open: m = 1): ``e = max(0, m - u_i) A_i``;
+* thruster i stuck closed: ``e = -u_i A_i``, fitted as ``-β u_i A_i``;
+* loss of effectiveness m of every thruster (3.21's φ_i = m): ``e = -m Σ_i u_i A_i``,
+
+with ``A_i = F_i (r_i × f_i)`` the full-opening torque of thruster i. Every hypothesis is
+fitted by least squares over the segments (the leak's m by a bounded scalar search, the
+others in closed form); the one of least residual sum of squares names the thruster and
+the kind, and its fitted magnitude is the fault's estimate, with the least-squares
+standard error from the residual scatter. A leak and a stuck-open thruster are the same
+model: the study case draws leaks up to m = 0.5 (Table 5.1), so a fitted m above
+:data:`STUCK_OPEN_ABOVE` is called stuck open.
+
+Examples
+--------
+>>> import numpy as np
+>>> from aocs.fdi.thruster_faults import torque_error_model
+>>> arms = np.eye(3)[[0, 1, 2, 0]]  # four thrusters' full-opening torques
+>>> u = np.array([[0.0, 0.5, 0.0, 0.2]])
+>>> torque_error_model("leakage", 3, 0.3, u, arms)  # thruster 4 (0-based 3) leaks 0.3
+array([[0.1, 0. , 0. ]])
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import minimize_scalar
+
+from aocs._validate import Real, check_parameters
+from aocs.fdi.estimator import EstimatorModel
+
+__all__ = [
+    "HYPOTHESIS_KINDS",
+    "STUCK_OPEN_ABOVE",
+    "ThrusterDiagnosis",
+    "torque_error_model",
+    "torque_error_segments",
+    "diagnose_thruster_fault",
+]
+
+#: The fault models of the bank: a single thruster's leak (or stuck open), a single
+#: thruster stuck closed, the loss of effectiveness of all.
+HYPOTHESIS_KINDS = ("leakage", "stuck_closed", "loe")
+
+#: A fitted leak opening above this is a stuck-open thruster: leaks are drawn in
+#: (0, 0.5] (Table 5.1), a stuck-open thruster is m = 1; the midpoint separates them.
+STUCK_OPEN_ABOVE = 0.75
+
+
+def torque_error_model(
+    kind: str, thruster: int, magnitude: float, openings: np.ndarray, arms: np.ndarray
+) -> np.ndarray:
+    """The thrusters' torque error of one fault hypothesis at the commanded openings (3.21).
+
+    Parameters
+    ----------
+    kind : {"leakage", "stuck_closed", "loe"}
+        The hypothesis (:data:`HYPOTHESIS_KINDS`); stuck open is a leak of m = 1.
+    thruster : int
+        0-based faulty thruster (ignored for ``"loe"``).
+    magnitude : float
+        Leak opening m, the stuck-closed scale β (1 for the fault itself), or the LOE
+        fraction m.
+    openings : ndarray, shape (n, N)
+        Commanded openings u_k of the N thrusters at n steps, in [0, 1].
+    arms : ndarray, shape (N, 3)
+        Full-opening torques ``A_i = F_i (r_i × f_i)``, N m.
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+        Delivered minus commanded torque, N m.
+    """
+    if kind == "leakage":
+        return np.maximum(0.0, magnitude - openings[:, thruster])[:, None] * arms[thruster]
+    if kind == "stuck_closed":
+        return -magnitude * openings[:, thruster][:, None] * arms[thruster]
+    if kind == "loe":
+        return -magnitude * (openings @ arms)
+    raise ValueError(f"kind must be one of {list(HYPOTHESIS_KINDS)}, got {kind!r}")
+
+
+def _segment_sums(values: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Sum of ``values[k]`` over each segment ``edges[j] <= k < edges[j + 1]``."""
+    cum = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)])
+    return cum[edges[1:]] - cum[edges[:-1]]
+
+
+def torque_error_segments(
+    rate: np.ndarray,
+    wheel_speed: np.ndarray,
+    openings: np.ndarray,
+    dt: float,
+    segment_steps: int,
+    model: EstimatorModel,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Integrated thruster torque error per segment, from the momentum balance.
+
+    ``y_j = H(b_j) - H(a_j) - Σ_{a_j <= k < b_j} (T̂_thr(u_k) + T_D - ω_k × H_k) Δt`` with
+    ``H = J ω + J_w M ω_w`` of the measured rate and wheel speeds, nominal J, M, J_w, the
+    inputs held over each step as in the kernel.
+
+    Parameters
+    ----------
+    rate : ndarray, shape (n + 1, 3)
+        Rate-unit readings at the steps of the window and the one after, rad/s.
+    wheel_speed : ndarray, shape (n + 1, 4)
+        Tachometer readings at the same steps, rad/s.
+    openings : ndarray, shape (n, N)
+        Commanded openings at the window's steps.
+    dt : float
+        Step, s.
+    segment_steps : int
+        Steps per segment (the last, partial segment is dropped).
+    model : EstimatorModel
+        The FDI system's nominal model (:func:`aocs.fdi.estimator.estimator_model`).
+
+    Returns
+    -------
+    y : ndarray, shape (m, 3)
+        Integrated torque error of each of the m segments, N m s.
+    edges : ndarray of int, shape (m + 1,)
+        Segment boundaries, step indices into ``openings``.
+    """
+    n = openings.shape[0]
+    m = n // segment_steps
+    if m < 1:
+        raise ValueError(f"the window holds {n} steps, fewer than one segment ({segment_steps})")
+    edges = np.arange(m + 1) * segment_steps
+    h = rate @ model.inertia.T + model.wheel_inertia * wheel_speed @ model.wheel_axes.T
+    rhs = openings @ model.thrust_torque + model.disturbance - np.cross(rate[:n], h[:n])
+    y = h[edges[1:]] - h[edges[:-1]] - _segment_sums(rhs, edges) * dt
+    return y, edges
+
+
+@dataclass(frozen=True)
+class ThrusterDiagnosis:
+    """The bank's answer: which fault, how large, and how the hypotheses compare.
+
+    Attributes
+    ----------
+    kind : str
+        ``"leakage"``, ``"stuck_open"``, ``"stuck_closed"`` or ``"loe"``.
+    thruster : int or None
+        1-based faulty thruster; None for a loss of effectiveness of all.
+    magnitude : float
+        Fitted magnitude: leak opening m (1 for stuck open), stuck-closed scale β (1 for
+        the fault as modelled), LOE fraction m.
+    magnitude_sigma : float
+        Its least-squares standard error.
+    hypotheses : pandas.DataFrame
+        Every hypothesis (``kind``, ``thruster``, ``magnitude``, ``magnitude_sigma``,
+        ``rss``), best first; ``rss`` in (N m s)².
+    rss_no_fault : float
+        Residual sum of squares with no fault at all.
+    """
+
+    kind: str
+    thruster: int | None
+    magnitude: float
+    magnitude_sigma: float
+    hypotheses: pd.DataFrame
+    rss_no_fault: float
+
+    @property
+    def label(self) -> str:
+        """``thruster<i>`` for a single thruster, ``thrusters`` for a loss of effectiveness."""
+        return "thrusters" if self.thruster is None else f"thruster{self.thruster}"
+
+
+def _linear_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Least squares ``y ≈ β x`` over segments: β, its standard error, the RSS."""
+    xx = float(np.sum(x * x))
+    if xx <= 0.0:
+        return 0.0, np.inf, float(np.sum(y * y))
+    beta = float(np.sum(x * y)) / xx
+    rss = float(np.sum((y - beta * x) ** 2))
+    dof = max(y.size - 1, 1)
+    return beta, float(np.sqrt(rss / dof / xx)), rss
+
+
+def diagnose_thruster_fault(
+    rate: np.ndarray,
+    wheel_speed: np.ndarray,
+    openings: np.ndarray,
+    model: EstimatorModel,
+    dt: float,
+    segment_s: float = 1.0,
+) -> ThrusterDiagnosis:
+    """Name the faulty thruster, its fault kind and its magnitude from a window of signals.
+
+    Parameters
+    ----------
+    rate : ndarray, shape (n + 1, 3)
+        Rate-unit readings over the window (from the alarm on) and one step after, rad/s.
+    wheel_speed : ndarray, shape (n + 1, 4)
+        Tachometer readings at the same steps, rad/s.
+    openings : ndarray, shape (n, N)
+        Commanded openings at the window's steps, in [0, 1].
+    model : EstimatorModel
+        The FDI system's nominal model (:func:`aocs.fdi.estimator.estimator_model`).
+    dt : float
+        Step, s.
+    segment_s : float, default 1.0
+        Length of the integration segments, s: long enough to average the rate unit's
+        noise, short against the firings.
+
+    Returns
+    -------
+    ThrusterDiagnosis
+
+    Raises
+    ------
+    ValueError
+        For arrays of the wrong shapes, openings outside [0, 1], or a window shorter than
+        one segment.
+    """
+    c = check_parameters(
+        {"dt": dt, "segment_s": segment_s},
+        {"dt": Real(0.0, low_open=True), "segment_s": Real(0.0, low_open=True)},
+    )
+    rate, wheel_speed = np.asarray(rate, float), np.asarray(wheel_speed, float)
+    openings = np.asarray(openings, float)
+    n_thr = model.thrust_torque.shape[0]
+    if openings.ndim != 2 or openings.shape[1] != n_thr:
+        raise ValueError(f"openings must have shape (n, {n_thr}), got {openings.shape}")
+    n = openings.shape[0]
+    if rate.shape != (n + 1, 3) or wheel_speed.shape != (n + 1, model.wheel_axes.shape[1]):
+        raise ValueError(
+            f"rate and wheel_speed must have n + 1 = {n + 1} rows of 3 and "
+            f"{model.wheel_axes.shape[1]} columns, got {rate.shape} and {wheel_speed.shape}"
+        )
+    if np.any((openings < 0.0) | (openings > 1.0)):
+        raise ValueError("openings must be in [0, 1]")
+    steps = max(1, int(round(c["segment_s"] / c["dt"])))
+    y, edges = torque_error_segments(rate, wheel_speed, openings, c["dt"], steps, model)
+    arms = model.thrust_torque
+    rows = []
+    for i in range(n_thr):
+        # a leak of opening m: e = max(0, m - u_i) A_i, nonlinear in m
+        u_i = openings[:, i]
+
+        def rss(m: float, u_i: np.ndarray = u_i, i: int = i) -> float:
+            e = np.maximum(0.0, m - u_i)[:, None] * arms[i]
+            return float(np.sum((y - _segment_sums(e, edges) * c["dt"]) ** 2))
+
+        fit = minimize_scalar(rss, bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-6})
+        m_hat = float(fit.x)
+        # standard error from the local linearisation ∂e/∂m = 1[u_i < m] A_i
+        x = _segment_sums((u_i < m_hat)[:, None] * arms[i], edges) * c["dt"]
+        _, sigma, _ = _linear_fit(
+            x, y - _segment_sums(np.maximum(0.0, m_hat - u_i)[:, None] * arms[i], edges) * c["dt"]
+        )
+        rows.append(("leakage", i + 1, m_hat, sigma, float(fit.fun)))
+        # stuck closed: e = -β u_i A_i
+        x = _segment_sums(-u_i[:, None] * arms[i], edges) * c["dt"]
+        beta, sigma, value = _linear_fit(x, y)
+        rows.append(("stuck_closed", i + 1, beta, sigma, value))
+    x = _segment_sums(-(openings @ arms), edges) * c["dt"]
+    m_loe, sigma, value = _linear_fit(x, y)
+    rows.append(("loe", None, m_loe, sigma, value))
+    table = pd.DataFrame(rows, columns=["kind", "thruster", "magnitude", "magnitude_sigma", "rss"])
+    table = table.sort_values("rss", kind="stable").reset_index(drop=True)
+    best = table.iloc[0]
+    kind = str(best["kind"])
+    if kind == "leakage" and best["magnitude"] > STUCK_OPEN_ABOVE:
+        kind = "stuck_open"
+    thruster = None if pd.isna(best["thruster"]) else int(best["thruster"])
+    return ThrusterDiagnosis(
+        kind=kind,
+        thruster=thruster,
+        magnitude=float(best["magnitude"]),
+        magnitude_sigma=float(best["magnitude_sigma"]),
+        hypotheses=table,
+        rss_no_fault=float(np.sum(y * y)),
+    )
