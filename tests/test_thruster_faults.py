@@ -134,3 +134,55 @@ def test_bad_input_is_refused_before_any_fit(quiet):
         diagnose_thruster_fault(**ok, model=model, dt=0.1, segment_s=5.0)
     with pytest.raises(ValueError, match="kind must be one of"):
         torque_error_model("stuck", 0, 1.0, np.zeros((2, 12)), np.zeros((12, 3)))
+
+
+def test_diagnose_run_names_the_sample_leak_from_its_own_alarm():
+    """The thesis' leakage sample run (5.3.2), with every noise: thruster 6, m = 0.216."""
+    from aocs.fdi.thruster_faults import diagnose_run
+    from aocs.thesis import SAMPLE_FAULTS
+
+    fault = SAMPLE_FAULTS["leakage"]
+    run = aocs.simulate(fault, seed=5)
+    d = diagnose_run(run)
+    assert (d.kind, d.label) == ("leakage", f"thruster{fault.component}")
+    assert d.magnitude == pytest.approx(fault.magnitude, rel=0.05)
+    assert abs(d.magnitude - fault.magnitude) < 4.0 * d.magnitude_sigma + 1e-3
+
+
+def test_diagnose_run_refuses_untraced_and_alarm_free_runs():
+    from aocs.fdi.thruster_faults import diagnose_run
+
+    with pytest.raises(ValueError, match="record_every=1"):
+        diagnose_run(aocs.simulate(seed=5, record_every=0))
+    with pytest.raises(ValueError, match="no alarm"):
+        diagnose_run(aocs.simulate(seed=5))
+    with pytest.raises(ValueError, match="window_s must be"):
+        diagnose_run(aocs.simulate(seed=5), window_s=0.0)
+
+
+def test_the_campaign_draws_are_the_rows_faults_and_are_diagnosed():
+    """Two leakage draws of the first campaign: the rows' faults, each thruster named."""
+    from aocs.montecarlo import sampling
+    from aocs.montecarlo.thruster_diagnosis import diagnose_campaign_draws
+
+    table = diagnose_campaign_draws("leakage", 2)
+    draws = sampling.sample_runs("leakage", 2, 2019, aocs.load_case())
+    np.testing.assert_array_equal(table["component"], draws["component"])
+    assert table["detected"].all()
+    assert (table["est_thruster"] == table["component"]).all()
+    np.testing.assert_allclose(table["est_magnitude"], table["magnitude"], rtol=0.05)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"kind": "rw_friction", "n_runs": 1}, "kind must be"),
+        ({"kind": "loe", "n_runs": 0}, "n_runs must be"),
+        ({"kind": "loe", "n_runs": 1, "fdi": False}, "must name an FDI system"),
+    ],
+)
+def test_campaign_diagnosis_refuses_bad_arguments(kwargs, message):
+    from aocs.montecarlo.thruster_diagnosis import diagnose_campaign_draws
+
+    with pytest.raises(ValueError, match=message):
+        diagnose_campaign_draws(**kwargs)

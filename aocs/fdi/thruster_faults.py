@@ -37,13 +37,16 @@ array([[0.1, 0. , 0. ]])
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from scipy.optimize import minimize_scalar
 
 from aocs._validate import Real, check_parameters
-from aocs.fdi.estimator import EstimatorModel
+from aocs.fdi.designs import FDI_DESIGNS
+from aocs.fdi.estimator import EstimatorModel, estimator_model
+from aocs.model.scenario import scenario_for
 
 __all__ = [
     "HYPOTHESIS_KINDS",
@@ -52,6 +55,7 @@ __all__ = [
     "torque_error_model",
     "torque_error_segments",
     "diagnose_thruster_fault",
+    "diagnose_run",
 ]
 
 #: The fault models of the bank: a single thruster's leak (or stuck open), a single
@@ -289,4 +293,58 @@ def diagnose_thruster_fault(
         magnitude_sigma=float(best["magnitude_sigma"]),
         hypotheses=table,
         rss_no_fault=float(np.sum(y * y)),
+    )
+
+
+def diagnose_run(run: Any, window_s: float = 300.0, segment_s: float = 1.0) -> ThrusterDiagnosis:
+    """:func:`diagnose_thruster_fault` on a run's own signals, from its first alarm on.
+
+    Parameters
+    ----------
+    run : aocs.RunResult
+        A run traced at every step (``record_every=1``) whose FDI system raised an alarm.
+    window_s : float, default 300.0
+        Length of the window after the first alarm, s (cut at the end of the run).
+    segment_s : float, default 1.0
+        See :func:`diagnose_thruster_fault`.
+
+    Returns
+    -------
+    ThrusterDiagnosis
+
+    Raises
+    ------
+    ValueError
+        For a run not traced at every step, a run without an alarm, or a bad window.
+
+    Examples
+    --------
+    >>> import aocs
+    >>> from aocs.fdi.thruster_faults import diagnose_run
+    >>> run = aocs.simulate(aocs.Fault("leakage", 6, 0.2, t_f_s=3000.0), seed=1)  # doctest: +SKIP
+    >>> diagnose_run(run).label, round(diagnose_run(run).magnitude, 2)  # doctest: +SKIP
+    ('thruster6', 0.2)
+    """
+    c = check_parameters(
+        {"window_s": window_s, "segment_s": segment_s},
+        {"window_s": Real(0.0, low_open=True), "segment_s": Real(0.0, low_open=True)},
+    )
+    if getattr(run, "record_every", None) != 1:
+        raise ValueError("the run must be traced at every step: simulate(..., record_every=1)")
+    alarm_s = run.outcome()["first_alarm_s"]
+    if not np.isfinite(alarm_s):
+        raise ValueError("the run raised no alarm: there is no fault to diagnose")
+    case = run.case
+    dt = case.simulation.dt_s
+    k0 = int(round(alarm_s / dt))
+    k1 = min(k0 + int(round(c["window_s"] / dt)), len(run.t_s) - 1)
+    design = run.design if run.design is not None else FDI_DESIGNS["thesis"]
+    tr = run.traces
+    return diagnose_thruster_fault(
+        tr.rate_meas[k0 : k1 + 1],
+        tr.wheel_speed_meas[k0 : k1 + 1],
+        scenario_for(case).schedule[k0:k1],
+        estimator_model(case, design),
+        dt,
+        c["segment_s"],
     )
