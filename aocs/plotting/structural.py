@@ -192,15 +192,9 @@ def measured_isolation_figure(
             for c in range(len(cols)):
                 if counts[r, c] > 0:
                     colour = "white" if share[r, c] > 60 else "black"
-                    ax.text(
-                        c,
-                        r,
-                        f"{share[r, c]:.0f}",
-                        ha="center",
-                        va="center",
-                        fontsize=7,
-                        color=colour,
-                    )
+                    # under 1 %: one decimal, so that a rare confusion does not read as 0
+                    text = f"{share[r, c]:.0f}" if share[r, c] >= 1.0 else f"{share[r, c]:.1f}"
+                    ax.text(c, r, text, ha="center", va="center", fontsize=7, color=colour)
                 wrong = cols[c] != rows[r] and counts[r, c] > 0
                 if wrong:
                     avoidable = cols[c] == "unknown" or bool(struct.loc[rows[r], cols[c]])
