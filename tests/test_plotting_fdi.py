@@ -18,6 +18,7 @@ from aocs import thesis
 from aocs.fdi.consistency import consistency_table
 from aocs.fdi.estimator import STATE_NAMES
 from aocs.fdi.isolation import ISOLATION_LOG_S, RESIDUAL_NAMES, isolate, signature_matrix
+from aocs.montecarlo import reference_study
 from aocs.plotting import fdi
 from aocs.thesis import SAMPLE_FAULTS
 
@@ -46,6 +47,8 @@ STEMS = {
     "fdi_glr_explained",
     "structural_isolability",
 }
+#: ... and what the notebook adds when the shipped reference study is the installed code's
+NOTEBOOK_STEMS = STEMS | {"isolability_measured"}
 
 
 @pytest.fixture(autouse=True)
@@ -358,7 +361,7 @@ def notebook_text(nb):
 def test_notebook_runs_and_saves_the_figures(tmp_path):
     nb = run_notebook(tmp_path, figures_folder=str(tmp_path / "figures"))
     saved = {p.stem for p in (tmp_path / "figures").glob("*.png")}
-    assert saved == STEMS
+    assert saved == (NOTEBOOK_STEMS if reference_study.status().matches else STEMS)
     text = notebook_text(nb)
     assert "isolated as thrusters" in text
     assert "Table B.2 (true error): ours" in text and "Table B.3 (innovation): ours" in text

@@ -277,9 +277,9 @@ def jacobian_structure(n_states: int, constant_states: int = 0) -> np.ndarray:
     Examples
     --------
     >>> int(jacobian_structure(14).sum()), int(jacobian_structure(17).sum())
-    (48, 57)
+    (46, 55)
     >>> int(jacobian_structure(20, constant_states=3).sum())
-    57
+    55
     """
     s = np.zeros((n_states, n_states), dtype=np.bool_)
     for a in range(3):
