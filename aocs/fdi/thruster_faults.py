@@ -268,9 +268,9 @@ def diagnose_thruster_fault(
         m_hat = float(fit.x)
         # standard error from the local linearisation ∂e/∂m = 1[u_i < m] A_i
         x = _segment_sums((u_i < m_hat)[:, None] * arms[i], edges) * c["dt"]
-        _, sigma, _ = _linear_fit(
-            x, y - _segment_sums(np.maximum(0.0, m_hat - u_i)[:, None] * arms[i], edges) * c["dt"]
-        )
+        xx = float(np.sum(x * x))
+        dof = max(y.size - 1, 1)
+        sigma = float(np.sqrt(fit.fun / dof / xx)) if xx > 0.0 else np.inf
         rows.append(("leakage", i + 1, m_hat, sigma, float(fit.fun)))
         # stuck closed: e = -β u_i A_i
         x = _segment_sums(-u_i[:, None] * arms[i], edges) * c["dt"]
