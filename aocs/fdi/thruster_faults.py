@@ -188,6 +188,12 @@ class ThrusterDiagnosis:
         return "thrusters" if self.thruster is None else f"thruster{self.thruster}"
 
 
+def _standard_error(x: np.ndarray, rss: float) -> float:
+    """Least-squares standard error of β in ``y ≈ β x``: ``sqrt(RSS / (n - 1) / Σ x²)``."""
+    xx = float(np.sum(x * x))
+    return float(np.sqrt(rss / max(x.size - 1, 1) / xx)) if xx > 0.0 else np.inf
+
+
 def _linear_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
     """Least squares ``y ≈ β x`` over segments: β, its standard error, the RSS."""
     xx = float(np.sum(x * x))
@@ -195,8 +201,7 @@ def _linear_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
         return 0.0, np.inf, float(np.sum(y * y))
     beta = float(np.sum(x * y)) / xx
     rss = float(np.sum((y - beta * x) ** 2))
-    dof = max(y.size - 1, 1)
-    return beta, float(np.sqrt(rss / dof / xx)), rss
+    return beta, _standard_error(x, rss), rss
 
 
 def diagnose_thruster_fault(
@@ -256,28 +261,28 @@ def diagnose_thruster_fault(
     y, edges = torque_error_segments(rate, wheel_speed, openings, c["dt"], steps, model)
     arms = model.thrust_torque
     rows = []
+
+    def integrated(kind: str, thruster: int, magnitude: float) -> np.ndarray:
+        """A hypothesis' torque error integrated over the segments, like y."""
+        e = torque_error_model(kind, thruster, magnitude, openings, arms)
+        return _segment_sums(e, edges) * c["dt"]
+
     for i in range(n_thr):
-        # a leak of opening m: e = max(0, m - u_i) A_i, nonlinear in m
-        u_i = openings[:, i]
-
-        def rss(m: float, u_i: np.ndarray = u_i, i: int = i) -> float:
-            e = np.maximum(0.0, m - u_i)[:, None] * arms[i]
-            return float(np.sum((y - _segment_sums(e, edges) * c["dt"]) ** 2))
-
-        fit = minimize_scalar(rss, bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-6})
+        # a leak of opening m, nonlinear in m: a bounded scalar search
+        fit = minimize_scalar(
+            lambda m, i=i: float(np.sum((y - integrated("leakage", i, m)) ** 2)),
+            bounds=(0.0, 1.0),
+            method="bounded",
+            options={"xatol": 1e-6},
+        )
         m_hat = float(fit.x)
         # standard error from the local linearisation ∂e/∂m = 1[u_i < m] A_i
-        x = _segment_sums((u_i < m_hat)[:, None] * arms[i], edges) * c["dt"]
-        xx = float(np.sum(x * x))
-        dof = max(y.size - 1, 1)
-        sigma = float(np.sqrt(fit.fun / dof / xx)) if xx > 0.0 else np.inf
-        rows.append(("leakage", i + 1, m_hat, sigma, float(fit.fun)))
-        # stuck closed: e = -β u_i A_i
-        x = _segment_sums(-u_i[:, None] * arms[i], edges) * c["dt"]
-        beta, sigma, value = _linear_fit(x, y)
+        x = _segment_sums((openings[:, i] < m_hat)[:, None] * arms[i], edges) * c["dt"]
+        rows.append(("leakage", i + 1, m_hat, _standard_error(x, float(fit.fun)), float(fit.fun)))
+        # stuck closed: e = -β u_i A_i, linear in β
+        beta, sigma, value = _linear_fit(integrated("stuck_closed", i, 1.0), y)
         rows.append(("stuck_closed", i + 1, beta, sigma, value))
-    x = _segment_sums(-(openings @ arms), edges) * c["dt"]
-    m_loe, sigma, value = _linear_fit(x, y)
+    m_loe, sigma, value = _linear_fit(integrated("loe", 0, 1.0), y)
     rows.append(("loe", None, m_loe, sigma, value))
     table = pd.DataFrame(rows, columns=["kind", "thruster", "magnitude", "magnitude_sigma", "rss"])
     table = table.sort_values("rss", kind="stable").reset_index(drop=True)
