@@ -52,6 +52,7 @@ RESULT_MODULES = (
     "fdi/estimator.py",
     "fdi/isolation.py",
     "fdi/outcome.py",
+    "fdi/thruster_faults.py",
     "simulation.py",
     "montecarlo/sampling.py",
     "montecarlo/campaign.py:run_one",

@@ -42,10 +42,15 @@ from aocs.core.closed_loop import (
     empty_traces,
     run_closed_loop,
 )
-from aocs.core.dimensions import N_THRUSTERS, N_WHEELS
+from aocs.core.dimensions import N_THRUSTERS, N_WHEELS, RESIDUAL_GROUP_STARTS
 from aocs.core.glr import window_length
 from aocs.core.quaternion import error_angles_xyz, quats_to_euler_xyz
-from aocs.fdi.calibration import Calibration, calibration_design, default_calibration
+from aocs.fdi.calibration import (
+    Calibration,
+    calibration_design,
+    default_calibration,
+    group_information,
+)
 from aocs.fdi.designs import FDI_CHOICES, FDI_DESIGNS, FdiDesign, fdi_design
 from aocs.fdi.estimator import (
     INERTIA_STATE_NAMES,
@@ -55,6 +60,12 @@ from aocs.fdi.estimator import (
 )
 from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES, isolation_log_steps
 from aocs.fdi.outcome import CROSSING_SCALES, first_effect_step, run_outcome
+from aocs.fdi.thruster_faults import (
+    DIAGNOSIS_SEGMENT_S,
+    DIAGNOSIS_WINDOW_S,
+    ThrusterDiagnosis,
+    diagnose_segments,
+)
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import Fault
 from aocs.model.scenario import Scenario, scenario_for
@@ -126,6 +137,10 @@ def _column_docs() -> dict[str, str]:
         cols[f"residual_{name}"] = f"residual {name} (4.35), rad, rad/s or N m"
         cols[f"glr_{name}"] = f"GLR statistic of {name} (4.36)"
         cols[f"decision_{name}"] = f"decision of {name} (4.37), 0/1"
+    for name in RESIDUAL_NAMES:
+        cols[f"cusum_{name}"] = f"two-sided CUSUM statistic of {name}, σ units (issue 15)"
+    for group in RESIDUAL_GROUPS:
+        cols[f"group_glr_{group}"] = f"multivariate GLR statistic of the {group} residuals"
     return cols
 
 
@@ -133,6 +148,27 @@ def _column_docs() -> dict[str, str]:
 #: Each row is the state and the measurements at ``t_s`` and the commands, openings and
 #: delivered thruster forces held over the step that starts at ``t_s``.
 COLUMNS: dict[str, str] = _column_docs()
+
+
+def _kernel_arrays(params: tuple) -> tuple:
+    """The kernel's parameters with every array writable and C-ordered.
+
+    A read-only or non-contiguous array is another numba type: every jitted callee that
+    sees both would compile twice on a cold start (issue 13). Copies only where needed.
+    """
+    fields = {}
+    for name, value in params._asdict().items():
+        if isinstance(value, np.ndarray):
+            value = np.require(value, requirements=("C", "W"))
+        elif isinstance(value, tuple) and hasattr(value, "_asdict"):
+            value = _kernel_arrays(value)
+        fields[name] = value
+    return type(params)(**fields)
+
+
+def _diagnosis_segment_steps(dt_s: float) -> int:
+    """Steps per segment of the thruster diagnosis' window."""
+    return max(1, round(DIAGNOSIS_SEGMENT_S / dt_s))
 
 
 def run_seeds(seed: int | np.random.SeedSequence) -> tuple[np.random.SeedSequence, ...]:
@@ -238,6 +274,8 @@ def _loop_params(
         ]
     )
     friction = np.array([w.coulomb_friction_Nm, w.viscous_friction_Nm, w.viscous_exponent])
+    glr_length = window_length(case.fdi.glr_window_s, sim.dt_s)
+    arm_step = int(round(case.fdi.arm_after_s / sim.dt_s))
     return LoopParams(
         reference=Reference(
             dt=sim.dt_s,
@@ -292,16 +330,26 @@ def _loop_params(
         ),
         fdi=FdiTuning(
             enabled=design is not None,
-            glr_length=window_length(case.fdi.glr_window_s, sim.dt_s),
-            mu=cal.mu,
-            sigma=cal.sigma,
-            thresholds=cal.thresholds,
-            arm_step=int(round(case.fdi.arm_after_s / sim.dt_s)),
+            glr_length=glr_length,
+            # writable copies: the kernel's callees compile once for writable arrays
+            mu=np.array(cal.mu),
+            sigma=np.array(cal.sigma),
+            thresholds=np.array(cal.thresholds),
+            arm_step=arm_step,
             baseline=_baseline_mask(design),
             baseline_steps=0.0 if design is None else design.baseline_time_constant_s / sim.dt_s,
             friction_hold_steps=0 if design is None else round(design.friction_hold_s / sim.dt_s),
             crossing_scales=np.array(CROSSING_SCALES),
             log_steps=isolation_log_steps(sim.dt_s),
+            cusum_drift=cal.cusum_drift,
+            cusum_thresholds=np.array(cal.cusum_thresholds),
+            # the CUSUM sees the samples of the first armed GLR window on
+            cusum_start_step=max(arm_step - glr_length, 0),
+            group_information=group_information(cal.residual_covariance),
+            group_starts=np.array(RESIDUAL_GROUP_STARTS, dtype=np.int64),
+            group_thresholds=np.array(cal.group_thresholds),
+            diagnosis_segment_steps=_diagnosis_segment_steps(sim.dt_s),
+            diagnosis_segments=round(DIAGNOSIS_WINDOW_S / DIAGNOSIS_SEGMENT_S),
         ),
         fault=FaultInjection(
             kind=code,
@@ -420,6 +468,31 @@ class RunResult:
             log > 0.5 if start >= 0 else None,
         )
 
+    def thruster_diagnosis(self) -> ThrusterDiagnosis | None:
+        """Which thruster, which fault and how large, from the window after the first alarm.
+
+        The hypothesis bank of :func:`aocs.fdi.thruster_faults.diagnose_segments` on the
+        momentum-balance segments the kernel kept over the
+        :data:`aocs.fdi.thruster_faults.DIAGNOSIS_WINDOW_S` after the run's first alarm
+        (issue 14); the same as :func:`aocs.fdi.thruster_faults.diagnose_run` on a traced
+        run, without the traces.
+
+        Returns
+        -------
+        ThrusterDiagnosis or None
+            None when the run raised no alarm, ran no FDI system, or its window holds
+            fewer than two segments (an alarm near the end of the run).
+        """
+        start, count = (int(v) for v in self.fdi.diagnosis_window)
+        if self.design is None or start < 0 or count < 2:
+            return None
+        steps = _diagnosis_segment_steps(self.case.simulation.dt_s)
+        openings = self._scenario.schedule[start : start + count * steps]
+        arms = estimator_model(self.case, self.design).thrust_torque
+        return diagnose_segments(
+            self.fdi.diagnosis_segments[:count], openings, arms, self.case.simulation.dt_s, steps
+        )
+
     @property
     def filter_diverged_s(self) -> float:
         """Time at which the filter diverged (then every residual alarms), s; NaN if never."""
@@ -447,9 +520,29 @@ class RunResult:
         :data:`aocs.fdi.outcome.CROSSING_SCALES`; the row of scale 1 is
         :attr:`first_cross_s`.
         """
-        steps = self.fdi.scale_crossings.astype(float)
-        steps[steps < 0] = np.nan
-        return steps * self.case.simulation.dt_s
+        return self._steps_to_s(self.fdi.scale_crossings)
+
+    @property
+    def cusum_crossings_s(self) -> np.ndarray:
+        """First armed time each residual's CUSUM reached ``s h_i``, s (NaN if never).
+
+        Shape ``(len(CROSSING_SCALES), 17)``, like :attr:`scale_crossings_s` (issue 15).
+        """
+        return self._steps_to_s(self.fdi.cusum_scale_crossings)
+
+    @property
+    def group_glr_crossings_s(self) -> np.ndarray:
+        """First armed time each group GLR reached ``s`` times its threshold, s (or NaN).
+
+        Shape ``(len(CROSSING_SCALES), 4)``, groups in the order of
+        :data:`aocs.fdi.isolation.RESIDUAL_GROUPS` (issue 15).
+        """
+        return self._steps_to_s(self.fdi.group_glr_scale_crossings)
+
+    def _steps_to_s(self, steps: np.ndarray) -> np.ndarray:
+        t = steps.astype(float)
+        t[t < 0] = np.nan
+        return t * self.case.simulation.dt_s
 
     @property
     def residual_mean(self) -> np.ndarray:
@@ -555,6 +648,9 @@ class RunResult:
             cols[f"residual_{name}"] = tr.residual[:, j]
             cols[f"glr_{name}"] = tr.glr[:, j]
             cols[f"decision_{name}"] = tr.decision[:, j]
+            cols[f"cusum_{name}"] = tr.cusum[:, j]
+        for j, group in enumerate(RESIDUAL_GROUPS):
+            cols[f"group_glr_{group}"] = tr.group_glr[:, j]
         df = pd.DataFrame(cols, index=pd.Index(self.t_s, name="t_s"))
         return df[[c for c in COLUMNS if c in df.columns]]
 
@@ -677,10 +773,14 @@ def simulate(
         else nominal_uncertainty(case)
     )
     noise = _draw_noise(case, np.random.default_rng(noise_seed))
-    params = _loop_params(case, scenario, fault, unc, cal, record_covariance, design)
+    params = _kernel_arrays(
+        _loop_params(case, scenario, fault, unc, cal, record_covariance, design)
+    )
     n = case.simulation.n_steps
     rows = 0 if record_every == 0 else -(-n // record_every)
-    summary = empty_summary(params.fdi.log_steps, len(CROSSING_SCALES))
+    summary = empty_summary(
+        params.fdi.log_steps, len(CROSSING_SCALES), params.fdi.diagnosis_segments
+    )
     n_states = params.fdi_model.p0_diag.shape[0]
     traces = empty_traces(rows, rows if record_covariance else 0, n_states)
     t0 = time.perf_counter()

@@ -25,8 +25,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from aocs.core.cusum import cusum_update
 from aocs.core.dimensions import (
     N_MEASUREMENTS,
+    N_RESIDUAL_GROUPS,
     N_RESIDUALS,
     N_STATES,
     N_THRUSTERS,
@@ -50,7 +52,13 @@ from aocs.core.estimator import (
     transition_matrix_into,
     transition_pattern,
 )
-from aocs.core.glr import decisions, glr_update, record_first_crossings
+from aocs.core.glr import (
+    decisions,
+    glr_update,
+    group_glr_update,
+    record_first_crossings,
+    record_scale_crossings,
+)
 from aocs.core.isolation import log_decisions
 from aocs.core.quaternion import attitude_error_angles, quat_to_euler_xyz, wrap_angle
 from aocs.core.sensors import rate_unit, star_tracker, tachometers
@@ -168,6 +176,18 @@ class FdiTuning(NamedTuple):
     friction_hold_steps: int  # friction tests held this long after a wheel's γ band (0: none)
     crossing_scales: np.ndarray  # (m,) increasing threshold scales kept in scale_crossings
     log_steps: int  # length of the decision log (4.38), steps
+    # the detectors beside the GLR (issue 15), on the same residuals; they only observe:
+    # no decision of theirs acts on the loop or the isolation
+    cusum_drift: float  # ν of the two-sided CUSUM, in σ (aocs.core.cusum)
+    cusum_thresholds: np.ndarray  # (17,) h_i
+    cusum_start_step: int  # the CUSUM sums from this step on (zero before)
+    group_information: np.ndarray  # (17, 17) block-diagonal inverse group covariance
+    group_starts: np.ndarray  # (G,) first residual of each group (RESIDUAL_GROUP_STARTS)
+    group_thresholds: np.ndarray  # (G,) thresholds of the group GLRs
+    # the thruster diagnosis' window after the first alarm (issue 14): segments of
+    # diagnosis_segment_steps steps, diagnosis_segments of them at most
+    diagnosis_segment_steps: int
+    diagnosis_segments: int
 
 
 class FaultInjection(NamedTuple):
@@ -235,12 +255,14 @@ TRACE_SHAPES: dict[str, tuple[int, ...]] = {
     "residual": (N_RESIDUALS,),  # residuals (4.35)
     "glr": (N_RESIDUALS,),  # GLR statistics (4.36)
     "decision": (N_RESIDUALS,),  # decisions (4.37), 0/1
+    "cusum": (N_RESIDUALS,),  # two-sided CUSUM statistics (issue 15)
+    "group_glr": (N_RESIDUAL_GROUPS,),  # multivariate GLR of each residual group
     "covariance": ("n_states", "n_states"),  # P after the update, if asked for (else none)
 }
 
 #: The per-run figures the kernel keeps whatever it records (the campaign path): name ->
 #: (shape, initial value, dtype); ``"log_steps"`` in a shape is the decision log's length,
-#: ``"n_scales"`` the number of crossing scales.
+#: ``"n_scales"`` the number of crossing scales, ``"n_diagnosis"`` the diagnosis segments.
 #: :class:`LoopSummary` has these fields, in this order.
 SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
     "pointing_sq": ((4,), 0.0, np.float64),  # Σ squared true pointing error per axis, count
@@ -249,6 +271,8 @@ SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
     "glr_max_after": ((N_RESIDUALS,), 0.0, np.float64),  # largest GLR from the fault step on
     "first_cross": ((N_RESIDUALS,), -1, np.int64),  # first step with decision 1, -1 if none
     "residual_moments": ((3, N_RESIDUALS), 0.0, np.float64),  # count, Σ r, Σ r² once armed
+    # Σ r_i r_j once armed, within each residual group (zero across groups)
+    "residual_products": ((N_RESIDUALS, N_RESIDUALS), 0.0, np.float64),
     "est_error_sq": ((4,), 0.0, np.float64),  # Σ squared attitude estimation error, count
     "decision_log": (("log_steps", N_RESIDUALS), 0.0, np.float64),  # λ(k) from the log start
     "log_start": ((1,), -1, np.int64),  # step of the first logged λ, -1 if none
@@ -259,6 +283,19 @@ SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
     "scale_log_start": (("n_scales",), -1, np.int64),
     # first step at which the filter's state or covariance was not finite, -1 if never
     "filter_diverged": ((1,), -1, np.int64),
+    # the detectors beside the GLR (issue 15): maxima once armed, before and from the
+    # fault step, and first armed crossings at each scale of their thresholds
+    "cusum_max_before": ((N_RESIDUALS,), 0.0, np.float64),
+    "cusum_max_after": ((N_RESIDUALS,), 0.0, np.float64),
+    "cusum_scale_crossings": (("n_scales", N_RESIDUALS), -1, np.int64),
+    "group_glr_max_before": ((N_RESIDUAL_GROUPS,), 0.0, np.float64),
+    "group_glr_max_after": ((N_RESIDUAL_GROUPS,), 0.0, np.float64),
+    "group_glr_scale_crossings": (("n_scales", N_RESIDUAL_GROUPS), -1, np.int64),
+    # the momentum balance after the first alarm (issue 14, aocs.fdi.thruster_faults):
+    # each segment's H(b) - H(a) - Σ (T̂_thr(u) + T_D - ω × H) Δt from the measurements,
+    # and [first alarm step, complete segments]
+    "diagnosis_segments": (("n_diagnosis", 3), 0.0, np.float64),
+    "diagnosis_window": ((2,), -1, np.int64),
 }
 
 LoopTraces = NamedTuple("LoopTraces", [(name, np.ndarray) for name in TRACE_SHAPES])
@@ -316,7 +353,7 @@ def _empty_3d(rows: int, n: int, m: int) -> np.ndarray:
     return np.empty((rows, n, m))
 
 
-def empty_summary(log_steps: int, n_scales: int = 0) -> LoopSummary:
+def empty_summary(log_steps: int, n_scales: int = 0, n_diagnosis: int = 0) -> LoopSummary:
     """Allocate a run's summary, by keyword from :data:`SUMMARY_FIELDS`.
 
     Parameters
@@ -325,6 +362,8 @@ def empty_summary(log_steps: int, n_scales: int = 0) -> LoopSummary:
         Length of the decision log (4.38), steps.
     n_scales : int, default 0
         Number of threshold scales whose first crossings are kept.
+    n_diagnosis : int, default 0
+        Number of segments of the thruster diagnosis' window.
 
     Returns
     -------
@@ -334,7 +373,12 @@ def empty_summary(log_steps: int, n_scales: int = 0) -> LoopSummary:
     return LoopSummary(
         **{
             name: np.full(
-                tuple({"log_steps": log_steps, "n_scales": n_scales}.get(n, n) for n in shape),
+                tuple(
+                    {"log_steps": log_steps, "n_scales": n_scales, "n_diagnosis": n_diagnosis}.get(
+                        n, n
+                    )
+                    for n in shape
+                ),
                 v,
                 dtype,
             )
@@ -353,6 +397,20 @@ def _filter_finite(x_hat: np.ndarray, p_hat: np.ndarray, q_hat: np.ndarray) -> b
         if not math.isfinite(q_hat[i]):
             return False
     return True
+
+
+@njit(cache=True)
+def _measured_momentum(
+    rate_m: np.ndarray, speed_m: np.ndarray, model: FdiModel, out: np.ndarray
+) -> None:
+    """``H = J ω + J_w M ω_w`` of the measured rate and wheel speeds, nominal model (3.17)."""
+    for a in range(3):
+        acc = 0.0
+        for b in range(3):
+            acc += model.inertia[a, b] * rate_m[b]
+        for i in range(N_WHEELS):
+            acc += model.wheel_inertia * model.wheel_axes[a, i] * speed_m[i]
+        out[a] = acc
 
 
 @njit(cache=True)
@@ -469,6 +527,20 @@ def run_closed_loop(
     hold_until = np.zeros(N_WHEELS, dtype=np.int64)
     n_scales = p.fdi.crossing_scales.shape[0]
     next_scale = np.zeros(N_RESIDUALS, dtype=np.int64)  # lowest scale not yet crossed
+    cusum_upper = np.zeros(N_RESIDUALS)
+    cusum_lower = np.zeros(N_RESIDUALS)
+    cusum = np.zeros(N_RESIDUALS)
+    next_scale_cusum = np.zeros(N_RESIDUALS, dtype=np.int64)
+    n_groups = p.fdi.group_starts.shape[0]
+    group_glr = np.zeros(n_groups)
+    next_scale_group = np.zeros(n_groups, dtype=np.int64)
+    included = np.ones(N_RESIDUALS, dtype=np.bool_)  # residuals not held this step
+    # the thruster diagnosis' window (issue 14): momentum at the segment's start and the
+    # running Σ (T̂_thr + T_D - ω × H) of the segment
+    diag_start = -1
+    h_meas = np.empty(3)
+    h_segment = np.empty(3)
+    rhs_sum = np.zeros(3)
     scaled_thresholds = np.empty((n_scales, N_RESIDUALS))
     for j in range(n_scales):
         for i in range(N_RESIDUALS):
@@ -549,6 +621,8 @@ def run_closed_loop(
         if diverged:
             res[:] = 0.0
             g[:] = np.inf
+            cusum[:] = np.inf
+            group_glr[:] = np.inf
         elif p.fdi.enabled:
             if r0 >= 0:
                 rate_hat = rate_unit_prediction(xh[3:6], xh[r0 : r0 + 3])
@@ -556,6 +630,10 @@ def run_closed_loop(
                 rate_hat = xh[3:6]
             _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, p.fdi_model.friction, res)
             glr_update(glr_buffer, glr_sums, k, res, mu, p.fdi.sigma, g)
+            if k >= p.fdi.cusum_start_step:
+                cusum_update(
+                    cusum_upper, cusum_lower, res, mu, p.fdi.sigma, p.fdi.cusum_drift, cusum
+                )
             if p.fdi.baseline_steps > 0.0:
                 # the run's running mean, after the step: the window never tests itself
                 alpha = max(1.0 / (k + 1.0), 1.0 / p.fdi.baseline_steps)
@@ -567,8 +645,21 @@ def run_closed_loop(
                 for i in range(N_WHEELS):
                     if abs(wheel_inertia * xh[6 + i]) < p.fdi_model.gamma:
                         hold_until[i] = k + p.fdi.friction_hold_steps
-                    if k < hold_until[i]:
+                    held = k < hold_until[i]
+                    included[13 + i] = not held
+                    if held:
                         g[13 + i] = 0.0
+                        cusum[13 + i] = 0.0  # the held test starts afresh
+                        cusum_upper[13 + i] = 0.0
+                        cusum_lower[13 + i] = 0.0
+            group_glr_update(
+                glr_sums,
+                p.fdi.group_information,
+                p.fdi.group_starts,
+                included,
+                p.fdi.glr_length,
+                group_glr,
+            )
         else:
             res[:] = 0.0
             g[:] = 0.0
@@ -578,12 +669,61 @@ def run_closed_loop(
             decisions(g, p.fdi.thresholds, lam)
             record_first_crossings(lam, k, summary.first_cross)
             # the same first crossing at every kept scale of Υ (increasing): O(1) a step
-            for i in range(N_RESIDUALS):
-                j = next_scale[i]
-                while j < n_scales and g[i] >= p.fdi.crossing_scales[j] * p.fdi.thresholds[i]:
-                    summary.scale_crossings[j, i] = k
-                    j += 1
-                next_scale[i] = j
+            record_scale_crossings(
+                g,
+                p.fdi.thresholds,
+                p.fdi.crossing_scales,
+                k,
+                next_scale,
+                summary.scale_crossings,
+            )
+            record_scale_crossings(
+                cusum,
+                p.fdi.cusum_thresholds,
+                p.fdi.crossing_scales,
+                k,
+                next_scale_cusum,
+                summary.cusum_scale_crossings,
+            )
+            record_scale_crossings(
+                group_glr,
+                p.fdi.group_thresholds,
+                p.fdi.crossing_scales,
+                k,
+                next_scale_group,
+                summary.group_glr_scale_crossings,
+            )
+            if diag_start < 0:
+                for i in range(N_RESIDUALS):
+                    if lam[i]:
+                        diag_start = k
+                        summary.diagnosis_window[0] = k
+                        summary.diagnosis_window[1] = 0
+                        break
+        # the momentum balance over the window after the first alarm, from the
+        # measurements and the commanded openings (aocs.fdi.thruster_faults)
+        if diag_start >= 0 and summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
+            _measured_momentum(rate_m, speed_m, p.fdi_model, h_meas)
+            if (k - diag_start) % p.fdi.diagnosis_segment_steps == 0:
+                done = (k - diag_start) // p.fdi.diagnosis_segment_steps
+                if done > 0:
+                    for a in range(3):
+                        summary.diagnosis_segments[done - 1, a] = (
+                            h_meas[a] - h_segment[a] - rhs_sum[a] * p.reference.dt
+                        )
+                    summary.diagnosis_window[1] = done
+                for a in range(3):
+                    h_segment[a] = h_meas[a]
+                    rhs_sum[a] = 0.0
+            if summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
+                for a in range(3):
+                    acc = p.fdi_model.disturbance[a]
+                    for i in range(p.fdi_model.thrust_torque.shape[0]):
+                        acc += p.reference.schedule[k, i] * p.fdi_model.thrust_torque[i, a]
+                    b = (a + 1) % 3
+                    c = (a + 2) % 3
+                    acc -= rate_m[b] * h_meas[c] - rate_m[c] * h_meas[b]  # ω × H
+                    rhs_sum[a] += acc
         # the decision log for isolation (4.38), from the first crossing after the fault's
         # first effect; a fault acting before arming is logged from its own first rate or
         # wheel crossing, not from the arming step, where its effect has spread to nearly
@@ -608,12 +748,30 @@ def run_closed_loop(
             for i in range(N_RESIDUALS):
                 if active:
                     summary.glr_max_after[i] = max(summary.glr_max_after[i], g[i])
+                    summary.cusum_max_after[i] = max(summary.cusum_max_after[i], cusum[i])
                 else:
                     summary.glr_max_before[i] = max(summary.glr_max_before[i], g[i])
+                    summary.cusum_max_before[i] = max(summary.cusum_max_before[i], cusum[i])
+            for i in range(n_groups):
+                if active:
+                    summary.group_glr_max_after[i] = max(
+                        summary.group_glr_max_after[i], group_glr[i]
+                    )
+                else:
+                    summary.group_glr_max_before[i] = max(
+                        summary.group_glr_max_before[i], group_glr[i]
+                    )
             for i in range(N_RESIDUALS):
                 summary.residual_moments[0, i] += 1.0
                 summary.residual_moments[1, i] += res[i]
                 summary.residual_moments[2, i] += res[i] * res[i]
+            # Σ r_i r_j within each group: the group covariance the group GLR calibrates on
+            for grp in range(n_groups):
+                lo = p.fdi.group_starts[grp]
+                hi = p.fdi.group_starts[grp + 1] if grp + 1 < n_groups else N_RESIDUALS
+                for i in range(lo, hi):
+                    for j in range(lo, hi):
+                        summary.residual_products[i, j] += res[i] * res[j]
             e_est = attitude_error_angles(q, qh)
             for a in range(3):
                 summary.est_error_sq[a] += e_est[a] * e_est[a]
@@ -707,6 +865,8 @@ def run_closed_loop(
             tr.residual[r] = res
             tr.glr[r] = g
             tr.decision[r] = lam
+            tr.cusum[r] = cusum
+            tr.group_glr[r] = group_glr
             if p.record_covariance:
                 tr.covariance[r] = ph
         # 5. filter prediction from the commanded inputs (4.17)-(4.20) ...
@@ -718,7 +878,9 @@ def run_closed_loop(
                 thr_torque_cmd[j] = acc
             if i0 >= 0:
                 inertia = estimated_inertia(p.fdi_model.inertia, xh[i0 : i0 + 3])
-                inertia_inv = np.linalg.inv(inertia)
+                # C order: numba's inv is typed any-layout, and its callees would compile
+                # once more for it
+                inertia_inv = np.ascontiguousarray(np.linalg.inv(inertia))
             f = filter_jacobian(
                 xh[3:6],
                 xh[6:10],

@@ -12,6 +12,8 @@ __all__ = [
     "N_STATES",
     "N_MEASUREMENTS",
     "N_RESIDUALS",
+    "RESIDUAL_GROUP_STARTS",
+    "N_RESIDUAL_GROUPS",
 ]
 
 #: Thrusters of the RCS (3.1.4).
@@ -26,3 +28,8 @@ N_STATES = 3 + 3 + 2 * N_WHEELS
 N_MEASUREMENTS = 3 + 3 + 3 + N_WHEELS
 #: Residuals: attitude per tracker, rate, wheel speed and friction per wheel (4.31)-(4.35).
 N_RESIDUALS = 3 + 3 + 3 + 2 * N_WHEELS
+#: First residual of each group, in the residual vector's order: attitude (both trackers),
+#: rate, wheel speed, wheel friction (4.35); each group runs to the next start.
+RESIDUAL_GROUP_STARTS = (0, 6, 9, 9 + N_WHEELS)
+#: Residual groups (:data:`RESIDUAL_GROUP_STARTS`).
+N_RESIDUAL_GROUPS = len(RESIDUAL_GROUP_STARTS)

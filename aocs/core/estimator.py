@@ -619,6 +619,10 @@ def propagate_state(
     x[4:7] = w
     x[7:11] = wheel_speed
     external = thruster_torque + disturbance
+    # made here, not module constants: numba freezes a global array read-only, another
+    # type for rk4_step, which would compile twice (issue 13)
+    no_friction = np.array([0.0, 0.0, 1.0])  # ζ_c = ζ_v = 0: the law adds nothing
+    no_fault = np.ones((4, 2))
     x = rk4_step(
         x,
         dt,
@@ -629,8 +633,8 @@ def propagate_state(
         inertia_inv,
         wheel_axes,
         wheel_inertia,
-        _NO_FRICTION,
-        _NO_FAULT,
+        no_friction,
+        no_fault,
     )
     if x[3] < 0.0:
         for i in range(4):
@@ -638,8 +642,6 @@ def propagate_state(
     return x[0:4].copy(), x[4:7].copy(), x[7:11].copy()
 
 
-_NO_FRICTION = np.array([0.0, 0.0, 1.0])  # ζ_c = ζ_v = 0: the law adds nothing
-_NO_FAULT = np.ones((4, 2))
 
 
 @njit(cache=True)

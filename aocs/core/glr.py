@@ -9,6 +9,12 @@ window of ``L`` samples is
 and the decision is ``λ_i(k) = 1`` if ``g_i(k) >= Υ_i`` (4.37). With white fault-free
 residuals and a full window, ``g_i(k)`` is distributed as ½ χ²(1).
 
+Beside it, the multivariate windowed GLR of each residual group (:func:`group_glr_update`,
+issue 15): the same window sums, tested as one vector against the group's fault-free
+covariance ``C``, ``g_G(k) = Sᵀ C⁻¹ S / (2 L)``, distributed as ½ χ²(d) for white
+fault-free residuals (Basseville & Nikiforov 1993, 4.2.7: known covariance, unknown
+mean change).
+
 The kernels work on plain arrays so that the closed-loop kernel can call them every step:
 a ring buffer ``(n, L)`` of centred residuals and the running window sums ``(n,)``, both
 owned by the caller (see :func:`glr_state`).
@@ -26,6 +32,8 @@ __all__ = [
     "glr_update",
     "decisions",
     "record_first_crossings",
+    "record_scale_crossings",
+    "group_glr_update",
 ]
 
 
@@ -181,3 +189,95 @@ def record_first_crossings(lam: np.ndarray, k: int, first_cross: np.ndarray) -> 
     for i in range(lam.shape[0]):
         if lam[i] and first_cross[i] < 0:
             first_cross[i] = k
+
+
+@njit(cache=True)
+def record_scale_crossings(
+    statistic: np.ndarray,
+    thresholds: np.ndarray,
+    scales: np.ndarray,
+    k: int,
+    next_scale: np.ndarray,
+    crossings: np.ndarray,
+) -> None:
+    """Keep the first step each statistic reached every scale of its threshold.
+
+    The scales increase, so a statistic that reached ``scales[j] Υ_i`` has reached every
+    lower scale: ``next_scale`` holds the lowest scale not yet reached, and the step costs
+    O(1) per statistic once the statistic stays below it.
+
+    Parameters
+    ----------
+    statistic : ndarray, shape (n,)
+        The detector statistics of step ``k`` (a GLR (4.36), a CUSUM, a group GLR).
+    thresholds : ndarray, shape (n,)
+        Their thresholds Υ_i.
+    scales : ndarray, shape (m,)
+        Increasing threshold scales.
+    k : int
+        Step index.
+    next_scale : ndarray of int, shape (n,)
+        Lowest scale not yet reached by each statistic (0 at the start); updated in place.
+    crossings : ndarray of int, shape (m, n)
+        First step with ``statistic_i >= scales[j] Υ_i``, ``-1`` while never; the caller
+        initialises it to ``-1``. Updated in place.
+    """
+    m = scales.shape[0]
+    for i in range(statistic.shape[0]):
+        j = next_scale[i]
+        while j < m and statistic[i] >= scales[j] * thresholds[i]:
+            crossings[j, i] = k
+            j += 1
+        next_scale[i] = j
+
+
+@njit(cache=True)
+def group_glr_update(
+    sums: np.ndarray,
+    information: np.ndarray,
+    group_starts: np.ndarray,
+    included: np.ndarray,
+    length: int,
+    out: np.ndarray,
+) -> None:
+    """Multivariate windowed GLR of each residual group, from the window sums (4.36).
+
+    For a group's vector ``S`` of centred window sums (those :func:`glr_update` keeps) and
+    the inverse ``C⁻¹`` of the group's fault-free residual covariance, the GLR of a
+    change in the group's mean vector over the window is
+
+    ``g_G(k) = Sᵀ C⁻¹ S / (2 L)``,
+
+    which for one residual is (4.36) and for a diagonal ``C`` the sum of the group's
+    (4.36). Residuals not ``included`` (held tests) count with ``S_i = 0``.
+
+    Parameters
+    ----------
+    sums : ndarray, shape (n,)
+        Centred window sums of the residuals.
+    information : ndarray, shape (n, n)
+        Block-diagonal ``C⁻¹``, one block per group.
+    group_starts : ndarray of int, shape (G,)
+        First residual of each group; a group runs to the next start (the last to ``n``).
+    included : ndarray of bool, shape (n,)
+        The residuals that enter the statistic at this step.
+    length : int
+        Window length ``L`` in samples.
+    out : ndarray, shape (G,)
+        Receives ``g_G(k)`` of each group.
+    """
+    n = sums.shape[0]
+    n_groups = group_starts.shape[0]
+    for grp in range(n_groups):
+        lo = group_starts[grp]
+        hi = group_starts[grp + 1] if grp + 1 < n_groups else n
+        acc = 0.0
+        for i in range(lo, hi):
+            if not included[i]:
+                continue
+            row = 0.0
+            for j in range(lo, hi):
+                if included[j]:
+                    row += information[i, j] * sums[j]
+            acc += sums[i] * row
+        out[grp] = acc / (2.0 * length)

@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from aocs._validate import Boolean, check_parameters
-from aocs.core.dimensions import N_RESIDUALS
+from aocs.core.dimensions import N_RESIDUAL_GROUPS, N_RESIDUALS, RESIDUAL_GROUP_STARTS
 from aocs.fdi.designs import DEFAULT_DESIGN, fdi_design
 from aocs.model.case import VARIANTS_DIR, StudyCase
 
@@ -32,7 +32,16 @@ __all__ = [
     "starting_calibration",
     "load_calibration",
     "CALIBRATION_FILES",
+    "DEFAULT_CUSUM_DRIFT",
+    "group_information",
 ]
+
+#: The CUSUM's drift ν, in σ: half of a one-σ mean change, the textbook choice for a test
+#: tuned to that change (Basseville & Nikiforov 1993, 2.2.2).
+DEFAULT_CUSUM_DRIFT = 0.5
+
+#: The detectors' calibration fields of :class:`Calibration`, given together or not at all.
+_DETECTOR_FIELDS = ("cusum_thresholds", "residual_covariance", "group_thresholds")
 
 #: The parameter sections a calibration depends on (not the fault ranges or uncertainties).
 CALIBRATION_SECTIONS = (
@@ -56,6 +65,13 @@ def calibration_key(case: StudyCase) -> str:
 class Calibration:
     """μ, σ and thresholds of the 17 residuals (Table 5.2), with their provenance.
 
+    Beside the GLR's, the thresholds of the two detectors that watch the same residuals
+    (issue 15): the two-sided CUSUM of each residual (:mod:`aocs.core.cusum`) and the
+    multivariate GLR of each residual group (:func:`aocs.core.glr.group_glr_update`),
+    with the group covariance it needs. Left out, they take uncalibrated starting values
+    (``residual_covariance = diag σ²``, ``h_i = Υ_i``, each group's threshold the sum of
+    its Υ_i) and :attr:`detectors_calibrated` is False.
+
     Attributes
     ----------
     mu : ndarray, shape (17,)
@@ -67,12 +83,26 @@ class Calibration:
     provenance : dict
         How it was made: seeds, run count, margin, case fingerprint, package version, the
         largest fault-free GLR of each residual.
+    cusum_drift : float
+        The CUSUM's drift ν >= 0, in σ; its thresholds hold for this drift only.
+    cusum_thresholds : ndarray, shape (17,), optional
+        CUSUM thresholds h_i.
+    residual_covariance : ndarray, shape (17, 17), optional
+        Fault-free covariance of the residuals within each group (zero across groups),
+        each group's block positive definite.
+    group_thresholds : ndarray, shape (4,), optional
+        Thresholds of the group GLRs, in the order of
+        :data:`aocs.fdi.isolation.RESIDUAL_GROUPS`.
     """
 
     mu: np.ndarray
     sigma: np.ndarray
     thresholds: np.ndarray
     provenance: dict = field(default_factory=dict)
+    cusum_drift: float = DEFAULT_CUSUM_DRIFT
+    cusum_thresholds: np.ndarray | None = None
+    residual_covariance: np.ndarray | None = None
+    group_thresholds: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name in ("mu", "sigma", "thresholds"):
@@ -83,6 +113,46 @@ class Calibration:
             object.__setattr__(self, name, a)
         if np.any(self.sigma <= 0) or np.any(self.thresholds <= 0):
             raise ValueError("calibration sigma and thresholds must be positive")
+        drift = float(self.cusum_drift)
+        if not (np.isfinite(drift) and drift >= 0.0):
+            raise ValueError(
+                f"calibration cusum_drift must be a finite number >= 0, got {drift!r}"
+            )
+        object.__setattr__(self, "cusum_drift", drift)
+        given = [getattr(self, n) is not None for n in _DETECTOR_FIELDS]
+        if any(given) and not all(given):
+            raise ValueError(
+                "calibration cusum_thresholds, residual_covariance and group_thresholds "
+                "come together (all three, or none for the starting values)"
+            )
+        object.__setattr__(self, "_detectors_given", all(given))
+        defaults = {
+            "cusum_thresholds": self.thresholds,
+            "residual_covariance": np.diag(self.sigma**2),
+            "group_thresholds": [
+                self.thresholds[_group_slice(g)].sum() for g in range(N_RESIDUAL_GROUPS)
+            ],
+        }
+        shapes = {
+            "cusum_thresholds": (N_RESIDUALS,),
+            "residual_covariance": (N_RESIDUALS, N_RESIDUALS),
+            "group_thresholds": (N_RESIDUAL_GROUPS,),
+        }
+        for name, shape in shapes.items():
+            value = getattr(self, name)
+            a = np.array(defaults[name] if value is None else value, dtype=float)
+            if a.shape != shape or not np.all(np.isfinite(a)):
+                raise ValueError(f"calibration {name} must be finite numbers of shape {shape}")
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
+        if np.any(self.cusum_thresholds <= 0) or np.any(self.group_thresholds <= 0):
+            raise ValueError("calibration cusum_thresholds and group_thresholds must be positive")
+        group_information(self.residual_covariance)  # refused here if not invertible
+
+    @property
+    def detectors_calibrated(self) -> bool:
+        """Whether the CUSUM and group-GLR thresholds were calibrated (not starting values)."""
+        return self._detectors_given
 
     def with_thresholds(self, thresholds: np.ndarray) -> Calibration:
         """Return a copy with other thresholds (e.g. from a threshold study).
@@ -98,7 +168,10 @@ class Calibration:
             Same μ and σ, the new thresholds.
         """
         prov = dict(self.provenance, thresholds_changed=True)
-        return Calibration(self.mu, self.sigma, np.asarray(thresholds, float), prov)
+        detectors = {} if self.detectors_calibrated else dict.fromkeys(_DETECTOR_FIELDS)
+        return replace(
+            self, thresholds=np.asarray(thresholds, float), provenance=prov, **detectors
+        )
 
     def to_json(self, path: str | Path) -> None:
         """Write the calibration as JSON.
@@ -108,9 +181,12 @@ class Calibration:
         path : str or Path
             Output file.
         """
-        d = asdict(self)
-        for k in ("mu", "sigma", "thresholds"):
-            d[k] = [float(v) for v in d[k]]
+        d = {"provenance": self.provenance, "cusum_drift": self.cusum_drift}
+        names = ["mu", "sigma", "thresholds"]
+        if self.detectors_calibrated:
+            names += ["cusum_thresholds", "residual_covariance", "group_thresholds"]
+        for k in names:
+            d[k] = np.asarray(getattr(self, k), dtype=float).tolist()
         Path(path).write_text(json.dumps(d, indent=1, sort_keys=True) + "\n")
 
 
@@ -128,7 +204,16 @@ def load_calibration(path: str | Path) -> Calibration:
         The calibration.
     """
     d = json.loads(Path(path).read_text())
-    return Calibration(d["mu"], d["sigma"], d["thresholds"], d.get("provenance", {}))
+    return Calibration(
+        d["mu"],
+        d["sigma"],
+        d["thresholds"],
+        d.get("provenance", {}),
+        cusum_drift=d.get("cusum_drift", DEFAULT_CUSUM_DRIFT),
+        cusum_thresholds=d.get("cusum_thresholds"),
+        residual_covariance=d.get("residual_covariance"),
+        group_thresholds=d.get("group_thresholds"),
+    )
 
 
 def starting_calibration(case: StudyCase) -> Calibration:
@@ -278,6 +363,56 @@ def calibration_fingerprint(cal: Calibration) -> str:
         The same for calibrations with bit-identical values, whatever their provenance.
     """
     h = hashlib.sha256()
-    for arr in (cal.mu, cal.sigma, cal.thresholds):
+    arrays = [cal.mu, cal.sigma, cal.thresholds]
+    if cal.detectors_calibrated:  # a calibration without them keeps its earlier fingerprint
+        arrays += [
+            [cal.cusum_drift],
+            cal.cusum_thresholds,
+            cal.residual_covariance,
+            cal.group_thresholds,
+        ]
+    for arr in arrays:
         h.update(np.ascontiguousarray(np.asarray(arr, dtype=np.float64)).tobytes())
     return h.hexdigest()[:16]
+
+
+def _group_slice(group: int) -> slice:
+    starts = (*RESIDUAL_GROUP_STARTS, N_RESIDUALS)
+    return slice(starts[group], starts[group + 1])
+
+
+def group_information(covariance: np.ndarray) -> np.ndarray:
+    """The block-diagonal inverse of the residual groups' covariance blocks.
+
+    Parameters
+    ----------
+    covariance : ndarray, shape (17, 17)
+        Residual covariance; only its blocks within the groups are read.
+
+    Returns
+    -------
+    ndarray, shape (17, 17)
+        ``C_G⁻¹`` in each group's block, zero across groups: what
+        :func:`aocs.core.glr.group_glr_update` takes.
+
+    Raises
+    ------
+    ValueError
+        If a group's block is not symmetric positive definite.
+    """
+    c = np.asarray(covariance, dtype=float)
+    out = np.zeros((N_RESIDUALS, N_RESIDUALS))
+    for g in range(N_RESIDUAL_GROUPS):
+        sl = _group_slice(g)
+        block = c[sl, sl]
+        if not np.allclose(block, block.T, rtol=1e-10, atol=0.0):
+            raise ValueError(f"residual covariance block of group {g} is not symmetric")
+        try:
+            chol = np.linalg.cholesky(block)
+        except np.linalg.LinAlgError:
+            raise ValueError(
+                f"residual covariance block of group {g} is not positive definite"
+            ) from None
+        inv_chol = np.linalg.inv(chol)
+        out[sl, sl] = inv_chol.T @ inv_chol
+    return out

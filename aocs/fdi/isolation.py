@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from aocs.core import isolation as _rule
-from aocs.core.dimensions import N_RESIDUALS, N_WHEELS
+from aocs.core.dimensions import N_RESIDUALS, N_WHEELS, RESIDUAL_GROUP_STARTS
 
 __all__ = [
     "RESIDUAL_NAMES",
@@ -60,12 +60,16 @@ RESIDUAL_NAMES = (
 )
 assert len(RESIDUAL_NAMES) == N_RESIDUALS  # the kernel's residual vector (4.35)
 
-#: Residual indices of each group.
+#: Residual indices of each group, in the kernel's group order (the multivariate GLR of
+#: :func:`aocs.core.glr.group_glr_update` tests each group as one vector).
 RESIDUAL_GROUPS = {
-    "attitude": tuple(range(0, 6)),
-    "rate": tuple(range(6, 9)),
-    "wheel_speed": tuple(range(9, 13)),
-    "wheel_friction": tuple(range(13, 17)),
+    name: tuple(range(start, end))
+    for name, start, end in zip(
+        ("attitude", "rate", "wheel_speed", "wheel_friction"),
+        RESIDUAL_GROUP_STARTS,
+        (*RESIDUAL_GROUP_STARTS[1:], N_RESIDUALS),
+        strict=True,
+    )
 }
 
 

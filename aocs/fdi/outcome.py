@@ -63,6 +63,8 @@ __all__ = [
     "CROSSING_SCALES",
     "isolation_column",
     "crossing_column",
+    "DETECTORS",
+    "detector_crossing_column",
     "expected_label",
     "first_effect_step",
     "run_outcome",
@@ -86,6 +88,26 @@ def crossing_column(residual: str, scale: float) -> str:
     'first_cross_s_rate_x_at_1.000'
     """
     return f"first_cross_s_{residual}_at_{scale:.3f}"
+
+
+#: The detectors every run keeps (issue 15): the thesis' windowed GLR of each residual
+#: (4.36), the two-sided CUSUM of each residual (:mod:`aocs.core.cusum`) and the
+#: multivariate windowed GLR of each residual group (:func:`aocs.core.glr.group_glr_update`).
+DETECTORS = ("glr", "cusum", "group_glr")
+
+
+def detector_crossing_column(detector: str, group: str, scale: float) -> str:
+    """Name of a row's column: a residual group's first alarm time by a detector, s.
+
+    The group alarms at ``scale`` when one of its statistics reaches ``scale`` times its
+    calibrated threshold (for the group GLR, its one statistic).
+
+    Examples
+    --------
+    >>> detector_crossing_column("cusum", "rate", 1.0)
+    'first_cross_s_cusum_rate_at_1.000'
+    """
+    return f"first_cross_s_{detector}_{group}_at_{scale:.3f}"
 
 
 def isolation_column(scale: float) -> str:

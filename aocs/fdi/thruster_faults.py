@@ -55,8 +55,17 @@ __all__ = [
     "torque_error_model",
     "torque_error_segments",
     "diagnose_thruster_fault",
+    "diagnose_segments",
     "diagnose_run",
+    "DIAGNOSIS_WINDOW_S",
+    "DIAGNOSIS_SEGMENT_S",
 ]
+
+#: The window after the first alarm that the bank reads, s, and its integration segments,
+#: s: long enough to average the rate unit's noise, short against the firings. Every run
+#: keeps this window's segment integrals (:func:`aocs.core.closed_loop.run_closed_loop`).
+DIAGNOSIS_WINDOW_S = 300.0
+DIAGNOSIS_SEGMENT_S = 1.0
 
 #: The fault models of the bank: a single thruster's leak (or stuck open), a single
 #: thruster stuck closed, the loss of effectiveness of all.
@@ -259,7 +268,51 @@ def diagnose_thruster_fault(
         raise ValueError("openings must be in [0, 1]")
     steps = max(1, int(round(c["segment_s"] / c["dt"])))
     y, edges = torque_error_segments(rate, wheel_speed, openings, c["dt"], steps, model)
-    arms = model.thrust_torque
+    return diagnose_segments(y, openings[: edges[-1]], model.thrust_torque, c["dt"], steps)
+
+
+def diagnose_segments(
+    y: np.ndarray, openings: np.ndarray, arms: np.ndarray, dt: float, segment_steps: int
+) -> ThrusterDiagnosis:
+    """The hypothesis bank on the integrated torque errors of consecutive segments.
+
+    Parameters
+    ----------
+    y : ndarray, shape (m, 3)
+        Integrated thruster torque error of each segment (:func:`torque_error_segments`,
+        or the window a run keeps, :meth:`aocs.simulation.RunResult.thruster_diagnosis`),
+        N m s.
+    openings : ndarray, shape (m × segment_steps, N)
+        Commanded openings at the segments' steps, in [0, 1].
+    arms : ndarray, shape (N, 3)
+        Full-opening torque of each thruster on the nominal geometry, N m.
+    dt : float
+        Step, s.
+    segment_steps : int
+        Steps per segment.
+
+    Returns
+    -------
+    ThrusterDiagnosis
+
+    Raises
+    ------
+    ValueError
+        For fewer than two segments or shapes that do not agree.
+    """
+    y = np.asarray(y, dtype=float)
+    openings = np.asarray(openings, dtype=float)
+    m = y.shape[0]
+    if y.ndim != 2 or y.shape[1] != 3 or m < 2:
+        raise ValueError(f"y must hold at least 2 segments of 3 components, got {y.shape}")
+    if openings.shape != (m * segment_steps, arms.shape[0]):
+        raise ValueError(
+            f"openings must have shape ({m * segment_steps}, {arms.shape[0]}) for {m} "
+            f"segments of {segment_steps} steps, got {openings.shape}"
+        )
+    edges = np.arange(m + 1) * segment_steps
+    c = {"dt": float(dt)}
+    n_thr = arms.shape[0]
     rows = []
 
     def integrated(kind: str, thruster: int, magnitude: float) -> np.ndarray:

@@ -56,8 +56,13 @@ from aocs._cache import code_fingerprint
 from aocs._validate import Options, check_bool, check_int, check_parameters
 from aocs.fdi.calibration import Calibration, calibration_fingerprint, default_calibration
 from aocs.fdi.designs import DEFAULT_DESIGN, FDI_DESIGNS, fdi_design
-from aocs.fdi.isolation import RESIDUAL_NAMES
-from aocs.fdi.outcome import CROSSING_SCALES, crossing_column, isolation_column
+from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
+from aocs.fdi.outcome import (
+    CROSSING_SCALES,
+    crossing_column,
+    detector_crossing_column,
+    isolation_column,
+)
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import FAULT_KINDS
 from aocs.montecarlo import sampling
@@ -101,6 +106,8 @@ _STRING_COLUMNS = frozenset(
         "calibration_fingerprint",
         "code_fingerprint",
         "fdi_design",
+        "diagnosed_as",
+        "diagnosed_kind",
         *(isolation_column(scale) for scale in CROSSING_SCALES),
     }
 )
@@ -284,6 +291,43 @@ def run_one(
                 out[crossing_column(name, scale)] = float(v)
             # ... and exact isolation with every threshold at that scale
             out[isolation_column(scale)] = result.outcome(scale)["isolated_as"]
+        # the detectors beside the GLR (issue 15): maxima per statistic, alarm times per
+        # group and kept scale (a group alarms when one of its statistics crosses)
+        for prefix, values, names in (
+            ("cusum_max_before", fdi.cusum_max_before, RESIDUAL_NAMES),
+            ("cusum_max_after", fdi.cusum_max_after, RESIDUAL_NAMES),
+            ("group_glr_max_before", fdi.group_glr_max_before, tuple(RESIDUAL_GROUPS)),
+            ("group_glr_max_after", fdi.group_glr_max_after, tuple(RESIDUAL_GROUPS)),
+        ):
+            for name, v in zip(names, np.asarray(values, dtype=float), strict=True):
+                out[f"{prefix}_{name}"] = float(v)
+        for scale, cusum, group_glr in zip(
+            CROSSING_SCALES,
+            result.cusum_crossings_s,
+            result.group_glr_crossings_s,
+            strict=True,
+        ):
+            for j, (group, idx) in enumerate(RESIDUAL_GROUPS.items()):
+                # the GLR's group alarm is the earliest of its crossing columns above
+                times = cusum[list(idx)]
+                first = (
+                    float(np.min(times[np.isfinite(times)]))
+                    if np.isfinite(times).any()
+                    else np.nan
+                )
+                out[detector_crossing_column("cusum", group, scale)] = first
+                out[detector_crossing_column("group_glr", group, scale)] = float(group_glr[j])
+        # which thruster, which kind, how large (issue 14), after a thruster isolation
+        diagnosis = result.thruster_diagnosis() if out["isolated_as"] == "thrusters" else None
+        out["diagnosed_as"] = None if diagnosis is None else diagnosis.label
+        out["diagnosed_kind"] = None if diagnosis is None else diagnosis.kind
+        out["diagnosed_thruster"] = (
+            np.nan if diagnosis is None or diagnosis.thruster is None else diagnosis.thruster
+        )
+        out["diagnosed_magnitude"] = np.nan if diagnosis is None else diagnosis.magnitude
+        out["diagnosed_magnitude_sigma"] = (
+            np.nan if diagnosis is None else diagnosis.magnitude_sigma
+        )
         out["filter_diverged_s"] = result.filter_diverged_s
         for a, v in zip("xyz", result.pointing_rms_arcsec, strict=True):
             out[f"pointing_rms_{a}_arcsec"] = float(v)

@@ -28,6 +28,7 @@ from aocs.fdi.isolation import (
 )
 from aocs.fdi.outcome import (
     CROSSING_SCALES,
+    DETECTORS,
     crossing_column,
     expected_label,
     isolation_column,
@@ -52,11 +53,16 @@ __all__ = [
 ]
 
 
-def _maxima(rows: pd.DataFrame, which: str) -> np.ndarray:
-    cols = [f"glr_max_{which}_{name}" for name in RESIDUAL_NAMES]
+def _maxima(rows: pd.DataFrame, which: str, detector: str = "glr") -> np.ndarray:
+    """A detector's maxima ``before`` or ``after`` the fault step, one column per statistic.
+
+    17 columns (a residual's GLR or CUSUM), or 4 for the group GLR (issue 15).
+    """
+    names = tuple(RESIDUAL_GROUPS) if detector == "group_glr" else RESIDUAL_NAMES
+    cols = [f"{detector}_max_{which}_{name}" for name in names]
     missing = [c for c in cols if c not in rows.columns]
     if missing:
-        raise ValueError(f"rows lack the GLR maxima columns, e.g. {missing[0]!r}")
+        raise ValueError(f"rows lack the {detector} maxima columns, e.g. {missing[0]!r}")
     return rows[cols].to_numpy(dtype=float)
 
 
@@ -437,6 +443,7 @@ def roc_curve(
     group: str,
     thresholds: np.ndarray,
     kinds: tuple[str, ...] | None = None,
+    detector: str = "glr",
 ) -> pd.DataFrame:
     """Empirical ROC curve of one residual group over a campaign.
 
@@ -459,6 +466,11 @@ def roc_curve(
     kinds : tuple of str, optional
         Fault kinds whose runs count for the detection rate (a collection, or one
         comma-separated string); all faulty kinds when omitted.
+    detector : str, default "glr"
+        The detector whose maxima make the statistic
+        (:data:`aocs.fdi.outcome.DETECTORS`): ``"cusum"`` with the 17 CUSUM thresholds
+        as ``thresholds``, ``"group_glr"`` with the 4 group thresholds (the group's one
+        statistic over its threshold). See :mod:`aocs.montecarlo.detectors`.
 
     Returns
     -------
@@ -474,15 +486,21 @@ def roc_curve(
     faulty = tuple(k for k in FAULT_KINDS if k != "none")
     # None (all faulty kinds) is resolved first: the message lists the kinds only
     checked = check_parameters(
-        {"group": group, "kinds": faulty if kinds is None else kinds},
-        {"group": Options(GROUPS), "kinds": Subset(faulty)},
+        {"group": group, "kinds": faulty if kinds is None else kinds, "detector": detector},
+        {"group": Options(GROUPS), "kinds": Subset(faulty), "detector": Options(DETECTORS)},
     )
-    kinds = checked["kinds"]
-    thr = check_thresholds(thresholds)
-    idx = list(RESIDUAL_GROUPS[group])
+    kinds, detector = checked["kinds"], checked["detector"]
+    if detector == "group_glr":
+        thr = np.asarray(thresholds, dtype=float)
+        if thr.shape != (len(GROUPS),) or not np.all(np.isfinite(thr) & (thr > 0)):
+            raise ValueError(f"group-GLR thresholds must be {len(GROUPS)} finite numbers > 0")
+        idx = [GROUPS.index(group)]
+    else:
+        thr = check_thresholds(thresholds)
+        idx = list(RESIDUAL_GROUPS[group])
     ok = rows[rows["status"].eq("ok")]
-    s_before = (_maxima(ok, "before")[:, idx] / thr[idx]).max(axis=1)
-    s_after = (_maxima(ok, "after")[:, idx] / thr[idx]).max(axis=1)
+    s_before = (_maxima(ok, "before", detector)[:, idx] / thr[idx]).max(axis=1)
+    s_after = (_maxima(ok, "after", detector)[:, idx] / thr[idx]).max(axis=1)
     kind = ok["kind"].astype(str).to_numpy()
     free = kind == "none"
     negatives = np.concatenate([np.maximum(s_before[free], s_after[free]), s_before[~free]])

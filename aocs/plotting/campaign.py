@@ -17,9 +17,10 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.ticker import FixedLocator, MaxNLocator
 
-from aocs.fdi.calibration import default_calibration
+from aocs.fdi.calibration import Calibration, default_calibration
 from aocs.fdi.redecide import GROUPS, group_thresholds
 from aocs.model.case import StudyCase, load_case
+from aocs.montecarlo.detectors import DETECTOR_LABELS, detector_comparison, detector_roc
 from aocs.montecarlo.thresholds import roc_auc, roc_curve, threshold_rates
 
 __all__ = [
@@ -28,6 +29,7 @@ __all__ = [
     "sampled_parameters",
     "detection_influence",
     "roc_figure",
+    "detector_roc_figure",
     "threshold_rates_figure",
     "report_figures",
 ]
@@ -405,6 +407,81 @@ def kind_figures(
             of_kind, kind, case=case
         )
     return figures
+
+
+_DETECTOR_STYLE = {
+    "glr": dict(color="C0", linestyle="-", marker="o"),
+    "cusum": dict(color="C1", linestyle="--", marker="s"),
+    "group_glr": dict(color="C2", linestyle="-.", marker="^"),
+}
+
+
+def detector_roc_figure(
+    campaigns: Mapping[str, tuple[pd.DataFrame, Calibration]],
+    false_alarm_rate: float = 0.02,
+    kinds: Sequence[str] | None = None,
+) -> plt.Figure:
+    """ROC of each residual group for each detector, one row of panels per campaign.
+
+    For every campaign (rows and the calibration that made them) and residual group, the
+    exact ROC curve of each detector of :data:`aocs.fdi.outcome.DETECTORS`
+    (:func:`aocs.montecarlo.detectors.detector_roc`), the legend giving its area, and a
+    mark at its operating point of :func:`aocs.montecarlo.detectors.detector_comparison`
+    (the lowest kept threshold scale with at most ``false_alarm_rate`` false alarms). No
+    thesis counterpart (issue 15).
+
+    Parameters
+    ----------
+    campaigns : Mapping of str to (pandas.DataFrame, Calibration)
+        Title -> (campaign rows, their calibration with calibrated detectors).
+    false_alarm_rate : float, default 0.02
+        The false-alarm rate of the marked operating points.
+    kinds : sequence of str, optional
+        Fault kinds whose runs count for detection (all faulty kinds if omitted).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``len(campaigns)`` × 4 axes, "false-alarm rate [-]" against "detection rate [-]";
+        line gids ``roc_<detector>_<group>``.
+    """
+    kinds = None if kinds is None else tuple(kinds)
+    n = len(campaigns)
+    fig, axes = plt.subplots(
+        n, len(GROUPS), figsize=(3.1 * len(GROUPS), 3.0 * n), squeeze=False, sharex=True,
+        sharey=True,
+    )  # fmt: skip
+    for r, (title, (rows, cal)) in enumerate(campaigns.items()):
+        table = detector_comparison(rows, cal, false_alarm_rate, kinds)
+        for c, group in enumerate(GROUPS):
+            ax = axes[r, c]
+            ax.plot([0, 1], [0, 1], color="0.7", linewidth=0.7)
+            for detector, style in _DETECTOR_STYLE.items():
+                curve = detector_roc(rows, detector, group, cal, kinds)
+                ax.plot(curve["false_alarm_rate"], curve["detection_rate"], color=style["color"],
+                        linestyle=style["linestyle"], linewidth=1.3,
+                        label=f"{DETECTOR_LABELS[detector]} ({roc_auc(curve):.3f})",
+                        gid=f"roc_{detector}_{group}")  # fmt: skip
+                point = table[table["group"].eq(group) & table["detector"].eq(detector)].iloc[0]
+                if np.isfinite(point["detection_rate"]):
+                    ax.plot(point["false_alarm_rate"], point["detection_rate"], linestyle="none",
+                            marker=style["marker"], color=style["color"],
+                            markeredgecolor="k", markersize=6)  # fmt: skip
+            ax.set_title(f"{group}\n{title}", fontsize=8)
+            ax.grid(True, linewidth=0.4, alpha=0.5)
+            ax.legend(fontsize=6, loc="lower right", title="detector (AUC)", title_fontsize=6)
+            if r == n - 1:
+                ax.set_xlabel("false-alarm rate [-]")
+            if c == 0:
+                ax.set_ylabel("detection rate [-]")
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_ylim(-0.02, 1.02)
+    fig.suptitle(
+        f"Detectors on the same runs; marks: at most {false_alarm_rate:.0%} false alarms",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return fig
 
 
 def report_figures(

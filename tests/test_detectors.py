@@ -1,0 +1,253 @@
+"""The detectors beside the windowed GLR (issue 15): the two-sided CUSUM and the group GLR.
+
+Each against an independent truth: the CUSUM's unwound closed form and Siegmund's
+average-run-length approximation, the group GLR against a direct solve and the χ²
+distribution (scipy), the scale crossings against a brute-force search, and both as the
+closed-loop kernel runs them against numpy on a recorded run's residuals.
+"""
+
+import numpy as np
+import pytest
+from numba import njit
+from scipy import stats
+
+from aocs.core.cusum import cusum_update
+from aocs.core.dimensions import N_RESIDUALS, RESIDUAL_GROUP_STARTS
+from aocs.core.glr import glr_statistic, group_glr_update, record_scale_crossings
+from aocs.fdi.calibration import Calibration, default_calibration, group_information
+from aocs.fdi.isolation import RESIDUAL_GROUPS
+
+
+@njit(cache=True)
+def _cusum_trace(r, mu, sigma, drift):
+    n_steps, n = r.shape
+    upper = np.zeros(n)
+    lower = np.zeros(n)
+    c = np.empty(n)
+    out = np.empty((n_steps, n))
+    for k in range(n_steps):
+        cusum_update(upper, lower, r[k], mu, sigma, drift, c)
+        out[k] = c
+    return out
+
+
+def cusum_closed_form(r, mu, sigma, drift):
+    """S⁺(k) = Σ_{j<=k}(z_j - ν) - min(0, min_{m<=k} Σ_{j<=m}(z_j - ν)), and S⁻ likewise."""
+    z = (r - mu) / sigma
+    sides = []
+    for y in (z - drift, -z - drift):
+        s = np.cumsum(y, axis=0)
+        sides.append(s - np.minimum(np.minimum.accumulate(s, axis=0), 0.0))
+    return np.maximum(*sides)
+
+
+def test_cusum_equals_its_unwound_closed_form():
+    rng = np.random.default_rng(15)
+    n = 5
+    mu = rng.normal(size=n)
+    sigma = rng.uniform(0.5, 2.0, n)
+    r = mu + sigma * rng.normal(size=(4000, n))
+    r[2000:, 1] += 1.5 * sigma[1]  # a mean change upwards ...
+    r[1000:, 3] -= 0.8 * sigma[3]  # ... and downwards
+    got = _cusum_trace(r, mu, sigma, 0.5)
+    np.testing.assert_allclose(got, cusum_closed_form(r, mu, sigma, 0.5), rtol=1e-9, atol=1e-9)
+    # a change in either direction drives the statistic up
+    assert got[2100:, 1].min() > 50.0 and got[1100:, 3].min() > 20.0
+
+
+@njit(cache=True)
+def _run_lengths(z, drift, h):
+    n_seq, n_max = z.shape
+    out = np.full(n_seq, -1)
+    upper = np.zeros(1)
+    lower = np.zeros(1)
+    c = np.zeros(1)
+    zero = np.zeros(1)
+    one = np.ones(1)
+    r = np.empty(1)
+    for s in range(n_seq):
+        upper[0] = 0.0
+        lower[0] = 0.0
+        for k in range(n_max):
+            r[0] = z[s, k]
+            cusum_update(upper, lower, r, zero, one, drift, c)
+            if c[0] >= h:
+                out[s] = k + 1
+                break
+    return out
+
+
+def siegmund_arl(shift, drift, h):
+    """Siegmund's one-sided CUSUM average run length for N(shift, 1) samples."""
+    delta = shift - drift
+    b = h + 1.166
+    if abs(delta) < 1e-12:
+        return b * b
+    return (np.exp(-2.0 * delta * b) + 2.0 * delta * b - 1.0) / (2.0 * delta * delta)
+
+
+@pytest.mark.parametrize("shift", [0.0, 1.0])
+def test_cusum_average_run_length_matches_siegmund(shift):
+    # k = 0.5, h = 4: in control the two-sided ARL is half the one-sided (168 in
+    # Montgomery's table), one σ out of control the upper side alone (8.4)
+    drift, h = 0.5, 4.0
+    n_seq = 4000
+    z = np.random.default_rng(1954).normal(shift, 1.0, size=(n_seq, 3000))
+    lengths = _run_lengths(z, drift, h)
+    assert np.all(lengths > 0)
+    if shift == 0.0:
+        expected = 1.0 / (2.0 / siegmund_arl(0.0, drift, h))
+    else:
+        expected = 1.0 / (
+            1.0 / siegmund_arl(shift, drift, h) + 1.0 / siegmund_arl(-shift, drift, h)
+        )
+    mean = lengths.mean()
+    se = lengths.std(ddof=1) / np.sqrt(n_seq)
+    # Siegmund's approximation is good to about 1 % here; 3 standard errors of the mean
+    assert abs(mean - expected) < 3.0 * se + 0.01 * expected, (mean, expected, se)
+
+
+def _random_covariance(rng, d):
+    a = rng.normal(size=(d, d))
+    return a @ a.T + d * np.eye(d)
+
+
+def test_group_glr_equals_the_direct_solve_and_sums_the_glrs_for_diagonal_c():
+    rng = np.random.default_rng(7)
+    cov = np.zeros((N_RESIDUALS, N_RESIDUALS))
+    for idx in RESIDUAL_GROUPS.values():
+        sl = slice(idx[0], idx[-1] + 1)
+        cov[sl, sl] = _random_covariance(rng, len(idx))
+    info = group_information(cov)
+    sums = rng.normal(size=N_RESIDUALS) * 10.0
+    length = 100
+    included = np.ones(N_RESIDUALS, dtype=bool)
+    included[14] = False  # a held friction test counts with S = 0
+    out = np.empty(len(RESIDUAL_GROUPS))
+    group_glr_update(sums, info, np.array(RESIDUAL_GROUP_STARTS), included, length, out)
+    for j, idx in enumerate(RESIDUAL_GROUPS.values()):
+        s = np.where(included[list(idx)], sums[list(idx)], 0.0)
+        c = cov[np.ix_(idx, idx)]
+        assert out[j] == pytest.approx(s @ np.linalg.solve(c, s) / (2 * length), rel=1e-10)
+    # a diagonal covariance: the group GLR is the sum of the group's GLRs (4.36)
+    sigma = rng.uniform(0.5, 2.0, N_RESIDUALS)
+    group_glr_update(
+        sums,
+        group_information(np.diag(sigma**2)),
+        np.array(RESIDUAL_GROUP_STARTS),
+        np.ones(N_RESIDUALS, dtype=bool),
+        length,
+        out,
+    )
+    for j, idx in enumerate(RESIDUAL_GROUPS.values()):
+        expected = sum(glr_statistic(sums[i], sigma[i], length) for i in idx)
+        assert out[j] == pytest.approx(expected, rel=1e-12)
+
+
+def test_group_glr_of_white_gaussian_windows_is_half_chi_square():
+    # full windows of N(0, C) vectors: 2 g_G ~ χ²(d) for each group's dimension d
+    rng = np.random.default_rng(2019)
+    length, n_windows = 50, 3000
+    cov = np.zeros((N_RESIDUALS, N_RESIDUALS))
+    for idx in RESIDUAL_GROUPS.values():
+        sl = slice(idx[0], idx[-1] + 1)
+        cov[sl, sl] = _random_covariance(rng, len(idx))
+    info = group_information(cov)
+    chol = np.linalg.cholesky(cov + 1e-300 * np.eye(N_RESIDUALS))
+    samples = rng.normal(size=(n_windows, length, N_RESIDUALS)) @ chol.T
+    sums = samples.sum(axis=1)
+    out = np.empty(len(RESIDUAL_GROUPS))
+    g = np.empty((n_windows, len(RESIDUAL_GROUPS)))
+    starts = np.array(RESIDUAL_GROUP_STARTS)
+    every = np.ones(N_RESIDUALS, dtype=bool)
+    for w in range(n_windows):
+        group_glr_update(sums[w], info, starts, every, length, out)
+        g[w] = out
+    for j, idx in enumerate(RESIDUAL_GROUPS.values()):
+        p = stats.kstest(2.0 * g[:, j], stats.chi2(len(idx)).cdf).pvalue
+        assert p > 1e-3, (j, p)
+
+
+def test_group_information_inverts_each_block_and_refuses_an_indefinite_one():
+    rng = np.random.default_rng(3)
+    cov = np.zeros((N_RESIDUALS, N_RESIDUALS))
+    for idx in RESIDUAL_GROUPS.values():
+        sl = slice(idx[0], idx[-1] + 1)
+        cov[sl, sl] = _random_covariance(rng, len(idx))
+    cov[0, 10] = cov[10, 0] = 5.0  # across groups: never read
+    info = group_information(cov)
+    for idx in RESIDUAL_GROUPS.values():
+        sl = slice(idx[0], idx[-1] + 1)
+        np.testing.assert_allclose(info[sl, sl] @ cov[sl, sl], np.eye(len(idx)), atol=1e-10)
+    assert info[0, 10] == 0.0
+    bad = cov.copy()
+    bad[6, 6] = -1.0
+    with pytest.raises(ValueError, match="group 1 is not positive definite"):
+        group_information(bad)
+
+
+def test_scale_crossings_equal_a_brute_force_search():
+    rng = np.random.default_rng(11)
+    scales = np.array([0.5, 1.0, 2.0, 4.0])
+    thresholds = rng.uniform(1.0, 3.0, 6)
+    stat = np.abs(np.cumsum(rng.normal(size=(500, 6)), axis=0))
+    crossings = np.full((4, 6), -1)
+    next_scale = np.zeros(6, dtype=np.int64)
+    for k in range(500):
+        record_scale_crossings(stat[k], thresholds, scales, k, next_scale, crossings)
+    for j, s in enumerate(scales):
+        for i in range(6):
+            hit = np.nonzero(stat[:, i] >= s * thresholds[i])[0]
+            assert crossings[j, i] == (hit[0] if hit.size else -1)
+
+
+def test_calibration_refuses_bad_detector_values():
+    cal = default_calibration(__import__("aocs").load_case())
+    base = (cal.mu, cal.sigma, cal.thresholds, {})
+    with pytest.raises(ValueError, match="cusum_drift must be a finite number >= 0"):
+        Calibration(*base, cusum_drift=-0.1)
+    with pytest.raises(ValueError, match="come together"):
+        Calibration(*base, cusum_thresholds=np.ones(N_RESIDUALS))
+    with pytest.raises(ValueError, match="cusum_thresholds must be finite numbers of shape"):
+        Calibration(
+            *base,
+            cusum_thresholds=np.ones(3),
+            residual_covariance=np.eye(N_RESIDUALS),
+            group_thresholds=np.ones(4),
+        )
+    with pytest.raises(ValueError, match="must be positive"):
+        Calibration(
+            *base,
+            cusum_thresholds=np.ones(N_RESIDUALS),
+            residual_covariance=np.eye(N_RESIDUALS),
+            group_thresholds=-np.ones(4),
+        )
+    uncal = Calibration(*base)
+    assert not uncal.detectors_calibrated
+    np.testing.assert_array_equal(np.diag(uncal.residual_covariance), cal.sigma**2)
+
+
+def test_the_kernel_runs_the_detectors_as_numpy_does_on_its_residuals():
+    import aocs
+
+    run = aocs.simulate(seed=404, record_every=1)
+    cal = run.calibration
+    tr = run.traces
+    r = tr.residual
+    length = 100  # 10 s at 0.1 s (Table 5.1)
+    arm = int(round(run.case.fdi.arm_after_s / run.case.simulation.dt_s))
+    start = arm - length
+    expected = np.zeros_like(r)
+    expected[start:] = cusum_closed_form(r[start:], cal.mu, cal.sigma, cal.cusum_drift)
+    np.testing.assert_allclose(tr.cusum, expected, rtol=1e-8, atol=1e-8)
+    # the group GLR from the residuals' window sums and the calibrated group covariance
+    c = np.cumsum(np.vstack([np.zeros(N_RESIDUALS), r - cal.mu]), axis=0)
+    k = np.arange(r.shape[0])
+    sums = c[k + 1] - c[np.maximum(k + 1 - length, 0)]
+    for j, idx in enumerate(RESIDUAL_GROUPS.values()):
+        cg = cal.residual_covariance[np.ix_(idx, idx)]
+        s = sums[:, list(idx)]
+        g = np.einsum("ki,ki->k", s, np.linalg.solve(cg, s.T).T) / (2 * length)
+        np.testing.assert_allclose(tr.group_glr[:, j], g, rtol=1e-6, atol=1e-9)
+    # the run's maxima are those of the traces once armed
+    np.testing.assert_allclose(run.fdi.cusum_max_before, expected[arm:].max(axis=0), rtol=1e-8)
