@@ -11,7 +11,9 @@ study_case      layout, Figs. 5.4-5.6, B.1-B.6               the study case (sim
 fdi             Table 4.1, Figs. B.7-B.11, GLR explained     two runs (simulated)
 sample_runs     Figs. 5.7-5.19                               seven runs (simulated)
 campaign        Figs. 5.20-5.33, ROC of the residual groups  the reference study's rows
-                and the measured isolability (issue 15)
+                and the measured isolability (issue 15),
+                the detectors' ROC (issue 15), the
+                thruster diagnosis' confusion (issue 14)
 uncertainty     Figs. 5.34-5.38, C.4                         its uncertain campaigns
 reconstruction  each reconstructed value's distance          ``aocs reconstruction``
 ==============  ===========================================  ==============================
@@ -62,8 +64,9 @@ from aocs.montecarlo import reconstruction as reconstruction_study
 from aocs.montecarlo import reference_study
 from aocs.montecarlo.campaign import load as load_campaign
 from aocs.montecarlo.metrics import isolation_confusion
-from aocs.montecarlo.study import resolve_results_folder
+from aocs.montecarlo.study import DETECTOR_FALSE_ALARM_RATE, resolve_results_folder
 from aocs.montecarlo.thresholds import rethreshold_at_false_alarm_rate
+from aocs.montecarlo.thruster_diagnosis import thruster_confusion
 from aocs.plotting import campaign, fdi, reconstruction, sample_runs, study_case, uncertainty
 from aocs.plotting.structural import measured_isolation_figure
 
@@ -179,6 +182,24 @@ def _makers(results: Path | None, seed: int) -> dict[str, Callable[[], dict | st
             if not isinstance(robust_uncertain, str):
                 measured["robust design, 2nd campaign"] = isolation_confusion(robust_uncertain)
         figures["isolability_measured"] = measured_isolation_figure(measured)
+        # the detectors on the same runs (issue 15) and the thruster diagnosis (issue 14)
+        case = load_case()
+        thesis_cal = default_calibration(case)
+        detector_panels = {"thesis design, 1st campaign": (nominal, thesis_cal)}
+        named = {"thesis design, 1st campaign": thruster_confusion(nominal)}
+        if not isinstance(uncertain, str):
+            detector_panels["thesis design, 2nd campaign"] = (uncertain, thesis_cal)
+        if not isinstance(robust, str):
+            robust_cal = default_calibration(case, fdi="robust")
+            detector_panels["robust design, 1st campaign"] = (robust, robust_cal)
+            named["robust design, 1st campaign"] = thruster_confusion(robust)
+            if not isinstance(robust_uncertain, str):
+                detector_panels["robust design, 2nd campaign"] = (robust_uncertain, robust_cal)
+                named["robust design, 2nd campaign"] = thruster_confusion(robust_uncertain)
+        figures["detectors_roc"] = campaign.detector_roc_figure(
+            detector_panels, DETECTOR_FALSE_ALARM_RATE
+        )
+        figures["thruster_diagnosis_confusion"] = campaign.thruster_confusion_figure(named)
         return figures
 
     def uncertainty_figures() -> dict | str:

@@ -251,3 +251,194 @@ def test_the_kernel_runs_the_detectors_as_numpy_does_on_its_residuals():
         np.testing.assert_allclose(tr.group_glr[:, j], g, rtol=1e-6, atol=1e-9)
     # the run's maxima are those of the traces once armed
     np.testing.assert_allclose(run.fdi.cusum_max_before, expected[arm:].max(axis=0), rtol=1e-8)
+
+
+# --------------------------------------------------------------------------- from the rows
+
+from aocs.fdi.isolation import RESIDUAL_NAMES  # noqa: E402
+from aocs.fdi.outcome import CROSSING_SCALES, crossing_column, detector_crossing_column  # noqa: E402
+
+
+def _calibrated():
+    base = default_calibration(__import__("aocs").load_case())
+    return Calibration(
+        base.mu,
+        base.sigma,
+        base.thresholds,
+        {},
+        cusum_thresholds=np.full(N_RESIDUALS, 10.0),
+        residual_covariance=np.diag(base.sigma**2),
+        group_thresholds=np.full(4, 5.0),
+    )
+
+
+def _hand_rows(alarm):
+    """Two fault-free runs and four leaks; ``alarm[j]``: the rate group's CUSUM alarm time
+    of row j at scales <= 1 (NaN above), every other detector silent."""
+    import pandas as pd
+
+    kinds = ["none", "none", "leakage", "leakage", "leakage", "leakage"]
+    t_f = [np.nan, np.nan, 1000.0, 2000.0, 3000.0, 4000.0]
+    rows = pd.DataFrame(
+        {
+            "run_id": [f"r{j}" for j in range(6)],
+            "kind": kinds,
+            "run_index": range(6),
+            "campaign_seed": 2019,
+            "component": pd.array([None, None, 1, 2, 3, 4], dtype="Int64"),
+            "magnitude": [np.nan, np.nan, 0.2, 0.2, 0.2, 0.2],
+            "coulomb_magnitude": np.nan,
+            "viscous_magnitude": np.nan,
+            "t_f_s": t_f,
+            "status": "ok",
+            "detectable": [False, False, True, True, True, True],
+            "first_effect_s": [np.nan, np.nan, 1000.0, 2000.5, 3000.0, 4000.0],
+        }
+    )
+    columns = {}
+    for scale in CROSSING_SCALES:
+        for group in RESIDUAL_GROUPS:
+            for detector in ("cusum", "group_glr"):
+                t = alarm if (detector, group) == ("cusum", "rate") and scale <= 1.0 else np.nan
+                columns[detector_crossing_column(detector, group, scale)] = t
+        for name in RESIDUAL_NAMES:
+            columns[crossing_column(name, scale)] = np.nan
+    for which in ("before", "after"):
+        for name in RESIDUAL_NAMES:
+            columns[f"glr_max_{which}_{name}"] = 1.0
+            columns[f"cusum_max_{which}_{name}"] = 1.0
+        for group in RESIDUAL_GROUPS:
+            columns[f"group_glr_max_{which}_{group}"] = 1.0
+    return pd.concat([rows, pd.DataFrame(columns, index=rows.index)], axis=1)
+
+
+def test_operating_points_count_false_alarms_detections_and_delays_by_hand():
+    from aocs.montecarlo.detectors import operating_points
+
+    # run 1 (fault free) alarms; run 2 alarms before its fault (a false alarm of its
+    # pre-fault stretch); run 3 alarms 2.5 s after the first effect, run 4 12 s after
+    # its fault, run 5 never
+    alarm = np.array([np.nan, 50.0, 500.0, 2003.0, 3012.0, np.nan])
+    points = operating_points(_hand_rows(alarm), "cusum", "rate", kinds="leakage")
+    at1 = points[points["scale"].eq(1.0)].iloc[0]
+    assert at1["n_stretches"] == 6 and at1["n_detectable"] == 4
+    assert at1["false_alarm_rate"] == pytest.approx(2 / 6)  # runs 1 and 2
+    assert at1["detection_rate"] == pytest.approx(2 / 4)  # runs 3 and 4
+    # leakage's delay counts from t_f (3.2.2): 3.0 s and 12.0 s
+    assert at1["mean_delay_s"] == pytest.approx(7.5)
+    above = points[points["scale"] > 1.0]
+    assert (above["false_alarm_rate"] == 0.0).all() and (above["detection_rate"] == 0.0).all()
+
+
+def test_detector_comparison_takes_the_lowest_scale_within_the_false_alarm_rate():
+    from aocs.montecarlo.detectors import detector_comparison
+
+    alarm = np.array([np.nan, 50.0, 500.0, 2003.0, 3012.0, np.nan])
+    rows = _hand_rows(alarm)
+    table = detector_comparison(rows, _calibrated(), false_alarm_rate=0.5, kinds="leakage")
+    cusum = table[table["group"].eq("rate") & table["detector"].eq("cusum")].iloc[0]
+    # 2/6 false alarms at every scale up to 1: the lowest kept scale, 0.25, is taken
+    assert cusum["scale"] == CROSSING_SCALES[0]
+    assert cusum["detection_rate"] == pytest.approx(0.5) and bool(cusum["best"])
+    assert cusum["detection_margin_vs_glr"] == pytest.approx(0.5)
+    strict = detector_comparison(rows, _calibrated(), false_alarm_rate=0.2, kinds="leakage")
+    cusum = strict[strict["group"].eq("rate") & strict["detector"].eq("cusum")].iloc[0]
+    assert cusum["scale"] > 1.0 and cusum["detection_rate"] == 0.0
+
+
+def test_detector_comparison_refuses_uncalibrated_detectors_and_bad_rates():
+    from aocs.montecarlo.detectors import detector_comparison, detector_thresholds
+
+    rows = _hand_rows(np.full(6, np.nan))
+    uncal = default_calibration(__import__("aocs").load_case()).with_thresholds(
+        np.ones(N_RESIDUALS)
+    )
+    if not uncal.detectors_calibrated:
+        with pytest.raises(ValueError, match="uncalibrated starting values"):
+            detector_thresholds(uncal, "cusum")
+    with pytest.raises(ValueError, match="false_alarm_rate must be"):
+        detector_comparison(rows, _calibrated(), false_alarm_rate=1.5)
+    with pytest.raises(ValueError, match="detector must be one of"):
+        detector_thresholds(_calibrated(), "chi2")
+
+
+def test_group_glr_roc_area_is_the_mann_whitney_probability():
+    import pandas as pd
+
+    from aocs.montecarlo.detectors import detector_roc
+    from aocs.montecarlo.thresholds import roc_auc
+
+    rng = np.random.default_rng(5)
+    n = 200
+    kinds = np.array(["none"] * n + ["leakage"] * n)
+    rows = pd.DataFrame({"kind": kinds, "status": "ok", "detectable": kinds != "none"})
+    for group in RESIDUAL_GROUPS:
+        rows[f"group_glr_max_before_{group}"] = np.exp(rng.normal(size=2 * n))
+        shift = np.where(kinds == "none", 0.0, 1.0)
+        rows[f"group_glr_max_after_{group}"] = np.exp(rng.normal(shift))
+    cal = _calibrated()
+    curve = detector_roc(rows, "group_glr", "rate", cal)
+    free = kinds == "none"
+    neg = np.concatenate(
+        [
+            np.maximum(
+                rows.loc[free, "group_glr_max_before_rate"],
+                rows.loc[free, "group_glr_max_after_rate"],
+            ),
+            rows.loc[~free, "group_glr_max_before_rate"],
+        ]
+    )
+    pos = rows.loc[~free, "group_glr_max_after_rate"].to_numpy()
+    u = stats.mannwhitneyu(pos, neg).statistic
+    assert roc_auc(curve) == pytest.approx(u / (pos.size * neg.size), abs=1e-12)
+
+
+def test_calibration_keeps_its_detectors_through_json(tmp_path):
+    import hashlib
+
+    from aocs.fdi.calibration import calibration_fingerprint, load_calibration
+
+    cal = _calibrated()
+    cal.to_json(tmp_path / "c.json")
+    back = load_calibration(tmp_path / "c.json")
+    assert back.detectors_calibrated
+    for name in ("cusum_thresholds", "residual_covariance", "group_thresholds"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(cal, name))
+    assert calibration_fingerprint(back) == calibration_fingerprint(cal)
+    other = Calibration(
+        cal.mu,
+        cal.sigma,
+        cal.thresholds,
+        {},
+        cusum_thresholds=cal.cusum_thresholds * 2,
+        residual_covariance=cal.residual_covariance,
+        group_thresholds=cal.group_thresholds,
+    )
+    assert calibration_fingerprint(other) != calibration_fingerprint(cal)
+    # without detectors: the fingerprint of μ, σ, Υ alone, as before issue 15
+    plain = Calibration(cal.mu, cal.sigma, cal.thresholds, {})
+    h = hashlib.sha256()
+    for a in (cal.mu, cal.sigma, cal.thresholds):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    assert calibration_fingerprint(plain) == h.hexdigest()[:16]
+
+
+def test_calibrate_refuses_a_negative_cusum_drift_before_any_run():
+    from aocs.montecarlo.calibrate import calibrate
+
+    with pytest.raises(ValueError, match="cusum_drift must be"):
+        calibrate(n_runs=2, cusum_drift=-0.5)
+
+
+def test_the_shipped_calibrations_of_the_studies_have_calibrated_detectors():
+    import aocs
+
+    case = aocs.load_case()
+    for kwargs in ({}, {"uncertain": True}, {"fdi": "robust"}):
+        cal = default_calibration(case, **kwargs)
+        assert cal.detectors_calibrated, kwargs
+        # margin x the largest fault-free value, as the GLR's (aocs calibrate)
+        margin = cal.provenance["margin"]
+        np.testing.assert_allclose(
+            cal.cusum_thresholds, margin * np.array(cal.provenance["max_fault_free_cusum"])
+        )

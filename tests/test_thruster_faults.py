@@ -7,6 +7,7 @@ return the drawn magnitude. The model functions are checked against (3.21) writt
 """
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import aocs
@@ -15,6 +16,7 @@ from aocs.fdi.calibration import default_calibration
 from aocs.fdi.estimator import estimator_model
 from aocs.fdi.thruster_faults import (
     STUCK_OPEN_ABOVE,
+    diagnose_run,
     diagnose_thruster_fault,
     torque_error_model,
     torque_error_segments,
@@ -150,8 +152,6 @@ def test_diagnose_run_names_the_sample_leak_from_its_own_alarm():
 
 
 def test_diagnose_run_refuses_untraced_and_alarm_free_runs():
-    from aocs.fdi.thruster_faults import diagnose_run
-
     with pytest.raises(ValueError, match="record_every=1"):
         diagnose_run(aocs.simulate(seed=5, record_every=0))
     with pytest.raises(ValueError, match="no alarm"):
@@ -160,29 +160,89 @@ def test_diagnose_run_refuses_untraced_and_alarm_free_runs():
         diagnose_run(aocs.simulate(seed=5), window_s=0.0)
 
 
-def test_the_campaign_draws_are_the_rows_faults_and_are_diagnosed():
-    """Two leakage draws of the first campaign: the rows' faults, each thruster named."""
-    from aocs.montecarlo import sampling
-    from aocs.montecarlo.thruster_diagnosis import diagnose_campaign_draws
+def test_the_kept_window_is_the_traced_momentum_balance():
+    """The kernel's segments after the first alarm equal torque_error_segments on traces."""
+    run = aocs.simulate(Fault("leakage", 6, 0.2, t_f_s=3000.0), seed=1, record_every=1)
+    start, count = run.fdi.diagnosis_window
+    assert start == round(run.outcome()["first_alarm_s"] / run.case.simulation.dt_s)
+    assert count == 300  # the whole 300-s window of 1-s segments
+    tr = run.traces
+    n = 10 * count
+    y, _ = torque_error_segments(
+        tr.rate_meas[start : start + n + 1],
+        tr.wheel_speed_meas[start : start + n + 1],
+        scenario_for(run.case).schedule[start : start + n],
+        run.case.simulation.dt_s,
+        10,
+        estimator_model(run.case, run.design),
+    )
+    np.testing.assert_allclose(run.fdi.diagnosis_segments[:count], y, rtol=0, atol=1e-10)
+    kept, traced = run.thruster_diagnosis(), diagnose_run(run)
+    assert kept.label == traced.label == "thruster6"
+    assert kept.magnitude == pytest.approx(traced.magnitude, rel=1e-6)
 
-    table = diagnose_campaign_draws("leakage", 2)
-    draws = sampling.sample_runs("leakage", 2, 2019, aocs.load_case())
-    np.testing.assert_array_equal(table["component"], draws["component"])
-    assert table["detected"].all()
-    assert (table["est_thruster"] == table["component"]).all()
-    np.testing.assert_allclose(table["est_magnitude"], table["magnitude"], rtol=0.05)
+
+def test_a_run_without_alarm_has_no_diagnosis():
+    assert aocs.simulate(seed=5, record_every=0).thruster_diagnosis() is None
 
 
-@pytest.mark.parametrize(
-    "kwargs, message",
-    [
-        ({"kind": "rw_friction", "n_runs": 1}, "kind must be"),
-        ({"kind": "loe", "n_runs": 0}, "n_runs must be"),
-        ({"kind": "loe", "n_runs": 1, "fdi": False}, "must name an FDI system"),
-    ],
-)
-def test_campaign_diagnosis_refuses_bad_arguments(kwargs, message):
-    from aocs.montecarlo.thruster_diagnosis import diagnose_campaign_draws
+def _rows():
+    """Hand-made rows: two leaks (one named wrong), a stuck-open, an LOE, a wheel fault."""
+    return pd.DataFrame(
+        {
+            "kind": ["leakage", "leakage", "stuck_open", "loe", "rw_friction", "leakage"],
+            "component": [3, 5, 7, pd.NA, 2, 1],
+            "magnitude": [0.2, 0.4, np.nan, 0.1, np.nan, 0.3],
+            "status": "ok",
+            "detected": [True, True, True, True, True, False],
+            "isolated_as": ["thrusters"] * 5 + ["unknown"],
+            "diagnosed_as": [
+                "thruster3",
+                "thruster4",
+                "thruster7",
+                "thrusters",
+                "thruster1",
+                None,
+            ],
+            "diagnosed_kind": ["leakage", "leakage", "stuck_open", "loe", "leakage", None],
+            "diagnosed_magnitude": [0.21, 0.5, 0.98, 0.09, 0.1, np.nan],
+            "diagnosed_magnitude_sigma": [0.004, 0.01, 0.015, 0.002, 0.01, np.nan],
+        }
+    )
 
-    with pytest.raises(ValueError, match=message):
-        diagnose_campaign_draws(**kwargs)
+
+def test_diagnosis_tables_count_the_hand_made_rows():
+    from aocs.montecarlo.thruster_diagnosis import (
+        diagnosis_summary,
+        kind_confusion,
+        thruster_confusion,
+    )
+
+    rows = _rows()
+    c = thruster_confusion(rows)
+    # the wheel fault and the undetected leak are left out
+    assert int(c.to_numpy().sum()) == 4
+    assert c.loc["thruster3", "thruster3"] == 1 and c.loc["thruster5", "thruster4"] == 1
+    assert c.loc["thrusters", "thrusters"] == 1
+    k = kind_confusion(rows)
+    assert k.loc["leakage", "leakage"] == 2 and k.loc["stuck_open", "stuck_open"] == 1
+    s = diagnosis_summary(rows)
+    assert s.loc["leakage", "n_diagnosed"] == 2
+    assert s.loc["leakage", "thruster_pct"] == pytest.approx(50.0)
+    assert s.loc["leakage", "n_sized"] == 1
+    # 0.21 against 0.2: +5 %, outside 0.21 ± 1.96 × 0.004
+    assert s.loc["leakage", "magnitude_bias_pct"] == pytest.approx(5.0)
+    assert s.loc["leakage", "coverage_pct"] == 0.0
+    # stuck open against 1: -2 %, inside 0.98 ± 1.96 × 0.015
+    assert s.loc["stuck_open", "magnitude_rms_pct"] == pytest.approx(2.0)
+    assert s.loc["stuck_open", "coverage_pct"] == 100.0
+    assert s.loc["loe", "magnitude_bias_pct"] == pytest.approx(-10.0)
+
+
+def test_diagnosis_tables_refuse_rows_without_the_diagnosis():
+    from aocs.montecarlo.thruster_diagnosis import diagnosis_summary, thruster_confusion
+
+    with pytest.raises(ValueError, match="diagnosed_as"):
+        thruster_confusion(_rows().drop(columns="diagnosed_as"))
+    with pytest.raises(ValueError, match="confidence must be"):
+        diagnosis_summary(_rows(), confidence=1.0)

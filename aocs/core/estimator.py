@@ -642,8 +642,6 @@ def propagate_state(
     return x[0:4].copy(), x[4:7].copy(), x[7:11].copy()
 
 
-
-
 @njit(cache=True)
 def propagate_covariance(p: np.ndarray, phi: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """Covariance propagation ``P ← Φ P Φᵀ + Q_d`` (4.18), symmetrised.

@@ -22,13 +22,15 @@ import pandas as pd
 
 from aocs._cache import PACKAGE_DIR
 from aocs._validate import Boolean, Integer, NonEmptyPath, Options, Subset, check_parameters
-from aocs.fdi.calibration import default_calibration
+from aocs.fdi.calibration import calibration_fingerprint, default_calibration
 from aocs.fdi.designs import FDI_DESIGNS
 from aocs.model.case import load_case
 from aocs.model.faults import FAULT_KINDS
 from aocs.montecarlo import campaign, reference_study
+from aocs.montecarlo.detectors import detector_comparison
 from aocs.montecarlo.metrics import campaign_difference, case_summary, designs_side_by_side
 from aocs.montecarlo.sampling import wald_runs
+from aocs.montecarlo.thruster_diagnosis import diagnosis_summary, thruster_confusion
 
 #: Seed and runs per case of the reference study (the committed summaries, the shipped rows).
 REFERENCE_SEED, REFERENCE_RUNS = 2019, 150
@@ -153,6 +155,8 @@ def study(
         suffix = "" if thesis_design else f"_{design}"
         for label, table in tables.items():
             table.to_csv(folder / f"summary_{label}{suffix}.csv", float_format="%.4g")
+    if summary_dir is not None:
+        write_study_extras(out, seed, design, summary_dir)
     if refresh_reference and summary_dir is not None and not thesis_design:
         # the thesis, its design's two options and this design side by side
         designs_summary(out, seed).to_csv(
@@ -171,6 +175,86 @@ def study(
         )
         print(f"shipped reference study refreshed: {path.parent}", flush=True)
     return tables
+
+
+#: The false-alarm rate at which the study's detector comparison is made.
+DETECTOR_FALSE_ALARM_RATE = 0.02
+
+
+def write_study_extras(
+    folder: str | Path, seed: int, design: str, summary_dir: str | Path
+) -> list[Path]:
+    """Write a design's study summaries beyond Tables 5.4-5.6, from its stored rows.
+
+    For both campaigns of the design (nominal thresholds): the detector comparison
+    (:func:`aocs.montecarlo.detectors.detector_comparison` at
+    :data:`DETECTOR_FALSE_ALARM_RATE`, issue 15) as ``summary_detectors[_<design>].csv``,
+    the thruster diagnosis (:func:`aocs.montecarlo.thruster_diagnosis.diagnosis_summary`,
+    issue 14) as ``summary_thruster_diagnosis[_<design>].csv`` and its confusion
+    (:func:`~aocs.montecarlo.thruster_diagnosis.thruster_confusion`, the non-zero cells) as
+    ``summary_thruster_confusion[_<design>].csv``, each with a ``campaign`` column. The
+    detector comparison is left out for a design whose shipped calibration has no
+    calibrated detectors.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The study's results folder (``--out``).
+    seed : int
+        The campaign seed.
+    design : str
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`).
+    summary_dir : str or Path
+        Where the CSV files go.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+
+    Raises
+    ------
+    ValueError
+        If the stored rows were made with another calibration than the design's shipped
+        one (the detectors' thresholds come from it).
+    """
+    case = load_case()
+    cal = default_calibration(case, fdi=design)
+    detectors, diagnosis, confusion = [], [], []
+    for label, uncertain in (("no_uncertainty", False), ("uncertainty", True)):
+        rows = campaign.load(folder, seed=seed, uncertain=uncertain, fdi=design)
+        made_with = set(rows.loc[rows["status"].eq("ok"), "calibration_fingerprint"])
+        if made_with != {calibration_fingerprint(cal)}:
+            raise ValueError(
+                f"the {label} campaign of {design!r} under {folder} was made with another "
+                "calibration than the shipped one: rerun it"
+            )
+        if cal.detectors_calibrated:  # a design calibrated before issue 15 has none
+            detectors.append(
+                detector_comparison(rows, cal, DETECTOR_FALSE_ALARM_RATE, case=case).assign(
+                    campaign=label
+                )
+            )
+        diagnosis.append(diagnosis_summary(rows).reset_index().assign(campaign=label))
+        cells = thruster_confusion(rows).stack().rename("runs").reset_index()
+        confusion.append(cells[cells["runs"] > 0].assign(campaign=label))
+    out = Path(summary_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    suffix = "" if design == "thesis" else f"_{design}"
+    written = []
+    for stem, parts in (
+        ("summary_detectors", detectors),
+        ("summary_thruster_diagnosis", diagnosis),
+        ("summary_thruster_confusion", confusion),
+    ):
+        if not parts:
+            continue
+        path = out / f"{stem}{suffix}.csv"
+        table = pd.concat(parts, ignore_index=True)
+        table.insert(0, "campaign", table.pop("campaign"))
+        table.to_csv(path, index=False, float_format="%.4g")
+        written.append(path)
+    return written
 
 
 #: The sources of :func:`designs_summary`: label -> (campaign folder below the reference

@@ -1,126 +1,183 @@
-"""The thruster diagnosis (issue 14) over a campaign's draws: which thruster, how large.
+"""The thruster diagnosis (issue 14) over a campaign: which thruster, which kind, how large.
 
-The campaign rows do not keep the signals after the alarm, so this reruns the campaign's
-own draws (:func:`aocs.montecarlo.sampling.sample_runs`, the run seeds of
-:func:`aocs.montecarlo.sampling.run_seed`: the same faults, noises and uncertainties as
-the rows of the same seed and index) traced, and applies
-:func:`aocs.fdi.thruster_faults.diagnose_run` to every detected run isolated to the
-thrusters.
+Every campaign row isolated to the thrusters carries the hypothesis bank's answer on the
+window after its first alarm (:meth:`aocs.simulation.RunResult.thruster_diagnosis`:
+``diagnosed_as``, ``diagnosed_kind``, ``diagnosed_magnitude``,
+``diagnosed_magnitude_sigma``). From the rows:
+
+- :func:`thruster_confusion` -- the true faulty thruster against the one named;
+- :func:`kind_confusion` -- the true fault kind against the diagnosed one;
+- :func:`diagnosis_summary` -- per fault kind, how often the thruster and the kind were
+  right, and the magnitude estimate's relative bias, RMS and the coverage of its interval.
 
 Examples
 --------
->>> from aocs.montecarlo.thruster_diagnosis import diagnose_campaign_draws
->>> table = diagnose_campaign_draws("leakage", 2)  # doctest: +SKIP
->>> bool((table["est_thruster"] == table["component"]).all())  # doctest: +SKIP
-True
+>>> import pandas as pd
+>>> rows = pd.DataFrame({"kind": ["leakage", "leakage"], "component": [3, 5],
+...                      "status": "ok", "detected": True, "isolated_as": "thrusters",
+...                      "diagnosed_as": ["thruster3", "thruster4"],
+...                      "diagnosed_kind": ["leakage", "leakage"]})
+>>> thruster_confusion(rows).loc["thruster5", "thruster4"]
+np.int64(1)
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
-from aocs._validate import Boolean, Integer, Options, Real, check_parameters
-from aocs.fdi.designs import FDI_CHOICES, fdi_design
-from aocs.fdi.thruster_faults import diagnose_run
-from aocs.model.case import load_case
+from aocs._validate import InstanceOf, Real, check_parameters
+from aocs.core.dimensions import N_THRUSTERS
 from aocs.model.faults import THRUSTER_FAULTS
-from aocs.montecarlo import sampling
-from aocs.simulation import simulate
 
-__all__ = ["diagnose_campaign_draws"]
+__all__ = ["THRUSTER_LABELS", "thruster_confusion", "kind_confusion", "diagnosis_summary"]
+
+#: What the bank names: a single thruster, or all of them (a loss of effectiveness).
+THRUSTER_LABELS = (*(f"thruster{i}" for i in range(1, N_THRUSTERS + 1)), "thrusters")
+
+#: The diagnosed kinds (:class:`aocs.fdi.thruster_faults.ThrusterDiagnosis`).
+_KINDS = ("leakage", "stuck_open", "stuck_closed", "loe")
+
+#: The magnitude the bank fits for each true kind when it diagnoses that kind: a leak's
+#: opening and a loss of effectiveness' fraction are the drawn ``magnitude``; a stuck-open
+#: thruster is a leak of 1; a stuck-closed one has the scale 1.
+_TRUE_MAGNITUDE = {"leakage": None, "loe": None, "stuck_open": 1.0, "stuck_closed": 1.0}
 
 
-def diagnose_campaign_draws(
-    kind: str,
-    n_runs: int,
-    uncertain: bool = False,
-    seed: int = 2019,
-    fdi: bool | str = True,
-    window_s: float = 300.0,
-) -> pd.DataFrame:
-    """Diagnose the first ``n_runs`` draws of a thruster-fault campaign, one row per run.
+def _detected_thruster_rows(rows: pd.DataFrame) -> pd.DataFrame:
+    checked = check_parameters({"rows": rows}, {"rows": InstanceOf(pd.DataFrame, "a DataFrame")})
+    rows = checked["rows"]
+    need = ("kind", "component", "status", "detected", "isolated_as", "diagnosed_as")
+    missing = [c for c in need if c not in rows.columns]
+    if missing:
+        raise ValueError(
+            f"campaign rows need the columns {missing} (campaigns run since issue 14 keep "
+            "the diagnosis): rerun the campaign"
+        )
+    detected = rows["detected"].astype(object).where(rows["detected"].notna(), False)
+    mask = (
+        rows["kind"].isin(tuple(THRUSTER_FAULTS))
+        & rows["status"].eq("ok")
+        & detected.astype(bool)
+        & rows["isolated_as"].eq("thrusters")
+    )
+    return rows[mask]
+
+
+def _true_label(kind: str, component: object) -> str:
+    return "thrusters" if kind == "loe" else f"thruster{int(component)}"
+
+
+def thruster_confusion(rows: pd.DataFrame) -> pd.DataFrame:
+    """The faulty thruster against the one the bank named, over the detected thruster faults.
+
+    Each finished, detected thruster-fault run isolated to the thrusters counts once: row
+    its true label (``thruster<i>``, or ``thrusters`` for a loss of effectiveness of
+    all), column the label diagnosed (``undiagnosed`` when its window was too short).
 
     Parameters
     ----------
-    kind : {"leakage", "loe", "stuck_closed", "stuck_open"}
-        The thruster fault kind.
-    n_runs : int
-        Runs, the campaign's indices ``0 .. n_runs - 1``.
-    uncertain : bool, default False
-        The second campaign's draws (3.1.5).
-    seed : int, default 2019
-        Campaign seed.
-    fdi : bool or str, default True
-        The FDI design that detects and isolates (:data:`aocs.fdi.designs.FDI_DESIGNS`).
-    window_s : float, default 300.0
-        Window after the first alarm (:func:`aocs.fdi.thruster_faults.diagnose_run`).
+    rows : pandas.DataFrame
+        Campaign rows.
 
     Returns
     -------
     pandas.DataFrame
-        ``run_index``, ``component``, ``magnitude``, ``t_f_s``, ``detected``,
-        ``isolated_as``; for the diagnosed runs also ``est_kind``, ``est_thruster``,
-        ``est_magnitude``, ``est_sigma`` (NaN elsewhere).
-
-    Raises
-    ------
-    ValueError
-        For a bad argument, before any run.
+        Counts; index the true labels present (name ``fault``), columns
+        :data:`THRUSTER_LABELS` and ``undiagnosed`` (name ``diagnosed_as``).
     """
-    c = check_parameters(
-        {
-            "kind": kind,
-            "n_runs": n_runs,
-            "uncertain": uncertain,
-            "seed": seed,
-            "fdi": fdi,
-            "window_s": window_s,
-        },
-        {
-            "kind": Options(tuple(THRUSTER_FAULTS)),
-            "n_runs": Integer(1),
-            "uncertain": Boolean(),
-            "seed": Integer(0),
-            "fdi": FDI_CHOICES,
-            "window_s": Real(0.0, low_open=True),
-        },
+    sel = _detected_thruster_rows(rows)
+    truth = [_true_label(k, c) for k, c in zip(sel["kind"], sel["component"], strict=True)]
+    named = sel["diagnosed_as"].where(sel["diagnosed_as"].notna(), "undiagnosed")
+    columns = [*THRUSTER_LABELS, "undiagnosed"]
+    table = pd.crosstab(
+        pd.Series(truth, name="fault"), pd.Series(named.to_numpy(), name="diagnosed_as")
     )
-    if fdi_design(c["fdi"]) is None:
-        raise ValueError("fdi must name an FDI system (True or a design name), got False")
-    case = load_case()
-    draws = sampling.sample_runs(c["kind"], c["n_runs"], c["seed"], case)
-    rows = []
-    for i in range(c["n_runs"]):
-        fault = sampling.row_fault(draws.iloc[i].to_dict(), case)
-        run = simulate(
-            fault,
-            seed=sampling.run_seed(c["seed"], c["kind"], i),
-            uncertain=c["uncertain"],
-            case=case,
-            record_every=1,
-            fdi=c["fdi"],
+    present = [t for t in THRUSTER_LABELS if t in set(truth)]
+    return table.reindex(index=present, columns=columns, fill_value=0).astype(int)
+
+
+def kind_confusion(rows: pd.DataFrame) -> pd.DataFrame:
+    """The true thruster fault kind against the diagnosed one.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Counts; index the true kinds present (name ``fault``), columns the diagnosed kinds
+        and ``undiagnosed`` (name ``diagnosed_kind``).
+    """
+    sel = _detected_thruster_rows(rows)
+    named = sel["diagnosed_kind"].where(sel["diagnosed_kind"].notna(), "undiagnosed")
+    table = pd.crosstab(
+        pd.Series(sel["kind"].to_numpy(), name="fault"),
+        pd.Series(named.to_numpy(), name="diagnosed_kind"),
+    )
+    present = [k for k in _KINDS if k in set(sel["kind"])]
+    return table.reindex(index=present, columns=[*_KINDS, "undiagnosed"], fill_value=0).astype(int)
+
+
+def diagnosis_summary(rows: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
+    """How well the bank names and sizes the detected thruster faults, per fault kind.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows.
+    confidence : float, default 0.95
+        Level of the magnitude interval ``m̂ ± z σ̂`` whose coverage is counted.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index the thruster fault kinds present (name ``kind``); columns ``n_diagnosed``
+        (detected, isolated to the thrusters), ``thruster_pct`` (the true label named),
+        ``kind_pct`` (the true kind diagnosed), and over the runs with both right:
+        ``n_sized``, ``magnitude_bias_pct`` and ``magnitude_rms_pct`` (relative to the
+        true magnitude: the drawn one, 1 for stuck open and stuck closed),
+        ``coverage_pct`` (the true magnitude inside the interval).
+    """
+    level = check_parameters(
+        {"confidence": confidence}, {"confidence": Real(0.0, 1.0, low_open=True, high_open=True)}
+    )["confidence"]
+    z = float(stats.norm.ppf(0.5 + level / 2.0))
+    sel = _detected_thruster_rows(rows)
+    out = []
+    for kind in _KINDS:
+        part = sel[sel["kind"].eq(kind)]
+        if part.empty:
+            continue
+        truth = [_true_label(kind, c) for c in part["component"]]
+        thruster_ok = part["diagnosed_as"].to_numpy(dtype=object) == np.array(truth, dtype=object)
+        kind_ok = part["diagnosed_kind"].to_numpy(dtype=object) == kind
+        both = part[thruster_ok & kind_ok]
+        true_m = (
+            both["magnitude"].to_numpy(dtype=float)
+            if _TRUE_MAGNITUDE[kind] is None
+            else np.full(len(both), _TRUE_MAGNITUDE[kind])
         )
-        out = run.outcome()
-        row = {
-            "run_index": i,
-            "component": fault.component,
-            "magnitude": fault.magnitude,
-            "t_f_s": fault.t_f_s,
-            "detected": bool(out["detected"]),
-            "isolated_as": out["isolated_as"],
-            "est_kind": None,
-            "est_thruster": np.nan,
-            "est_magnitude": np.nan,
-            "est_sigma": np.nan,
-        }
-        if out["detected"] and out["isolated_as"] == "thrusters":
-            d = diagnose_run(run, c["window_s"])
-            row.update(
-                est_kind=d.kind,
-                est_thruster=np.nan if d.thruster is None else d.thruster,
-                est_magnitude=d.magnitude,
-                est_sigma=d.magnitude_sigma,
-            )
-        rows.append(row)
-    return pd.DataFrame(rows)
+        est = both["diagnosed_magnitude"].to_numpy(dtype=float)
+        sigma = both["diagnosed_magnitude_sigma"].to_numpy(dtype=float)
+        rel = (est - true_m) / true_m
+        out.append(
+            {
+                "kind": kind,
+                "n_diagnosed": len(part),
+                "thruster_pct": 100.0 * thruster_ok.mean(),
+                "kind_pct": 100.0 * kind_ok.mean(),
+                "n_sized": len(both),
+                "magnitude_bias_pct": 100.0 * rel.mean() if len(both) else np.nan,
+                "magnitude_rms_pct": 100.0 * np.sqrt(np.mean(rel**2)) if len(both) else np.nan,
+                "coverage_pct": 100.0 * np.mean(np.abs(est - true_m) <= z * sigma)
+                if len(both)
+                else np.nan,
+            }
+        )
+    columns = ["kind", "n_diagnosed", "thruster_pct", "kind_pct", "n_sized"]
+    columns += ["magnitude_bias_pct", "magnitude_rms_pct", "coverage_pct"]
+    return pd.DataFrame(out, columns=columns).set_index("kind")

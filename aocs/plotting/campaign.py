@@ -30,6 +30,7 @@ __all__ = [
     "detection_influence",
     "roc_figure",
     "detector_roc_figure",
+    "thruster_confusion_figure",
     "threshold_rates_figure",
     "report_figures",
 ]
@@ -480,6 +481,66 @@ def detector_roc_figure(
         f"Detectors on the same runs; marks: at most {false_alarm_rate:.0%} false alarms",
         fontsize=10,
     )
+    fig.tight_layout()
+    return fig
+
+
+def thruster_confusion_figure(panels: Mapping[str, pd.DataFrame]) -> plt.Figure:
+    """Which thruster the diagnosis named, against the faulty one (issue 14; no thesis figure).
+
+    One panel per campaign: the share of each true label's detected, thruster-isolated
+    runs (rows: ``thruster<i>``, ``thrusters`` for a loss of effectiveness of all) that the
+    hypothesis bank named as each label (columns), in %, with the row's run count; the
+    diagonal is a correct diagnosis.
+
+    Parameters
+    ----------
+    panels : Mapping of str to pandas.DataFrame
+        Panel title -> :func:`aocs.montecarlo.thruster_diagnosis.thruster_confusion`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per panel, each with one image (``ax.images[0]``, shares in %).
+
+    Raises
+    ------
+    ValueError
+        For an empty mapping or a panel that is not a DataFrame.
+    """
+    if not isinstance(panels, Mapping) or not panels:
+        raise ValueError("panels must be a non-empty mapping of title to confusion counts")
+    for title, conf in panels.items():
+        if not isinstance(conf, pd.DataFrame):
+            raise ValueError(f"panels[{title!r}] must be a pandas DataFrame, got {type(conf)}")
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 5.6), squeeze=False)
+    for ax, (title, conf) in zip(axes[0], panels.items(), strict=True):
+        counts = conf.to_numpy(dtype=float)
+        n = counts.sum(axis=1)
+        share = np.divide(
+            100.0 * counts, n[:, None], out=np.zeros_like(counts), where=n[:, None] > 0
+        )
+        ax.imshow(share, cmap="Blues", vmin=0.0, vmax=100.0, aspect="auto")
+        for i in range(share.shape[0]):
+            for j in range(share.shape[1]):
+                if counts[i, j] > 0:
+                    ax.text(j, i, f"{share[i, j]:.0f}", ha="center", va="center", fontsize=6,
+                            color="white" if share[i, j] > 60 else "black")  # fmt: skip
+        ax.set_xticks(range(share.shape[1]))
+        ax.set_xticklabels([str(c).replace("thruster", "T") for c in conf.columns],
+                           rotation=90, fontsize=7)  # fmt: skip
+        ax.set_yticks(range(share.shape[0]))
+        ax.set_yticklabels(
+            [
+                f"{str(r).replace('thruster', 'T')} (n={int(k)})"
+                for r, k in zip(conf.index, n, strict=True)
+            ],
+            fontsize=7,
+        )
+        ax.set_xlabel("diagnosed as [-]")
+        ax.set_ylabel("faulty thruster [-]")
+        correct = sum(conf.loc[r, r] for r in conf.index if r in conf.columns)
+        ax.set_title(f"{title}: {correct}/{int(n.sum())} named right, % of row", fontsize=9)
     fig.tight_layout()
     return fig
 
