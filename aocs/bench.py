@@ -28,8 +28,9 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
   share of the workers' time spent simulating;
 - ``stage_<name>_us_per_step``: µs per 0.1-s step of each stage of the closed-loop kernel
   with the thesis' FDI design (:mod:`aocs.stage_profile`: truth, sensors, rcs,
-  wheel_command, filter_propagation, measurement_update, residuals_glr, recording, other,
-  and kernel, the whole untraced step), and ``stage_robust_<name>_us_per_step`` of the
+  wheel_command, filter_propagation, measurement_update, residuals_glr, detectors (the
+  CUSUM and group GLRs of issue 15, a difference of two timings), recording, other, and
+  kernel, the whole untraced step), and ``stage_robust_<name>_us_per_step`` of the
   robust design's filter stages and kernel (not with ``--quick``);
 - ``explorer_rerun_s`` and ``explorer_redraw_s``: the sample-run explorer's callbacks
   (:class:`aocs.explore.SampleRunExplorer`): a simulation control changed (a traced

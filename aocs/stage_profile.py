@@ -19,7 +19,10 @@ over the same steps:
     the tracker attitude measurements and the sequential scalar updates (4.21)-(4.29);
 ``residuals_glr``
     the 17 residuals, the windowed GLR, the decisions and the isolation logs
-    (4.31)-(4.38), the logs at every kept threshold scale included.
+    (4.31)-(4.38), the logs at every kept threshold scale included;
+``detectors``
+    the detectors beside the GLR (issue 15): the two-sided CUSUM of each residual, the
+    group GLRs from the window sums, and their first crossings at every kept scale.
 
 Two figures come from whole kernel runs (:attr:`aocs.simulation.RunResult.wall_s`, the
 kernel alone, median of three): ``kernel``, an untraced run's time per step, and
@@ -45,6 +48,7 @@ from numba import njit
 
 from aocs._validate import Integer, check_parameters
 from aocs.core.closed_loop import _residuals
+from aocs.core.cusum import cusum_update
 from aocs.core.dynamics import rk4_step
 from aocs.core.estimator import (
     attitude_measurement,
@@ -63,7 +67,13 @@ from aocs.core.estimator import (
     transition_matrix_into,
     transition_pattern,
 )
-from aocs.core.glr import decisions, glr_update, record_first_crossings
+from aocs.core.glr import (
+    decisions,
+    glr_update,
+    group_glr_update,
+    record_first_crossings,
+    record_scale_crossings,
+)
 from aocs.core.isolation import log_decisions
 from aocs.core.sensors import rate_unit, star_tracker, tachometers
 from aocs.core.thrusters import delivered_force_torque, faulty_openings
@@ -86,6 +96,7 @@ STAGES = (
     "filter_propagation",
     "measurement_update",
     "residuals_glr",
+    "detectors",
 )
 
 
@@ -260,6 +271,50 @@ def _residuals_glr(
     return acc
 
 
+@njit(cache=True)
+def _detectors(
+    n, res, mu, sigma, drift, cusum_thr, information, starts, group_thr, length, scales
+):  # fmt: skip
+    n_res = res.shape[1]
+    n_groups = starts.shape[0]
+    upper = np.zeros(n_res)
+    lower = np.zeros(n_res)
+    c = np.zeros(n_res)
+    gg = np.zeros(n_groups)
+    buffer = np.zeros((n_res, length))
+    sums = np.zeros(n_res)
+    g = np.empty(n_res)
+    included = np.ones(n_res, dtype=np.bool_)
+    next_c = np.zeros(n_res, dtype=np.int64)
+    next_g = np.zeros(n_groups, dtype=np.int64)
+    cross_c = np.full((scales.shape[0], n_res), -1, dtype=np.int64)
+    cross_g = np.full((scales.shape[0], n_groups), -1, dtype=np.int64)
+    acc = 0.0
+    for k in range(n):
+        # the window sums are the GLR's (timed there); kept here to feed the group GLR
+        glr_update(buffer, sums, k, res[k], mu, sigma, g)
+        cusum_update(upper, lower, res[k], mu, sigma, drift, c)
+        group_glr_update(sums, information, starts, included, length, gg)
+        record_scale_crossings(c, cusum_thr, scales, k, next_c, cross_c)
+        record_scale_crossings(gg, group_thr, scales, k, next_g, cross_g)
+        acc += c[0] + gg[0]
+    return acc
+
+
+@njit(cache=True)
+def _window_sums(n, res, mu, sigma, length):
+    """The window sums alone, subtracted from the detectors' stage (the GLR's own work)."""
+    n_res = res.shape[1]
+    buffer = np.zeros((n_res, length))
+    sums = np.zeros(n_res)
+    g = np.empty(n_res)
+    acc = 0.0
+    for k in range(n):
+        glr_update(buffer, sums, k, res[k], mu, sigma, g)
+        acc += g[0]
+    return acc
+
+
 def _per_step_us(fn: Callable[..., float], *args: Any) -> float:
     fn(*args)  # compile or load, then warm the caches
     t0 = time.perf_counter()
@@ -356,6 +411,12 @@ def stage_profile(fdi: bool | str = True, steps: int = 20_000, seed: int = 0) ->
             _residuals_glr, n, qh, q_str, xh, rate_m, speed_m, m.friction, f.glr_length,
             f.mu, f.sigma, f.thresholds, f.crossing_scales, f.log_steps, m.rate_unit_states,
         ),
+        "detectors": _per_step_us(
+            _detectors, n, np.ascontiguousarray(tr.residual[:n]), f.mu, f.sigma, f.cusum_drift,
+            f.cusum_thresholds, f.group_information, f.group_starts, f.group_thresholds,
+            f.glr_length, f.crossing_scales,
+        ) - _per_step_us(_window_sums, n, np.ascontiguousarray(tr.residual[:n]), f.mu, f.sigma,
+                         f.glr_length),
     }  # fmt: skip
     out["kernel"] = bare / n_all * 1e6
     out["recording"] = (traced - bare) / n_all * 1e6

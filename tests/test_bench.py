@@ -36,9 +36,14 @@ def test_bench_quick_prints_one_json_figure_per_line():
     for r in rows:
         assert set(r) == {"figure", "value", "unit"}
         assert isinstance(r["value"], float)
-        # differences of measured times (the kernel's remainder, what recording adds) may
-        # come out either side of 0 on a busy machine
-        if r["figure"] not in ("stage_other_us_per_step", "stage_recording_us_per_step"):
+        # differences of measured times (the kernel's remainder, what recording adds, the
+        # detectors beyond the GLR's window sums) may come out either side of 0 on a busy
+        # machine
+        if r["figure"] not in (
+            "stage_other_us_per_step",
+            "stage_recording_us_per_step",
+            "stage_detectors_us_per_step",
+        ):
             assert r["value"] > 0, r
 
 

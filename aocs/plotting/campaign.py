@@ -515,6 +515,11 @@ def thruster_confusion_figure(panels: Mapping[str, pd.DataFrame]) -> plt.Figure:
             raise ValueError(f"panels[{title!r}] must be a pandas DataFrame, got {type(conf)}")
     fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 5.6), squeeze=False)
     for ax, (title, conf) in zip(axes[0], panels.items(), strict=True):
+        if conf.empty:
+            ax.text(0.5, 0.5, "no diagnosed run", ha="center", va="center")
+            ax.set_title(title, fontsize=9)
+            ax.set_axis_off()
+            continue
         counts = conf.to_numpy(dtype=float)
         n = counts.sum(axis=1)
         share = np.divide(
