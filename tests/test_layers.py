@@ -26,7 +26,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("core", ("aocs.core",)),
     ("model", ("aocs.model", "aocs.thesis")),
     ("fdi", ("aocs.fdi",)),
-    ("simulation", ("aocs.simulation",)),
+    ("simulation", ("aocs.simulation", "aocs.recovery")),
     ("montecarlo", ("aocs.montecarlo",)),
     ("plotting", ("aocs.plotting",)),
     (
