@@ -442,3 +442,19 @@ def test_the_shipped_calibrations_of_the_studies_have_calibrated_detectors():
         np.testing.assert_allclose(
             cal.cusum_thresholds, margin * np.array(cal.provenance["max_fault_free_cusum"])
         )
+
+
+def test_the_detector_figure_draws_every_detector_of_every_group():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from aocs.plotting.campaign import detector_roc_figure, thruster_confusion_figure
+
+    rows = _hand_rows(np.array([np.nan, 50.0, 500.0, 2003.0, 3012.0, np.nan]))
+    fig = detector_roc_figure({"hand-made": (rows, _calibrated())}, false_alarm_rate=0.5)
+    assert len(fig.axes) == len(RESIDUAL_GROUPS)
+    for ax, group in zip(fig.axes, RESIDUAL_GROUPS, strict=True):
+        gids = {line.get_gid() for line in ax.get_lines()}
+        assert {f"roc_{d}_{group}" for d in ("glr", "cusum", "group_glr")} <= gids
+    empty = thruster_confusion_figure({"none diagnosed": __import__("pandas").DataFrame()})
+    assert not empty.axes[0].images

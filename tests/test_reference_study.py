@@ -308,3 +308,17 @@ def test_the_designs_table_is_the_shipped_rows_beside_the_thesis():
     committed = pd.read_csv(REPO / "campaigns" / "summary_designs.csv")
     pd.testing.assert_frame_equal(ours, committed, check_dtype=False)
     assert set(committed["source"]) == {"thesis", *study.DESIGN_SOURCES}
+
+
+@needs_shipped
+@pytest.mark.parametrize("design", ["thesis", "robust"])
+def test_the_committed_detector_and_diagnosis_tables_are_the_shipped_rows(tmp_path, design):
+    """summary_detectors*, summary_thruster_diagnosis*, summary_thruster_confusion* (15, 14)."""
+    written = study.write_study_extras(
+        reference_study.REFERENCE_DIR, SHIPPED["seed"], design, tmp_path
+    )
+    assert len(written) == 3
+    for path in written:
+        ours = pd.read_csv(path)
+        committed = pd.read_csv(REPO / "campaigns" / path.name)
+        pd.testing.assert_frame_equal(ours, committed, check_dtype=False)
