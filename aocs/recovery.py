@@ -11,17 +11,21 @@ scenario around it (:func:`recovered_schedule`), with the minimum-on-time progra
   allocation and its estimated force and torque ``m F_i [f_i ; r_i × f_i]`` become a known
   input: every RCS cycle the others realise the feed-forward torque minus that torque,
   and the opposite of its force, so that net force and torque are what the guidance
-  wants (translation is not simulated, but the balance keeps the RCS from pushing the
-  spacecraft off its orbit). A balance outside the envelope of the remaining thrusters
-  is refused with the cycle and the command that does not fit.
+  wants. Where force and torque together are outside the remaining envelope, the torque
+  alone is balanced (translation is not simulated); where even that is not possible in a
+  cycle (a slew's feed-forward on top), the nearest torque in the least-squares sense,
+  the wheels taking the rest. A fault whose own torque the remaining thrusters cannot
+  balance is refused, naming it.
 
-The wheels then carry no sustained fault torque, so their momentum stays within the
-range of the fault-free run. :func:`simulate_with_recovery` runs a scenario three times
-from the same seed: the run as it is (which alarms and is diagnosed), the same run with
-its pointing scored from the recovery on, and the run whose commanded openings switch to
-the recovered schedule at the first RCS cycle after the diagnosis window closed. The
-noise is drawn before the run, so the three are identical up to the switch: the
-recovery acts only on what was measured before it, as it would in flight.
+The momentum the fault added before the switch is unloaded by the RCS
+(:func:`simulate_with_recovery`). :func:`simulate_with_recovery` runs a scenario three
+times from the same seed: the run as it is (which alarms and is diagnosed), the same run
+scored from the recovery on, and the run whose commanded openings switch to the
+recovered schedule at the first RCS cycle after the part of the diagnosis window it
+reads. The noise is drawn before the run, so the three are identical up to the switch:
+the recovery acts only on what was measured before it, as it would in flight. The
+pointing is scored over the observation phases from the switch plus the controller's
+settling time on (the settling the thesis' scoring leaves after every slew).
 
 This module is a first version beside :func:`aocs.simulation.simulate` (whose code makes
 the shipped reference study and was not changed while it ran); ``simulate(...,
@@ -36,7 +40,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import lsq_linear
+from scipy.optimize import linprog, lsq_linear
 
 from aocs._validate import Boolean, InstanceOf, Real, check_parameters
 from aocs.core.closed_loop import empty_summary, empty_traces, run_closed_loop
@@ -93,6 +97,51 @@ def _quantised(on_times: np.ndarray, thrusters: Thrusters) -> np.ndarray:
     return np.clip(np.round(on_times / q) * q, 0.0, thrusters.cycle_s)
 
 
+def _torque_on_times(torque: np.ndarray, thrusters: Thrusters) -> np.ndarray | None:
+    """Minimum total on-time realising a cycle-mean torque, the force left free; None if none."""
+    a, used = _usable(thrusters)
+    cycle = thrusters.cycle_s
+    res = linprog(
+        np.ones(a.shape[1]), A_eq=a[3:], b_eq=torque * cycle, bounds=(0.0, cycle), method="highs"
+    )
+    if res.status != 0:
+        return None
+    out = np.zeros(thrusters.count)
+    out[used] = np.clip(res.x, 0.0, cycle)
+    return out
+
+
+def _usable(thrusters: Thrusters) -> tuple[np.ndarray, np.ndarray]:
+    """The thrust matrix's columns of the thrusters with thrust left, and their indices."""
+    used = np.flatnonzero(np.asarray(thrusters.max_thrust_N, dtype=float) > 0.0)
+    return thrust_matrix(thrusters)[:, used], used
+
+
+def _cycle_on_times(cmd: np.ndarray, cycle: Thrusters, balance_ok: bool) -> np.ndarray | None:
+    """On-times of one recovery cycle for a force-and-torque command, by falling priority.
+
+    1. force and torque, the minimum-on-time programme of 5.1.3 with its quantiser;
+    2. the torque alone (translation is not simulated: the net force of the balance is
+       then what the remaining thrusters leave), rounded to the valve quantum;
+    3. the nearest torque in the least-squares sense, the wheels taking the rest -- only
+       when the fault's own torque is balanced (``balance_ok``); else None (refused).
+    """
+    try:
+        return allocate_on_times(cmd[:3], cmd[3:], cycle)
+    except ValueError:
+        pass
+    on = _torque_on_times(cmd[3:], cycle)
+    if on is not None:
+        return _quantised(on, cycle)
+    if not balance_ok:
+        return None
+    a, used = _usable(cycle)
+    fit = lsq_linear(a[3:], cmd[3:] * cycle.cycle_s, (0.0, cycle.cycle_s))
+    on = np.zeros(cycle.count)
+    on[used] = fit.x
+    return _quantised(on, cycle)
+
+
 def recovered_schedule(
     torque_ff_Nm: np.ndarray,
     thrusters: Thrusters,
@@ -134,6 +183,8 @@ def recovered_schedule(
         raise ValueError(f"torque_ff_Nm must have shape (n, 3), got {torque.shape}")
     left = _remaining_thrusters(thrusters, diagnosis)
     wrench = _fault_wrench(thrusters, diagnosis)
+    # the fault's torque alone must be within the remaining thrusters' envelope
+    balance_ok = not np.any(wrench) or _torque_on_times(-wrench[3:], left) is not None
     per_cycle = int(round(thrusters.cycle_s / dt_s))
     out = np.zeros((torque.shape[0], thrusters.count))
     cache: dict[tuple[int, bytes], np.ndarray] = {}
@@ -147,20 +198,13 @@ def recovered_schedule(
         block = cache.get(key)
         if block is None:
             cycle = dataclasses.replace(left, cycle_s=m * dt_s)
-            try:
-                on = allocate_on_times(cmd[:3], cmd[3:], cycle)
-            except ValueError:
-                if np.any(wrench):
-                    raise ValueError(
-                        f"no recovery for {diagnosis.label} {diagnosis.kind} (magnitude "
-                        f"{diagnosis.magnitude:.3g}): the remaining thrusters cannot balance "
-                        f"it in the cycle from step {start} (force {(-cmd[:3]).tolist()} N, "
-                        f"torque {cmd[3:].tolist()} N m)"
-                    ) from None
-                # a command the remaining thrusters cannot realise: the nearest impulse
-                # they can, in the least-squares sense; the wheels take the rest
-                fit = lsq_linear(thrust_matrix(cycle), cmd * cycle.cycle_s, (0.0, cycle.cycle_s))
-                on = _quantised(fit.x, cycle)
+            on = _cycle_on_times(cmd, cycle, balance_ok)
+            if on is None:
+                raise ValueError(
+                    f"no recovery for {diagnosis.label} {diagnosis.kind} (magnitude "
+                    f"{diagnosis.magnitude:.3g}): the remaining thrusters cannot balance "
+                    f"its torque {(-wrench[3:]).tolist()} N m"
+                )
             block = cycle_openings(on, dt_s, m * dt_s)
             cache[key] = block
         out[start:stop] = block
@@ -218,7 +262,8 @@ class RecoveryResult:
     recovery_step : int or None
         First step of the recovered schedule (None: no recovery).
     without : RunResult
-        The run as it is, its pointing scored from ``recovery_step`` on.
+        The run as it is, its pointing scored from ``recovery_step`` plus the
+        controller's settling time on.
     recovered : RunResult or None
         The run with the recovered schedule from ``recovery_step``, scored likewise.
     impulse_without_Ns, impulse_with_Ns : float
@@ -412,7 +457,8 @@ def simulate_with_recovery(
         step = -(-(start + used * seg) // per_cycle) * per_cycle  # the next RCS cycle
         if step >= n:
             diagnosis, step = None, None
-    after = np.arange(n) >= (n if step is None else step)
+    settle = int(round(case.controller.settling_s / dt))
+    after = np.arange(n) >= (n if step is None else step + settle)
     scored = dataclasses.replace(scenario, score_mask=scenario.score_mask & after)
     args = (fault, seed, uncertain, first.calibration, first.design)
     without = _run(case, scored, *args, per_cycle)

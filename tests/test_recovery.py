@@ -75,11 +75,28 @@ def test_a_stuck_closed_thruster_is_dropped_and_a_weak_rcs_scaled(thrusters, tor
     assert np.all(u[:60] == 0.0)  # nothing to balance in the quiet cycles
 
 
-def test_a_balance_outside_the_envelope_is_refused(thrusters):
+def test_a_fault_the_others_cannot_balance_is_refused(thrusters):
+    import dataclasses
+
+    # thruster 2 at 20 N: no combination of the other eleven cancels its torque
+    thrust = np.array(thrusters.max_thrust_N, dtype=float)
+    thrust[1] = 20.0
+    big = dataclasses.replace(thrusters, max_thrust_N=thrust)
+    with pytest.raises(ValueError, match="cannot balance its torque"):
+        recovered_schedule(np.zeros((30, 3)), big, _diagnosis("stuck_open", 2, 1.0), DT)
+
+
+def test_beyond_the_envelope_the_torque_comes_first(thrusters):
+    """A slew's torque on top of a balance the LP cannot realise: the nearest torque."""
     torque = np.zeros((30, 3))
     torque[:, 0] = 5.0  # beyond what the RCS can give about x
-    with pytest.raises(ValueError, match="cannot balance it in the cycle from step 0"):
-        recovered_schedule(torque, thrusters, _diagnosis("stuck_open", 2, 1.0), DT)
+    d = _diagnosis("stuck_open", 2, 1.0)
+    u = recovered_schedule(torque, thrusters, d, DT)
+    assert np.all((u >= 0.0) & (u <= 1.0)) and np.all(u[:, 1] == 0.0)
+    a = thrust_matrix(thrusters)
+    got = a[3:] @ u.sum(axis=0) * DT / thrusters.cycle_s + a[3:, 1]
+    # the x torque as large as the remaining thrusters can make it, the others balanced
+    assert got[0] > 0.5 and np.abs(got[1:]).max() < 0.3
 
 
 def test_the_impulse_counts_the_faulty_valve(thrusters):
