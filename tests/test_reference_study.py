@@ -322,3 +322,21 @@ def test_the_committed_detector_and_diagnosis_tables_are_the_shipped_rows(tmp_pa
         ours = pd.read_csv(path)
         committed = pd.read_csv(REPO / "campaigns" / path.name)
         pd.testing.assert_frame_equal(ours, committed, check_dtype=False)
+
+
+@pytest.mark.parametrize("campaign_label", ["no_uncertainty", "uncertainty"])
+def test_the_committed_wald_study_is_sized_by_wald(campaign_label):
+    """Issue 15's sized study: 385 runs a case, every rate's 95 % interval within ±5 %."""
+    from aocs.montecarlo.sampling import wald_runs
+
+    table = pd.read_csv(REPO / "campaigns" / f"summary_{campaign_label}_wald.csv", index_col=0)
+    cases = table.drop(index="average")
+    assert (cases["n_runs"] == wald_runs(0.95, 0.05)).all()
+    assert (cases["n_failed"] == 0).all()
+    for lo in [c for c in table.columns if c.endswith("_pct_lo")]:
+        rate, hi = lo[: -len("_lo")], lo[: -len("_lo")] + "_hi"
+        rows = cases[cases[rate].notna()]
+        assert ((rows[lo] <= rows[rate]) & (rows[rate] <= rows[hi])).all(), rate
+        # the Wilson interval of n = 385 is at most ±4.95 % (p = 1/2); fewer runs count for
+        # the isolation rates (the detected ones), hence the small allowance
+        assert (rows[hi] - rows[lo]).max() <= 2 * 5.5, rate
