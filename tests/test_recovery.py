@@ -136,3 +136,26 @@ def test_a_stuck_open_thruster_is_recovered_in_the_closed_loop():
     w = r.recovered.traces.wheel_speed[r.recovered.t_s >= r.unloaded_step * DT]
     assert np.abs(w[0]).max() < 0.5 * aocs.load_case().wheels.speed_limit_rad_s
     assert r.impulse_with_Ns > r.impulse_without_Ns  # balancing costs fuel
+
+
+def test_the_recovery_summary_counts_a_hand_made_table():
+    from aocs.montecarlo.recovery_study import recovery_summary
+
+    limit = aocs.load_case().wheels.speed_limit_rad_s
+    table = pd.DataFrame(
+        {
+            "kind": ["leakage"] * 4,
+            "status": ["ok", "ok", "ok", "failed"],
+            "recovery_s": [3000.0, 4000.0, np.nan, np.nan],
+            "pointing_without_arcsec": [5e4, 8.0, 3.0, np.nan],
+            "pointing_with_arcsec": [4.0, 12.0, np.nan, np.nan],
+            "wheel_speed_with_rad_s": [100.0, limit + 1.0, np.nan, np.nan],
+            "impulse_without_Ns": [100.0, 200.0, np.nan, np.nan],
+            "impulse_with_Ns": [150.0, 260.0, np.nan, np.nan],
+        }
+    )
+    s = recovery_summary(table).loc["leakage"]
+    assert (s["n_runs"], s["n_refused"], s["n_recovered"]) == (4, 1, 2)
+    assert s["within_goal_without_pct"] == 50.0 and s["within_goal_with_pct"] == 50.0
+    assert s["wheels_within_limit_with_pct"] == 50.0
+    assert s["extra_impulse_median_Ns"] == 55.0

@@ -166,11 +166,13 @@ def recovery_summary(
         Index ``kind``; ``n_runs``, ``n_refused``, ``n_recovered`` (a recovery ran),
         ``within_goal_without_pct`` and ``within_goal_with_pct`` (of the recovered runs,
         pointing under the goal), ``pointing_with_median_arcsec``,
-        ``wheel_speed_with_max_rad_s``, ``extra_impulse_median_Ns``.
+        ``wheel_speed_with_max_rad_s``, ``wheels_within_limit_with_pct`` (after the
+        unloading, every wheel below its speed limit to the end), ``extra_impulse_median_Ns``.
     """
     goal = check_parameters(
         {"goal_arcsec": goal_arcsec}, {"goal_arcsec": Real(0.0, low_open=True)}
     )["goal_arcsec"]
+    limit = load_case().wheels.speed_limit_rad_s
     out = []
     for kind, part in table.groupby("kind", sort=False):
         ok = part[part["status"].eq("ok")]
@@ -192,6 +194,10 @@ def recovery_summary(
                 if len(rec)
                 else np.nan,
                 "wheel_speed_with_max_rad_s": float(rec["wheel_speed_with_rad_s"].max())
+                if len(rec)
+                else np.nan,
+                "wheels_within_limit_with_pct": 100.0
+                * float((rec["wheel_speed_with_rad_s"] < limit).mean())
                 if len(rec)
                 else np.nan,
                 "extra_impulse_median_Ns": float(
