@@ -12,7 +12,7 @@ fdi             Table 4.1, Figs. B.7-B.11, GLR explained     two runs (simulated
 sample_runs     Figs. 5.7-5.19                               seven runs (simulated)
 campaign        Figs. 5.20-5.33, ROC of the residual groups  the reference study's rows
                 and the measured isolability (issue 15),
-                the detectors' ROC (issue 15), the
+                the detectors' ROC and delays (issue 15), the
                 thruster diagnosis' confusion (issue 14)
 uncertainty     Figs. 5.34-5.38, C.4                         its uncertain campaigns
 reconstruction  each reconstructed value's distance          ``aocs reconstruction``
@@ -198,6 +198,9 @@ def _makers(results: Path | None, seed: int) -> dict[str, Callable[[], dict | st
                 named["robust design, 2nd campaign"] = thruster_confusion(robust_uncertain)
         figures["detectors_roc"] = campaign.detector_roc_figure(
             detector_panels, DETECTOR_FALSE_ALARM_RATE
+        )
+        figures["detectors_delay"] = campaign.detector_delay_figure(
+            {title: rows for title, (rows, _) in detector_panels.items()}
         )
         figures["thruster_diagnosis_confusion"] = campaign.thruster_confusion_figure(named)
         return figures

@@ -456,5 +456,11 @@ def test_the_detector_figure_draws_every_detector_of_every_group():
     for ax, group in zip(fig.axes, RESIDUAL_GROUPS, strict=True):
         gids = {line.get_gid() for line in ax.get_lines()}
         assert {f"roc_{d}_{group}" for d in ("glr", "cusum", "group_glr")} <= gids
+    from aocs.plotting.campaign import detector_delay_figure
+
+    fig = detector_delay_figure({"hand-made": rows})
+    cusum = [ln for ln in fig.axes[1].get_lines() if ln.get_gid() == "delay_cusum_rate"][0]
+    # the rate group's CUSUM alarms 3.0 and 12.0 s after t_f at scales <= 1 (7.5 s mean)
+    assert 7.5 in set(np.round(cusum.get_ydata(), 9))
     empty = thruster_confusion_figure({"none diagnosed": __import__("pandas").DataFrame()})
     assert not empty.axes[0].images

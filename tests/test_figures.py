@@ -58,7 +58,7 @@ def test_campaign_figures_come_from_the_stored_results(tmp_path):
     stems = {p.stem for paths in done.values() for p in paths}
     assert {"fig5_20_leakage_parameters", "fig5_33_rw_tachometer_detection"} <= stems
     assert "isolability_measured" in stems  # beside the structure (issue 15)
-    assert {"detectors_roc", "thruster_diagnosis_confusion"} <= stems  # issues 15, 14
+    assert {"detectors_roc", "detectors_delay", "thruster_diagnosis_confusion"} <= stems
     assert {"fig5_35_uncertainty_correlation", "fig5_38_inertia_false_alarm_distributions"} <= (
         stems
     )

@@ -298,8 +298,10 @@ def detector_comparison(
     pandas.DataFrame
         One row per group and detector: ``group``, ``detector``, ``scale`` (NaN if no kept
         scale is low enough in false alarms), ``false_alarm_rate``, ``detection_rate``,
-        ``mean_delay_s``, ``auc``, ``best`` (bool), ``detection_margin_vs_glr``,
-        ``delay_margin_vs_glr_s`` (GLR's delay minus this one's: positive is faster).
+        ``mean_delay_s``, ``roc_detection_rate`` (the exact ROC curve's detection at
+        at most ``false_alarm_rate``, any threshold), ``auc``, ``best`` (bool),
+        ``detection_margin_vs_glr``, ``delay_margin_vs_glr_s`` (GLR's delay minus this
+        one's: positive is faster), ``roc_margin_vs_glr`` (of ``roc_detection_rate``).
     """
     rate = check_parameters(
         {"false_alarm_rate": false_alarm_rate}, {"false_alarm_rate": Real(0.0, 1.0)}
@@ -318,12 +320,24 @@ def detector_comparison(
                 point = within.iloc[0][
                     ["scale", "false_alarm_rate", "detection_rate", "mean_delay_s"]
                 ].to_dict()
-            auc = roc_auc(detector_roc(rows, detector, group, calibration, kinds))
-            out.append({"group": group, "detector": detector, **point, "auc": auc})
+            curve = detector_roc(rows, detector, group, calibration, kinds)
+            # at any threshold, not only the kept scales: the exact curve's best detection
+            # with at most that false-alarm rate
+            exact = float(curve.loc[curve["false_alarm_rate"] <= rate, "detection_rate"].max())
+            out.append(
+                {
+                    "group": group,
+                    "detector": detector,
+                    **point,
+                    "roc_detection_rate": exact,
+                    "auc": roc_auc(curve),
+                }
+            )
     table = pd.DataFrame(out)
     table["best"] = False
     table["detection_margin_vs_glr"] = np.nan
     table["delay_margin_vs_glr_s"] = np.nan
+    table["roc_margin_vs_glr"] = np.nan
     for _, part in table.groupby("group", sort=False):
         glr = part[part["detector"].eq("glr")].iloc[0]
         ranked = part.sort_values(
@@ -335,4 +349,7 @@ def detector_comparison(
             part["detection_rate"] - glr["detection_rate"]
         )
         table.loc[part.index, "delay_margin_vs_glr_s"] = glr["mean_delay_s"] - part["mean_delay_s"]
+        table.loc[part.index, "roc_margin_vs_glr"] = (
+            part["roc_detection_rate"] - glr["roc_detection_rate"]
+        )
     return table

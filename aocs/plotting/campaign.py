@@ -20,7 +20,12 @@ from matplotlib.ticker import FixedLocator, MaxNLocator
 from aocs.fdi.calibration import Calibration, default_calibration
 from aocs.fdi.redecide import GROUPS, group_thresholds
 from aocs.model.case import StudyCase, load_case
-from aocs.montecarlo.detectors import DETECTOR_LABELS, detector_comparison, detector_roc
+from aocs.montecarlo.detectors import (
+    DETECTOR_LABELS,
+    detector_comparison,
+    detector_roc,
+    operating_points,
+)
 from aocs.montecarlo.thresholds import roc_auc, roc_curve, threshold_rates
 
 __all__ = [
@@ -30,6 +35,7 @@ __all__ = [
     "detection_influence",
     "roc_figure",
     "detector_roc_figure",
+    "detector_delay_figure",
     "thruster_confusion_figure",
     "threshold_rates_figure",
     "report_figures",
@@ -481,6 +487,54 @@ def detector_roc_figure(
         f"Detectors on the same runs; marks: at most {false_alarm_rate:.0%} false alarms",
         fontsize=10,
     )
+    fig.tight_layout()
+    return fig
+
+
+def detector_delay_figure(campaigns: Mapping[str, pd.DataFrame]) -> plt.Figure:
+    """Mean detection delay against false alarms, per group and detector (issue 15).
+
+    The delay side of the detectors' comparison: for every campaign and residual group,
+    each detector's operating points at the kept threshold scales
+    (:func:`aocs.montecarlo.detectors.operating_points`: false alarms over the fault-free
+    stretches, mean delay of the detected runs, both exact at those scales), joined in
+    the order of the scales. No thesis counterpart.
+
+    Parameters
+    ----------
+    campaigns : Mapping of str to pandas.DataFrame
+        Title -> campaign rows.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``len(campaigns)`` × 4 axes, "false-alarm rate [-]" against "mean detection delay
+        [s]" (log); line gids ``delay_<detector>_<group>``.
+    """
+    n = len(campaigns)
+    fig, axes = plt.subplots(
+        n, len(GROUPS), figsize=(3.1 * len(GROUPS), 2.8 * n), squeeze=False, sharex=True,
+    )  # fmt: skip
+    for r, (title, rows) in enumerate(campaigns.items()):
+        for c, group in enumerate(GROUPS):
+            ax = axes[r, c]
+            for detector, style in _DETECTOR_STYLE.items():
+                points = operating_points(rows, detector, group)
+                ok = points[np.isfinite(points["mean_delay_s"]) & (points["mean_delay_s"] > 0)]
+                ax.plot(ok["false_alarm_rate"], ok["mean_delay_s"], color=style["color"],
+                        linestyle=style["linestyle"], marker=style["marker"], markersize=3,
+                        linewidth=1.2, label=DETECTOR_LABELS[detector],
+                        gid=f"delay_{detector}_{group}")  # fmt: skip
+            ax.set_yscale("log")
+            ax.set_title(f"{group}\n{title}", fontsize=8)
+            ax.grid(True, linewidth=0.4, alpha=0.5)
+            if r == 0 and c == 0:
+                ax.legend(fontsize=6)
+            if r == n - 1:
+                ax.set_xlabel("false-alarm rate [-]")
+            if c == 0:
+                ax.set_ylabel("mean detection delay [s]")
+    fig.suptitle("Detection delay against false alarms at the kept threshold scales", fontsize=10)
     fig.tight_layout()
     return fig
 
