@@ -18,18 +18,22 @@ scenario around it (:func:`recovered_schedule`), with the minimum-on-time progra
   balance is refused, naming it.
 
 The momentum the fault added before the switch is unloaded by the RCS
-(:func:`simulate_with_recovery`). :func:`simulate_with_recovery` runs a scenario three
-times from the same seed: the run as it is (which alarms and is diagnosed), the same run
-scored from the recovery on, and the run whose commanded openings switch to the
-recovered schedule at the first RCS cycle after the part of the diagnosis window it
-reads. The noise is drawn before the run, so the three are identical up to the switch:
-the recovery acts only on what was measured before it, as it would in flight. The
-pointing is scored over the observation phases from the switch plus the controller's
-settling time on (the settling the thesis' scoring leaves after every slew).
+(:func:`simulate_with_recovery`). :func:`simulate_with_recovery` runs a scenario four
+times from the same seed: the run as it is (which alarms and is diagnosed), the same seed
+without the fault (the momentum the planner expects), the faulty run scored from the
+recovery on, and the run whose commanded openings switch to the recovered schedule at
+the first RCS cycle after the part of the diagnosis window it reads. The noise is drawn
+before the run, so the faulty runs are identical up to the switch: the recovery acts only
+on what was measured before it, as it would in flight. The pointing is scored over the
+observation phases from the switch plus the controller's settling time on (the settling
+the thesis' scoring leaves after every slew).
 
 This module is a first version beside :func:`aocs.simulation.simulate` (whose code makes
 the shipped reference study and was not changed while it ran); ``simulate(...,
-recovery=True)`` is to wrap it.
+recovery=True)`` is to wrap it. The FDI filter still predicts with the commanded
+openings, not the diagnosed ones, so after a leak or an LOE its friction states take up
+the torque it does not know and the wheels drift back towards their speed limit
+(``environment-notes.md`` item 89).
 """
 
 from __future__ import annotations
