@@ -396,7 +396,8 @@ def test_monte_carlo_notebook_on_a_fresh_checkout_reads_the_shipped_study(lab, p
         _wait_until_executed(page)
         assert _error_outputs(page) == []
         said = " ".join(page.locator(OUTPUT_TEXT).all_text_contents())
-        assert said.count("from the shipped reference study") == 2, said[:2000]
+        # both campaigns of the thesis design, and of the robust one for the detectors
+        assert said.count("from the shipped reference study") == 4, said[:2000]
         assert "computing" not in said
         assert not (tmp_path / "no_results").exists()  # nothing was run
 
