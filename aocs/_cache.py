@@ -53,6 +53,8 @@ RESULT_MODULES = (
     "fdi/isolation.py",
     "fdi/outcome.py",
     "fdi/thruster_faults.py",
+    "fdi/wheel_faults.py",
+    "fdi/reconfiguration.py",
     "simulation.py",
     "montecarlo/sampling.py",
     "montecarlo/campaign.py:run_one",

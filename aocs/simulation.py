@@ -12,6 +12,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -19,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from aocs._cache import per_case
 from aocs._validate import (
     Boolean,
     InstanceOf,
@@ -60,12 +62,14 @@ from aocs.fdi.estimator import (
 )
 from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES, isolation_log_steps
 from aocs.fdi.outcome import CROSSING_SCALES, first_effect_step, run_outcome
+from aocs.fdi.reconfiguration import assumed_openings, recovered_schedule
 from aocs.fdi.thruster_faults import (
     DIAGNOSIS_SEGMENT_S,
     DIAGNOSIS_WINDOW_S,
     ThrusterDiagnosis,
     diagnose_segments,
 )
+from aocs.fdi.wheel_faults import TACHOMETER_WINDOW_S, WheelDiagnosis, diagnose_wheel
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import Fault
 from aocs.model.scenario import Scenario, scenario_for
@@ -83,6 +87,11 @@ __all__ = [
     "MEASUREMENT_NAMES",
     "run_seeds",
     "friction_compensation_limit",
+    "RecoveryAction",
+    "measured_momentum_rows",
+    "planned_momentum",
+    "RECOVERY_DIAGNOSIS_S",
+    "RECOVERY_UNLOAD_S",
 ]
 
 _ARCSEC = math.pi / 180.0 / 3600.0
@@ -156,12 +165,20 @@ def _kernel_arrays(params: tuple) -> tuple:
     A read-only or non-contiguous array is another numba type: every jitted callee that
     sees both would compile twice on a cold start (issue 13). Copies only where needed.
     """
+    return _writable(params, {})
+
+
+def _writable(params: tuple, copies: dict[int, tuple[np.ndarray, np.ndarray]]) -> tuple:
+    """:func:`_kernel_arrays` with one copy of an array that several fields share."""
     fields = {}
     for name, value in params._asdict().items():
         if isinstance(value, np.ndarray):
-            value = np.require(value, requirements=("C", "W"))
+            seen = copies.get(id(value))
+            if seen is None:
+                seen = copies[id(value)] = (value, np.require(value, requirements=("C", "W")))
+            value = seen[1]
         elif isinstance(value, tuple) and hasattr(value, "_asdict"):
-            value = _kernel_arrays(value)
+            value = _writable(value, copies)
         fields[name] = value
     return type(params)(**fields)
 
@@ -169,6 +186,11 @@ def _kernel_arrays(params: tuple) -> tuple:
 def _diagnosis_segment_steps(dt_s: float) -> int:
     """Steps per segment of the thruster diagnosis' window."""
     return max(1, round(DIAGNOSIS_SEGMENT_S / dt_s))
+
+
+def _tachometer_steps(dt_s: float) -> int:
+    """Tachometer readings kept either side of the first alarm."""
+    return max(1, round(TACHOMETER_WINDOW_S / dt_s))
 
 
 def run_seeds(seed: int | np.random.SeedSequence) -> tuple[np.random.SeedSequence, ...]:
@@ -256,6 +278,7 @@ def _loop_params(
     cal: Calibration,
     record_covariance: bool = False,
     design: FdiDesign | None = FDI_DESIGNS["thesis"],
+    assumed: np.ndarray | None = None,
 ) -> LoopParams:
     sim = case.simulation
     est = estimator_model(case, FDI_DESIGNS["thesis"] if design is None else design)
@@ -281,6 +304,7 @@ def _loop_params(
             dt=sim.dt_s,
             n_steps=sim.n_steps,
             schedule=scenario.schedule,
+            assumed_openings=scenario.schedule if assumed is None else assumed,
             q_ref=scenario.guidance.q_ref,
             score_mask=scenario.score_mask,
         ),
@@ -363,6 +387,38 @@ def _loop_params(
     )
 
 
+#: Part of the window after the first alarm that a recovery's diagnosis reads, s: a
+#: stuck-open thruster's torque (~1 N m against the wheels' 0.2 N m) saturates the wheels
+#: within seconds, so the recovery cannot wait for the whole window (issue 14).
+RECOVERY_DIAGNOSIS_S = 30.0
+#: Time over which the RCS unloads the momentum the fault added before the switch, s.
+RECOVERY_UNLOAD_S = 120.0
+
+
+@dataclass(frozen=True)
+class RecoveryAction:
+    """What a recovery did: the diagnosis it acted on, when, and the momentum it unloaded.
+
+    Attributes
+    ----------
+    diagnosis : ThrusterDiagnosis
+        The hypothesis bank's answer on the first ``RECOVERY_DIAGNOSIS_S`` of the window
+        after the first alarm.
+    switch_step : int
+        First step of the recovered schedule: the first RCS cycle after that part.
+    unloaded_step : int
+        First step after the unloading.
+    excess_momentum_Nms : ndarray, shape (3,)
+        Measured total angular momentum ``J ω + J_w M ω_w`` (3.17) at the switch minus
+        the planned one (the noise-free, fault-free run of the scenario), N m s.
+    """
+
+    diagnosis: ThrusterDiagnosis
+    switch_step: int
+    unloaded_step: int
+    excess_momentum_Nms: np.ndarray
+
+
 @dataclass(frozen=True)
 class RunResult:
     """The outcome and, if recorded, the traces of one closed-loop run.
@@ -402,6 +458,9 @@ class RunResult:
         error (see :mod:`aocs.core.closed_loop`).
     traces : LoopTraces
         Raw recorded signals (see :meth:`to_frame`).
+    recovery : RecoveryAction or None
+        What the recovery did (``simulate(..., recovery=True)`` after a thruster
+        diagnosis); None otherwise.
     """
 
     case: StudyCase
@@ -420,6 +479,7 @@ class RunResult:
     fdi: LoopSummary
     traces: LoopTraces
     _scenario: Scenario
+    recovery: RecoveryAction | None = None
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -491,6 +551,29 @@ class RunResult:
         arms = estimator_model(self.case, self.design).thrust_torque
         return diagnose_segments(
             self.fdi.diagnosis_segments[:count], openings, arms, self.case.simulation.dt_s, steps
+        )
+
+    def wheel_diagnosis(self) -> WheelDiagnosis | None:
+        """How large the wheel fault is, after an alarm isolated to a wheel (issue 14).
+
+        The friction factors from the wheel's own balance over the window after the first
+        alarm, or the tachometer scale from the jump of its readings around the alarm
+        (:mod:`aocs.fdi.wheel_faults`).
+
+        Returns
+        -------
+        WheelDiagnosis or None
+            None when the run ran no FDI system or was not isolated to a wheel.
+        """
+        start, count = (int(v) for v in self.fdi.diagnosis_window)
+        if self.design is None or start < 0:
+            return None
+        return diagnose_wheel(
+            self.outcome()["isolated_as"],
+            self.fdi.wheel_segments[:count],
+            self.fdi.tacho_around_alarm,
+            self.case,
+            DIAGNOSIS_SEGMENT_S,
         )
 
     @property
@@ -664,6 +747,7 @@ SIMULATE_PARAMETERS = {
     "record_covariance": Boolean(),
     "fdi": FDI_CHOICES,
     "calibration": [None, InstanceOf(Calibration, "an aocs.fdi.calibration.Calibration")],
+    "recovery": Boolean(),
 }
 
 
@@ -676,6 +760,7 @@ def simulate(
     calibration: Calibration | None = None,
     record_covariance: bool = False,
     fdi: bool | str = True,
+    recovery: bool = False,
 ) -> RunResult:
     """Run the 9000-s closed-loop scenario once (3.1, 5.1).
 
@@ -709,6 +794,17 @@ def simulate(
         issue 12). ``False`` runs none: the wheel friction compensation uses the friction
         model at the measured speed, and the estimates, residuals and decisions are not
         computed (dynamics and control only).
+    recovery : bool, default False
+        The R of FDIR (issue 14): after an alarm isolated to the thrusters, the
+        hypothesis bank's diagnosis of the first :data:`RECOVERY_DIAGNOSIS_S` of the
+        window after it names the thruster, and from the next RCS cycle the RCS
+        allocates around it (:func:`aocs.fdi.reconfiguration.recovered_schedule`), unloads
+        over :data:`RECOVERY_UNLOAD_S` the momentum the fault added, and the filter
+        predicts with the openings the diagnosed fault makes
+        (:func:`~aocs.fdi.reconfiguration.assumed_openings`). The run up to the switch is
+        the run without recovery (the noise is drawn before it); ``.recovery`` says what
+        was done (None: no thruster diagnosis, nothing changed). Off by default, so the
+        thesis' results stay as they are. Needs an FDI system.
 
     Returns
     -------
@@ -723,8 +819,9 @@ def simulate(
         of the run), a seed that is not an int >= 0 or a SeedSequence, a
         ``record_every`` that is not an int >= 0, a switch that is not True or False, an
         ``fdi`` that is no design name, a case or calibration of the wrong type, a
-        calibration made for another FDI design. Numpy integers and ``np.bool_`` are
-        accepted where an int or a bool is meant.
+        calibration made for another FDI design, a recovery without an FDI system; after
+        the diagnosis, a recovery the remaining thrusters cannot balance. Numpy integers
+        and ``np.bool_`` are accepted where an int or a bool is meant.
 
     Examples
     --------
@@ -744,6 +841,7 @@ def simulate(
             "record_covariance": record_covariance,
             "fdi": fdi,
             "calibration": calibration,
+            "recovery": recovery,
         },
         SIMULATE_PARAMETERS,
     )
@@ -752,6 +850,11 @@ def simulate(
     uncertain = bool(sources)
     record_covariance = checked["record_covariance"]
     design = fdi_design(checked["fdi"])
+    if checked["recovery"] and design is None:
+        raise ValueError(
+            "recovery=True needs an FDI system to find the fault: give fdi=True or a "
+            "design name, not False"
+        )
     # the fault time is checked here, where the case gives the end of the run
     fault.validate(case)
     noise_seed, unc_seed = run_seeds(seed)
@@ -773,36 +876,178 @@ def simulate(
         else nominal_uncertainty(case)
     )
     noise = _draw_noise(case, np.random.default_rng(noise_seed))
-    params = _kernel_arrays(
-        _loop_params(case, scenario, fault, unc, cal, record_covariance, design)
+    run = _Run(case, fault, seed, uncertain, unc, noise, cal, design)
+    if not checked["recovery"]:
+        return run.result(scenario, int(record_every), record_covariance)
+    first = run.result(scenario, _cycle_steps(case))
+    recovered = _recovery(first, RECOVERY_DIAGNOSIS_S, RECOVERY_UNLOAD_S)
+    if recovered is None:
+        return run.result(scenario, int(record_every), record_covariance)
+    action, scenario, assumed = recovered
+    return run.result(scenario, int(record_every), record_covariance, assumed, action)
+
+
+@dataclass(frozen=True)
+class _Run:
+    """One run's draws, calibration and design: kernel calls on any scenario of it."""
+
+    case: StudyCase
+    fault: Fault
+    seed: int | np.random.SeedSequence
+    uncertain: bool
+    unc: Uncertainty
+    noise: LoopNoise
+    cal: Calibration
+    design: FdiDesign | None
+
+    def result(
+        self,
+        scenario: Scenario,
+        record_every: int,
+        record_covariance: bool = False,
+        assumed: np.ndarray | None = None,
+        recovery: RecoveryAction | None = None,
+    ) -> RunResult:
+        """The kernel run of ``scenario`` (its schedule and scoring) from the same draws."""
+        case = self.case
+        params = _kernel_arrays(
+            _loop_params(
+                case, scenario, self.fault, self.unc, self.cal, record_covariance, self.design,
+                assumed,
+            )
+        )  # fmt: skip
+        n = case.simulation.n_steps
+        rows = 0 if record_every == 0 else -(-n // record_every)
+        summary = empty_summary(
+            params.fdi.log_steps,
+            len(CROSSING_SCALES),
+            params.fdi.diagnosis_segments,
+            2 * _tachometer_steps(case.simulation.dt_s),
+        )
+        n_states = params.fdi_model.p0_diag.shape[0]
+        traces = empty_traces(rows, rows if record_covariance else 0, n_states)
+        t0 = time.perf_counter()
+        x_final = run_closed_loop(params, self.noise, int(record_every), summary, traces)
+        wall = time.perf_counter() - t0
+        pointing_sq, extremes = summary.pointing_sq, summary.extremes
+        count = max(pointing_sq[3], 1.0)
+        return RunResult(
+            case=case,
+            fault=self.fault,
+            seed=self.seed,
+            uncertain=bool(self.uncertain),
+            uncertainty=self.unc,
+            record_every=int(record_every),
+            pointing_rms_rad=np.sqrt(pointing_sq[:3] / count),
+            max_wheel_speed_rad_s=float(extremes[0]),
+            max_wheel_command_Nm=float(extremes[1]),
+            x_final=x_final,
+            wall_s=wall,
+            calibration=self.cal,
+            design=self.design,
+            fdi=summary,
+            traces=traces,
+            _scenario=scenario,
+            recovery=recovery,
+        )
+
+
+def _cycle_steps(case: StudyCase) -> int:
+    """Steps per RCS cycle."""
+    return int(round(case.thrusters.cycle_s / case.simulation.dt_s))
+
+
+def measured_momentum_rows(run: RunResult) -> np.ndarray:
+    """Measured total angular momentum ``J ω + J_w M ω_w`` of a traced run's rows (3.17).
+
+    From the rate unit and the tachometers with the nominal inertia and wheel axes: what
+    the flight software knows.
+
+    Parameters
+    ----------
+    run : RunResult
+        A run with traces (``record_every > 0``).
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+        Body-frame momentum of each recorded row, N m s.
+    """
+    model = estimator_model(run.case, FDI_DESIGNS["thesis"])
+    tr = run.traces
+    return tr.rate_meas @ model.inertia.T + model.wheel_inertia * tr.wheel_speed_meas @ (
+        model.wheel_axes.T
     )
+
+
+@per_case(None, maxsize=4)
+def planned_momentum(case: StudyCase) -> np.ndarray:
+    """The total angular momentum the plan expects at each RCS cycle's start (3.17).
+
+    The scenario's fault-free run without noise, uncertainty or FDI system: what the
+    guidance and the RCS schedule make of the nominal spacecraft.
+
+    Parameters
+    ----------
+    case : StudyCase
+        The study case.
+
+    Returns
+    -------
+    ndarray, shape (ceil(n_steps / cycle), 3)
+        Momentum at the start of each RCS cycle, N m s (read-only).
+    """
     n = case.simulation.n_steps
-    rows = 0 if record_every == 0 else -(-n // record_every)
-    summary = empty_summary(
-        params.fdi.log_steps, len(CROSSING_SCALES), params.fdi.diagnosis_segments
+    quiet = LoopNoise(
+        thrust=np.zeros((n, case.thrusters.count)),
+        wheel_torque=np.zeros((n, N_WHEELS)),
+        star_tracker=np.zeros((n, case.sensors.star_tracker_count, 3)),
+        rate=np.zeros((n, 3)),
+        tachometer=np.zeros((n, N_WHEELS)),
     )
-    n_states = params.fdi_model.p0_diag.shape[0]
-    traces = empty_traces(rows, rows if record_covariance else 0, n_states)
-    t0 = time.perf_counter()
-    x_final = run_closed_loop(params, noise, int(record_every), summary, traces)
-    wall = time.perf_counter() - t0
-    pointing_sq, extremes = summary.pointing_sq, summary.extremes
-    count = max(pointing_sq[3], 1.0)
-    return RunResult(
-        case=case,
-        fault=fault,
-        seed=seed,
-        uncertain=bool(uncertain),
-        uncertainty=unc,
-        record_every=int(record_every),
-        pointing_rms_rad=np.sqrt(pointing_sq[:3] / count),
-        max_wheel_speed_rad_s=float(extremes[0]),
-        max_wheel_command_Nm=float(extremes[1]),
-        x_final=x_final,
-        wall_s=wall,
-        calibration=cal,
-        design=design,
-        fdi=summary,
-        traces=traces,
-        _scenario=scenario,
+    plan = _Run(
+        case, Fault(), 0, False, nominal_uncertainty(case), quiet, default_calibration(case), None
+    ).result(scenario_for(case), _cycle_steps(case))
+    rows = measured_momentum_rows(plan)
+    rows.flags.writeable = False
+    return rows
+
+
+def _recovery(
+    first: RunResult, diagnosis_s: float, unload_s: float
+) -> tuple[RecoveryAction, Scenario, np.ndarray] | None:
+    """The recovered scenario of a run traced once a cycle, or None if nothing to recover.
+
+    Acts only on what the run measured before the switch: its alarm, isolation, the
+    window after the alarm, and its momentum at the switch.
+    """
+    case, scenario = first.case, first._scenario
+    dt, n = case.simulation.dt_s, case.simulation.n_steps
+    per_cycle, seg = _cycle_steps(case), _diagnosis_segment_steps(dt)
+    start, count = (int(v) for v in first.fdi.diagnosis_window)
+    used = int(round(diagnosis_s / DIAGNOSIS_SEGMENT_S))
+    if first.design is None or start < 0 or count < used:
+        return None
+    if first.outcome()["isolated_as"] != "thrusters":
+        return None
+    diagnosis = diagnose_segments(
+        first.fdi.diagnosis_segments[:used],
+        scenario.schedule[start : start + used * seg],
+        estimator_model(case, first.design).thrust_torque,
+        dt,
+        seg,
     )
+    step = -(-(start + used * seg) // per_cycle) * per_cycle  # the next RCS cycle
+    if step >= n:
+        return None
+    row = step // per_cycle
+    excess = measured_momentum_rows(first)[row] - planned_momentum(case)[row]
+    torque = np.array(scenario.guidance.torque_ff[step:n])
+    k_unload = min(int(round(unload_s / dt)), n - step)
+    torque[:k_unload] -= excess / (k_unload * dt)
+    schedule = np.array(scenario.schedule)
+    schedule[step:] = recovered_schedule(torque, case.thrusters, diagnosis, dt)
+    assumed = schedule.copy()
+    assumed[step:] = assumed_openings(schedule[step:], diagnosis)
+    action = RecoveryAction(diagnosis, step, step + k_unload, excess)
+    return action, dataclasses.replace(scenario, schedule=schedule), assumed

@@ -125,17 +125,91 @@ def test_bad_recovery_arguments_are_refused(kwargs, match):
 
 
 def test_a_stuck_open_thruster_is_recovered_in_the_closed_loop():
+    case = aocs.load_case()
     r = simulate_with_recovery(aocs.Fault("stuck_open", 3, t_f_s=3000.0), seed=3)
     assert r.diagnosis.label == "thruster3" and r.diagnosis.kind == "stuck_open"
     # the switch: the first RCS cycle after the 30 s the diagnosis reads
     assert 3000.0 + 30.0 <= r.recovery_step * DT <= 3000.0 + 30.0 + 60.0
     assert r.pointing_rms_without_arcsec > 3600.0  # the attitude is lost without it
     assert r.pointing_rms_with_arcsec < 10.0
-    # the wheels: unloaded at first, then drifting back towards their limit while the
-    # filter still predicts with the nominal openings (environment-notes 89)
-    w = r.recovered.traces.wheel_speed[r.recovered.t_s >= r.unloaded_step * DT]
-    assert np.abs(w[0]).max() < 0.5 * aocs.load_case().wheels.speed_limit_rad_s
+    # the wheels stay well inside their limit to the end: the filter predicts with the
+    # diagnosed openings, so its friction states hold the physical friction (3.11), at
+    # most ζ_c + ζ_v |ω|^p, not the thruster's torque, and the compensation drives no
+    # wheel along the null space of M
+    after = r.recovered.t_s >= r.unloaded_step * DT
+    assert (
+        np.abs(r.recovered.traces.wheel_speed[after]).max() < 0.5 * case.wheels.speed_limit_rad_s
+    )
+    settled = r.recovered.t_s >= r.recovery_step * DT + 300.0
+    w = case.wheels
+    physical = (
+        w.coulomb_friction_Nm + w.viscous_friction_Nm * w.speed_limit_rad_s**w.viscous_exponent
+    )
+    friction_hat = r.recovered.traces.estimate[settled][:, 10:14]
+    assert np.abs(friction_hat).max() < 3.0 * physical
     assert r.impulse_with_Ns > r.impulse_without_Ns  # balancing costs fuel
+
+
+@pytest.mark.parametrize(
+    "kind, thruster, magnitude",
+    [("leakage", 5, 0.3), ("stuck_open", 2, 1.0), ("stuck_closed", 7, 1.0), ("loe", None, 0.2)],
+)
+def test_the_filter_is_told_the_openings_the_truth_model_delivers(kind, thruster, magnitude):
+    """With the true magnitude, the assumed openings are those of the fault model (3.21)."""
+    from aocs.core.thrusters import faulty_openings
+    from aocs.fdi.reconfiguration import assumed_openings
+
+    u = np.random.default_rng(4).uniform(0.0, 1.0, (50, 12)) * (np.arange(50) % 3 > 0)[:, None]
+    got = assumed_openings(u, _diagnosis(kind, thruster, magnitude))
+    sized = kind in ("leakage", "loe")
+    code = aocs.Fault(kind, thruster, magnitude if sized else None).code
+    index = 0 if thruster is None else thruster - 1
+    want = np.array([faulty_openings(row, code, index, magnitude, True) for row in u])
+    np.testing.assert_array_equal(got, want)
+    assert not np.shares_memory(got, u)
+
+
+def test_simulate_recovers_and_leaves_the_run_before_the_switch_as_it_was():
+    fault = aocs.Fault("leakage", 5, 0.3, t_f_s=3000.0)
+    plain = aocs.simulate(fault, seed=3, record_every=30)
+    run = aocs.simulate(fault, seed=3, record_every=30, recovery=True)
+    action = run.recovery
+    assert plain.recovery is None and action is not None
+    assert (action.diagnosis.label, action.diagnosis.kind) == ("thruster5", "leakage")
+    assert action.diagnosis.magnitude == pytest.approx(0.3, rel=0.02)
+    # causality: the recovery acts on what was measured before it, the same draws
+    before = plain.t_s < action.switch_step * DT
+    for name in ("q", "rate", "wheel_speed", "estimate", "glr"):
+        np.testing.assert_array_equal(
+            getattr(run.traces, name)[before], getattr(plain.traces, name)[before]
+        )
+    # the alarm and the isolation are those of the run without recovery
+    assert run.outcome()["isolated_as"] == plain.outcome()["isolated_as"] == "thrusters"
+    # the leak's momentum unloaded: the pointing holds, the wheels stay inside their limit
+    assert run.pointing_rms_arcsec.max() < 10.0 < plain.pointing_rms_arcsec.max()
+    assert run.max_wheel_speed_rad_s < aocs.load_case().wheels.speed_limit_rad_s
+    # the leaking valve is never commanded after the switch
+    assert np.all(run.to_frame()["thruster5_command"].to_numpy()[~before] == 0.0)
+
+
+def test_without_a_thruster_diagnosis_the_recovery_changes_nothing():
+    fault = aocs.Fault("rw_friction", 2, coulomb_magnitude=3, viscous_magnitude=5, t_f_s=3000.0)
+    plain = aocs.simulate(fault, seed=5, record_every=0)
+    run = aocs.simulate(fault, seed=5, record_every=0, recovery=True)
+    assert run.recovery is None
+    np.testing.assert_array_equal(run.x_final, plain.x_final)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"recovery": "yes"}, "recovery must be"),
+        ({"recovery": True, "fdi": False}, "needs an FDI"),
+    ],
+)
+def test_bad_recovery_switches_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        aocs.simulate(aocs.Fault("stuck_open", 3, t_f_s=3000.0), record_every=0, **kwargs)
 
 
 def test_the_recovery_summary_counts_a_hand_made_table():

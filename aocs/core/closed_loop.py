@@ -95,6 +95,9 @@ class Reference(NamedTuple):
     dt: float
     n_steps: int
     schedule: np.ndarray  # (n_steps, 12) commanded openings (5.1.3)
+    # (n_steps, 12) the openings the FDI system predicts with: the commanded ones, or
+    # after a recovery those the diagnosed fault makes of them (aocs.fdi.reconfiguration)
+    assumed_openings: np.ndarray
     q_ref: np.ndarray  # (n_steps + 1, 4) reference attitude
     score_mask: np.ndarray  # (n_steps,) bool: steps counted in the pointing statistics
 
@@ -262,7 +265,8 @@ TRACE_SHAPES: dict[str, tuple[int, ...]] = {
 
 #: The per-run figures the kernel keeps whatever it records (the campaign path): name ->
 #: (shape, initial value, dtype); ``"log_steps"`` in a shape is the decision log's length,
-#: ``"n_scales"`` the number of crossing scales, ``"n_diagnosis"`` the diagnosis segments.
+#: ``"n_scales"`` the number of crossing scales, ``"n_diagnosis"`` the diagnosis segments,
+#: ``"n_ring"`` twice the tachometer steps kept either side of the first alarm.
 #: :class:`LoopSummary` has these fields, in this order.
 SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
     "pointing_sq": ((4,), 0.0, np.float64),  # Σ squared true pointing error per axis, count
@@ -296,6 +300,13 @@ SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
     # and [first alarm step, complete segments]
     "diagnosis_segments": (("n_diagnosis", 3), 0.0, np.float64),
     "diagnosis_window": ((2,), -1, np.int64),
+    # each wheel's own balance (3.11) over the same segments (aocs.fdi.wheel_faults): the
+    # segment means of J_w ω_m - Σ u Δt, of -ζ_c Σ tanh(ω_m) Δt and of
+    # -ζ_v Σ sign(ω_m) |ω_m|^p Δt, the sums running from the window's start
+    "wheel_segments": (("n_diagnosis", N_WHEELS, 3), 0.0, np.float64),
+    # the tachometer readings and motor commands of the steps around the first alarm:
+    # half up to it (its own step last), half after it; NaN where not reached
+    "tacho_around_alarm": (("n_ring", N_WHEELS, 2), np.nan, np.float64),
 }
 
 LoopTraces = NamedTuple("LoopTraces", [(name, np.ndarray) for name in TRACE_SHAPES])
@@ -353,7 +364,9 @@ def _empty_3d(rows: int, n: int, m: int) -> np.ndarray:
     return np.empty((rows, n, m))
 
 
-def empty_summary(log_steps: int, n_scales: int = 0, n_diagnosis: int = 0) -> LoopSummary:
+def empty_summary(
+    log_steps: int, n_scales: int = 0, n_diagnosis: int = 0, n_ring: int = 0
+) -> LoopSummary:
     """Allocate a run's summary, by keyword from :data:`SUMMARY_FIELDS`.
 
     Parameters
@@ -363,7 +376,10 @@ def empty_summary(log_steps: int, n_scales: int = 0, n_diagnosis: int = 0) -> Lo
     n_scales : int, default 0
         Number of threshold scales whose first crossings are kept.
     n_diagnosis : int, default 0
-        Number of segments of the thruster diagnosis' window.
+        Number of segments of the diagnosis' window after the first alarm.
+    n_ring : int, default 0
+        Tachometer readings kept around the first alarm: half up to it, half after it
+        (an even number).
 
     Returns
     -------
@@ -374,9 +390,12 @@ def empty_summary(log_steps: int, n_scales: int = 0, n_diagnosis: int = 0) -> Lo
         **{
             name: np.full(
                 tuple(
-                    {"log_steps": log_steps, "n_scales": n_scales, "n_diagnosis": n_diagnosis}.get(
-                        n, n
-                    )
+                    {
+                        "log_steps": log_steps,
+                        "n_scales": n_scales,
+                        "n_diagnosis": n_diagnosis,
+                        "n_ring": n_ring,
+                    }.get(n, n)
                     for n in shape
                 ),
                 v,
@@ -541,6 +560,12 @@ def run_closed_loop(
     h_meas = np.empty(3)
     h_segment = np.empty(3)
     rhs_sum = np.zeros(3)
+    # each wheel's balance over the window: running Σ u Δt and friction regressors since
+    # its start, and their sums over the segment (issue 14)
+    wheel_run = np.zeros((N_WHEELS, 3))
+    wheel_sum = np.zeros((N_WHEELS, 3))
+    n_ring = summary.tacho_around_alarm.shape[0] // 2
+    tacho_ring = np.full((max(n_ring, 1), N_WHEELS, 2), np.nan)
     scaled_thresholds = np.empty((n_scales, N_RESIDUALS))
     for j in range(n_scales):
         for i in range(N_RESIDUALS):
@@ -568,6 +593,11 @@ def run_closed_loop(
             q_str[s] = star_tracker(q, p.truth.str_misalignment[s], noise.star_tracker[k, s])
         rate_m = rate_unit(x[4:7], p.truth.rmu_axis, p.truth.rmu_angle, noise.rate[k])
         speed_m = tachometers(x[7:11], tacho_scale, noise.tachometer[k])
+        if n_ring > 0:
+            if diag_start < 0:
+                tacho_ring[k % n_ring, :, 0] = speed_m
+            elif k - diag_start <= n_ring:
+                summary.tacho_around_alarm[n_ring + k - diag_start - 1, :, 0] = speed_m
         # 2. FDI: initialisation (4.30) or update (4.21)-(4.29) ...
         if p.fdi.enabled and not diverged:
             if k == 0:
@@ -699,6 +729,15 @@ def run_closed_loop(
                         diag_start = k
                         summary.diagnosis_window[0] = k
                         summary.diagnosis_window[1] = 0
+                        # the readings up to the alarm, oldest first (and the
+                        # commands up to the step before: this step's comes below)
+                        for j in range(n_ring):
+                            if k - n_ring + 1 + j >= 0:
+                                summary.tacho_around_alarm[j] = tacho_ring[
+                                    (k - n_ring + 1 + j) % n_ring
+                                ]
+                        if n_ring > 0:
+                            summary.tacho_around_alarm[n_ring - 1, :, 1] = np.nan
                         break
         # the momentum balance over the window after the first alarm, from the
         # measurements and the commanded openings (aocs.fdi.thruster_faults)
@@ -711,19 +750,29 @@ def run_closed_loop(
                         summary.diagnosis_segments[done - 1, a] = (
                             h_meas[a] - h_segment[a] - rhs_sum[a] * p.reference.dt
                         )
+                    for i in range(N_WHEELS):
+                        for c in range(3):
+                            summary.wheel_segments[done - 1, i, c] = (
+                                wheel_sum[i, c] / p.fdi.diagnosis_segment_steps
+                            )
                     summary.diagnosis_window[1] = done
                 for a in range(3):
                     h_segment[a] = h_meas[a]
                     rhs_sum[a] = 0.0
+                wheel_sum[:, :] = 0.0
             if summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
                 for a in range(3):
                     acc = p.fdi_model.disturbance[a]
                     for i in range(p.fdi_model.thrust_torque.shape[0]):
-                        acc += p.reference.schedule[k, i] * p.fdi_model.thrust_torque[i, a]
+                        acc += p.reference.assumed_openings[k, i] * p.fdi_model.thrust_torque[i, a]
                     b = (a + 1) % 3
                     c = (a + 2) % 3
                     acc -= rate_m[b] * h_meas[c] - rate_m[c] * h_meas[b]  # ω × H
                     rhs_sum[a] += acc
+                for i in range(N_WHEELS):
+                    wheel_sum[i, 0] += wheel_inertia * speed_m[i] - wheel_run[i, 0]
+                    wheel_sum[i, 1] += wheel_run[i, 1]
+                    wheel_sum[i, 2] += wheel_run[i, 2]
         # the decision log for isolation (4.38), from the first crossing after the fault's
         # first effect; a fault acting before arming is logged from its own first rate or
         # wheel crossing, not from the arming step, where its effect has spread to nearly
@@ -799,6 +848,22 @@ def run_closed_loop(
         for i in range(N_WHEELS):
             if abs(u_rw[i]) >= p.control.torque_limit:
                 saturated = True
+        if n_ring > 0:
+            if diag_start < 0:
+                tacho_ring[k % n_ring, :, 1] = u_rw
+            elif k - diag_start <= n_ring:
+                summary.tacho_around_alarm[n_ring + k - diag_start - 1, :, 1] = u_rw
+        if diag_start >= 0 and summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
+            # J_w ω(k+1) = J_w ω(k) + (u + T_f) Δt (3.11), T_f at the measured speed
+            for i in range(N_WHEELS):
+                w = speed_m[i]
+                wheel_run[i, 0] += u_rw[i] * p.reference.dt
+                wheel_run[i, 1] -= p.fdi_model.friction[0] * math.tanh(w) * p.reference.dt
+                wheel_run[i, 2] -= (
+                    p.fdi_model.friction[1]
+                    * math.copysign(abs(w) ** p.fdi_model.friction[2], w)
+                    * p.reference.dt
+                )
         for a in range(3):
             # x <- A x + B e, written out: BLAS calls on 4x4 blocks cost more than the math
             for i in range(order):
@@ -874,7 +939,7 @@ def run_closed_loop(
             for j in range(3):
                 acc = 0.0
                 for i in range(p.fdi_model.thrust_torque.shape[0]):
-                    acc += p.reference.schedule[k, i] * p.fdi_model.thrust_torque[i, j]
+                    acc += p.reference.assumed_openings[k, i] * p.fdi_model.thrust_torque[i, j]
                 thr_torque_cmd[j] = acc
             if i0 >= 0:
                 inertia = estimated_inertia(p.fdi_model.inertia, xh[i0 : i0 + 3])
@@ -910,7 +975,7 @@ def run_closed_loop(
                 # the misalignments' torque error at the commanded openings, in ω̇ (issue 12)
                 torque_psd[:, :] = 0.0
                 for i in range(p.fdi_model.thruster_error_psd.shape[0]):
-                    u2 = p.reference.schedule[k, i] * p.reference.schedule[k, i]
+                    u2 = p.reference.assumed_openings[k, i] * p.reference.assumed_openings[k, i]
                     if u2 > 0.0:
                         for a in range(3):
                             for b in range(3):

@@ -317,17 +317,20 @@ def run_one(
                 )
                 out[detector_crossing_column("cusum", group, scale)] = first
                 out[detector_crossing_column("group_glr", group, scale)] = float(group_glr[j])
-        # which thruster, which kind, how large (issue 14), after a thruster isolation
+        # which thruster, which kind, how large (issue 14), after a thruster isolation;
+        # how large, after a wheel isolation
         diagnosis = result.thruster_diagnosis() if out["isolated_as"] == "thrusters" else None
-        out["diagnosed_as"] = None if diagnosis is None else diagnosis.label
-        out["diagnosed_kind"] = None if diagnosis is None else diagnosis.kind
+        wheel = result.wheel_diagnosis() if diagnosis is None else None
+        sized = diagnosis if wheel is None else wheel
+        out["diagnosed_as"] = None if sized is None else sized.label
+        out["diagnosed_kind"] = None if sized is None else sized.kind
         out["diagnosed_thruster"] = (
             np.nan if diagnosis is None or diagnosis.thruster is None else diagnosis.thruster
         )
-        out["diagnosed_magnitude"] = np.nan if diagnosis is None else diagnosis.magnitude
-        out["diagnosed_magnitude_sigma"] = (
-            np.nan if diagnosis is None else diagnosis.magnitude_sigma
-        )
+        out["diagnosed_magnitude"] = np.nan if sized is None else sized.magnitude
+        out["diagnosed_magnitude_sigma"] = np.nan if sized is None else sized.magnitude_sigma
+        out["diagnosed_viscous"] = np.nan if wheel is None else wheel.viscous
+        out["diagnosed_viscous_sigma"] = np.nan if wheel is None else wheel.viscous_sigma
         out["filter_diverged_s"] = result.filter_diverged_s
         for a, v in zip("xyz", result.pointing_rms_arcsec, strict=True):
             out[f"pointing_rms_{a}_arcsec"] = float(v)

@@ -31,6 +31,7 @@ from aocs.montecarlo.detectors import detector_comparison
 from aocs.montecarlo.metrics import campaign_difference, case_summary, designs_side_by_side
 from aocs.montecarlo.sampling import wald_runs
 from aocs.montecarlo.thruster_diagnosis import diagnosis_summary, thruster_confusion
+from aocs.montecarlo.wheel_diagnosis import wheel_diagnosis_summary
 
 #: Seed and runs per case of the reference study (the committed summaries, the shipped rows).
 REFERENCE_SEED, REFERENCE_RUNS = 2019, 150
@@ -192,7 +193,9 @@ def write_study_extras(
     the thruster diagnosis (:func:`aocs.montecarlo.thruster_diagnosis.diagnosis_summary`,
     issue 14) as ``summary_thruster_diagnosis[_<design>].csv`` and its confusion
     (:func:`~aocs.montecarlo.thruster_diagnosis.thruster_confusion`, the non-zero cells) as
-    ``summary_thruster_confusion[_<design>].csv``, each with a ``campaign`` column. The
+    ``summary_thruster_confusion[_<design>].csv``, the wheel faults' sizes
+    (:func:`aocs.montecarlo.wheel_diagnosis.wheel_diagnosis_summary`) as
+    ``summary_wheel_diagnosis[_<design>].csv``, each with a ``campaign`` column. The
     detector comparison is left out for a design whose shipped calibration has no
     calibrated detectors.
 
@@ -220,7 +223,7 @@ def write_study_extras(
     """
     case = load_case()
     cal = default_calibration(case, fdi=design)
-    detectors, diagnosis, confusion = [], [], []
+    detectors, diagnosis, confusion, wheels = [], [], [], []
     for label, uncertain in (("no_uncertainty", False), ("uncertainty", True)):
         rows = campaign.load(folder, seed=seed, uncertain=uncertain, fdi=design)
         made_with = set(rows.loc[rows["status"].eq("ok"), "calibration_fingerprint"])
@@ -238,6 +241,7 @@ def write_study_extras(
         diagnosis.append(diagnosis_summary(rows).reset_index().assign(campaign=label))
         cells = thruster_confusion(rows).stack().rename("runs").reset_index()
         confusion.append(cells[cells["runs"] > 0].assign(campaign=label))
+        wheels.append(wheel_diagnosis_summary(rows).reset_index().assign(campaign=label))
     out = Path(summary_dir)
     out.mkdir(parents=True, exist_ok=True)
     suffix = "" if design == "thesis" else f"_{design}"
@@ -246,6 +250,7 @@ def write_study_extras(
         ("summary_detectors", detectors),
         ("summary_thruster_diagnosis", diagnosis),
         ("summary_thruster_confusion", confusion),
+        ("summary_wheel_diagnosis", wheels),
     ):
         if not parts:
             continue

@@ -31,7 +31,13 @@ from aocs._validate import InstanceOf, Real, check_parameters
 from aocs.core.dimensions import N_THRUSTERS
 from aocs.model.faults import THRUSTER_FAULTS
 
-__all__ = ["THRUSTER_LABELS", "thruster_confusion", "kind_confusion", "diagnosis_summary"]
+__all__ = [
+    "THRUSTER_LABELS",
+    "thruster_confusion",
+    "kind_confusion",
+    "diagnosis_summary",
+    "magnitude_accuracy",
+]
 
 #: What the bank names: a single thruster, or all of them (a loss of effectiveness).
 THRUSTER_LABELS = (*(f"thruster{i}" for i in range(1, N_THRUSTERS + 1)), "thrusters")
@@ -122,6 +128,45 @@ def kind_confusion(rows: pd.DataFrame) -> pd.DataFrame:
     return table.reindex(index=present, columns=[*_KINDS, "undiagnosed"], fill_value=0).astype(int)
 
 
+def magnitude_accuracy(
+    truth: np.ndarray, estimate: np.ndarray, sigma: np.ndarray, z: float, prefix: str = ""
+) -> dict[str, float]:
+    """Relative bias and RMS of magnitude estimates, and the coverage of ``m̂ ± z σ̂``.
+
+    Parameters
+    ----------
+    truth, estimate, sigma : ndarray, shape (n,)
+        True magnitudes, estimates and their standard errors.
+    z : float
+        Half-width of the interval in standard errors.
+    prefix : str, default ""
+        Put before the keys (e.g. ``"viscous_"``).
+
+    Returns
+    -------
+    dict
+        ``magnitude_bias_pct``, ``magnitude_rms_pct`` (relative to the truth) and
+        ``coverage_pct``, each NaN without runs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> magnitude_accuracy(np.array([1.0, 2.0]), np.array([1.1, 1.8]), np.array([0.05, 0.2]), 1.96)
+    {'magnitude_bias_pct': 0.0, 'magnitude_rms_pct': 10.0, 'coverage_pct': 50.0}
+    """
+    truth, estimate, sigma = (np.asarray(a, dtype=float) for a in (truth, estimate, sigma))
+    keys = ("magnitude_bias_pct", "magnitude_rms_pct", "coverage_pct")
+    if truth.size == 0:
+        return {prefix + k: np.nan for k in keys}
+    rel = (estimate - truth) / truth
+    values = (
+        100.0 * float(rel.mean()),
+        100.0 * float(np.sqrt(np.mean(rel**2))),
+        100.0 * float(np.mean(np.abs(estimate - truth) <= z * sigma)),
+    )
+    return {prefix + k: round(v, 12) for k, v in zip(keys, values, strict=True)}
+
+
 def diagnosis_summary(rows: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
     """How well the bank names and sizes the detected thruster faults, per fault kind.
 
@@ -163,7 +208,6 @@ def diagnosis_summary(rows: pd.DataFrame, confidence: float = 0.95) -> pd.DataFr
         )
         est = both["diagnosed_magnitude"].to_numpy(dtype=float)
         sigma = both["diagnosed_magnitude_sigma"].to_numpy(dtype=float)
-        rel = (est - true_m) / true_m
         out.append(
             {
                 "kind": kind,
@@ -171,11 +215,7 @@ def diagnosis_summary(rows: pd.DataFrame, confidence: float = 0.95) -> pd.DataFr
                 "thruster_pct": 100.0 * thruster_ok.mean(),
                 "kind_pct": 100.0 * kind_ok.mean(),
                 "n_sized": len(both),
-                "magnitude_bias_pct": 100.0 * rel.mean() if len(both) else np.nan,
-                "magnitude_rms_pct": 100.0 * np.sqrt(np.mean(rel**2)) if len(both) else np.nan,
-                "coverage_pct": 100.0 * np.mean(np.abs(est - true_m) <= z * sigma)
-                if len(both)
-                else np.nan,
+                **magnitude_accuracy(true_m, est, sigma, z),
             }
         )
     columns = ["kind", "n_diagnosed", "thruster_pct", "kind_pct", "n_sized"]

@@ -49,6 +49,7 @@ from aocs.simulation import RunResult, simulate
 from aocs.thesis import SAMPLE_FAULTS
 
 __all__ = [
+    "recovery_figure",
     "CONSISTENCY_FIGURES",
     "signature_matrix_figure",
     "consistency_figure",
@@ -411,6 +412,65 @@ def glr_explained(
     fault = run.fault
     what = "fault free" if fault.kind == "none" else f"{fault.kind}, t_f = {fault.t_f_s:g} s"
     fig.suptitle(f"GLR test (4.36)-(4.38) on residual {name}: {what}", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def recovery_figure(plain: RunResult, recovered: RunResult) -> plt.Figure:
+    """Pointing error and wheel speeds of a faulty run without and with recovery (issue 14).
+
+    Parameters
+    ----------
+    plain : RunResult
+        The run as it is, with traces.
+    recovered : RunResult
+        The same fault and seed with ``recovery=True``, with traces.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Top: the true pointing error's magnitude, arcsec (log scale). Bottom: the
+        largest true wheel speed against the limit. The switch of the recovery (and the
+        end of its unloading) marked.
+
+    Raises
+    ------
+    ValueError
+        For runs without traces.
+    """
+    runs = {"without recovery": plain, "with recovery": recovered}
+    for name, run in runs.items():
+        check_parameters({name: run}, {name: InstanceOf(RunResult, "an aocs RunResult")})
+        if run.record_every <= 0:
+            raise ValueError(f"the run {name} has no traces: simulate with record_every >= 1")
+    fig, (ax_p, ax_w) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    arcsec = np.pi / 180.0 / 3600.0
+    for (name, run), color in zip(runs.items(), ("tab:red", "tab:blue"), strict=True):
+        frame = run.to_frame()
+        error = frame[[f"pointing_error_{a}_rad" for a in "xyz"]].to_numpy()
+        ax_p.semilogy(frame.index, np.linalg.norm(error, axis=1) / arcsec, color=color, lw=0.8,
+                      label=name)  # fmt: skip
+        speeds = frame[[f"wheel{i}_speed_rad_s" for i in range(1, 5)]].abs().max(axis=1)
+        ax_w.plot(frame.index, speeds, color=color, lw=0.8, label=name)
+    limit = plain.case.wheels.speed_limit_rad_s
+    ax_w.axhline(limit, color="k", ls="--", lw=0.8, label="speed limit")
+    action = recovered.recovery
+    if action is not None:
+        dt = recovered.case.simulation.dt_s
+        for ax in (ax_p, ax_w):
+            ax.axvline(action.switch_step * dt, color="tab:green", lw=0.8)
+            ax.axvspan(action.switch_step * dt, action.unloaded_step * dt, color="tab:green",
+                       alpha=0.1)  # fmt: skip
+        d = action.diagnosis
+        title = f"recovery from {d.label} {d.kind.replace('_', ' ')} (m̂ = {d.magnitude:.3g})"
+    else:
+        title = "no thruster diagnosis: nothing recovered"
+    ax_p.set_ylabel("pointing error, arcsec")
+    ax_p.set_title(title)
+    ax_p.legend(loc="upper left", fontsize=8)
+    ax_w.set_ylabel("largest |ω_w|, rad/s")
+    ax_w.set_xlabel("t, s")
+    ax_w.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     return fig
 

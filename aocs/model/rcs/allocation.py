@@ -40,6 +40,8 @@ True
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
@@ -396,7 +398,14 @@ def cycle_openings(on_times_s: ArrayLike, dt_s: float, cycle_s: float) -> np.nda
     return np.where(k < full[None, :], 1.0, np.where(k == full[None, :], partial, 0.0))
 
 
-def rcs_schedule(torque_ff_Nm: ArrayLike, thrusters: Thrusters, dt_s: float) -> np.ndarray:
+def rcs_schedule(
+    torque_ff_Nm: ArrayLike,
+    thrusters: Thrusters,
+    dt_s: float,
+    *,
+    known_wrench: ArrayLike | None = None,
+    cycle_on_times: Callable[[np.ndarray, Thrusters], np.ndarray] | None = None,
+) -> np.ndarray:
     """Commanded valve openings of a whole scenario from the feed-forward torque (5.1.3).
 
     The sequence is cut into RCS cycles of ``cycle_s / dt_s`` steps from step 0. For each
@@ -417,6 +426,16 @@ def rcs_schedule(torque_ff_Nm: ArrayLike, thrusters: Thrusters, dt_s: float) -> 
         ``cycle_s`` a whole number of steps.
     dt_s : float
         Simulation step, s.
+    known_wrench : array_like, shape (6,), optional
+        Force and torque ``[F ; T]`` another source adds every step (a leaking thruster
+        after a recovery, :mod:`aocs.fdi.reconfiguration`): each cycle commands the
+        feed-forward minus it, so that the net force and torque are the guidance's.
+    cycle_on_times : callable, optional
+        ``cycle_on_times(command, cycle_thrusters) -> on_times`` for one cycle's
+        ``[F ; T]`` command on the thruster set with ``cycle_s`` set to the cycle's
+        length (a recovery's fallbacks beyond the envelope); the openings then follow
+        :func:`cycle_openings`. Default: :func:`allocate_on_times`' LP and quantiser on
+        integer counts.
 
     Returns
     -------
@@ -455,19 +474,24 @@ def rcs_schedule(torque_ff_Nm: ArrayLike, thrusters: Thrusters, dt_s: float) -> 
     n_steps = torque.shape[0]
     out = np.zeros((n_steps, thrusters.count))
     cache: dict[tuple[int, bytes], np.ndarray] = {}
-    zero_force = np.zeros(3)
+    offset = np.zeros(6) if known_wrench is None else np.asarray(known_wrench, dtype=float)
+    if offset.shape != (6,) or not np.all(np.isfinite(offset)):
+        raise ValueError(f"known_wrench must be 6 finite numbers [F ; T], got {offset!r}")
     for start in range(0, n_steps, steps_per_cycle):
         stop = min(start + steps_per_cycle, n_steps)
         m = stop - start
-        mean = torque[start:stop].mean(axis=0)
-        if not np.any(mean):
+        cmd = np.concatenate([np.zeros(3), torque[start:stop].mean(axis=0)]) - offset
+        if not np.any(cmd):
             continue
-        key = (m, mean.tobytes())
+        key = (m, cmd.tobytes())
         block = cache.get(key)
         if block is None:
-            cmd = np.concatenate([zero_force, mean])
-            counts = _allocate_counts(cmd, a, quantum, m * per_step)
-            block = _openings_from_counts(counts, per_step, m)
+            if cycle_on_times is None:
+                counts = _allocate_counts(cmd, a, quantum, m * per_step)
+                block = _openings_from_counts(counts, per_step, m)
+            else:
+                cycle = dataclasses.replace(thrusters, cycle_s=m * float(dt_s))
+                block = cycle_openings(cycle_on_times(cmd, cycle), dt_s, m * float(dt_s))
             cache[key] = block
         out[start:stop] = block
     return out
