@@ -46,6 +46,7 @@ STEMS = {
     "figB_11_wheel_rate_innovation_consistency",
     "fdi_glr_explained",
     "structural_isolability",
+    "fdi_recovery",
 }
 #: ... and what the notebook adds when the shipped reference study is the installed code's
 NOTEBOOK_STEMS = STEMS | {"isolability_measured"}
@@ -361,9 +362,11 @@ def notebook_text(nb):
 def test_notebook_runs_and_saves_the_figures(tmp_path):
     nb = run_notebook(tmp_path, figures_folder=str(tmp_path / "figures"))
     saved = {p.stem for p in (tmp_path / "figures").glob("*.png")}
-    assert saved == (NOTEBOOK_STEMS if reference_study.status().matches else STEMS)
+    matches = reference_study.status().matches
+    assert saved == (NOTEBOOK_STEMS if matches else STEMS)
     text = notebook_text(nb)
     assert "isolated as thrusters" in text
+    assert "diagnosed thruster6 leakage" in text and "with recovery: pointing RMS" in text
     assert "Table B.2 (true error): ours" in text and "Table B.3 (innovation): ours" in text
 
 
@@ -372,3 +375,20 @@ def test_notebook_stops_on_a_bad_parameter(tmp_path):
         run_notebook(tmp_path, glr_residual="rate_w")
     with pytest.raises(pm.PapermillExecutionError, match="leak_thruster must be one of 1..12"):
         run_notebook(tmp_path, leak_thruster=13)
+
+
+def test_the_recovery_figure_shows_both_runs_and_the_switch(leak):
+    recovered = aocs.simulate(SAMPLE_FAULTS["leakage"], seed=SEED, recovery=True, record_every=10)
+    fig = fdi.recovery_figure(leak, recovered)
+    ax_p, ax_w = fig.axes
+    for ax in (ax_p, ax_w):
+        assert {"without recovery", "with recovery"} <= {ln.get_label() for ln in ax.get_lines()}
+    switch_s = recovered.recovery.switch_step * recovered.case.simulation.dt_s
+    vertical = [ln.get_xdata()[0] for ln in ax_p.get_lines() if len(set(ln.get_xdata())) == 1]
+    assert switch_s in vertical
+    # the largest wheel speed drawn is the run's own
+    drawn = line(ax_w, "with recovery").get_ydata()
+    assert np.max(drawn) == pytest.approx(np.abs(recovered.traces.wheel_speed).max(), rel=1e-12)
+    assert line(ax_w, "speed limit").get_ydata()[0] == aocs.load_case().wheels.speed_limit_rad_s
+    with pytest.raises(ValueError, match="has no traces"):
+        fdi.recovery_figure(leak, aocs.simulate(seed=1, record_every=0))

@@ -168,3 +168,55 @@ def test_a_friction_fault_is_sized_in_the_closed_loop(m_c, m_v, wheel):
 def test_a_thruster_run_has_no_wheel_diagnosis():
     run = aocs.simulate(aocs.Fault("stuck_open", 4, t_f_s=2500.0), seed=2, record_every=0)
     assert run.wheel_diagnosis() is None
+
+
+def test_campaign_rows_carry_the_wheel_fault_size():
+    from aocs.montecarlo import campaign, sampling
+
+    sample = sampling.sample_runs("rw_tachometer", 2, 2019, CASE).iloc[1].to_dict()
+    row = campaign.run_one("rw_tachometer", 1, 2019, False, sample, CASE)
+    assert row["status"] == "ok" and row["isolated_as"] == f"rw{sample['component']}_tachometer"
+    assert row["diagnosed_as"] == f"wheel{sample['component']}"
+    assert row["diagnosed_kind"] == "rw_tachometer" and np.isnan(row["diagnosed_viscous"])
+    assert row["diagnosed_magnitude"] == pytest.approx(sample["magnitude"], rel=0.01)
+
+
+def test_the_wheel_summary_counts_hand_made_rows():
+    import pandas as pd
+
+    from aocs.montecarlo.wheel_diagnosis import wheel_diagnosis_summary
+
+    rows = pd.DataFrame(
+        {
+            "kind": ["rw_friction"] * 3 + ["rw_tachometer"] * 2 + ["leakage"],
+            "component": [1, 2, 3, 4, 2, 5],
+            "status": ["ok"] * 5 + ["ok"],
+            "detected": [True, True, True, True, False, True],
+            "isolated_as": [
+                "rw1_friction",
+                "rw2_friction",
+                "thrusters",
+                "rw4_tachometer",
+                None,
+                "thrusters",
+            ],  # fmt: skip
+            "coulomb_magnitude": [2.0, 4.0, 5.0, np.nan, np.nan, np.nan],
+            "viscous_magnitude": [10.0, 5.0, 1.0, np.nan, np.nan, np.nan],
+            "magnitude": [np.nan, np.nan, np.nan, 1.5, 2.0, 0.2],
+            "diagnosed_magnitude": [2.2, 4.0, np.nan, 1.53, np.nan, 0.21],
+            "diagnosed_magnitude_sigma": [0.05, 0.1, np.nan, 0.02, np.nan, 0.01],
+            "diagnosed_viscous": [10.5, 10.5, np.nan, np.nan, np.nan, np.nan],
+            "diagnosed_viscous_sigma": [5.0, 5.0, np.nan, np.nan, np.nan, np.nan],
+        }
+    )
+    s = wheel_diagnosis_summary(rows)
+    f, t = s.loc["rw_friction"], s.loc["rw_tachometer"]
+    # the friction run isolated to the thrusters is not sized; the undetected one not counted
+    assert (f["n_isolated"], f["wheel_pct"], f["n_sized"]) == (2, 100.0, 2)
+    assert f["magnitude_rms_pct"] == pytest.approx(100 * np.sqrt((0.1**2 + 0.0) / 2))
+    assert f["coverage_pct"] == 50.0 and f["viscous_coverage_pct"] == 100.0
+    assert (t["n_isolated"], t["n_sized"]) == (1, 1) and t["magnitude_bias_pct"] == pytest.approx(
+        2.0
+    )
+    with pytest.raises(ValueError, match="need the columns"):
+        wheel_diagnosis_summary(rows.drop(columns="diagnosed_magnitude"))

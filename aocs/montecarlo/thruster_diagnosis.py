@@ -37,6 +37,7 @@ __all__ = [
     "kind_confusion",
     "diagnosis_summary",
     "magnitude_accuracy",
+    "detected_rows",
 ]
 
 #: What the bank names: a single thruster, or all of them (a loss of effectiveness).
@@ -51,24 +52,45 @@ _KINDS = ("leakage", "stuck_open", "stuck_closed", "loe")
 _TRUE_MAGNITUDE = {"leakage": None, "loe": None, "stuck_open": 1.0, "stuck_closed": 1.0}
 
 
-def _detected_thruster_rows(rows: pd.DataFrame) -> pd.DataFrame:
+def detected_rows(
+    rows: pd.DataFrame, kinds: tuple[str, ...], need: tuple[str, ...]
+) -> pd.DataFrame:
+    """The rows of finished, detected runs of the given fault kinds.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows.
+    kinds : tuple of str
+        Fault kinds kept.
+    need : tuple of str
+        Columns the caller reads.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The rows with ``status`` ok, ``detected`` true and ``kind`` in ``kinds``.
+
+    Raises
+    ------
+    ValueError
+        For something other than a DataFrame, or rows without a needed column, naming it.
+    """
     checked = check_parameters({"rows": rows}, {"rows": InstanceOf(pd.DataFrame, "a DataFrame")})
     rows = checked["rows"]
-    need = ("kind", "component", "status", "detected", "isolated_as", "diagnosed_as")
-    missing = [c for c in need if c not in rows.columns]
+    missing = [c for c in ("kind", "status", "detected", *need) if c not in rows.columns]
     if missing:
         raise ValueError(
             f"campaign rows need the columns {missing} (campaigns run since issue 14 keep "
             "the diagnosis): rerun the campaign"
         )
     detected = rows["detected"].astype(object).where(rows["detected"].notna(), False)
-    mask = (
-        rows["kind"].isin(tuple(THRUSTER_FAULTS))
-        & rows["status"].eq("ok")
-        & detected.astype(bool)
-        & rows["isolated_as"].eq("thrusters")
-    )
-    return rows[mask]
+    return rows[rows["kind"].isin(kinds) & rows["status"].eq("ok") & detected.astype(bool)]
+
+
+def _detected_thruster_rows(rows: pd.DataFrame) -> pd.DataFrame:
+    sel = detected_rows(rows, tuple(THRUSTER_FAULTS), ("component", "isolated_as", "diagnosed_as"))
+    return sel[sel["isolated_as"].eq("thrusters")]
 
 
 def _true_label(kind: str, component: object) -> str:

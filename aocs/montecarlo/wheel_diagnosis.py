@@ -25,9 +25,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from aocs._validate import InstanceOf, Real, check_parameters
+from aocs._validate import Real, check_parameters
 from aocs.model.faults import WHEEL_FAULTS
-from aocs.montecarlo.thruster_diagnosis import magnitude_accuracy
+from aocs.montecarlo.thruster_diagnosis import detected_rows, magnitude_accuracy
 
 __all__ = ["wheel_diagnosis_summary"]
 
@@ -59,24 +59,12 @@ def wheel_diagnosis_summary(rows: pd.DataFrame, confidence: float = 0.95) -> pd.
     ValueError
         For rows without the diagnosis columns, naming them.
     """
-    checked = check_parameters(
-        {"rows": rows, "confidence": confidence},
-        {
-            "rows": InstanceOf(pd.DataFrame, "a DataFrame"),
-            "confidence": Real(0.0, 1.0, low_open=True, high_open=True),
-        },
-    )
-    rows, level = checked["rows"], checked["confidence"]
-    need = ("kind", "component", "status", "detected", "isolated_as", "diagnosed_magnitude")
-    missing = [c for c in need if c not in rows.columns]
-    if missing:
-        raise ValueError(
-            f"campaign rows need the columns {missing} (campaigns run since issue 14 keep "
-            "the wheel diagnosis): rerun the campaign"
-        )
+    level = check_parameters(
+        {"confidence": confidence}, {"confidence": Real(0.0, 1.0, low_open=True, high_open=True)}
+    )["confidence"]
+    need = ("component", "isolated_as", "diagnosed_magnitude", "diagnosed_magnitude_sigma")
+    sel = detected_rows(rows, tuple(WHEEL_FAULTS), need)
     z = float(stats.norm.ppf(0.5 + level / 2.0))
-    detected = rows["detected"].astype(object).where(rows["detected"].notna(), False)
-    sel = rows[rows["status"].eq("ok") & detected.astype(bool)]
     out = []
     for kind in WHEEL_FAULTS:
         part = sel[sel["kind"].eq(kind)]

@@ -504,7 +504,8 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
     """Report figures of chapter 4 and App. B.2, keyed by file stem.
 
     One fault-free run and one run of the thesis' leakage sample fault
-    (``aocs.thesis.SAMPLE_FAULTS["leakage"]``, 5.3.2), both with the same seed (about 5 s in all).
+    (``aocs.thesis.SAMPLE_FAULTS["leakage"]``, 5.3.2), both with the same seed, and the
+    leak's run with recovery (about 8 s in all).
 
     Parameters
     ----------
@@ -516,8 +517,9 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
     Returns
     -------
     dict of str to matplotlib.figure.Figure
-        See :func:`fdi_figures`, and ``structural_isolability``
-        (:func:`aocs.plotting.structural.isolability_comparison_figure`).
+        See :func:`fdi_figures`, ``structural_isolability``
+        (:func:`aocs.plotting.structural.isolability_comparison_figure`) and
+        ``fdi_recovery`` (:func:`recovery_figure`, issue 14).
     """
     seed = check_parameters({"seed": seed}, {"seed": Integer(0)})["seed"]
     case = load_case() if case is None else case
@@ -526,4 +528,6 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
     figures = fdi_figures(fault_free, faulty)
     # what the model's structure allows beside what Table 4.1 isolates (issue 15)
     figures["structural_isolability"] = isolability_comparison_figure()
+    recovered = simulate(SAMPLE_FAULTS["leakage"], seed=seed, case=case, recovery=True)
+    figures["fdi_recovery"] = recovery_figure(faulty, recovered)
     return figures
