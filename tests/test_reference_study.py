@@ -313,11 +313,12 @@ def test_the_designs_table_is_the_shipped_rows_beside_the_thesis():
 @needs_shipped
 @pytest.mark.parametrize("design", ["thesis", "robust"])
 def test_the_committed_detector_and_diagnosis_tables_are_the_shipped_rows(tmp_path, design):
-    """summary_detectors*, summary_thruster_diagnosis*, summary_thruster_confusion* (15, 14)."""
+    """summary_detectors*, summary_thruster_diagnosis*, summary_thruster_confusion*,
+    summary_wheel_diagnosis* (issues 15, 14)."""
     written = study.write_study_extras(
         reference_study.REFERENCE_DIR, SHIPPED["seed"], design, tmp_path
     )
-    assert len(written) == 3
+    assert len(written) == 4
     for path in written:
         ours = pd.read_csv(path)
         committed = pd.read_csv(REPO / "campaigns" / path.name)
