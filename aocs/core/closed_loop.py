@@ -740,7 +740,7 @@ def run_closed_loop(
                             summary.tacho_around_alarm[n_ring - 1, :, 1] = np.nan
                         break
         # the momentum balance over the window after the first alarm, from the
-        # measurements and the commanded openings (aocs.fdi.thruster_faults)
+        # measurements and the assumed openings (aocs.fdi.thruster_faults)
         if diag_start >= 0 and summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
             _measured_momentum(rate_m, speed_m, p.fdi_model, h_meas)
             if (k - diag_start) % p.fdi.diagnosis_segment_steps == 0:
@@ -934,7 +934,7 @@ def run_closed_loop(
             tr.group_glr[r] = group_glr
             if p.record_covariance:
                 tr.covariance[r] = ph
-        # 5. filter prediction from the commanded inputs (4.17)-(4.20) ...
+        # 5. filter prediction from the assumed inputs (4.17)-(4.20) ...
         if p.fdi.enabled and not diverged:
             for j in range(3):
                 acc = 0.0
