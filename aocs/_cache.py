@@ -42,7 +42,8 @@ T = TypeVar("T")
 PACKAGE_DIR = Path(__file__).resolve().parent
 
 #: The modules (paths below the package) whose code makes a campaign row, and the
-#: row-making function ``montecarlo/campaign.py:run_one``.
+#: row-making function ``montecarlo/campaign.py:run_one``. The recovery's rule
+#: (``fdi/reconfiguration.py``, ``recovery.py``) is not here: no row runs it.
 RESULT_MODULES = (
     "core/*.py",
     "model/*.py",
@@ -54,7 +55,6 @@ RESULT_MODULES = (
     "fdi/outcome.py",
     "fdi/thruster_faults.py",
     "fdi/wheel_faults.py",
-    "fdi/reconfiguration.py",
     "simulation.py",
     "montecarlo/sampling.py",
     "montecarlo/campaign.py:run_one",

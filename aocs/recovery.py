@@ -25,23 +25,12 @@ import numpy as np
 
 from aocs._validate import Boolean, InstanceOf, Real, check_parameters
 from aocs.fdi.designs import FDI_CHOICES, fdi_design
-from aocs.fdi.reconfiguration import recovered_schedule
+from aocs.fdi.reconfiguration import RECOVERY_DIAGNOSIS_S, RECOVERY_UNLOAD_S, recovered_schedule
 from aocs.fdi.thruster_faults import DIAGNOSIS_SEGMENT_S, DIAGNOSIS_WINDOW_S, ThrusterDiagnosis
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import Fault
-from aocs.model.uncertainty import UNCERTAINTY_SOURCES, draw_uncertainty, nominal_uncertainty
-from aocs.simulation import (
-    RECOVERY_DIAGNOSIS_S,
-    RECOVERY_UNLOAD_S,
-    RunResult,
-    _cycle_steps,
-    _draw_noise,
-    _recovery,
-    _Run,
-    default_calibration,
-    run_seeds,
-    scenario_for,
-)
+from aocs.model.uncertainty import UNCERTAINTY_SOURCES
+from aocs.simulation import RunResult, _cycle_steps, _prepared_run, _recovery, scenario_for
 
 __all__ = ["recovered_schedule", "RecoveryResult", "simulate_with_recovery", "delivered_impulse"]
 
@@ -218,15 +207,8 @@ def simulate_with_recovery(
         raise ValueError("fdi must name an FDI system (True or a design name), got False")
     fault, uncertain = checked["fault"], checked["uncertain"]
     fault.validate(case)
-    noise_seed, unc_seed = run_seeds(seed)
-    unc = (
-        draw_uncertainty(case, np.random.default_rng(unc_seed)).restricted_to(UNCERTAINTY_SOURCES)
-        if uncertain
-        else nominal_uncertainty(case)
-    )
-    noise = _draw_noise(case, np.random.default_rng(noise_seed))
-    cal = default_calibration(case, fdi=design.name)
-    run = _Run(case, fault, seed, uncertain, unc, noise, cal, design)
+    sources = UNCERTAINTY_SOURCES if uncertain else ()
+    run = _prepared_run(case, fault, seed, sources, design, None)
     scenario = scenario_for(case)
     per_cycle = _cycle_steps(case)
     first = run.result(scenario, per_cycle)

@@ -62,7 +62,12 @@ from aocs.fdi.estimator import (
 )
 from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES, isolation_log_steps
 from aocs.fdi.outcome import CROSSING_SCALES, first_effect_step, run_outcome
-from aocs.fdi.reconfiguration import assumed_openings, recovered_schedule
+from aocs.fdi.reconfiguration import (
+    RECOVERY_DIAGNOSIS_S,
+    RECOVERY_UNLOAD_S,
+    RecoveryAction,
+    plan_recovery,
+)
 from aocs.fdi.thruster_faults import (
     DIAGNOSIS_SEGMENT_S,
     DIAGNOSIS_WINDOW_S,
@@ -385,38 +390,6 @@ def _loop_params(
         ),
         record_covariance=bool(record_covariance),
     )
-
-
-#: Part of the window after the first alarm that a recovery's diagnosis reads, s: a
-#: stuck-open thruster's torque (~1 N m against the wheels' 0.2 N m) saturates the wheels
-#: within seconds, so the recovery cannot wait for the whole window (issue 14).
-RECOVERY_DIAGNOSIS_S = 30.0
-#: Time over which the RCS unloads the momentum the fault added before the switch, s.
-RECOVERY_UNLOAD_S = 120.0
-
-
-@dataclass(frozen=True)
-class RecoveryAction:
-    """What a recovery did: the diagnosis it acted on, when, and the momentum it unloaded.
-
-    Attributes
-    ----------
-    diagnosis : ThrusterDiagnosis
-        The hypothesis bank's answer on the first ``RECOVERY_DIAGNOSIS_S`` of the window
-        after the first alarm.
-    switch_step : int
-        First step of the recovered schedule: the first RCS cycle after that part.
-    unloaded_step : int
-        First step after the unloading.
-    excess_momentum_Nms : ndarray, shape (3,)
-        Measured total angular momentum ``J ω + J_w M ω_w`` (3.17) at the switch minus
-        the planned one (the noise-free, fault-free run of the scenario), N m s.
-    """
-
-    diagnosis: ThrusterDiagnosis
-    switch_step: int
-    unloaded_step: int
-    excess_momentum_Nms: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -847,7 +820,6 @@ def simulate(
     )
     uncertain, record_every = checked["uncertain"], checked["record_every"]
     sources = UNCERTAINTY_SOURCES if uncertain is True else uncertain or ()
-    uncertain = bool(sources)
     record_covariance = checked["record_covariance"]
     design = fdi_design(checked["fdi"])
     if checked["recovery"] and design is None:
@@ -857,26 +829,8 @@ def simulate(
         )
     # the fault time is checked here, where the case gives the end of the run
     fault.validate(case)
-    noise_seed, unc_seed = run_seeds(seed)
-    cal = (
-        default_calibration(case, fdi=design.name if design else True)
-        if calibration is None
-        else calibration
-    )
-    if design is not None and calibration_design(cal) != design.name:
-        raise ValueError(
-            f"the calibration was made for the FDI design {calibration_design(cal)!r}, not "
-            f"{design.name!r}: give fdi={calibration_design(cal)!r} or a calibration of "
-            f"{design.name!r} (aocs calibrate --fdi {design.name})"
-        )
+    run = _prepared_run(case, fault, seed, sources, design, calibration)
     scenario = scenario_for(case)
-    unc = (
-        draw_uncertainty(case, np.random.default_rng(unc_seed)).restricted_to(tuple(sources))
-        if uncertain
-        else nominal_uncertainty(case)
-    )
-    noise = _draw_noise(case, np.random.default_rng(noise_seed))
-    run = _Run(case, fault, seed, uncertain, unc, noise, cal, design)
     if not checked["recovery"]:
         return run.result(scenario, int(record_every), record_covariance)
     first = run.result(scenario, _cycle_steps(case))
@@ -952,6 +906,42 @@ class _Run:
         )
 
 
+def _prepared_run(
+    case: StudyCase,
+    fault: Fault,
+    seed: int | np.random.SeedSequence,
+    sources: tuple[str, ...],
+    design: FdiDesign | None,
+    calibration: Calibration | None,
+) -> _Run:
+    """A run's draws and calibration from checked arguments (``sources``: () certain).
+
+    Raises
+    ------
+    ValueError
+        For a calibration made for another FDI design.
+    """
+    noise_seed, unc_seed = run_seeds(seed)
+    cal = (
+        default_calibration(case, fdi=design.name if design else True)
+        if calibration is None
+        else calibration
+    )
+    if design is not None and calibration_design(cal) != design.name:
+        raise ValueError(
+            f"the calibration was made for the FDI design {calibration_design(cal)!r}, not "
+            f"{design.name!r}: give fdi={calibration_design(cal)!r} or a calibration of "
+            f"{design.name!r} (aocs calibrate --fdi {design.name})"
+        )
+    unc = (
+        draw_uncertainty(case, np.random.default_rng(unc_seed)).restricted_to(tuple(sources))
+        if sources
+        else nominal_uncertainty(case)
+    )
+    noise = _draw_noise(case, np.random.default_rng(noise_seed))
+    return _Run(case, fault, seed, bool(sources), unc, noise, cal, design)
+
+
 def _cycle_steps(case: StudyCase) -> int:
     """Steps per RCS cycle."""
     return int(round(case.thrusters.cycle_s / case.simulation.dt_s))
@@ -1019,35 +1009,30 @@ def _recovery(
     """The recovered scenario of a run traced once a cycle, or None if nothing to recover.
 
     Acts only on what the run measured before the switch: its alarm, isolation, the
-    window after the alarm, and its momentum at the switch.
+    window after the alarm, and its momentum at the switch
+    (:func:`aocs.fdi.reconfiguration.plan_recovery`, the rule).
     """
     case, scenario = first.case, first._scenario
-    dt, n = case.simulation.dt_s, case.simulation.n_steps
-    per_cycle, seg = _cycle_steps(case), _diagnosis_segment_steps(dt)
+    if first.design is None:
+        return None
     start, count = (int(v) for v in first.fdi.diagnosis_window)
-    used = int(round(diagnosis_s / DIAGNOSIS_SEGMENT_S))
-    if first.design is None or start < 0 or count < used:
-        return None
-    if first.outcome()["isolated_as"] != "thrusters":
-        return None
-    diagnosis = diagnose_segments(
-        first.fdi.diagnosis_segments[:used],
-        scenario.schedule[start : start + used * seg],
+    isolated_as = first.outcome()["isolated_as"]
+    if start < 0 or isolated_as != "thrusters":
+        return None  # nothing to recover: spare the planned run
+    planned = plan_recovery(
+        isolated_as,
+        start,
+        first.fdi.diagnosis_segments[: max(count, 0)],
+        scenario.schedule,
+        scenario.guidance.torque_ff,
         estimator_model(case, first.design).thrust_torque,
-        dt,
-        seg,
+        case.thrusters,
+        measured_momentum_rows(first) - planned_momentum(case),
+        case.simulation.dt_s,
+        diagnosis_s,
+        unload_s,
     )
-    step = -(-(start + used * seg) // per_cycle) * per_cycle  # the next RCS cycle
-    if step >= n:
+    if planned is None:
         return None
-    row = step // per_cycle
-    excess = measured_momentum_rows(first)[row] - planned_momentum(case)[row]
-    torque = np.array(scenario.guidance.torque_ff[step:n])
-    k_unload = min(int(round(unload_s / dt)), n - step)
-    torque[:k_unload] -= excess / (k_unload * dt)
-    schedule = np.array(scenario.schedule)
-    schedule[step:] = recovered_schedule(torque, case.thrusters, diagnosis, dt)
-    assumed = schedule.copy()
-    assumed[step:] = assumed_openings(schedule[step:], diagnosis)
-    action = RecoveryAction(diagnosis, step, step + k_unload, excess)
+    action, schedule, assumed = planned
     return action, dataclasses.replace(scenario, schedule=schedule), assumed

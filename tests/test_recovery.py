@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 import aocs
+from aocs.fdi.reconfiguration import plan_recovery
 from aocs.fdi.thruster_faults import ThrusterDiagnosis
 from aocs.model.rcs import thrust_matrix
 from aocs.recovery import delivered_impulse, recovered_schedule, simulate_with_recovery
@@ -233,3 +234,25 @@ def test_the_recovery_summary_counts_a_hand_made_table():
     assert s["within_goal_without_pct"] == 50.0 and s["within_goal_with_pct"] == 50.0
     assert s["wheels_within_limit_with_pct"] == 50.0
     assert s["extra_impulse_median_Ns"] == 55.0
+
+
+@pytest.mark.parametrize(
+    "isolated_as, start, count",
+    [("rw2_friction", 100, 300), (None, -1, 0), ("thrusters", 100, 29), ("thrusters", -1, 300)],
+)
+def test_the_rule_leaves_runs_it_cannot_act_on(thrusters, isolated_as, start, count):
+    n = 900
+    schedule = np.zeros((n, thrusters.count))
+    plan = plan_recovery(
+        isolated_as,
+        start,
+        np.zeros((count, 3)),
+        schedule,
+        np.zeros((n, 3)),
+        np.zeros((3, thrusters.count)),
+        thrusters,
+        np.zeros((n // 30, 3)),
+        DT,
+    )
+    # another equipment, no alarm, or fewer segments than the 30-s diagnosis reads
+    assert plan is None

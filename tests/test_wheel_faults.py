@@ -65,8 +65,11 @@ def test_friction_factor_intervals_cover_the_truth_at_their_level():
     assert stats.kstest(z, "norm").pvalue > 0.01
 
 
-def _tacho_data(rng, psi, jump=120, m=200, sd=0.0, speed0=45.0):
-    """Readings of a wheel under nominal friction (3.11), scaled by ψ from ``jump`` on."""
+def _tacho_data(rng, psi, jump=120, m=200, sd=0.0, speed0=45.0, torque_sd=0.0):
+    """Readings of a wheel under nominal friction (3.11), scaled by ψ from ``jump`` on.
+
+    ``torque_sd``: the motor's torque noise per step, N m, which the commands do not show.
+    """
     u = np.where(np.arange(m) < jump, 0.01, -0.08)  # the loop reacts to the misreading
     speed = np.empty(m)
     speed[0] = speed0
@@ -74,35 +77,53 @@ def _tacho_data(rng, psi, jump=120, m=200, sd=0.0, speed0=45.0):
         w = speed[k]
         friction = -W.coulomb_friction_Nm * np.tanh(w)
         friction -= W.viscous_friction_Nm * np.sign(w) * abs(w) ** W.viscous_exponent
-        speed[k + 1] = w + (u[k] + friction) * DT / W.inertia_kg_m2
+        torque = u[k] + friction + torque_sd * rng.standard_normal()
+        speed[k + 1] = w + torque * DT / W.inertia_kg_m2
     readings = np.where(np.arange(m) < jump, speed, psi * speed) + sd * rng.standard_normal(m)
     return readings, u
+
+
+def _scale(readings, u, sd=0.0, torque_sd=0.0):
+    j = W.inertia_kg_m2
+    return tachometer_scale(readings, u, j, FRICTION, DT, j * sd, torque_sd * DT)
 
 
 @pytest.mark.parametrize("psi", [1.05, 1.5, 2.9])
 def test_the_tachometer_scale_is_read_exactly_from_a_clean_jump(psi):
     readings, u = _tacho_data(np.random.default_rng(2), psi)
-    got, sigma, step = tachometer_scale(readings, u, W.inertia_kg_m2, FRICTION, DT)
+    got, sigma, step = _scale(readings, u)
     assert got == pytest.approx(psi, rel=1e-3) and step == 120
 
 
-def test_the_tachometer_scale_interval_covers_the_truth():
+@pytest.mark.parametrize(
+    "sd, torque_sd",
+    [
+        (CASE.sensors.tachometer_noise_rad_s, W.torque_noise_Nm),  # the study case
+        (CASE.sensors.tachometer_noise_rad_s, 0.0),  # the readings' noise alone
+        (0.02, 10.0 * W.torque_noise_Nm),  # the motor's random walk dominates
+    ],
+)
+def test_the_tachometer_scale_interval_covers_the_truth(sd, torque_sd):
     rng = np.random.default_rng(3)
     z = []
-    for _ in range(60):
+    for _ in range(200):
         psi = rng.uniform(1.0, 3.0)
-        readings, u = _tacho_data(rng, psi, jump=int(rng.integers(90, 110)), sd=0.21)
-        got, sigma, _ = tachometer_scale(readings, u, W.inertia_kg_m2, FRICTION, DT)
+        jump = int(rng.integers(90, 110))
+        readings, u = _tacho_data(rng, psi, jump=jump, sd=sd, torque_sd=torque_sd)
+        got, sigma, _ = _scale(readings, u, sd, torque_sd)
         z.append((got - psi) / sigma)
     z = np.asarray(z)
-    assert abs(np.median(z)) < 0.5 and 0.6 < z.std() < 1.6
+    # standardised errors of a right interval: mean 0, spread 1 (200 draws)
+    assert abs(np.median(z)) < 0.25
+    assert 0.85 < z.std() < 1.18
+    assert stats.kstest(z, "norm").pvalue > 0.01
 
 
 def test_a_wheel_at_rest_gives_no_scale():
     readings, u = _tacho_data(np.random.default_rng(4), 1.5, speed0=0.0)
     readings[:] = 0.0
     u[:] = 0.0
-    assert np.isnan(tachometer_scale(readings, u, W.inertia_kg_m2, FRICTION, DT)[0])
+    assert np.isnan(_scale(readings, u)[0])
 
 
 def test_wheel_labels():

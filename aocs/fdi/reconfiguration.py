@@ -20,20 +20,68 @@ that says what is left:
 The FDI filter is told as much (:func:`assumed_openings`): from the switch on it predicts
 with the openings the diagnosed fault makes of the commanded ones (3.21), so its friction
 states no longer take up a torque it does not know.
+
+:func:`plan_recovery` is the whole rule, from what a run measured up to the switch to the
+schedule after it: the diagnosis of the first :data:`RECOVERY_DIAGNOSIS_S` of the window
+after the first alarm, the switch at the next RCS cycle, the unloading over
+:data:`RECOVERY_UNLOAD_S` of the momentum the fault added, and the openings the filter
+assumes. :func:`aocs.simulate` with ``recovery=True`` runs it; no campaign row does, so a
+change of the rule leaves the shipped reference study valid.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linprog, lsq_linear
 
-from aocs.fdi.thruster_faults import ThrusterDiagnosis
+from aocs.fdi.thruster_faults import DIAGNOSIS_SEGMENT_S, ThrusterDiagnosis, diagnose_segments
 from aocs.model.case import Thrusters
 from aocs.model.rcs import allocate_on_times, rcs_schedule, thrust_matrix
 
-__all__ = ["recovered_schedule", "assumed_openings", "remaining_thrusters", "fault_wrench"]
+__all__ = [
+    "RECOVERY_DIAGNOSIS_S",
+    "RECOVERY_UNLOAD_S",
+    "RecoveryAction",
+    "plan_recovery",
+    "recovered_schedule",
+    "assumed_openings",
+    "remaining_thrusters",
+    "fault_wrench",
+]
+
+#: Part of the window after the first alarm that a recovery's diagnosis reads, s: a
+#: stuck-open thruster's torque (~1 N m against the wheels' 0.2 N m) saturates the wheels
+#: within seconds, so the recovery cannot wait for the whole window.
+RECOVERY_DIAGNOSIS_S = 30.0
+#: Time over which the RCS unloads the momentum the fault added before the switch, s.
+RECOVERY_UNLOAD_S = 120.0
+
+
+@dataclass(frozen=True)
+class RecoveryAction:
+    """What a recovery did: the diagnosis it acted on, when, and the momentum it unloaded.
+
+    Attributes
+    ----------
+    diagnosis : ThrusterDiagnosis
+        The hypothesis bank's answer on the first ``diagnosis_s`` of the window after
+        the first alarm.
+    switch_step : int
+        First step of the recovered schedule: the first RCS cycle after that part.
+    unloaded_step : int
+        First step after the unloading.
+    excess_momentum_Nms : ndarray, shape (3,)
+        Measured total angular momentum ``J ω + J_w M ω_w`` (3.17) at the switch minus
+        the planned one, N m s.
+    """
+
+    diagnosis: ThrusterDiagnosis
+    switch_step: int
+    unloaded_step: int
+    excess_momentum_Nms: np.ndarray
 
 
 def remaining_thrusters(thrusters: Thrusters, diagnosis: ThrusterDiagnosis) -> Thrusters:
@@ -221,3 +269,87 @@ def assumed_openings(openings: np.ndarray, diagnosis: ThrusterDiagnosis) -> np.n
     else:
         out[:, i] = 0.0
     return out
+
+
+def plan_recovery(
+    isolated_as: str | None,
+    window_start: int,
+    diagnosis_segments: np.ndarray,
+    schedule: np.ndarray,
+    torque_ff_Nm: np.ndarray,
+    thrust_torque: np.ndarray,
+    thrusters: Thrusters,
+    excess_momentum_Nms: np.ndarray,
+    dt_s: float,
+    diagnosis_s: float = RECOVERY_DIAGNOSIS_S,
+    unload_s: float = RECOVERY_UNLOAD_S,
+) -> tuple[RecoveryAction, np.ndarray, np.ndarray] | None:
+    """The recovered schedule of a run, from what it measured before the switch.
+
+    After an alarm isolated to the thrusters, the hypothesis bank
+    (:func:`aocs.fdi.thruster_faults.diagnose_segments`) reads the first ``diagnosis_s``
+    of the window after the first alarm; from the next RCS cycle the RCS realises the
+    feed-forward torque around the diagnosed fault (:func:`recovered_schedule`), plus
+    over the first ``unload_s`` the torque that removes the momentum the fault added,
+    and the filter predicts with :func:`assumed_openings` of the new schedule.
+
+    Parameters
+    ----------
+    isolated_as : str or None
+        The run's equipment isolation; only ``"thrusters"`` is recovered.
+    window_start : int
+        First step of the window after the first alarm (-1: no alarm).
+    diagnosis_segments : ndarray, shape (count, 3)
+        The window's kept momentum-balance segments (``LoopSummary.diagnosis_segments``).
+    schedule : ndarray, shape (n_steps, N)
+        The scenario's commanded openings.
+    torque_ff_Nm : ndarray, shape (n_steps, 3)
+        The guidance feed-forward torque, N m.
+    thrust_torque : ndarray, shape (3, N)
+        The flight software's torque per thruster at full opening, N m.
+    thrusters : Thrusters
+        The nominal thruster set.
+    excess_momentum_Nms : ndarray, shape (n_cycles, 3)
+        Measured minus planned total angular momentum at each RCS cycle's start, N m s.
+    dt_s : float
+        Step, s.
+    diagnosis_s : float, default :data:`RECOVERY_DIAGNOSIS_S`
+        Part of the window the diagnosis reads, s.
+    unload_s : float, default :data:`RECOVERY_UNLOAD_S`
+        Time over which the fault's momentum is unloaded, s.
+
+    Returns
+    -------
+    tuple of (RecoveryAction, ndarray, ndarray) or None
+        What was done, the whole run's new commanded openings and the openings the
+        filter assumes; None when there is nothing to recover (no thruster isolation, a
+        window shorter than ``diagnosis_s``, or no RCS cycle left after it).
+
+    Raises
+    ------
+    ValueError
+        When the remaining thrusters cannot balance the diagnosed fault
+        (:func:`recovered_schedule`).
+    """
+    seg = max(1, round(DIAGNOSIS_SEGMENT_S / dt_s))
+    per_cycle = int(round(thrusters.cycle_s / dt_s))
+    used = int(round(diagnosis_s / DIAGNOSIS_SEGMENT_S))
+    n = schedule.shape[0]
+    if isolated_as != "thrusters" or window_start < 0 or diagnosis_segments.shape[0] < used:
+        return None
+    start = int(window_start)
+    diagnosis = diagnose_segments(
+        diagnosis_segments[:used], schedule[start : start + used * seg], thrust_torque, dt_s, seg
+    )
+    step = -(-(start + used * seg) // per_cycle) * per_cycle  # the next RCS cycle
+    if step >= n:
+        return None
+    excess = np.array(excess_momentum_Nms[step // per_cycle], dtype=float)
+    torque = np.array(torque_ff_Nm[step:n], dtype=float)
+    k_unload = min(int(round(unload_s / dt_s)), n - step)
+    torque[:k_unload] -= excess / (k_unload * dt_s)
+    recovered = np.array(schedule, dtype=float)
+    recovered[step:] = recovered_schedule(torque, thrusters, diagnosis, dt_s)
+    assumed = recovered.copy()
+    assumed[step:] = assumed_openings(recovered[step:], diagnosis)
+    return RecoveryAction(diagnosis, step, step + k_unload, excess), recovered, assumed

@@ -30,7 +30,7 @@ Examples
 >>> u = np.where(np.arange(200) < 120, 0.0, 0.05)  # the loop reacts to the fault
 >>> speed = 50.0 + np.concatenate([[0.0], np.cumsum(u[:-1])]) * 0.1 / 0.1
 >>> readings = np.where(np.arange(200) < 120, speed, 1.5 * speed)
->>> psi, sigma, step = tachometer_scale(readings, u, 0.1, (0.0, 0.0, 0.5), 0.1)
+>>> psi, sigma, step = tachometer_scale(readings, u, 0.1, (0.0, 0.0, 0.5), 0.1, 0.0, 0.0)
 >>> round(psi, 6), step
 (1.5, 120)
 """
@@ -175,6 +175,8 @@ def tachometer_scale(
     wheel_inertia: float,
     friction: tuple[float, float, float],
     dt_s: float,
+    reading_sd: float,
+    walk_sd: float,
     min_side: int = 5,
 ) -> tuple[float, float, int]:
     """Scale ψ of a tachometer from the jump of its readings (3.22).
@@ -184,7 +186,9 @@ def tachometer_scale(
     ``ω`` before the fault and ``ψ ω`` after it. For each candidate fault step, ``c`` is
     the mean of ``J_w ω_m - S`` before it and ``ψ`` the least-squares ratio of
     ``J_w ω_m`` to ``c + S`` after it; the step of least total residual is taken. The
-    standard error counts the after-side scatter and the uncertainty of ``c``.
+    standard error is the estimate's linear response to the two noises of the balance:
+    the readings' white noise and the random walk the motor-torque noise adds to the
+    wheel's momentum (which the commands do not show), scaled by ψ after the fault.
 
     Parameters
     ----------
@@ -198,6 +202,10 @@ def tachometer_scale(
         Nominal ``(ζ_c, ζ_v, p)`` of (3.11).
     dt_s : float
         Step, s.
+    reading_sd : float
+        ``J_w σ_t``: one reading's noise in momentum, N m s.
+    walk_sd : float
+        ``σ_τ Δt``: one step's motor-torque noise in momentum, N m s.
     min_side : int, default 5
         Fewest readings either side of a candidate step.
 
@@ -237,17 +245,23 @@ def tachometer_scale(
         if best[1] < 0:
             return np.nan, np.nan, -1
         psi = best[2]
-    rss, j, psi, c = best
-    var = rss / max(m - 3, 1)
+    _, j, psi, c = best
     speed = np.where(np.arange(m) < j, y, y / psi)
     torque = u - zc * np.tanh(speed) - zv * np.sign(speed) * np.abs(speed) ** p
     s = np.concatenate([[0.0], np.cumsum(torque[:-1]) * dt_s])
     x = c + s[j:]
     xx = float(x @ x)
-    # ψ = Σ J_w y x / Σ x² with x = c + S: its variance from the after side, and through
-    # c (∂ψ/∂c = (Σ J_w y - 2 ψ Σ x) / Σ x²) from the before side
-    dpsi_dc = (float(np.sum(wheel_inertia * y[j:])) - 2.0 * psi * float(x.sum())) / xx
-    sigma = float(np.sqrt(var / xx + dpsi_dc**2 * var / j))
+    # ψ̂ = Σ z x / Σ x² with z = J_w ω_m, x = ĉ + S, ĉ = mean(z - S) before the step:
+    # its gradient in z is x / Σ x² after, (Σ z - 2 ψ̂ Σ x) / (Σ x² j) before
+    gain = np.empty(m)
+    gain[j:] = x / xx
+    gain[:j] = (float(np.sum(wheel_inertia * y[j:])) - 2.0 * psi * float(x.sum())) / (xx * j)
+    # the walk enters the readings as it is before the fault and scaled by ψ after it;
+    # Σ_kl a_k a_l min(k, l) = Σ_i (Σ_{k>=i} a_k)²
+    walked = gain * np.where(np.arange(m) < j, 1.0, psi)
+    tails = np.cumsum(walked[::-1])[::-1]
+    var = reading_sd**2 * float(gain @ gain) + walk_sd**2 * float(tails[1:] @ tails[1:])
+    sigma = float(np.sqrt(var))
     return float(psi), sigma, first + int(j)
 
 
@@ -288,7 +302,15 @@ def diagnose_wheel(
     if kind == "rw_tachometer":
         around = np.asarray(tacho_around_alarm)[:, wheel - 1]
         friction = (w.coulomb_friction_Nm, w.viscous_friction_Nm, w.viscous_exponent)
-        psi, sigma, _ = tachometer_scale(around[:, 0], around[:, 1], w.inertia_kg_m2, friction, dt)
+        psi, sigma, _ = tachometer_scale(
+            around[:, 0],
+            around[:, 1],
+            w.inertia_kg_m2,
+            friction,
+            dt,
+            w.inertia_kg_m2 * case.sensors.tachometer_noise_rad_s,
+            w.torque_noise_Nm * dt,
+        )
         return WheelDiagnosis(kind, wheel, psi, sigma)
     lo, hi = case.faults.rw_friction_viscous_magnitude
     prior = (0.5 * (lo + hi), (hi - lo) / np.sqrt(12.0))
