@@ -25,8 +25,13 @@ import numpy as np
 
 from aocs._validate import Boolean, InstanceOf, Real, check_parameters
 from aocs.fdi.designs import FDI_CHOICES, fdi_design
-from aocs.fdi.reconfiguration import RECOVERY_DIAGNOSIS_S, RECOVERY_UNLOAD_S, recovered_schedule
-from aocs.fdi.thruster_faults import DIAGNOSIS_SEGMENT_S, DIAGNOSIS_WINDOW_S, ThrusterDiagnosis
+from aocs.fdi.reconfiguration import (
+    RECOVERY_DIAGNOSIS_S,
+    RECOVERY_MIN_DIAGNOSIS_S,
+    RECOVERY_UNLOAD_S,
+    recovered_schedule,
+)
+from aocs.fdi.thruster_faults import DIAGNOSIS_WINDOW_S, ThrusterDiagnosis
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import Fault
 from aocs.model.uncertainty import UNCERTAINTY_SOURCES
@@ -147,7 +152,8 @@ def simulate_with_recovery(
     """Run a scenario with a thruster fault, and again with the RCS recovering from it.
 
     As :func:`aocs.simulation.simulate` with ``recovery=True``: the diagnosis reads the
-    first ``diagnosis_s`` of the window every run keeps after its first alarm; at the
+    window every run keeps after its first alarm until its answer is decisive (at most
+    ``diagnosis_s``, :func:`aocs.fdi.reconfiguration.decisive_diagnosis`); at the
     next RCS cycle the schedule switches to :func:`recovered_schedule` of the
     feed-forward torque plus an unloading torque that removes, over ``unload_s``, the
     angular momentum the fault added (the measured total momentum at the switch minus
@@ -167,8 +173,9 @@ def simulate_with_recovery(
         The study case; the shipped one when omitted.
     fdi : bool or str, default True
         The FDI design (an FDI system must run: it is what finds the fault).
-    diagnosis_s : float, default 30
-        Part of the kept window the diagnosis reads, s (at most
+    diagnosis_s : float, default 300
+        The longest part of the kept window the diagnosis reads, s (from
+        :data:`aocs.fdi.reconfiguration.RECOVERY_MIN_DIAGNOSIS_S` to
         :data:`aocs.fdi.thruster_faults.DIAGNOSIS_WINDOW_S`).
     unload_s : float, default 120
         Time over which the fault's momentum is unloaded, s.
@@ -198,7 +205,7 @@ def simulate_with_recovery(
             "uncertain": Boolean(),
             "fdi": FDI_CHOICES,
             "case": InstanceOf(StudyCase, "an aocs.StudyCase"),
-            "diagnosis_s": Real(2.0 * DIAGNOSIS_SEGMENT_S, DIAGNOSIS_WINDOW_S),
+            "diagnosis_s": Real(RECOVERY_MIN_DIAGNOSIS_S, DIAGNOSIS_WINDOW_S),
             "unload_s": Real(0.0, low_open=True),
         },
     )
@@ -212,7 +219,7 @@ def simulate_with_recovery(
     scenario = scenario_for(case)
     per_cycle = _cycle_steps(case)
     first = run.result(scenario, per_cycle)
-    found = _recovery(first, checked["diagnosis_s"], checked["unload_s"])
+    found = _recovery(run, first, checked["diagnosis_s"], checked["unload_s"])
     n = case.simulation.n_steps
     step = n if found is None else found[0].switch_step
     settle = int(round(case.controller.settling_s / case.simulation.dt_s))

@@ -66,6 +66,7 @@ from aocs.fdi.reconfiguration import (
     RECOVERY_DIAGNOSIS_S,
     RECOVERY_UNLOAD_S,
     RecoveryAction,
+    RecoveryMeasurements,
     plan_recovery,
 )
 from aocs.fdi.thruster_faults import (
@@ -769,15 +770,19 @@ def simulate(
         computed (dynamics and control only).
     recovery : bool, default False
         The R of FDIR (issue 14): after an alarm isolated to the thrusters, the
-        hypothesis bank's diagnosis of the first :data:`RECOVERY_DIAGNOSIS_S` of the
-        window after it names the thruster, and from the next RCS cycle the RCS
-        allocates around it (:func:`aocs.fdi.reconfiguration.recovered_schedule`), unloads
-        over :data:`RECOVERY_UNLOAD_S` the momentum the fault added, and the filter
+        hypothesis bank reads the window after it until its diagnosis is decisive
+        (:func:`aocs.fdi.reconfiguration.decisive_diagnosis`: seconds for a stuck-open
+        thruster, minutes for a small leak), and from the next RCS cycle the RCS
+        allocates around the named thruster
+        (:func:`aocs.fdi.reconfiguration.recovered_schedule`), removes the body's rate
+        error and unloads the momentum the fault gave the wheels, and the filter
         predicts with the openings the diagnosed fault makes
-        (:func:`~aocs.fdi.reconfiguration.assumed_openings`). The run up to the switch is
-        the run without recovery (the noise is drawn before it); ``.recovery`` says what
-        was done (None: no thruster diagnosis, nothing changed). Off by default, so the
-        thesis' results stay as they are. Needs an FDI system.
+        (:func:`~aocs.fdi.reconfiguration.assumed_openings`); a leak's or a loss of
+        effectiveness' magnitude is refitted once at the window's end
+        (:func:`~aocs.fdi.reconfiguration.plan_recovery`, the rule). The run up to the
+        switch is the run without recovery (the noise is drawn before it); ``.recovery``
+        says what was done (None: no thruster diagnosis, nothing changed). Off by
+        default, so the thesis' results stay as they are. Needs an FDI system.
 
     Returns
     -------
@@ -834,7 +839,7 @@ def simulate(
     if not checked["recovery"]:
         return run.result(scenario, int(record_every), record_covariance)
     first = run.result(scenario, _cycle_steps(case))
-    recovered = _recovery(first, RECOVERY_DIAGNOSIS_S, RECOVERY_UNLOAD_S)
+    recovered = _recovery(run, first, RECOVERY_DIAGNOSIS_S, RECOVERY_UNLOAD_S)
     if recovered is None:
         return run.result(scenario, int(record_every), record_covariance)
     action, scenario, assumed = recovered
@@ -970,6 +975,23 @@ def measured_momentum_rows(run: RunResult) -> np.ndarray:
     )
 
 
+def _momentum_errors(run: RunResult) -> tuple[np.ndarray, np.ndarray]:
+    """Total and body momentum errors of a traced FDI run's rows, N m s (3.17).
+
+    ``J ω̂ + J_w M ω_m`` minus :func:`planned_momentum`, and ``J (ω̂ - ω_ref)``, with the
+    filter's rate ω̂ rather than the rate unit's single noisy reading.
+    """
+    model = estimator_model(run.case, FDI_DESIGNS["thesis"])
+    tr = run.traces
+    rows = np.arange(tr.estimate.shape[0]) * run.record_every
+    rate = tr.estimate[:, 3:6]
+    total = rate @ model.inertia.T + model.wheel_inertia * tr.wheel_speed_meas @ (
+        model.wheel_axes.T
+    )
+    body = (rate - run._scenario.guidance.omega_ref[rows]) @ model.inertia.T
+    return total - planned_momentum(run.case), body
+
+
 @per_case(None, maxsize=4)
 def planned_momentum(case: StudyCase) -> np.ndarray:
     """The total angular momentum the plan expects at each RCS cycle's start (3.17).
@@ -1003,32 +1025,48 @@ def planned_momentum(case: StudyCase) -> np.ndarray:
     return rows
 
 
+def _measured(result: RunResult) -> RecoveryMeasurements:
+    """What a run traced once a cycle measured that a recovery may act on."""
+    start, count = (int(v) for v in result.fdi.diagnosis_window)
+    total, body = _momentum_errors(result)
+    return RecoveryMeasurements(
+        isolated_as=result.outcome()["isolated_as"],
+        window_start=start,
+        diagnosis_segments=result.fdi.diagnosis_segments[: max(count, 0)],
+        momentum_excess_Nms=total,
+        body_momentum_error_Nms=body,
+        attitude_error_rad=result.traces.error_meas,
+        wheel_speed_rad_s=result.traces.wheel_speed_meas,
+    )
+
+
 def _recovery(
-    first: RunResult, diagnosis_s: float, unload_s: float
+    run: _Run, first: RunResult, diagnosis_s: float, unload_s: float
 ) -> tuple[RecoveryAction, Scenario, np.ndarray] | None:
     """The recovered scenario of a run traced once a cycle, or None if nothing to recover.
 
-    Acts only on what the run measured before the switch: its alarm, isolation, the
-    window after the alarm, and its momentum at the switch
-    (:func:`aocs.fdi.reconfiguration.plan_recovery`, the rule).
+    The rule is :func:`aocs.fdi.reconfiguration.plan_recovery`'s; it acts only on what
+    the runs it asks for measured before each switch, each a kernel run of the same
+    draws with the schedule and assumed openings it gives.
     """
-    case, scenario = first.case, first._scenario
     if first.design is None:
         return None
-    start, count = (int(v) for v in first.fdi.diagnosis_window)
-    isolated_as = first.outcome()["isolated_as"]
-    if start < 0 or isolated_as != "thrusters":
+    start = int(first.fdi.diagnosis_window[0])
+    if start < 0 or first.outcome()["isolated_as"] != "thrusters":
         return None  # nothing to recover: spare the planned run
+    scenario = first._scenario
+
+    def rerun(schedule: np.ndarray, assumed: np.ndarray) -> RecoveryMeasurements:
+        changed = dataclasses.replace(scenario, schedule=schedule)
+        return _measured(run.result(changed, first.record_every, False, assumed))
+
     planned = plan_recovery(
-        isolated_as,
-        start,
-        first.fdi.diagnosis_segments[: max(count, 0)],
+        _measured(first),
         scenario.schedule,
         scenario.guidance.torque_ff,
-        estimator_model(case, first.design).thrust_torque,
-        case.thrusters,
-        measured_momentum_rows(first) - planned_momentum(case),
-        case.simulation.dt_s,
+        estimator_model(first.case, first.design).thrust_torque,
+        first.case,
+        rerun,
         diagnosis_s,
         unload_s,
     )

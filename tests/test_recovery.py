@@ -11,7 +11,11 @@ import pandas as pd
 import pytest
 
 import aocs
-from aocs.fdi.reconfiguration import plan_recovery
+from aocs.fdi.reconfiguration import (
+    RECOVERY_MIN_DIAGNOSIS_S,
+    RecoveryMeasurements,
+    plan_recovery,
+)
 from aocs.fdi.thruster_faults import ThrusterDiagnosis
 from aocs.model.rcs import thrust_matrix
 from aocs.recovery import delivered_impulse, recovered_schedule, simulate_with_recovery
@@ -129,8 +133,9 @@ def test_a_stuck_open_thruster_is_recovered_in_the_closed_loop():
     case = aocs.load_case()
     r = simulate_with_recovery(aocs.Fault("stuck_open", 3, t_f_s=3000.0), seed=3)
     assert r.diagnosis.label == "thruster3" and r.diagnosis.kind == "stuck_open"
-    # the switch: the first RCS cycle after the 30 s the diagnosis reads
-    assert 3000.0 + 30.0 <= r.recovery_step * DT <= 3000.0 + 30.0 + 60.0
+    # the switch: the first RCS cycle after the diagnosis is decisive, within seconds
+    # for a torque of 1 N m, five times what the wheels hold
+    assert 3000.0 + RECOVERY_MIN_DIAGNOSIS_S <= r.recovery_step * DT <= 3000.0 + 15.0
     assert r.pointing_rms_without_arcsec > 3600.0  # the attitude is lost without it
     assert r.pointing_rms_with_arcsec < 10.0
     # the wheels stay well inside their limit to the end: the filter predicts with the
@@ -177,7 +182,13 @@ def test_simulate_recovers_and_leaves_the_run_before_the_switch_as_it_was():
     action = run.recovery
     assert plain.recovery is None and action is not None
     assert (action.diagnosis.label, action.diagnosis.kind) == ("thruster5", "leakage")
-    assert action.diagnosis.magnitude == pytest.approx(0.3, rel=0.02)
+    # read within seconds, the leak's opening is rough; refitted at the window's end from
+    # the torque error left after the switch, it is sharp
+    assert abs(action.diagnosis.magnitude - 0.3) < 4.0 * action.diagnosis.magnitude_sigma
+    step, refined = action.correction
+    assert step > action.switch_step and refined.label == "thruster5"
+    assert refined.magnitude == pytest.approx(0.3, rel=0.01)
+    assert abs(refined.magnitude - 0.3) < 4.0 * refined.magnitude_sigma
     # causality: the recovery acts on what was measured before it, the same draws
     before = plain.t_s < action.switch_step * DT
     for name in ("q", "rate", "wheel_speed", "estimate", "glr"):
@@ -238,21 +249,21 @@ def test_the_recovery_summary_counts_a_hand_made_table():
 
 @pytest.mark.parametrize(
     "isolated_as, start, count",
-    [("rw2_friction", 100, 300), (None, -1, 0), ("thrusters", 100, 29), ("thrusters", -1, 300)],
+    [("rw2_friction", 100, 300), (None, -1, 0), ("thrusters", 100, 2), ("thrusters", -1, 300)],
 )
-def test_the_rule_leaves_runs_it_cannot_act_on(thrusters, isolated_as, start, count):
-    n = 900
-    schedule = np.zeros((n, thrusters.count))
-    plan = plan_recovery(
+def test_the_rule_leaves_runs_it_cannot_act_on(isolated_as, start, count):
+    case = aocs.load_case()
+    n, cycles = 900, 30
+    measured = RecoveryMeasurements(
         isolated_as,
         start,
         np.zeros((count, 3)),
-        schedule,
-        np.zeros((n, 3)),
-        np.zeros((3, thrusters.count)),
-        thrusters,
-        np.zeros((n // 30, 3)),
-        DT,
+        np.zeros((cycles, 3)),
+        np.zeros((cycles, 3)),
+        np.zeros((cycles, 3)),
+        np.zeros((cycles, 4)),
     )
-    # another equipment, no alarm, or fewer segments than the 30-s diagnosis reads
-    assert plan is None
+    schedule = np.zeros((n, case.thrusters.count))
+    zeros = np.zeros((case.thrusters.count, 3))
+    # another equipment, no alarm, or fewer segments than the shortest diagnosis reads
+    assert plan_recovery(measured, schedule, np.zeros((n, 3)), zeros, case) is None

@@ -22,8 +22,8 @@ with the openings the diagnosed fault makes of the commanded ones (3.21), so its
 states no longer take up a torque it does not know.
 
 :func:`plan_recovery` is the whole rule, from what a run measured up to the switch to the
-schedule after it: the diagnosis of the first :data:`RECOVERY_DIAGNOSIS_S` of the window
-after the first alarm, the switch at the next RCS cycle, the unloading over
+schedule after it: the diagnosis of the window after the first alarm as soon as it is
+decisive (:func:`decisive_diagnosis`), the switch at the next RCS cycle, the unloading over
 :data:`RECOVERY_UNLOAD_S` of the momentum the fault added, and the openings the filter
 assumes. :func:`aocs.simulate` with ``recovery=True`` runs it; no campaign row does, so a
 change of the rule leaves the shipped reference study valid.
@@ -32,19 +32,26 @@ change of the rule leaves the shipped reference study valid.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 from scipy.optimize import linprog, lsq_linear
 
 from aocs.fdi.thruster_faults import DIAGNOSIS_SEGMENT_S, ThrusterDiagnosis, diagnose_segments
-from aocs.model.case import Thrusters
+from aocs.model.case import StudyCase, Thrusters
 from aocs.model.rcs import allocate_on_times, rcs_schedule, thrust_matrix
 
 __all__ = [
     "RECOVERY_DIAGNOSIS_S",
     "RECOVERY_UNLOAD_S",
+    "RECOVERY_MIN_DIAGNOSIS_S",
+    "RECOVERY_RATE_DAMPING_S",
+    "RECOVERY_EVIDENCE",
     "RecoveryAction",
+    "RecoveryMeasurements",
+    "decisive_diagnosis",
     "plan_recovery",
     "recovered_schedule",
     "assumed_openings",
@@ -52,12 +59,26 @@ __all__ = [
     "fault_wrench",
 ]
 
-#: Part of the window after the first alarm that a recovery's diagnosis reads, s: a
-#: stuck-open thruster's torque (~1 N m against the wheels' 0.2 N m) saturates the wheels
-#: within seconds, so the recovery cannot wait for the whole window.
-RECOVERY_DIAGNOSIS_S = 30.0
-#: Time over which the RCS unloads the momentum the fault added before the switch, s.
+#: The longest part of the window after the first alarm that a recovery's diagnosis
+#: reads, s: the whole kept window. The recovery switches as soon as the diagnosis is
+#: decisive (:func:`decisive_diagnosis`): within seconds for a stuck-open thruster, whose
+#: torque (~1 N m against the wheels' 0.2 N m) saturates the wheels, later for a small
+#: leak, which the wheels hold meanwhile and a few seconds of data would misname.
+RECOVERY_DIAGNOSIS_S = 300.0
+#: The shortest part it reads, s.
+RECOVERY_MIN_DIAGNOSIS_S = 3.0
+#: Evidence the diagnosis needs before the RCS acts on it: the log-likelihood ratio of
+#: the best hypothesis against the best one that would recover differently, and against
+#: no fault at all (ln 1000: odds of a thousand to one).
+RECOVERY_EVIDENCE = float(np.log(1000.0))
+#: Time over which the RCS unloads the momentum the fault added to the wheels before the
+#: switch, s: slowly, so that the wheels (0.2 N m) reject the unloading torque meanwhile.
 RECOVERY_UNLOAD_S = 120.0
+#: Time over which the RCS removes the body's rate error at the switch, s: two RCS
+#: cycles, so that the remaining thrusters take it at about 1 N m, five times what the
+#: wheels could. An error the wheels' torque limit removes as fast is left to the
+#: controller.
+RECOVERY_RATE_DAMPING_S = 6.0
 
 
 @dataclass(frozen=True)
@@ -76,12 +97,49 @@ class RecoveryAction:
     excess_momentum_Nms : ndarray, shape (3,)
         Measured total angular momentum ``J ω + J_w M ω_w`` (3.17) at the switch minus
         the planned one, N m s.
+    correction : tuple of (int, ThrusterDiagnosis) or None
+        The step of the magnitude's correction at the window's end, and the diagnosis
+        it acted on (None: no correction).
     """
 
     diagnosis: ThrusterDiagnosis
     switch_step: int
     unloaded_step: int
     excess_momentum_Nms: np.ndarray
+    correction: tuple[int, ThrusterDiagnosis] | None = None
+
+
+@dataclass(frozen=True)
+class RecoveryMeasurements:
+    """What a run measured that a recovery may act on: the flight software's view.
+
+    Attributes
+    ----------
+    isolated_as : str or None
+        The equipment isolation of the first alarm.
+    window_start : int
+        First step of the window after the first alarm (-1: no alarm).
+    diagnosis_segments : ndarray, shape (count, 3)
+        The window's kept momentum-balance segments (``LoopSummary.diagnosis_segments``).
+    momentum_excess_Nms : ndarray, shape (n_cycles, 3)
+        Measured minus planned total angular momentum at each RCS cycle's start, N m s.
+    body_momentum_error_Nms : ndarray, shape (n_cycles, 3)
+        The body's part of it, ``J (ω̂ - ω_ref)`` with the filter's rate and the
+        guidance's, N m s.
+    attitude_error_rad : ndarray, shape (n_cycles, 3)
+        The controller's measured attitude error (star tracker 1) at each cycle's start,
+        rad.
+    wheel_speed_rad_s : ndarray, shape (n_cycles, 4)
+        The tachometers' readings at each cycle's start, rad/s.
+    """
+
+    isolated_as: str | None
+    window_start: int
+    diagnosis_segments: np.ndarray
+    momentum_excess_Nms: np.ndarray
+    body_momentum_error_Nms: np.ndarray
+    attitude_error_rad: np.ndarray
+    wheel_speed_rad_s: np.ndarray
 
 
 def remaining_thrusters(thrusters: Thrusters, diagnosis: ThrusterDiagnosis) -> Thrusters:
@@ -271,59 +329,211 @@ def assumed_openings(openings: np.ndarray, diagnosis: ThrusterDiagnosis) -> np.n
     return out
 
 
-def plan_recovery(
-    isolated_as: str | None,
-    window_start: int,
-    diagnosis_segments: np.ndarray,
-    schedule: np.ndarray,
-    torque_ff_Nm: np.ndarray,
-    thrust_torque: np.ndarray,
-    thrusters: Thrusters,
-    excess_momentum_Nms: np.ndarray,
-    dt_s: float,
-    diagnosis_s: float = RECOVERY_DIAGNOSIS_S,
-    unload_s: float = RECOVERY_UNLOAD_S,
-) -> tuple[RecoveryAction, np.ndarray, np.ndarray] | None:
-    """The recovered schedule of a run, from what it measured before the switch.
+def _evidence(diagnosis: ThrusterDiagnosis, n_segments: int) -> float:
+    """Log-likelihood ratio of the bank's best hypothesis against its nearest rivals.
 
-    After an alarm isolated to the thrusters, the hypothesis bank
-    (:func:`aocs.fdi.thruster_faults.diagnose_segments`) reads the first ``diagnosis_s``
-    of the window after the first alarm; from the next RCS cycle the RCS realises the
-    feed-forward torque around the diagnosed fault (:func:`recovered_schedule`), plus
-    over the first ``unload_s`` the torque that removes the momentum the fault added,
-    and the filter predicts with :func:`assumed_openings` of the new schedule.
+    The rivals are the best hypothesis that would recover differently (another thruster,
+    or another kind; a leak and a stuck-open thruster are one model) and no fault at all.
+    With white Gaussian segment errors of the variance the best fit leaves,
+    ``σ̂² = RSS_1 / (3 m - 1)``, the ratio against a rival is ``(RSS_r - RSS_1) / 2 σ̂²``.
+    """
+    table = diagnosis.hypotheses
+    best = table.iloc[0]
+    if pd.isna(best["thruster"]):
+        same_thruster = table["thruster"].isna()
+    else:
+        same_thruster = table["thruster"] == best["thruster"]
+    same = (table["kind"] == best["kind"]) & same_thruster
+    rival = float(table.loc[~same, "rss"].min())
+    rss = max(float(best["rss"]), np.finfo(float).tiny)
+    variance = rss / max(3 * n_segments - 1, 1)
+    return min(rival - rss, diagnosis.rss_no_fault - rss) / (2.0 * variance)
+
+
+def decisive_diagnosis(
+    segments: np.ndarray,
+    openings: np.ndarray,
+    thrust_torque: np.ndarray,
+    dt_s: float,
+    segment_steps: int,
+    longest_s: float = RECOVERY_DIAGNOSIS_S,
+    shortest_s: float = RECOVERY_MIN_DIAGNOSIS_S,
+    evidence: float = RECOVERY_EVIDENCE,
+) -> tuple[ThrusterDiagnosis, int] | None:
+    """The first diagnosis of the window after the alarm that is decisive enough to act on.
+
+    A sequential test: the hypothesis bank (:func:`aocs.fdi.thruster_faults.diagnose_segments`)
+    on the first m segments, m growing from ``shortest_s``, until the log-likelihood
+    ratio of its best hypothesis against the best one that would recover differently and
+    against no fault reaches ``evidence``; at ``longest_s`` (or the window's end) its
+    answer is taken as it is. The bank is rerun every segment for the first 30 s, then
+    every 5 s (a computing shortcut: a flight system would test every segment).
 
     Parameters
     ----------
-    isolated_as : str or None
-        The run's equipment isolation; only ``"thrusters"`` is recovered.
-    window_start : int
-        First step of the window after the first alarm (-1: no alarm).
-    diagnosis_segments : ndarray, shape (count, 3)
-        The window's kept momentum-balance segments (``LoopSummary.diagnosis_segments``).
+    segments : ndarray, shape (count, 3)
+        The window's kept momentum-balance segments, N m s.
+    openings : ndarray, shape (count × segment_steps, N)
+        Commanded openings of the window's steps.
+    thrust_torque : ndarray, shape (N, 3)
+        Full-opening torque of each thruster on the nominal geometry, N m.
+    dt_s : float
+        Step, s.
+    segment_steps : int
+        Steps per segment.
+    longest_s, shortest_s : float
+        The longest and shortest part of the window read, s.
+    evidence : float, default :data:`RECOVERY_EVIDENCE`
+        Log-likelihood ratio needed.
+
+    Returns
+    -------
+    tuple of (ThrusterDiagnosis, int) or None
+        The diagnosis and the segments it read; None for a window shorter than
+        ``shortest_s``.
+    """
+    seg_s = segment_steps * dt_s
+    count = min(segments.shape[0], int(round(longest_s / seg_s)))
+    first = max(2, int(round(shortest_s / seg_s)))
+    if count < first:
+        return None
+    fine = int(round(30.0 / seg_s))
+    coarse = max(1, int(round(5.0 / seg_s)))
+    checks = [*range(first, min(fine, count) + 1), *range(fine + coarse, count + 1, coarse)]
+    if checks[-1] != count:
+        checks.append(count)
+    for m in checks:
+        diagnosis = diagnose_segments(
+            segments[:m], openings[: m * segment_steps], thrust_torque, dt_s, segment_steps
+        )
+        if m == count or _evidence(diagnosis, m) >= evidence:
+            return diagnosis, m
+    raise AssertionError("unreachable: the last check returns")  # pragma: no cover
+
+
+def _refined(
+    diagnosis: ThrusterDiagnosis,
+    residual: np.ndarray,
+    assumed: np.ndarray,
+    thrust_torque: np.ndarray,
+    dt_s: float,
+    segment_steps: int,
+) -> ThrusterDiagnosis:
+    """The diagnosis with its magnitude corrected from the segments after the switch.
+
+    After the switch the kept segments are the torque error left against the assumed
+    openings: ``δ A_i 1[u_i < m̂]`` for a leak of opening ``m̂ + δ``, ``-δ Σ u A`` for a
+    loss of effectiveness ``m̂ + δ`` (3.21, to first order), linear in δ.
+    """
+    edges = np.arange(residual.shape[0] + 1) * segment_steps
+    cum = np.zeros((assumed.shape[0] + 1, 3))
+    if diagnosis.kind == "loe":
+        # the commanded openings are the assumed ones over (1 - m̂)
+        commanded = assumed / max(1.0 - diagnosis.magnitude, 1e-6)
+        per_step = -(commanded @ thrust_torque)
+    else:
+        i = diagnosis.thruster - 1
+        opened = assumed[:, i] <= diagnosis.magnitude  # the leak holds the valve at m̂
+        per_step = opened[:, None] * thrust_torque[i]
+    cum[1:] = np.cumsum(per_step, axis=0) * dt_s
+    x = (cum[edges[1:]] - cum[edges[:-1]]).ravel()
+    xx = float(x @ x)
+    if xx <= 0.0:
+        return diagnosis
+    y = residual.ravel()
+    delta = float(x @ y) / xx
+    rss = float(np.sum((y - delta * x) ** 2))
+    sigma = float(np.sqrt(rss / max(y.size - 1, 1) / xx))
+    return dataclasses.replace(
+        diagnosis,
+        magnitude=float(np.clip(diagnosis.magnitude + delta, 0.0, 1.0)),
+        magnitude_sigma=sigma,
+    )
+
+
+def _switched(
+    schedule: np.ndarray,
+    assumed_before: np.ndarray,
+    torque_ff: np.ndarray,
+    step: int,
+    diagnosis: ThrusterDiagnosis,
+    excess: np.ndarray,
+    body: np.ndarray,
+    thrusters: Thrusters,
+    wheel_torque_Nm: float,
+    dt_s: float,
+    unload_s: float,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """The schedule and assumed openings, new from ``step`` on; the step after unloading."""
+    n = schedule.shape[0]
+    torque = np.array(torque_ff[step:n], dtype=float)
+    k_unload = min(int(round(unload_s / dt_s)), n - step)
+    k_damp = min(int(round(RECOVERY_RATE_DAMPING_S / dt_s)), k_unload)
+    if np.linalg.norm(body) <= wheel_torque_Nm * k_damp * dt_s:
+        body = np.zeros(3)  # within what the wheels remove as fast: the controller's
+    # the body's rate error at once, while the wheels hold the attitude; the momentum
+    # the wheels took up slowly, within what they can reject meanwhile
+    torque[:k_damp] -= body / (k_damp * dt_s)
+    torque[:k_unload] -= (excess - body) / (k_unload * dt_s)
+    recovered = np.array(schedule, dtype=float)
+    recovered[step:] = recovered_schedule(torque, thrusters, diagnosis, dt_s)
+    assumed = np.array(assumed_before, dtype=float)
+    assumed[step:] = assumed_openings(recovered[step:], diagnosis)
+    return recovered, assumed, step + k_unload
+
+
+def plan_recovery(
+    measured: RecoveryMeasurements,
+    schedule: np.ndarray,
+    torque_ff_Nm: np.ndarray,
+    thrust_torque: np.ndarray,
+    case: StudyCase,
+    rerun: Callable[[np.ndarray, np.ndarray], RecoveryMeasurements] | None = None,
+    diagnosis_s: float = RECOVERY_DIAGNOSIS_S,
+    unload_s: float = RECOVERY_UNLOAD_S,
+) -> tuple[RecoveryAction, np.ndarray, np.ndarray] | None:
+    """The recovered schedule of a run, from what it measured before each switch.
+
+    After an alarm isolated to the thrusters, the hypothesis bank
+    (:func:`aocs.fdi.thruster_faults.diagnose_segments`) reads the window after the first
+    alarm until its answer is decisive (:func:`decisive_diagnosis`, at most
+    ``diagnosis_s``); from the next RCS cycle the RCS realises the feed-forward torque
+    around the diagnosed fault (:func:`recovered_schedule`), removes the body's rate
+    error over :data:`RECOVERY_RATE_DAMPING_S` and the momentum the fault gave the
+    wheels over ``unload_s``, and the filter predicts with :func:`assumed_openings` of
+    the new schedule. A leak's or a loss of effectiveness' magnitude, read early, is
+    then corrected once: ``rerun`` gives what the recovered run measures, whose window
+    after the switch holds the torque error left against the assumed openings; at the
+    window's end the magnitude is refitted from it (:func:`_refined`), without a second
+    unloading. Every decision reads only what was measured before it.
+
+    Parameters
+    ----------
+    measured : RecoveryMeasurements
+        What the run measured.
     schedule : ndarray, shape (n_steps, N)
         The scenario's commanded openings.
     torque_ff_Nm : ndarray, shape (n_steps, 3)
         The guidance feed-forward torque, N m.
-    thrust_torque : ndarray, shape (3, N)
+    thrust_torque : ndarray, shape (N, 3)
         The flight software's torque per thruster at full opening, N m.
-    thrusters : Thrusters
-        The nominal thruster set.
-    excess_momentum_Nms : ndarray, shape (n_cycles, 3)
-        Measured minus planned total angular momentum at each RCS cycle's start, N m s.
-    dt_s : float
-        Step, s.
+    case : StudyCase
+        The study case (the thrusters, the step).
+    rerun : callable, optional
+        ``rerun(schedule, assumed) -> RecoveryMeasurements``: the same run with another
+        schedule and assumed openings. Without it there is no correction.
     diagnosis_s : float, default :data:`RECOVERY_DIAGNOSIS_S`
-        Part of the window the diagnosis reads, s.
+        The longest part of the window the diagnosis reads, s.
     unload_s : float, default :data:`RECOVERY_UNLOAD_S`
-        Time over which the fault's momentum is unloaded, s.
+        Time over which the wheels' momentum is unloaded, s.
 
     Returns
     -------
     tuple of (RecoveryAction, ndarray, ndarray) or None
         What was done, the whole run's new commanded openings and the openings the
         filter assumes; None when there is nothing to recover (no thruster isolation, a
-        window shorter than ``diagnosis_s``, or no RCS cycle left after it).
+        window shorter than :data:`RECOVERY_MIN_DIAGNOSIS_S`, or no RCS cycle left after
+        the diagnosis).
 
     Raises
     ------
@@ -331,25 +541,65 @@ def plan_recovery(
         When the remaining thrusters cannot balance the diagnosed fault
         (:func:`recovered_schedule`).
     """
+    dt_s, thrusters = case.simulation.dt_s, case.thrusters
+    wheel_torque = float(case.wheels.torque_limit_Nm)
     seg = max(1, round(DIAGNOSIS_SEGMENT_S / dt_s))
     per_cycle = int(round(thrusters.cycle_s / dt_s))
-    used = int(round(diagnosis_s / DIAGNOSIS_SEGMENT_S))
     n = schedule.shape[0]
-    if isolated_as != "thrusters" or window_start < 0 or diagnosis_segments.shape[0] < used:
+    if measured.isolated_as != "thrusters" or measured.window_start < 0:
         return None
-    start = int(window_start)
-    diagnosis = diagnose_segments(
-        diagnosis_segments[:used], schedule[start : start + used * seg], thrust_torque, dt_s, seg
+    start = int(measured.window_start)
+    segments = measured.diagnosis_segments
+    found = decisive_diagnosis(
+        segments,
+        schedule[start : start + segments.shape[0] * seg],
+        thrust_torque,
+        dt_s,
+        seg,
+        diagnosis_s,
     )
+    if found is None:
+        return None
+    diagnosis, used = found
     step = -(-(start + used * seg) // per_cycle) * per_cycle  # the next RCS cycle
     if step >= n:
         return None
-    excess = np.array(excess_momentum_Nms[step // per_cycle], dtype=float)
-    torque = np.array(torque_ff_Nm[step:n], dtype=float)
-    k_unload = min(int(round(unload_s / dt_s)), n - step)
-    torque[:k_unload] -= excess / (k_unload * dt_s)
-    recovered = np.array(schedule, dtype=float)
-    recovered[step:] = recovered_schedule(torque, thrusters, diagnosis, dt_s)
-    assumed = recovered.copy()
-    assumed[step:] = assumed_openings(recovered[step:], diagnosis)
-    return RecoveryAction(diagnosis, step, step + k_unload, excess), recovered, assumed
+    row = step // per_cycle
+    excess = np.array(measured.momentum_excess_Nms[row], dtype=float)
+    body = np.array(measured.body_momentum_error_Nms[row], dtype=float)
+    recovered, assumed, unloaded = _switched(
+        schedule, schedule, torque_ff_Nm, step, diagnosis, excess, body, thrusters, wheel_torque,
+        dt_s, unload_s,
+    )  # fmt: skip
+    action = RecoveryAction(diagnosis, step, unloaded, excess)
+    window_end = start + segments.shape[0] * seg
+    first_after = -(-(step - start) // seg)  # first segment wholly after the switch
+    if rerun is None or diagnosis.kind not in ("leakage", "loe"):
+        return action, recovered, assumed
+    shortest = int(round(RECOVERY_MIN_DIAGNOSIS_S / DIAGNOSIS_SEGMENT_S))
+    if segments.shape[0] - first_after < shortest:
+        return action, recovered, assumed
+    again = rerun(recovered, assumed)
+    residual = again.diagnosis_segments[first_after:]
+    lo, hi = start + first_after * seg, start + again.diagnosis_segments.shape[0] * seg
+    refined = _refined(diagnosis, residual, assumed[lo:hi], thrust_torque, dt_s, seg)
+    step2 = -(-max(hi, window_end) // per_cycle) * per_cycle
+    if step2 >= n:
+        return action, recovered, assumed
+    recovered, assumed, _ = _switched(
+        recovered,
+        assumed,
+        torque_ff_Nm,
+        step2,
+        refined,
+        # no unloading: the little the error left gave the wheels stays there, as an
+        # unloading torque is a disturbance the controller holds only with an error
+        np.zeros(3),
+        np.zeros(3),
+        thrusters,
+        wheel_torque,
+        dt_s,
+        unload_s,
+    )
+    action = dataclasses.replace(action, correction=(step2, refined))
+    return action, recovered, assumed
