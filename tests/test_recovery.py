@@ -267,3 +267,105 @@ def test_the_rule_leaves_runs_it_cannot_act_on(isolated_as, start, count):
     zeros = np.zeros((case.thrusters.count, 3))
     # another equipment, no alarm, or fewer segments than the shortest diagnosis reads
     assert plan_recovery(measured, schedule, np.zeros((n, 3)), zeros, case) is None
+
+
+# ------------------------------------------------------------ the sequential diagnosis
+
+
+def _window(rng, kind, thruster, magnitude, n_seg=300, noise=0.0):
+    """Segments of a window made by the (3.21) fault model, on the scenario's openings."""
+    from aocs.fdi.estimator import estimator_model
+    from aocs.fdi.thruster_faults import torque_error_model
+    from aocs.model.scenario import scenario_for
+
+    case = aocs.load_case()
+    arms = estimator_model(case, aocs.fdi.designs.FDI_DESIGNS["thesis"]).thrust_torque
+    start = 6000  # the first slew's start: thrusters 2, 5, 6, 9-11 fire in its first 3 s
+    u = np.array(scenario_for(case).schedule[start : start + n_seg * 10])
+    e = torque_error_model(kind, thruster - 1 if thruster else 0, magnitude, u, arms)
+    y = e.reshape(n_seg, 10, 3).sum(axis=1) * DT + noise * rng.standard_normal((n_seg, 3))
+    return y, u, arms
+
+
+@pytest.mark.parametrize("kind, thruster", [("leakage", 9), ("stuck_closed", 5), ("loe", None)])
+def test_a_clean_fault_is_decided_at_once_and_named(kind, thruster):
+    from aocs.fdi.reconfiguration import decisive_diagnosis
+
+    magnitude = {"leakage": 0.4, "stuck_closed": 1.0, "loe": 0.3}[kind]
+    y, u, arms = _window(np.random.default_rng(0), kind, thruster, magnitude, noise=1e-4)
+    diagnosis, used = decisive_diagnosis(y, u, arms, DT, 10)
+    assert used * DT * 10 == pytest.approx(RECOVERY_MIN_DIAGNOSIS_S)
+    assert (diagnosis.kind, diagnosis.thruster) == (kind, thruster)
+    assert diagnosis.magnitude == pytest.approx(magnitude, rel=0.01)
+
+
+def test_a_fault_that_has_not_shown_is_not_acted_on():
+    from aocs.fdi.reconfiguration import decisive_diagnosis
+
+    # thruster 1 is not commanded in the window: stuck closed, it makes no error at all
+    y, u, arms = _window(np.random.default_rng(0), "stuck_closed", 1, 1.0, noise=1e-4)
+    assert not u[:, 0].any()
+    diagnosis, used = decisive_diagnosis(y, u, arms, DT, 10)
+    assert used == 300  # the whole window read, no decisive answer on the way
+
+
+def test_a_faint_leak_waits_for_the_evidence_and_a_strong_one_does_not():
+    from aocs.fdi.reconfiguration import RECOVERY_EVIDENCE, _evidence, decisive_diagnosis
+    from aocs.fdi.thruster_faults import diagnose_segments
+
+    rng = np.random.default_rng(1)
+    sd = 2e-3  # N m s a segment: the rate unit's noise on J ω
+    used = {}
+    for m in (0.003, 0.4):
+        y, u, arms = _window(rng, "leakage", 6, m, noise=sd)
+        diagnosis, used[m] = decisive_diagnosis(y, u, arms, DT, 10)
+        assert (diagnosis.kind, diagnosis.thruster) == ("leakage", 6)
+        k = used[m]
+        assert _evidence(diagnosis, k) >= RECOVERY_EVIDENCE
+        if 3 < k <= 30:  # checked every segment there: the one before was not decisive
+            before = diagnose_segments(y[: k - 1], u[: (k - 1) * 10], arms, DT, 10)
+            assert _evidence(before, k - 1) < RECOVERY_EVIDENCE
+    assert used[0.4] == 3 < used[0.003] < 300
+
+
+def test_the_evidence_is_the_gaussian_generalised_likelihood_ratio():
+    from aocs.fdi.reconfiguration import _evidence
+
+    table = pd.DataFrame(
+        {
+            "kind": ["leakage", "leakage", "stuck_closed", "loe"],
+            "thruster": [3, 5, 3, None],
+            "magnitude": [0.2, 0.1, 0.5, 0.05],
+            "magnitude_sigma": [0.01] * 4,
+            "rss": [2.0, 5.0, 9.0, 12.0],
+        }
+    )
+    d = ThrusterDiagnosis("leakage", 3, 0.2, 0.01, table, 20.0)
+    m = 10  # 30 components, each hypothesis at its own variance RSS / 30
+    assert _evidence(d, m) == pytest.approx(15.0 * np.log(5.0 / 2.0))
+    # the same thruster stuck closed is another recovery; no fault weighs the same way
+    d = ThrusterDiagnosis("leakage", 3, 0.2, 0.01, table.iloc[[0, 2, 3]], 4.0)
+    assert _evidence(d, m) == pytest.approx(15.0 * np.log(4.0 / 2.0))
+
+
+@pytest.mark.parametrize(
+    "kind, thruster, first, true", [("leakage", 7, 0.31, 0.3), ("loe", None, 0.18, 0.2)]
+)
+def test_the_refit_recovers_the_magnitude_from_the_error_left(kind, thruster, first, true):
+    from aocs.fdi.reconfiguration import _refined, assumed_openings
+    from aocs.fdi.thruster_faults import torque_error_model
+
+    rng = np.random.default_rng(2)
+    y, u, arms = _window(rng, kind, thruster, 0.0)  # only the openings and arms
+    d = _diagnosis(kind, thruster, first)
+    assumed = assumed_openings(u, d)
+    # what the truth delivers (3.21) minus what the filter assumes
+    if kind == "loe":
+        delivered = (u * (1.0 - true)) @ arms
+    else:
+        delivered = u @ arms + torque_error_model(kind, thruster - 1, true, u, arms)
+    error = (delivered - assumed @ arms).reshape(300, 10, 3).sum(axis=1) * DT
+    sd = 1e-3
+    refined = _refined(d, error + sd * rng.standard_normal(error.shape), assumed, arms, DT, 10)
+    assert abs(refined.magnitude - true) < 4.0 * refined.magnitude_sigma
+    assert refined.magnitude == pytest.approx(true, abs=0.003)

@@ -334,8 +334,10 @@ def _evidence(diagnosis: ThrusterDiagnosis, n_segments: int) -> float:
 
     The rivals are the best hypothesis that would recover differently (another thruster,
     or another kind; a leak and a stuck-open thruster are one model) and no fault at all.
-    With white Gaussian segment errors of the variance the best fit leaves,
-    ``σ̂² = RSS_1 / (3 m - 1)``, the ratio against a rival is ``(RSS_r - RSS_1) / 2 σ̂²``.
+    With white Gaussian segment errors of unknown variance, each hypothesis at its own
+    maximum-likelihood variance ``RSS / n`` over the ``n = 3 m`` components, the
+    generalised likelihood ratio against a rival is ``(n / 2) ln(RSS_r / RSS_1)``: with
+    few segments it asks for a larger ratio than a variance taken as known would.
     """
     table = diagnosis.hypotheses
     best = table.iloc[0]
@@ -344,10 +346,9 @@ def _evidence(diagnosis: ThrusterDiagnosis, n_segments: int) -> float:
     else:
         same_thruster = table["thruster"] == best["thruster"]
     same = (table["kind"] == best["kind"]) & same_thruster
-    rival = float(table.loc[~same, "rss"].min())
+    rival = min(float(table.loc[~same, "rss"].min()), diagnosis.rss_no_fault)
     rss = max(float(best["rss"]), np.finfo(float).tiny)
-    variance = rss / max(3 * n_segments - 1, 1)
-    return min(rival - rss, diagnosis.rss_no_fault - rss) / (2.0 * variance)
+    return 1.5 * n_segments * float(np.log(max(rival, rss) / rss))
 
 
 def decisive_diagnosis(

@@ -57,12 +57,14 @@ def _one(args: tuple) -> dict:
         out["error"] += "\n" + "".join(traceback.format_exception(exc, limit=-2))
         return out
     d = r.diagnosis
+    correction = None if r.recovered is None else r.recovered.recovery.correction
     out.update(
         status="ok",
         error="",
         diagnosed_as=None if d is None else d.label,
         diagnosed_kind=None if d is None else d.kind,
         diagnosed_magnitude=np.nan if d is None else d.magnitude,
+        corrected_magnitude=np.nan if correction is None else correction[1].magnitude,
         recovery_s=np.nan if r.recovery_step is None else r.recovery_step * case.simulation.dt_s,
         pointing_without_arcsec=r.pointing_rms_without_arcsec,
         pointing_with_arcsec=r.pointing_rms_with_arcsec,
@@ -104,7 +106,9 @@ def recovery_draws(
     pandas.DataFrame
         ``kind``, ``run_index``, ``component``, ``magnitude``, ``t_f_s``, ``status``
         (``ok`` or ``failed``: the recovery was refused, ``error`` says why),
-        ``diagnosed_as``, ``diagnosed_kind``, ``diagnosed_magnitude``, ``recovery_s``
+        ``diagnosed_as``, ``diagnosed_kind``, ``diagnosed_magnitude`` (at the switch),
+        ``corrected_magnitude`` (refitted at the window's end; NaN: no correction),
+        ``recovery_s``
         (NaN: no thruster diagnosis, no recovery), and without/with the recovery:
         ``pointing_*_arcsec`` (RMS over the three axes of the observation phases after
         the switch), ``wheel_speed_*_rad_s`` (largest after the unloading of the

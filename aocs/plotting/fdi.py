@@ -431,7 +431,7 @@ def recovery_figure(plain: RunResult, recovered: RunResult) -> plt.Figure:
     matplotlib.figure.Figure
         Top: the true pointing error's magnitude, arcsec (log scale). Bottom: the
         largest true wheel speed against the limit. The switch of the recovery (and the
-        end of its unloading) marked.
+        end of its unloading) marked, and its magnitude's refit (dotted).
 
     Raises
     ------
@@ -462,7 +462,13 @@ def recovery_figure(plain: RunResult, recovered: RunResult) -> plt.Figure:
             ax.axvspan(action.switch_step * dt, action.unloaded_step * dt, color="tab:green",
                        alpha=0.1)  # fmt: skip
         d = action.diagnosis
-        title = f"recovery from {d.label} {d.kind.replace('_', ' ')} (m̂ = {d.magnitude:.3g})"
+        title = f"recovery from {d.label} {d.kind.replace('_', ' ')} (m̂ = {d.magnitude:.3g}"
+        if action.correction is not None:
+            step, refined = action.correction
+            for ax in (ax_p, ax_w):
+                ax.axvline(step * dt, color="tab:green", ls=":", lw=0.8)
+            title += f", refitted {refined.magnitude:.3g}"
+        title += ")"
     else:
         title = "no thruster diagnosis: nothing recovered"
     ax_p.set_ylabel("pointing error, arcsec")
