@@ -366,6 +366,6 @@ def test_the_refit_recovers_the_magnitude_from_the_error_left(kind, thruster, fi
         delivered = u @ arms + torque_error_model(kind, thruster - 1, true, u, arms)
     error = (delivered - assumed @ arms).reshape(300, 10, 3).sum(axis=1) * DT
     sd = 1e-3
-    refined = _refined(d, error + sd * rng.standard_normal(error.shape), assumed, arms, DT, 10)
+    refined = _refined(d, error + sd * rng.standard_normal(error.shape), u, arms, DT, 10)
     assert abs(refined.magnitude - true) < 4.0 * refined.magnitude_sigma
     assert refined.magnitude == pytest.approx(true, abs=0.003)

@@ -415,7 +415,7 @@ def decisive_diagnosis(
 def _refined(
     diagnosis: ThrusterDiagnosis,
     residual: np.ndarray,
-    assumed: np.ndarray,
+    commanded: np.ndarray,
     thrust_torque: np.ndarray,
     dt_s: float,
     segment_steps: int,
@@ -423,18 +423,17 @@ def _refined(
     """The diagnosis with its magnitude corrected from the segments after the switch.
 
     After the switch the kept segments are the torque error left against the assumed
-    openings: ``δ A_i 1[u_i < m̂]`` for a leak of opening ``m̂ + δ``, ``-δ Σ u A`` for a
-    loss of effectiveness ``m̂ + δ`` (3.21, to first order), linear in δ.
+    openings (:func:`assumed_openings` of the ``commanded`` ones): ``δ A_i 1[u_i ≤ m̂]``
+    for a leak of opening ``m̂ + δ``, ``-δ Σ u A`` for a loss of effectiveness ``m̂ + δ``
+    (3.21, to first order), linear in δ.
     """
     edges = np.arange(residual.shape[0] + 1) * segment_steps
-    cum = np.zeros((assumed.shape[0] + 1, 3))
+    cum = np.zeros((commanded.shape[0] + 1, 3))
     if diagnosis.kind == "loe":
-        # the commanded openings are the assumed ones over (1 - m̂)
-        commanded = assumed / max(1.0 - diagnosis.magnitude, 1e-6)
         per_step = -(commanded @ thrust_torque)
     else:
         i = diagnosis.thruster - 1
-        opened = assumed[:, i] <= diagnosis.magnitude  # the leak holds the valve at m̂
+        opened = commanded[:, i] <= diagnosis.magnitude  # the leak holds the valve at m̂
         per_step = opened[:, None] * thrust_torque[i]
     cum[1:] = np.cumsum(per_step, axis=0) * dt_s
     x = (cum[edges[1:]] - cum[edges[:-1]]).ravel()
@@ -471,7 +470,7 @@ def _switched(
     k_unload = min(int(round(unload_s / dt_s)), n - step)
     k_damp = min(int(round(RECOVERY_RATE_DAMPING_S / dt_s)), k_unload)
     if np.linalg.norm(body) <= wheel_torque_Nm * k_damp * dt_s:
-        body = np.zeros(3)  # within what the wheels remove as fast: the controller's
+        body = np.zeros(3)  # the wheels remove it as fast: left to the controller
     # the body's rate error at once, while the wheels hold the attitude; the momentum
     # the wheels took up slowly, within what they can reject meanwhile
     torque[:k_damp] -= body / (k_damp * dt_s)
@@ -583,7 +582,7 @@ def plan_recovery(
     again = rerun(recovered, assumed)
     residual = again.diagnosis_segments[first_after:]
     lo, hi = start + first_after * seg, start + again.diagnosis_segments.shape[0] * seg
-    refined = _refined(diagnosis, residual, assumed[lo:hi], thrust_torque, dt_s, seg)
+    refined = _refined(diagnosis, residual, recovered[lo:hi], thrust_torque, dt_s, seg)
     step2 = -(-max(hi, window_end) // per_cycle) * per_cycle
     if step2 >= n:
         return action, recovered, assumed
