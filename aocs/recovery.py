@@ -13,6 +13,11 @@ controller's settling time on (the settling the thesis' scoring leaves after eve
 The noise is drawn before the run, so the faulty runs are identical up to the switch: the
 recovery acts only on what was measured before it, as it would in flight.
 :func:`delivered_impulse` is the fuel measure.
+
+:func:`simulate_friction_sweep` does the same for a wheel friction fault: once the alarm is
+isolated to ``rw<i>_friction``, the wheels move along their null space so that the faulty
+wheel holds two speeds in turn (:mod:`aocs.fdi.friction_sweep`), which sizes both friction
+factors of (3.23), the viscous one out of reach of a passive window.
 """
 
 from __future__ import annotations
@@ -24,7 +29,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from aocs._validate import Boolean, InstanceOf, Real, check_parameters
+from aocs.core.closed_loop import NullMotion
 from aocs.fdi.designs import FDI_CHOICES, fdi_design
+from aocs.fdi.friction_sweep import (
+    TIME_CONSTANT_S,
+    TORQUE_LIMIT_NM,
+    FrictionSweep,
+    null_vector,
+    plan_sweep,
+    replanned_targets,
+    size_friction,
+    sweep_targets,
+)
+from aocs.fdi.isolation import isolation_log_steps
 from aocs.fdi.reconfiguration import (
     RECOVERY_DIAGNOSIS_S,
     RECOVERY_MIN_DIAGNOSIS_S,
@@ -32,14 +49,32 @@ from aocs.fdi.reconfiguration import (
     recovered_schedule,
 )
 from aocs.fdi.thruster_faults import DIAGNOSIS_WINDOW_S, ThrusterDiagnosis
+from aocs.fdi.wheel_faults import WheelDiagnosis, wheel_of
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import Fault
 from aocs.model.uncertainty import UNCERTAINTY_SOURCES
-from aocs.simulation import RunResult, _cycle_steps, _prepared_run, _recovery, scenario_for
+from aocs.simulation import (
+    RunResult,
+    _cycle_steps,
+    _prepared_run,
+    _recovery,
+    _Run,
+    scenario_for,
+)
 
-__all__ = ["recovered_schedule", "RecoveryResult", "simulate_with_recovery", "delivered_impulse"]
+__all__ = [
+    "recovered_schedule",
+    "RecoveryResult",
+    "simulate_with_recovery",
+    "delivered_impulse",
+    "FrictionSweepResult",
+    "simulate_friction_sweep",
+]
 
 _ARCSEC = math.pi / 180.0 / 3600.0
+#: The most re-plans of a friction sweep (:func:`aocs.fdi.friction_sweep.replanned_targets`),
+#: each a kernel run.
+MAX_REPLANS = 8
 
 
 def delivered_impulse(
@@ -140,6 +175,32 @@ class RecoveryResult:
         return float(np.sqrt(np.mean(self.recovered.pointing_rms_rad**2)) / _ARCSEC)
 
 
+def _checked_run(
+    given: dict,
+    seed: int | np.random.SeedSequence,
+    more: dict | None = None,
+    more_constraints: dict | None = None,
+) -> tuple[dict, _Run]:
+    """The checked arguments of a run with an FDI system and its draws, before any run."""
+    checked = check_parameters(
+        {**given, **(more or {})},
+        {
+            "fault": InstanceOf(Fault, "an aocs.Fault"),
+            "uncertain": Boolean(),
+            "fdi": FDI_CHOICES,
+            "case": InstanceOf(StudyCase, "an aocs.StudyCase"),
+            **(more_constraints or {}),
+        },
+    )
+    design = fdi_design(checked["fdi"])
+    if design is None:
+        raise ValueError("fdi must name an FDI system (True or a design name), got False")
+    case, fault = checked["case"], checked["fault"]
+    fault.validate(case)
+    sources = UNCERTAINTY_SOURCES if checked["uncertain"] else ()
+    return checked, _prepared_run(case, fault, seed, sources, design, None)
+
+
 def simulate_with_recovery(
     fault: Fault,
     seed: int | np.random.SeedSequence = 0,
@@ -191,31 +252,16 @@ def simulate_with_recovery(
         outside the remaining thrusters' envelope.
     """
     case = load_case() if case is None else case
-    checked = check_parameters(
+    checked, run = _checked_run(
+        {"fault": fault, "uncertain": uncertain, "fdi": fdi, "case": case},
+        seed,
+        {"diagnosis_s": diagnosis_s, "unload_s": unload_s},
         {
-            "fault": fault,
-            "uncertain": uncertain,
-            "fdi": fdi,
-            "case": case,
-            "diagnosis_s": diagnosis_s,
-            "unload_s": unload_s,
-        },
-        {
-            "fault": InstanceOf(Fault, "an aocs.Fault"),
-            "uncertain": Boolean(),
-            "fdi": FDI_CHOICES,
-            "case": InstanceOf(StudyCase, "an aocs.StudyCase"),
             "diagnosis_s": Real(RECOVERY_MIN_DIAGNOSIS_S, DIAGNOSIS_WINDOW_S),
             "unload_s": Real(0.0, low_open=True),
         },
     )
-    design = fdi_design(checked["fdi"])
-    if design is None:
-        raise ValueError("fdi must name an FDI system (True or a design name), got False")
-    fault, uncertain = checked["fault"], checked["uncertain"]
-    fault.validate(case)
-    sources = UNCERTAINTY_SOURCES if uncertain else ()
-    run = _prepared_run(case, fault, seed, sources, design, None)
+    fault = checked["fault"]
     scenario = scenario_for(case)
     per_cycle = _cycle_steps(case)
     first = run.result(scenario, per_cycle)
@@ -240,3 +286,168 @@ def simulate_with_recovery(
         delivered_impulse(recovered_scenario.schedule, fault, case, step),
         action.unloaded_step,
     )
+
+
+def _rms_arcsec(run: RunResult) -> float:
+    return float(np.sqrt(np.mean(run.pointing_rms_rad**2)) / _ARCSEC)
+
+
+@dataclass(frozen=True)
+class FrictionSweepResult:
+    """A run with a wheel friction fault, without and with the friction sweep.
+
+    Attributes
+    ----------
+    diagnosis : WheelDiagnosis or None
+        The passive sizing of the window after the first alarm
+        (:meth:`aocs.simulation.RunResult.wheel_diagnosis`; None: no wheel isolation).
+    sweep : FrictionSweep or None
+        The sweep and what it found (None: the alarm was not isolated to a wheel's
+        friction, nothing swept).
+    without : RunResult
+        The run as it is (traced every RCS cycle), its pointing scored from the sweep's
+        start plus the controller's settling time on.
+    swept : RunResult or None
+        The run with the sweep (traced every step), scored likewise.
+    """
+
+    diagnosis: WheelDiagnosis | None
+    sweep: FrictionSweep | None
+    without: RunResult
+    swept: RunResult | None
+
+    @property
+    def pointing_rms_without_arcsec(self) -> float:
+        """RMS of the three axes' pointing RMS without the sweep, after its start, arcsec."""
+        return _rms_arcsec(self.without)
+
+    @property
+    def pointing_rms_with_arcsec(self) -> float:
+        """The same with the sweep, arcsec (NaN without a sweep)."""
+        return math.nan if self.swept is None else _rms_arcsec(self.swept)
+
+    @property
+    def wheel_speed_with_rad_s(self) -> float:
+        """Largest true wheel speed of the swept run, rad/s (NaN without a sweep)."""
+        return math.nan if self.swept is None else self.swept.max_wheel_speed_rad_s
+
+    @property
+    def wheel_command_with_Nm(self) -> float:
+        """Largest motor command of the swept run, N m (NaN without a sweep)."""
+        return math.nan if self.swept is None else self.swept.max_wheel_command_Nm
+
+
+def simulate_friction_sweep(
+    fault: Fault,
+    seed: int | np.random.SeedSequence = 0,
+    uncertain: bool = False,
+    case: StudyCase | None = None,
+    fdi: bool | str = True,
+) -> FrictionSweepResult:
+    """Run a scenario with a wheel fault, and again with the friction sweep after isolation.
+
+    The run as it is finds and isolates the fault. If it names ``rw<i>_friction``, the
+    sweep starts when the isolation is known (the decision log's end, 4.38), from the same
+    draws: wheel i is driven along the wheels' null space to a low speed for the first
+    half of the rest of the run and to a high one for the second, in its own direction of
+    rotation, as far apart as the wheels' room below their limit allows
+    (:func:`aocs.fdi.friction_sweep.plan_sweep`), and m_c and m_v are fitted to its
+    balance over the sweep (:func:`aocs.fdi.friction_sweep.size_friction`). The wheels'
+    own motion changes their room meanwhile: the high speed is set again at the switch
+    from the speeds measured there, and a wheel crossing 0.9 of its limit brings the
+    targets from there into the room left (:func:`aocs.fdi.friction_sweep.
+    replanned_targets`; at most :data:`MAX_REPLANS` changes, each a rerun of the same
+    draws). Both runs are scored over the observation phases from the sweep's start
+    plus the controller's settling time on: what the sweep costs in pointing. Three to
+    eleven kernel runs.
+
+    Parameters
+    ----------
+    fault : Fault
+        The injected fault.
+    seed : int or numpy.random.SeedSequence, default 0
+        The run seed (as :func:`aocs.simulation.simulate`).
+    uncertain : bool, default False
+        Draw the second campaign's uncertainties (the true wheel axes then differ from
+        the nominal ones, so the null-space motion leaves a small body torque).
+    case : StudyCase, optional
+        The study case; the shipped one when omitted.
+    fdi : bool or str, default True
+        The FDI design (an FDI system must run: it is what finds the fault).
+
+    Returns
+    -------
+    FrictionSweepResult
+
+    Raises
+    ------
+    ValueError
+        Before any run, for a bad argument.
+
+    Examples
+    --------
+    >>> import aocs
+    >>> from aocs.recovery import simulate_friction_sweep
+    >>> fault = aocs.Fault("rw_friction", 2, coulomb_magnitude=4, viscous_magnitude=10,
+    ...                    t_f_s=1000)
+    >>> r = simulate_friction_sweep(fault, seed=1)  # doctest: +SKIP
+    >>> round(r.sweep.viscous, 1), round(r.sweep.viscous_sigma, 2)  # doctest: +SKIP
+    (10.1, 0.17)
+    """
+    case = load_case() if case is None else case
+    _, run = _checked_run({"fault": fault, "uncertain": uncertain, "fdi": fdi, "case": case}, seed)
+    scenario = scenario_for(case)
+    per_cycle = _cycle_steps(case)
+    first = run.result(scenario, per_cycle)
+    n, dt = case.simulation.n_steps, case.simulation.dt_s
+    found = wheel_of(first.outcome()["isolated_as"])
+    log_start = int(first.fdi.log_start[0])
+    start = log_start + isolation_log_steps(dt)
+    plan = None
+    if found is not None and found[0] == "rw_friction" and log_start >= 0 and start < n:
+        wheel = found[1]
+        # the measured speeds of the last traced row before the start
+        speeds = first.traces.wheel_speed_meas[start // per_cycle]
+        null = null_vector(case.wheels.axes)
+        plan = plan_sweep(wheel, start, speeds, n, null, case.wheels.speed_limit_rad_s)
+    settle = int(round(case.controller.settling_s / dt))
+    after = np.arange(n) >= (n if plan is None else start) + settle
+    scored = dataclasses.replace(scenario, score_mask=scenario.score_mask & after)
+    without = run.result(scored, per_cycle)
+    if plan is None:
+        return FrictionSweepResult(first.wheel_diagnosis(), None, without, None)
+
+    def swept_run(targets: np.ndarray) -> RunResult:
+        motion = NullMotion(
+            wheel=plan.wheel - 1,
+            vector=null,
+            target=targets,
+            time_constant=TIME_CONSTANT_S,
+            torque_limit=TORQUE_LIMIT_NM,
+        )
+        return run.result(scored, 1, null_motion=motion)
+
+    targets = sweep_targets(plan, n)
+    swept = swept_run(targets)
+    # the wheels' own motion changes their room: re-plan on what each run measured
+    read_from, replans = plan.start_step, 0
+    limit = case.wheels.speed_limit_rad_s
+    for _ in range(MAX_REPLANS):
+        change = replanned_targets(
+            plan, targets, swept.traces.wheel_speed_meas, null, limit, read_from
+        )
+        if change is None:
+            break
+        targets, step = change
+        if step == plan.switch_step:
+            plan = dataclasses.replace(plan, high_speed_rad_s=float(targets[step]))
+        else:
+            replans += 1
+        read_from = step + 1
+        swept = swept_run(targets)
+    plan = dataclasses.replace(plan, replans=replans)
+    w = plan.wheel - 1
+    sweep = size_friction(
+        plan, swept.traces.wheel_speed_meas[:, w], swept.traces.wheel_cmd[:, w], case
+    )
+    return FrictionSweepResult(first.wheel_diagnosis(), sweep, without, swept)

@@ -38,6 +38,7 @@ from aocs.core.closed_loop import (
     LoopParams,
     LoopSummary,
     LoopTraces,
+    NullMotion,
     PlantTruth,
     Reference,
     empty_summary,
@@ -276,6 +277,13 @@ def _baseline_mask(design: FdiDesign | None) -> np.ndarray:
     return mask
 
 
+#: The thesis' loop: no wheel driven along the null space.
+_NO_NULL_MOTION = NullMotion(
+    wheel=-1, vector=np.zeros(N_WHEELS), target=np.full(1, np.nan), time_constant=1.0,
+    torque_limit=0.0,
+)  # fmt: skip
+
+
 def _loop_params(
     case: StudyCase,
     scenario: Scenario,
@@ -285,6 +293,7 @@ def _loop_params(
     record_covariance: bool = False,
     design: FdiDesign | None = FDI_DESIGNS["thesis"],
     assumed: np.ndarray | None = None,
+    null_motion: NullMotion | None = None,
 ) -> LoopParams:
     sim = case.simulation
     est = estimator_model(case, FDI_DESIGNS["thesis"] if design is None else design)
@@ -389,6 +398,7 @@ def _loop_params(
             step=step,
             isolation_from_step=isolation_from,
         ),
+        null_motion=_NO_NULL_MOTION if null_motion is None else null_motion,
         record_covariance=bool(record_covariance),
     )
 
@@ -866,13 +876,14 @@ class _Run:
         record_covariance: bool = False,
         assumed: np.ndarray | None = None,
         recovery: RecoveryAction | None = None,
+        null_motion: NullMotion | None = None,
     ) -> RunResult:
         """The kernel run of ``scenario`` (its schedule and scoring) from the same draws."""
         case = self.case
         params = _kernel_arrays(
             _loop_params(
                 case, scenario, self.fault, self.unc, self.cal, record_covariance, self.design,
-                assumed,
+                assumed, null_motion,
             )
         )  # fmt: skip
         n = case.simulation.n_steps

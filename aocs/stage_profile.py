@@ -136,9 +136,10 @@ def _rcs(n, schedule, thrust, thrust_noise, directions, positions):
 @njit(cache=True)
 def _wheel_command(n, torque, allocation, friction_hat, speed, t_lim, w_lim, c_lim, p):
     acc = 0.0
+    no_null = np.zeros(4)
     for k in range(n):
         acc += command_wheels(
-            torque[k], allocation, friction_hat[k], speed[k], t_lim, w_lim, c_lim, p
+            torque[k], allocation, friction_hat[k], speed[k], t_lim, w_lim, c_lim, p, no_null
         )[0]
     return acc
 

@@ -47,6 +47,7 @@ STEMS = {
     "fdi_glr_explained",
     "structural_isolability",
     "fdi_recovery",
+    "fdi_friction_sweep",
 }
 #: ... and what the notebook adds when the shipped reference study is the installed code's
 NOTEBOOK_STEMS = STEMS | {"isolability_measured"}

@@ -49,7 +49,9 @@ def test_commanding_realises_body_torque_with_minimum_norm_and_compensation():
     for _ in range(50):
         t_cmd = rng.normal(0, 0.02, 3)
         t_f = rng.normal(0, 5e-3, 4)
-        u = command_wheels(t_cmd, alloc, t_f, np.full(4, 50.0), 0.2, 629.6, BOUND, 0.5)
+        u = command_wheels(
+            t_cmd, alloc, t_f, np.full(4, 50.0), 0.2, 629.6, BOUND, 0.5, np.zeros(4)
+        )
         c = u + t_f  # (3.10) without noise, perfect friction estimate
         np.testing.assert_allclose(-m @ c, t_cmd, atol=1e-15)  # reaction on the body
         assert abs(c @ [1, -1, 1, -1]) < 1e-15  # minimum norm: no null-space component
@@ -59,14 +61,16 @@ def test_commanding_saturates_and_respects_speed_limit():
     m = aocs.load_case().wheels.axes
     alloc = np.linalg.pinv(m)
     u = command_wheels(
-        np.array([5.0, 0, 0]), alloc, np.zeros(4), np.zeros(4), 0.2, 629.6, BOUND, 0.5
+        np.array([5.0, 0, 0]), alloc, np.zeros(4), np.zeros(4), 0.2, 629.6, BOUND, 0.5, np.zeros(4)
     )
     assert np.max(np.abs(u)) == pytest.approx(0.2)
     # wheel 1 at its limit is not driven further; the others still are
     speeds = np.array([629.6, 0, 0, 0])
     c_des = -alloc @ np.array([-1e-2, 0, 0])
     assert c_des[0] > 0
-    u = command_wheels(np.array([-1e-2, 0, 0]), alloc, np.zeros(4), speeds, 0.2, 629.6, BOUND, 0.5)
+    u = command_wheels(
+        np.array([-1e-2, 0, 0]), alloc, np.zeros(4), speeds, 0.2, 629.6, BOUND, 0.5, np.zeros(4)
+    )
     assert u[0] == 0.0 and u[2] == pytest.approx(c_des[2])
 
 
@@ -91,11 +95,11 @@ def test_compensation_beyond_physical_friction_is_cut_to_the_bound():
     bound = BOUND[0] + BOUND[1] * np.abs(speeds) ** 0.5
     # an "estimate" of 0.9 N m absorbing a body torque, either sign
     t_f = np.array([-0.9, 0.9, 0.9, -0.9])
-    u = command_wheels(np.zeros(3), alloc, t_f, speeds, 0.2, 629.6, BOUND, 0.5)
+    u = command_wheels(np.zeros(3), alloc, t_f, speeds, 0.2, 629.6, BOUND, 0.5, np.zeros(4))
     np.testing.assert_allclose(u, -np.sign(t_f) * bound, rtol=1e-15)
     # within the bound the estimate is compensated as it is
     small = np.array([-4e-3, 4e-3, -5e-3, 5e-3])
-    u = command_wheels(np.zeros(3), alloc, small, speeds, 0.2, 629.6, BOUND, 0.5)
+    u = command_wheels(np.zeros(3), alloc, small, speeds, 0.2, 629.6, BOUND, 0.5, np.zeros(4))
     np.testing.assert_array_equal(u, -small)
 
 
@@ -106,8 +110,8 @@ def test_wheel_at_speed_limit_gets_no_torque_along_its_rotation(sign):
     alloc = np.linalg.pinv(aocs.load_case().wheels.axes)
     speeds = sign * np.array([629.6, 700.0, 629.5, 100.0])
     t_f = -sign * np.full(4, 0.03)
-    u = command_wheels(np.zeros(3), alloc, t_f, speeds, 0.2, 629.6, BOUND, 0.5)
+    u = command_wheels(np.zeros(3), alloc, t_f, speeds, 0.2, 629.6, BOUND, 0.5, np.zeros(4))
     assert u[0] == 0.0 and u[1] == 0.0
     assert u[2] == pytest.approx(sign * 0.03) and u[3] == pytest.approx(sign * 0.03)
-    braking = command_wheels(np.zeros(3), alloc, -t_f, speeds, 0.2, 629.6, BOUND, 0.5)
+    braking = command_wheels(np.zeros(3), alloc, -t_f, speeds, 0.2, 629.6, BOUND, 0.5, np.zeros(4))
     np.testing.assert_allclose(braking, -sign * 0.03)

@@ -68,7 +68,7 @@ from aocs.core.thrusters import (
     delivered_force_torque,
     faulty_openings,
 )
-from aocs.core.wheels import command_wheels, friction_torque
+from aocs.core.wheels import command_wheels, friction_torque, null_motion_torque
 
 __all__ = [
     "Reference",
@@ -77,6 +77,7 @@ __all__ = [
     "FdiModel",
     "FdiTuning",
     "FaultInjection",
+    "NullMotion",
     "LoopParams",
     "LoopNoise",
     "TRACE_SHAPES",
@@ -207,6 +208,21 @@ class FaultInjection(NamedTuple):
     isolation_from_step: int
 
 
+class NullMotion(NamedTuple):
+    """The wheels' null-space motion: one wheel driven to a speed profile (issue 14).
+
+    Torques along the null vector of the nominal axes move the wheels without a body
+    torque (:func:`aocs.core.wheels.null_motion_torque`); the friction sweep of
+    :mod:`aocs.fdi.friction_sweep` drives a wheel isolated as faulty between two speeds.
+    """
+
+    wheel: int  # 0-based driven wheel, -1: none (the thesis' loop)
+    vector: np.ndarray  # (4,) unit null vector n of the nominal axes, M n = 0
+    target: np.ndarray  # (n_steps,) the wheel's target speed, rad/s; NaN: not driven
+    time_constant: float  # s
+    torque_limit: float  # N m, the largest null-space torque on the driven wheel
+
+
 class LoopParams(NamedTuple):
     """Everything a run needs, by concern.
 
@@ -220,6 +236,7 @@ class LoopParams(NamedTuple):
     fdi_model: FdiModel
     fdi: FdiTuning
     fault: FaultInjection
+    null_motion: NullMotion
     record_covariance: bool  # also record the full P with the traces (NEES checks)
 
 
@@ -572,6 +589,7 @@ def run_closed_loop(
             scaled_thresholds[j, i] = p.fdi.crossing_scales[j] * p.fdi.thresholds[i]
     diverged = False
     u_rw = np.zeros(N_WHEELS)
+    null_torque = np.zeros(N_WHEELS)
     thr_torque_cmd = np.empty(3)
     wheel_inertia = p.fdi_model.wheel_inertia  # the filter's
     # the largest friction (3.23) at any reachable speed: the sign logic's limit (4.28)
@@ -833,7 +851,24 @@ def run_closed_loop(
             for i in range(order):
                 y += p.control.ctrl_c[a, i] * xc[a, i]
             torque_cmd[a] = -y
-        # wheel commanding with the estimated friction compensation (4.1.7)
+        # a wheel driven along the null space, if any (issue 14) ...
+        driven = p.null_motion.wheel
+        if driven >= 0:
+            target = p.null_motion.target[k]
+            if math.isnan(target):
+                null_torque[:] = 0.0
+            else:
+                null_motion_torque(
+                    driven,
+                    target,
+                    speed_m[driven],
+                    p.null_motion.vector,
+                    wheel_inertia,
+                    p.null_motion.time_constant,
+                    p.null_motion.torque_limit,
+                    null_torque,
+                )
+        # ... and the wheel commanding with the estimated friction compensation (4.1.7)
         u_rw = command_wheels(
             torque_cmd,
             p.control.wheel_allocation,
@@ -843,6 +878,7 @@ def run_closed_loop(
             p.control.speed_limit,
             p.control.compensation_limit,
             p.control.friction[2],
+            null_torque,
         )
         saturated = False
         for i in range(N_WHEELS):

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["friction_torque", "command_wheels"]
+__all__ = ["friction_torque", "command_wheels", "null_motion_torque"]
 
 
 @njit(cache=True)
@@ -66,13 +66,15 @@ def command_wheels(
     speed_limit: float,
     compensation_limit: np.ndarray,
     viscous_exponent: float,
+    null_torque: np.ndarray,
 ) -> np.ndarray:
     """Motor torque commands that realise a body torque (5.2, 4.1.7).
 
     The wheels' reaction on the body is ``-Σ m_i c_i`` (3.13, 3.17), so the wanted wheel
     torques are ``c_des = -M⁺ T_cmd`` with the minimum-norm pseudo-inverse of the nominal
     M. Each command adds the friction compensation, ``u_i = c_des,i - T̂_f,i``, so that
-    ``u_i + T_f,i ≈ c_des,i`` (3.10).
+    ``u_i + T_f,i ≈ c_des,i`` (3.10). A null-space torque (``M n = 0``: no torque on the
+    body with the nominal axes; :func:`null_motion_torque`) adds to ``c_des``.
 
     The limits hold for the whole command, compensation included:
 
@@ -104,6 +106,8 @@ def command_wheels(
         friction compensation.
     viscous_exponent : float
         Viscous exponent p of (3.11).
+    null_torque : ndarray, shape (4,)
+        Wanted wheel torques in the null space of the nominal axes, N m (zeros: none).
 
     Returns
     -------
@@ -120,8 +124,53 @@ def command_wheels(
         speed = measured_speed[i]
         bound = compensation_limit[0] + compensation_limit[1] * abs(speed) ** viscous_exponent
         t_f = min(max(friction_estimate[i], -bound), bound)
-        ui = min(max(c_des - t_f, -torque_limit), torque_limit)
+        ui = min(max(c_des + null_torque[i] - t_f, -torque_limit), torque_limit)
         if abs(speed) >= speed_limit and ui * speed > 0.0:
             ui = 0.0
         u[i] = ui
     return u
+
+
+@njit(cache=True)
+def null_motion_torque(
+    wheel: int,
+    target_speed: float,
+    measured_speed: float,
+    null_vector: np.ndarray,
+    wheel_inertia: float,
+    time_constant: float,
+    torque_limit: float,
+    out: np.ndarray,
+) -> None:
+    """Wheel torques along the null space that drive one wheel to a speed (issue 14).
+
+    The four wheels' torques ``s n`` with ``M n = 0`` (the nominal axes, 5.2) change no
+    body torque, so they move the wheels' speeds without touching the attitude. ``s`` is
+    chosen so that the driven wheel's speed follows the target with a first-order lag,
+    ``s n_w = J_w (ω* - ω_m,w) / τ`` (3.12), bounded to ``|s n_w| ≤ τ_max``. Not in
+    the thesis: the friction sweep of :mod:`aocs.fdi.friction_sweep` needs it.
+
+    Parameters
+    ----------
+    wheel : int
+        0-based driven wheel.
+    target_speed : float
+        Its target speed ω*, rad/s.
+    measured_speed : float
+        Its measured speed ω_m, rad/s.
+    null_vector : ndarray, shape (4,)
+        Unit null vector n of the nominal axes.
+    wheel_inertia : float
+        J_w, kg m².
+    time_constant : float
+        τ, s.
+    torque_limit : float
+        τ_max: the largest null-space torque on the driven wheel, N m.
+    out : ndarray, shape (4,)
+        Filled with ``s n``, N m.
+    """
+    drive = wheel_inertia * (target_speed - measured_speed) / time_constant
+    drive = min(max(drive, -torque_limit), torque_limit)
+    s = drive / null_vector[wheel]
+    for i in range(out.shape[0]):
+        out[i] = s * null_vector[i]

@@ -8,6 +8,12 @@ phases after the switch, the largest wheel speed after the unloading and the imp
 delivered, each without and with the recovery; :func:`recovery_summary` condenses the
 table per fault kind.
 
+:func:`friction_sweep_draws` does the same for the wheel friction case with the friction
+sweep (:func:`aocs.recovery.simulate_friction_sweep`): per run the passive window's and
+the sweep's m̂_c and m̂_v with their standard errors beside the drawn truth, and what the
+sweep costs in pointing; :func:`friction_sweep_summary` gives their bias, RMS and
+interval coverage.
+
 Examples
 --------
 >>> from aocs.montecarlo.recovery_study import recovery_draws
@@ -23,15 +29,23 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from aocs._validate import Boolean, Integer, Options, Real, check_parameters
 from aocs.fdi.designs import FDI_CHOICES, fdi_design
 from aocs.model.case import load_case
 from aocs.model.faults import THRUSTER_FAULTS
 from aocs.montecarlo import sampling
-from aocs.recovery import simulate_with_recovery
+from aocs.montecarlo.thruster_diagnosis import magnitude_accuracy
+from aocs.recovery import simulate_friction_sweep, simulate_with_recovery
 
-__all__ = ["recovery_draws", "recovery_summary", "POINTING_GOAL_ARCSEC"]
+__all__ = [
+    "recovery_draws",
+    "recovery_summary",
+    "friction_sweep_draws",
+    "friction_sweep_summary",
+    "POINTING_GOAL_ARCSEC",
+]
 
 #: Issue 14's goal: the pointing error after isolation under this RMS, arcsec.
 POINTING_GOAL_ARCSEC = 10.0
@@ -144,12 +158,15 @@ def recovery_draws(
         (c["kind"], i, c["seed"], c["uncertain"], c["fdi"], draws.iloc[i].to_dict())
         for i in range(c["n_runs"])
     ]
-    if c["workers"] == 1:
-        rows = [_one(j) for j in jobs]
-    else:
-        with ProcessPoolExecutor(c["workers"]) as pool:
-            rows = list(pool.map(_one, jobs))
-    return pd.DataFrame(rows)
+    return pd.DataFrame(_map(_one, jobs, c["workers"]))
+
+
+def _map(one, jobs: list, workers: int | None) -> list[dict]:
+    """``one`` over the jobs, in this process (``workers`` 1) or a pool, in order."""
+    if workers == 1:
+        return [one(j) for j in jobs]
+    with ProcessPoolExecutor(workers) as pool:
+        return list(pool.map(one, jobs))
 
 
 def recovery_summary(
@@ -212,3 +229,177 @@ def recovery_summary(
             }
         )
     return pd.DataFrame(out).set_index("kind")
+
+
+def _one_sweep(args: tuple) -> dict:
+    index, seed, uncertain, fdi, row = args
+    fault = sampling.row_fault(row, load_case())
+    out = {
+        "run_index": index,
+        "component": fault.component,
+        "coulomb_magnitude": fault.coulomb_magnitude,
+        "viscous_magnitude": fault.viscous_magnitude,
+        "t_f_s": fault.t_f_s,
+    }
+    try:
+        r = simulate_friction_sweep(
+            fault, seed=sampling.run_seed(seed, "rw_friction", index), uncertain=uncertain,
+            fdi=fdi,
+        )  # fmt: skip
+    except Exception as exc:  # a failed run is a row, never a lost run
+        out.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+        out["error"] += "\n" + "".join(traceback.format_exception(exc, limit=-2))
+        return out
+    d, s = r.diagnosis, r.sweep
+    dt = load_case().simulation.dt_s
+    out.update(
+        status="ok",
+        error="",
+        isolated_as=r.without.outcome()["isolated_as"],
+        passive_coulomb=np.nan if d is None else d.magnitude,
+        passive_coulomb_sigma=np.nan if d is None else d.magnitude_sigma,
+        passive_viscous=np.nan if d is None else d.viscous,
+        passive_viscous_sigma=np.nan if d is None else d.viscous_sigma,
+        sweep_start_s=np.nan if s is None else s.start_step * dt,
+        sweep_wheel=np.nan if s is None else s.wheel,
+        sweep_coulomb=np.nan if s is None else s.coulomb,
+        sweep_coulomb_sigma=np.nan if s is None else s.coulomb_sigma,
+        sweep_viscous=np.nan if s is None else s.viscous,
+        sweep_viscous_sigma=np.nan if s is None else s.viscous_sigma,
+        pointing_without_arcsec=r.pointing_rms_without_arcsec,
+        pointing_with_arcsec=r.pointing_rms_with_arcsec,
+        wheel_speed_without_rad_s=r.without.max_wheel_speed_rad_s,
+        wheel_speed_with_rad_s=r.wheel_speed_with_rad_s,
+        wheel_command_with_Nm=r.wheel_command_with_Nm,
+    )
+    return out
+
+
+def friction_sweep_draws(
+    n_runs: int,
+    seed: int = 2019,
+    uncertain: bool = False,
+    fdi: bool | str = True,
+    workers: int | None = None,
+) -> pd.DataFrame:
+    """The friction sweep on the first ``n_runs`` draws of the wheel friction campaign.
+
+    Parameters
+    ----------
+    n_runs : int
+        Runs, the campaign's indices ``0 .. n_runs - 1``.
+    seed : int, default 2019
+        Campaign seed.
+    uncertain : bool, default False
+        The second campaign's draws (3.1.5).
+    fdi : bool or str, default True
+        The FDI design that detects and isolates.
+    workers : int, optional
+        Worker processes (default: all cores; 1 runs in this process).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``run_index``, ``component`` (the drawn wheel), ``coulomb_magnitude`` and
+        ``viscous_magnitude`` (the drawn m_c, m_v), ``t_f_s``, ``status`` (``ok`` or
+        ``failed``, ``error`` says why), ``isolated_as``; ``passive_*`` and ``sweep_*``:
+        m̂_c (``coulomb``), m̂_v (``viscous``) and their ``_sigma`` from the window after
+        the first alarm and from the sweep (NaN: no sweep, the alarm was not isolated to
+        a wheel's friction), ``sweep_start_s``, ``sweep_wheel``; the pointing without
+        and with the sweep over the observation phases from its start
+        (``pointing_*_arcsec``), the largest wheel speed without and with it
+        (``wheel_speed_*_rad_s``) and the swept run's largest motor command.
+
+    Raises
+    ------
+    ValueError
+        For a bad argument, before any run.
+    """
+    c = check_parameters(
+        {"n_runs": n_runs, "uncertain": uncertain, "seed": seed, "fdi": fdi, "workers": workers},
+        {
+            "n_runs": Integer(1),
+            "uncertain": Boolean(),
+            "seed": Integer(0),
+            "fdi": FDI_CHOICES,
+            "workers": [None, Integer(1)],
+        },
+    )
+    if fdi_design(c["fdi"]) is None:
+        raise ValueError("fdi must name an FDI system (True or a design name), got False")
+    draws = sampling.sample_runs("rw_friction", c["n_runs"], c["seed"], load_case())
+    jobs = [
+        (i, c["seed"], c["uncertain"], c["fdi"], draws.iloc[i].to_dict())
+        for i in range(c["n_runs"])
+    ]
+    return pd.DataFrame(_map(_one_sweep, jobs, c["workers"]))
+
+
+def friction_sweep_summary(table: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
+    """Bias, RMS and interval coverage of m̂_c and m̂_v, passive and swept.
+
+    Over the runs whose alarm was isolated to the faulty wheel's friction (the sizing is
+    for correctly isolated runs); relative errors ``m̂ / m − 1``.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows of :func:`friction_sweep_draws`.
+    level : float, default 0.95
+        Nominal level of the intervals ``m̂ ± z σ``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``(estimate, factor)``: ``passive`` or ``sweep`` and ``coulomb`` or
+        ``viscous``; ``n_sized``, ``magnitude_bias_pct``, ``magnitude_rms_pct``,
+        ``coverage_pct`` (:func:`aocs.montecarlo.thruster_diagnosis.magnitude_accuracy`),
+        ``sigma_median``. One more row ``(sweep, cost)`` has ``n_sized`` the swept runs,
+        ``pointing_within_goal_pct`` (under :data:`POINTING_GOAL_ARCSEC`),
+        ``pointing_max_arcsec``, ``pointing_without_max_arcsec``,
+        ``wheel_speed_max_rad_s``, ``wheel_speed_without_max_rad_s`` and
+        ``wheel_command_max_Nm``.
+    """
+    lvl = check_parameters(
+        {"level": level}, {"level": Real(0.0, 1.0, low_open=True, high_open=True)}
+    )["level"]
+    z = float(stats.norm.ppf(0.5 + lvl / 2.0))
+    ok = table[table["status"].eq("ok")]
+    named = ok[ok["isolated_as"].eq(ok["component"].map(lambda w: f"rw{int(w)}_friction"))]
+    out = []
+    for estimate in ("passive", "sweep"):
+        for factor, truth in (("coulomb", "coulomb_magnitude"), ("viscous", "viscous_magnitude")):
+            sized = named[named[f"{estimate}_{factor}"].notna()]
+            accuracy = magnitude_accuracy(
+                sized[truth].to_numpy(dtype=float),
+                sized[f"{estimate}_{factor}"].to_numpy(dtype=float),
+                sized[f"{estimate}_{factor}_sigma"].to_numpy(dtype=float),
+                z,
+            )
+            out.append(
+                {
+                    "estimate": estimate,
+                    "factor": factor,
+                    "n_sized": len(sized),
+                    **accuracy,
+                    "sigma_median": float(sized[f"{estimate}_{factor}_sigma"].median()),
+                }
+            )
+    swept = named[named["sweep_viscous"].notna()]
+    out.append(
+        {
+            "estimate": "sweep",
+            "factor": "cost",
+            "n_sized": len(swept),
+            "pointing_within_goal_pct": 100.0
+            * float((swept["pointing_with_arcsec"] < POINTING_GOAL_ARCSEC).mean()),
+            "pointing_max_arcsec": float(swept["pointing_with_arcsec"].max()),
+            "pointing_without_max_arcsec": float(swept["pointing_without_arcsec"].max()),
+            "wheel_speed_max_rad_s": float(swept["wheel_speed_with_rad_s"].max()),
+            "wheel_speed_without_max_rad_s": float(swept["wheel_speed_without_rad_s"].max())
+            if "wheel_speed_without_rad_s" in swept
+            else np.nan,
+            "wheel_command_max_Nm": float(swept["wheel_command_with_Nm"].max()),
+        }
+    )
+    return pd.DataFrame(out).set_index(["estimate", "factor"])

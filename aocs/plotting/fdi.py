@@ -45,6 +45,7 @@ from aocs.fdi.isolation import (
 )
 from aocs.model.case import StudyCase, load_case
 from aocs.plotting.structural import isolability_comparison_figure
+from aocs.recovery import FrictionSweepResult, simulate_friction_sweep
 from aocs.simulation import RunResult, simulate
 from aocs.thesis import SAMPLE_FAULTS
 
@@ -481,6 +482,72 @@ def recovery_figure(plain: RunResult, recovered: RunResult) -> plt.Figure:
     return fig
 
 
+def friction_sweep_figure(result: FrictionSweepResult) -> plt.Figure:
+    """The friction sweep of one run and what it sized (issue 14).
+
+    Parameters
+    ----------
+    result : FrictionSweepResult
+        From :func:`aocs.recovery.simulate_friction_sweep`, with a sweep.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Left: the four true wheel speeds of the swept run, the sweep's start and switch
+        marked. Right: m̂_c and m̂_v over their truth with ±2σ, from the window after the
+        first alarm (passive) and from the sweep.
+
+    Raises
+    ------
+    ValueError
+        For a result without a sweep.
+    """
+    check_parameters(
+        {"result": result},
+        {"result": InstanceOf(FrictionSweepResult, "an aocs.recovery.FrictionSweepResult")},
+    )
+    if result.sweep is None or result.diagnosis is None:
+        raise ValueError("the run was not isolated to a wheel's friction: nothing was swept")
+    s, d, run = result.sweep, result.diagnosis, result.swept
+    dt = run.case.simulation.dt_s
+    fig, (ax_w, ax_m) = plt.subplots(
+        1, 2, figsize=(10, 4), gridspec_kw={"width_ratios": [2.2, 1.0]}
+    )
+    t = run.t_s
+    for i in range(4):
+        ax_w.plot(t, run.traces.wheel_speed[:, i], lw=0.8, label=f"wheel {i + 1}")
+    for step, name in ((s.start_step, "sweep starts"), (s.switch_step, "high speed")):
+        ax_w.axvline(step * dt, color="k", ls=":", lw=0.8)
+        ax_w.annotate(name, (step * dt, 0.97), xycoords=("data", "axes fraction"),
+                      fontsize=8, ha="left", va="top")  # fmt: skip
+    ax_w.axvline(run.fault.t_f_s, color="C3", ls="-.", lw=0.8)
+    limit = run.case.wheels.speed_limit_rad_s
+    for sign in (-1.0, 1.0):
+        ax_w.axhline(sign * limit, color="k", ls="--", lw=0.8)
+    ax_w.set_xlabel("t, s")
+    ax_w.set_ylabel("ω_w, rad/s")
+    ax_w.set_title(f"wheel {s.wheel} swept along the null space (t_f dash-dotted)", fontsize=9)
+    ax_w.legend(fontsize=7, loc="center left")
+    truth = {"m_c": run.fault.coulomb_magnitude, "m_v": run.fault.viscous_magnitude}
+    found = {
+        "passive": {"m_c": (d.magnitude, d.magnitude_sigma), "m_v": (d.viscous, d.viscous_sigma)},
+        "sweep": {"m_c": (s.coulomb, s.coulomb_sigma), "m_v": (s.viscous, s.viscous_sigma)},
+    }
+    for j, (name, color) in enumerate((("passive", "tab:gray"), ("sweep", "tab:blue"))):
+        for i, factor in enumerate(truth):
+            value, sigma = found[name][factor]
+            ax_m.errorbar(i + 0.15 * (2 * j - 1), value / truth[factor],
+                          yerr=2.0 * sigma / truth[factor], fmt="o", color=color, capsize=3,
+                          label=name if i == 0 else None)  # fmt: skip
+    ax_m.axhline(1.0, color="k", lw=0.8)
+    ax_m.set_xticks([0, 1], ["m̂_c / m_c", "m̂_v / m_v"])
+    ax_m.set_ylabel("estimate / truth (±2σ)")
+    ax_m.set_title(f"m_c = {truth['m_c']:.3g}, m_v = {truth['m_v']:.3g}", fontsize=9)
+    ax_m.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
 def fdi_figures(fault_free: RunResult, faulty: RunResult) -> dict[str, plt.Figure]:
     """The module's report figures from two runs (Table 4.1, Figs. B.7-B.11, GLR).
 
@@ -511,7 +578,8 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
 
     One fault-free run and one run of the thesis' leakage sample fault
     (``aocs.thesis.SAMPLE_FAULTS["leakage"]``, 5.3.2), both with the same seed, and the
-    leak's run with recovery (about 8 s in all).
+    leak's run with recovery, the friction sample fault's run with the friction sweep
+    (about 12 s in all).
 
     Parameters
     ----------
@@ -525,7 +593,9 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
     dict of str to matplotlib.figure.Figure
         See :func:`fdi_figures`, ``structural_isolability``
         (:func:`aocs.plotting.structural.isolability_comparison_figure`) and
-        ``fdi_recovery`` (:func:`recovery_figure`, issue 14).
+        ``fdi_recovery`` (:func:`recovery_figure`, issue 14) and
+        ``fdi_friction_sweep`` (:func:`friction_sweep_figure`, the thesis' friction
+        sample fault swept).
     """
     seed = check_parameters({"seed": seed}, {"seed": Integer(0)})["seed"]
     case = load_case() if case is None else case
@@ -536,4 +606,6 @@ def report_figures(case: StudyCase | None = None, seed: int = 4242) -> dict[str,
     figures["structural_isolability"] = isolability_comparison_figure()
     recovered = simulate(SAMPLE_FAULTS["leakage"], seed=seed, case=case, recovery=True)
     figures["fdi_recovery"] = recovery_figure(faulty, recovered)
+    swept = simulate_friction_sweep(SAMPLE_FAULTS["rw_friction"], seed=seed, case=case)
+    figures["fdi_friction_sweep"] = friction_sweep_figure(swept)
     return figures
