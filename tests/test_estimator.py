@@ -17,7 +17,12 @@ pure-relative level:
   round-off is of order eps * sqrt(P_ii P_jj));
 - innovation j: ``scale = 1e-3 * sqrt(S_jj)`` (S from the kernel's record): an innovation
   is a difference of two numbers much larger than itself, and one that happens to fall
-  at 1e-5 sigma would otherwise be asked for 1e-24 absolute accuracy.
+  at 1e-5 sigma would otherwise be asked for 1e-24 absolute accuracy. Over a whole run
+  it is held to INNOVATION_RTOL = 1e-8: during a slew a rate innovation is the
+  difference of two rates about 1e4 times that scale, so a few ulps of them are 1e-9 of
+  it, and the replay's numpy math (SIMD paths chosen by the CPU) and the kernel's
+  differ by that much: 5e-10 on one machine, 1.4e-9 on another (environment-notes.md
+  102); 1e-8 of the scale is still 1e-11 sigma.
 """
 
 import math
@@ -40,6 +45,7 @@ SEED = 7
 K0 = 6000  # 600 s, the start of the first slew: the rates are not zero
 N_CROSS = 1000
 RTOL = 1e-9
+INNOVATION_RTOL = 1e-8
 STATE_FLOOR = 1e-3
 BLOCKS = {"rate": slice(3, 6), "wheel_speed": slice(6, 10), "friction": slice(10, 14)}
 
@@ -439,7 +445,7 @@ def test_fast_path_replay_reproduces_the_kernel_records_over_the_whole_run(run, 
         print(f"[replay] {name:22s} max relative difference {e:.2e}")
     assert np.all(tr.estimate[:, 0:3] == 0.0)
     for name, e in errs.items():
-        assert e <= RTOL, name
+        assert e <= (INNOVATION_RTOL if name == "innovation" else RTOL), name
 
 
 # ---------------------------------------------------------------- 2. discretisation

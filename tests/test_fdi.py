@@ -204,4 +204,7 @@ def test_uncertain_calibration_keeps_its_own_runs_alarm_free(case):
     seed = cal.provenance["seeds"][0]
     r = aocs.simulate(seed=seed, case=case, record_every=0, calibration=cal, uncertain=True)
     assert np.all(r.fdi.first_cross < 0)
-    assert np.all(r.fdi.glr_max_before <= cal.thresholds / cal.provenance["margin"] * (1 + 1e-12))
+    # Υ = margin × the largest g of its runs: exact on the machine that made the shipped
+    # calibration; on another the kernel's floats differ in the last bits, which 9000 s
+    # of an uncertain run amplify to about 1e-6 of g (environment-notes.md 102)
+    assert np.all(r.fdi.glr_max_before <= cal.thresholds / cal.provenance["margin"] * (1 + 1e-4))
