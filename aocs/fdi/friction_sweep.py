@@ -16,10 +16,10 @@ the two as far apart as the other wheels' room below the speed limit allows
 (:func:`speed_room`, :func:`plan_sweep`). The wheels' own motion (the attitude control's
 momentum) changes that room while the sweep runs, so the high speed is set again at the
 switch from the speeds measured there, and a wheel that nears its limit brings the
-targets back into the room left (:func:`replanned_targets`). The torque difference per unit ``m_v`` between
-the two speeds is ``ζ_v (ω₂^p − ω₁^p)``, measured against the motor's white torque noise:
-two levels held equally long minimise ``m_v``'s variance for a given time, as the two ends
-of the range do for a line's slope.
+targets back into the room left (:func:`replanned_targets`). The torque difference per
+unit ``m_v`` between the two speeds is ``ζ_v (ω₂^p − ω₁^p)``, measured against the
+motor's white torque noise: two levels held equally long minimise ``m_v``'s variance for
+a given time, as the two ends of the range do for a line's slope.
 
 The wheel's own balance (3.11), ``J_w ω(k) = J_w ω(a) + Σ (u + T_f) Δt + noise``, is
 then fitted over the whole sweep by :func:`aocs.fdi.wheel_faults.friction_factors` (the
