@@ -298,13 +298,12 @@ def replanned_targets(
     tuple of (ndarray, int) or None
         The new targets and the step of the change; None when the run needs none.
     """
-    w = plan.wheel - 1
     speed = np.abs(np.asarray(measured_rad_s, dtype=float))
     guard = GUARD * speed_limit_rad_s
     over = (
         np.flatnonzero((speed[1:] >= guard).any(axis=1) & ~(speed[:-1] >= guard).any(axis=1)) + 1
     )
-    over = over[(over >= max(after_step, plan.start_step))]
+    over = over[over >= max(after_step, plan.start_step)]
     switch = plan.switch_step
     if switch >= after_step and (not over.size or switch <= over[0]):
         high = speed_room(plan.wheel, measured_rad_s[switch], null, speed_limit_rad_s)[1]
@@ -318,9 +317,8 @@ def replanned_targets(
     low, high = speed_room(plan.wheel, measured_rad_s[k], null, speed_limit_rad_s)
     new = targets.copy()
     sign = np.sign(high) if high != 0.0 else 1.0
+    # no room (low == high, the present speed): the clip holds the wheel where it is
     new[k:] = sign * np.clip(np.abs(targets[k:]), abs(low), abs(high))
-    if low == high:  # no room: hold the faulty wheel where it is
-        new[k:] = measured_rad_s[k, w]
     return new, k
 
 
