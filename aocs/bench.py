@@ -19,6 +19,9 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
 - ``fdi_robust_run_wall_s``: ``fdi_run_wall_s`` with the robust FDI design
   (``fdi="robust"``, issue 12) in the loop, measured in the same call, and its ratio to
   the thesis' design, ``fdi_robust_over_thesis``;
+- ``kernel_allocations_per_step`` and ``kernel_robust_allocations_per_step``: numba
+  arrays allocated per step of an untraced 9000-s FDI run of each design (counted by
+  numba's ``NUMBA_NRT_STATS`` in a fresh process, the run's set-up included; issue 13);
 - ``fdi_batch150_wall_s``: 150 FDI runs on all cores (``--quick``: 12 runs, scaled to
   150 and reported as ``fdi_batch150_estimate_wall_s``);
 - ``campaign_runs_per_s`` and ``campaign_peak_rss_mb``: a 150-run leakage campaign through
@@ -120,6 +123,27 @@ def _single_run(quick: bool) -> Iterator[Figure]:
     robust = _median(repeats, 0, "robust")
     yield "fdi_robust_run_wall_s", robust, "s"
     yield "fdi_robust_over_thesis", robust / thesis, "-"
+
+
+def _allocations(_: bool) -> Iterator[Figure]:
+    # numba counts its allocations only if told so before it is imported: a fresh process
+    code = (
+        "import aocs; from numba.core.runtime import rtsys; "
+        "aocs.simulate(seed=0, fdi={fdi!r}); a = rtsys.get_allocation_stats().alloc; "
+        "aocs.simulate(seed=1, fdi={fdi!r}); print(rtsys.get_allocation_stats().alloc - a)"
+    )
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    n_steps = aocs.load_case().simulation.n_steps
+    for name, fdi in (("", True), ("_robust", "robust")):
+        out = subprocess.run(
+            [sys.executable, "-c", code.format(fdi=fdi)],
+            capture_output=True,
+            text=True,
+            check=True,
+            env=env,
+        ).stdout.split()
+        # the run's set-up allocates a few hundred arrays: a rounding error per step
+        yield f"kernel{name}_allocations_per_step", int(out[-1]) / n_steps, "1"
 
 
 def _no_fdi(seed: int) -> float:
@@ -239,6 +263,7 @@ FIGURES: list[Callable[[bool], Iterator[Figure]]] = [
     _cold_compile,
     _fresh_process,
     _single_run,
+    _allocations,
     _batch,
     _campaign,
     _explorer,

@@ -49,23 +49,18 @@ from numba import njit
 from aocs._validate import Integer, check_parameters
 from aocs.core.closed_loop import _residuals
 from aocs.core.cusum import cusum_update
-from aocs.core.dynamics import rk4_step
+from aocs.core.dynamics import rk4_step_into
 from aocs.core.estimator import (
-    attitude_measurement,
+    attitude_measurement_into,
     discrete_process_noise_into,
-    estimated_inertia,
-    filter_jacobian,
-    inertia_jacobian,
-    jacobian_structure,
+    estimated_inertia_into,
+    filter_jacobian_into,
+    inertia_jacobian_into,
     measurement_update,
-    padded_jacobian,
-    process_noise_structure,
     propagate_covariance_into,
-    propagate_state,
+    propagate_state_into,
     rate_unit_prediction,
-    row_pattern,
     transition_matrix_into,
-    transition_pattern,
 )
 from aocs.core.glr import (
     decisions,
@@ -75,8 +70,8 @@ from aocs.core.glr import (
     record_scale_crossings,
 )
 from aocs.core.isolation import log_decisions
-from aocs.core.sensors import rate_unit, star_tracker, tachometers
-from aocs.core.thrusters import delivered_force_torque, faulty_openings
+from aocs.core.sensors import rate_unit_into, star_tracker_into, tachometers_into
+from aocs.core.thrusters import delivered_force_torque_into, faulty_openings_into
 from aocs.core.wheels import command_wheels
 from aocs.fdi.designs import FDI_CHOICES
 from aocs.model.case import load_case
@@ -103,31 +98,46 @@ STAGES = (
 @njit(cache=True)
 def _truth(n, x, dt, ext, u, wn, j, j_inv, axes, jw, friction):
     factors = np.ones((4, 2))
+    work = np.empty((5, 11))
+    out = np.empty(11)
     acc = 0.0
     for k in range(n):
-        acc += rk4_step(x[k], dt, ext[k], u[k], wn[k], j, j_inv, axes, jw, friction, factors)[0]
+        rk4_step_into(
+            x[k], dt, ext[k], u[k], wn[k], j, j_inv, axes, jw, friction, factors, work, out
+        )
+        acc += out[0]
     return acc
 
 
 @njit(cache=True)
 def _sensors(n, x, str_mis, str_noise, rmu_axis, rmu_angle, rate_noise, tacho_noise):
     scale = np.ones(4)
+    work = np.empty((2, 4))
+    q_str = np.empty((2, 4))
+    rate_m = np.empty(3)
+    speed_m = np.empty(4)
     acc = 0.0
     for k in range(n):
         for s in range(2):
-            acc += star_tracker(x[k, 0:4], str_mis[s], str_noise[k, s])[0]
-        acc += rate_unit(x[k, 4:7], rmu_axis, rmu_angle, rate_noise[k])[0]
-        acc += tachometers(x[k, 7:11], scale, tacho_noise[k])[0]
+            star_tracker_into(x[k, 0:4], str_mis[s], str_noise[k, s], work, q_str[s])
+        rate_unit_into(x[k, 4:7], rmu_axis, rmu_angle, rate_noise[k], rate_m)
+        tachometers_into(x[k, 7:11], scale, tacho_noise[k], speed_m)
+        acc += q_str[0, 0] + q_str[1, 0] + rate_m[0] + speed_m[0]
     return acc
 
 
 @njit(cache=True)
 def _rcs(n, schedule, thrust, thrust_noise, directions, positions):
+    m = schedule.shape[1]
+    openings = np.empty(m)
+    force = np.empty(3)
+    t_thr = np.empty(3)
+    mags = np.empty(m)
     acc = 0.0
     for k in range(n):
-        openings = faulty_openings(schedule[k], 0, 0, 0.0, False)
-        _, t_thr, _ = delivered_force_torque(
-            openings, thrust, thrust_noise[k], directions, positions
+        faulty_openings_into(schedule[k], 0, 0, 0.0, False, openings)
+        delivered_force_torque_into(
+            openings, thrust, thrust_noise[k], directions, positions, force, t_thr, mags
         )
         acc += t_thr[0]
     return acc
@@ -170,14 +180,18 @@ def _propagation(
         diag[a] = j0[a, a]
     torque = np.empty(3)
     ext = np.empty(3)
-    inertia, inertia_inv = j0, j0_inv
-    f_index, f_count = row_pattern(jacobian_structure(n_states, n_constant))
-    q_index, q_count = row_pattern(process_noise_structure(n_states))
-    phi_index, phi_count = row_pattern(transition_pattern(n_states, n_constant))
+    inertia, inertia_inv = j0.copy(), j0_inv.copy()
+    n_dynamic = n_states - n_constant
     p = np.empty((n_states, n_states))
     phi = np.empty((n_states, n_states))
     qd = np.empty((n_states, n_states))
     work = np.empty((n_states, n_states))
+    f = np.zeros((n_states, n_states))
+    scratch = np.empty((2, 3, 3))
+    x = np.empty(11)
+    rk4_work = np.empty((5, 11))
+    no_friction = np.array([0.0, 0.0, 1.0])
+    no_fault = np.ones((4, 2))
     acc = 0.0
     for k in range(n):
         for c in range(3):
@@ -185,27 +199,28 @@ def _propagation(
             for i in range(thrust_torque.shape[0]):
                 s += schedule[k, i] * thrust_torque[i, c]
             torque[c] = s
+        for c in range(3):
+            ext[c] = torque[c] + disturbance[c]
         if i0 >= 0:
-            inertia = estimated_inertia(j0, xh[k, i0 : i0 + 3])
-            inertia_inv = np.linalg.inv(inertia)
-        f = filter_jacobian(xh[k, 3:6], xh[k, 6:10], inertia, inertia_inv, axes, jw)
+            estimated_inertia_into(j0, xh[k, i0 : i0 + 3], inertia, inertia_inv)
+        filter_jacobian_into(xh[k, 3:6], xh[k, 6:10], inertia, inertia_inv, axes, jw, f, scratch)
         if i0 >= 0:
-            for c in range(3):
-                ext[c] = torque[c] + disturbance[c]
-            f = inertia_jacobian(
+            inertia_jacobian_into(
                 f, xh[k, 3:6], xh[k, 6:10], xh[k, 10:14], ext, u[k], inertia, inertia_inv,
                 diag, axes, jw,
             )  # fmt: skip
-        f = padded_jacobian(f, n_states)
         p[:, :] = ph[k]
-        transition_matrix_into(f, f_index, f_count, dt, phi)
-        discrete_process_noise_into(f, f_index, f_count, q_psd, q_index, q_count, dt, work, qd)
-        propagate_covariance_into(p, phi, phi_index, phi_count, qd, work)
-        q_new, w_new, _ = propagate_state(
-            qh[k], xh[k, 3:6], xh[k, 6:10], xh[k, 10:14], torque, u[k], dt, inertia,
-            inertia_inv, disturbance, axes, jw,
+        transition_matrix_into(f, dt, n_dynamic, phi)
+        discrete_process_noise_into(f, q_psd, dt, n_dynamic, work, qd)
+        propagate_covariance_into(p, phi, n_dynamic, qd, work)
+        x[0:4] = qh[k]
+        x[4:7] = xh[k, 3:6]
+        x[7:11] = xh[k, 6:10]
+        propagate_state_into(
+            x, xh[k, 10:14], ext, u[k], dt, inertia, inertia_inv, axes, jw, no_friction,
+            no_fault, rk4_work,
         )  # fmt: skip
-        acc += p[0, 0] + q_new[0] + w_new[0]
+        acc += p[0, 0] + x[0] + x[4]
     return acc
 
 
@@ -217,18 +232,22 @@ def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit, 
     z = np.empty(13)
     innov = np.empty(13)
     innov_var = np.empty(13)
+    work = np.empty((7, n_states))
+    work_index = np.empty(6, dtype=np.int64)
+    quat_work = np.empty((2, 4))
     acc = 0.0
     for k in range(1, n):
         # the previous step's posterior as this step's prior: the same work as the kernel's
         x[:] = xh[k - 1]
         p[:, :] = ph[k - 1]
         for s in range(2):
-            z[3 * s : 3 * s + 3] = attitude_measurement(q_str[k, s], qh[k - 1])
+            attitude_measurement_into(q_str[k, s], qh[k - 1], quat_work, z[3 * s : 3 * s + 3])
         z[6:9] = rate_m[k]
         z[9:13] = speed_m[k]
         q_new = measurement_update(
-            x, p, qh[k - 1], z, r_diag, u[k - 1], jw, gamma, innov, innov_var, limit, r0
-        )
+            x, p, qh[k - 1], z, r_diag, u[k - 1], jw, gamma, innov, innov_var, limit, r0, work,
+            work_index,
+        )  # fmt: skip
         acc += q_new[0] + x[0]
     return acc
 
@@ -239,6 +258,7 @@ def _residuals_glr(
     r0,
 ):  # fmt: skip
     res = np.empty(17)
+    angles = np.empty((2, 3))
     g = np.empty(17)
     lam = np.zeros(17)
     lam_log = np.zeros(17)
@@ -260,7 +280,7 @@ def _residuals_glr(
             rate_hat = rate_unit_prediction(xh[k, 3:6], xh[k, r0 : r0 + 3])
         else:
             rate_hat = xh[k, 3:6]
-        _residuals(qh[k], q_str[k], xh[k], rate_hat, rate_m[k], speed_m[k], friction, res)
+        _residuals(qh[k], q_str[k], xh[k], rate_hat, rate_m[k], speed_m[k], friction, res, angles)
         glr_update(buffer, sums, k, res, mu, sigma, g)
         decisions(g, thresholds, lam)
         record_first_crossings(lam, k, first)

@@ -27,6 +27,8 @@ def test_bench_quick_prints_one_json_figure_per_line():
         "fdi_run_wall_s",
         "fdi_robust_run_wall_s",
         "fdi_robust_over_thesis",
+        "kernel_allocations_per_step",
+        "kernel_robust_allocations_per_step",
         "explorer_rerun_s",
         "explorer_redraw_s",
         "campaign_cpu_efficiency",

@@ -833,26 +833,28 @@ def test_the_block_structure_covers_every_non_zero_of_f_and_q(case, name):
     assert not (m.q_psd != 0.0)[~est.process_noise_structure(n_states)].any()
 
 
-@pytest.mark.parametrize("n_states", [14, 17, 20])
-def test_the_structured_prediction_equals_the_dense_textbook_one(case, n_states):
-    """Φ, Q_d and Φ P Φᵀ + Q_d on the patterns equal the dense (4.18)-(4.19) to round-off."""
+@pytest.mark.parametrize(("n_states", "n_constant"), [(14, 0), (17, 0), (17, 3), (20, 3)])
+def test_the_structured_prediction_equals_the_dense_textbook_one(case, n_states, n_constant):
+    """Φ, Q_d and Φ P Φᵀ + Q_d from the blocks equal the dense (4.18)-(4.19) to round-off.
+
+    F and Q are random on their whole patterns (every entry the blocks allow), P random
+    dense, so a block the structured code leaves out would show here.
+    """
     rng = np.random.default_rng(5)
     dt = 0.1
-    s = est.jacobian_structure(n_states)
+    s = est.jacobian_structure(n_states, n_constant)
     f = np.where(s, rng.normal(size=(n_states, n_states)), 0.0)
     q = np.where(est.process_noise_structure(n_states), rng.normal(size=(n_states,) * 2), 0.0)
     q = q @ q.T * est.process_noise_structure(n_states)  # symmetric on its pattern
     a = rng.normal(size=(n_states, n_states))
     p = a @ a.T
-    f_index, f_count = est.row_pattern(s)
-    q_index, q_count = est.row_pattern(est.process_noise_structure(n_states))
-    phi_index, phi_count = est.row_pattern(est.transition_pattern(n_states))
-    phi, qd, work = (np.empty((n_states, n_states)) for _ in range(3))
-    est.transition_matrix_into(f, f_index, f_count, dt, phi)
+    n_dynamic = n_states - n_constant
+    phi, qd, work = (np.full((n_states, n_states), np.nan) for _ in range(3))
+    est.transition_matrix_into(f, dt, n_dynamic, phi)
     np.testing.assert_allclose(phi, est.transition_matrix(f, dt), rtol=0, atol=1e-14)
-    est.discrete_process_noise_into(f, f_index, f_count, q, q_index, q_count, dt, work, qd)
+    est.discrete_process_noise_into(f, q, dt, n_dynamic, work, qd)
     np.testing.assert_allclose(qd, est.discrete_process_noise(f, q, dt), rtol=0, atol=1e-14)
     expected = est.propagate_covariance(p, phi, qd)
-    est.propagate_covariance_into(p, phi, phi_index, phi_count, qd, work)
+    est.propagate_covariance_into(p, phi, n_dynamic, qd, work)
     np.testing.assert_allclose(p, expected, rtol=1e-13, atol=1e-13 * np.abs(expected).max())
     assert (p == p.T).all()

@@ -32,25 +32,21 @@ from aocs.core.dimensions import (
     N_RESIDUALS,
     N_STATES,
     N_THRUSTERS,
+    N_TRUTH_STATES,
     N_WHEELS,
 )
-from aocs.core.dynamics import rk4_step
+from aocs.core.dynamics import rk4_step_into
 from aocs.core.estimator import (
-    attitude_measurement,
+    attitude_measurement_into,
     discrete_process_noise_into,
-    estimated_inertia,
-    filter_jacobian,
-    inertia_jacobian,
-    jacobian_structure,
+    estimated_inertia_into,
+    filter_jacobian_into,
+    inertia_jacobian_into,
     measurement_update,
-    padded_jacobian,
-    process_noise_structure,
     propagate_covariance_into,
-    propagate_state,
+    propagate_state_into,
     rate_unit_prediction,
-    row_pattern,
     transition_matrix_into,
-    transition_pattern,
 )
 from aocs.core.glr import (
     decisions,
@@ -60,13 +56,13 @@ from aocs.core.glr import (
     record_scale_crossings,
 )
 from aocs.core.isolation import log_decisions
-from aocs.core.quaternion import attitude_error_angles, quat_to_euler_xyz, wrap_angle
-from aocs.core.sensors import rate_unit, star_tracker, tachometers
+from aocs.core.quaternion import attitude_error_angles_into, quat_to_euler_xyz_into, wrap_angle
+from aocs.core.sensors import rate_unit_into, star_tracker_into, tachometers_into
 from aocs.core.thrusters import (
     FAULT_RW_FRICTION,
     FAULT_RW_TACHOMETER,
-    delivered_force_torque,
-    faulty_openings,
+    delivered_force_torque_into,
+    faulty_openings_into,
 )
 from aocs.core.wheels import command_wheels, friction_torque, null_motion_torque
 
@@ -459,17 +455,20 @@ def _residuals(
     speed_m: np.ndarray,
     friction: np.ndarray,
     out: np.ndarray,
+    angles: np.ndarray,
 ) -> None:
-    """The 17 residuals ``r = x̂ - z`` (4.31)-(4.35), into ``out``.
+    """The 17 residuals ``r = x̂ - z`` (4.31)-(4.35), into ``out`` (``angles``: work, (2, 3)).
 
     Euler angles of the estimate minus those of each tracker (wrapped), estimated minus
     measured body rate (``rate_hat``: ω̂, or the rate unit's predicted reading with the
     rate-unit states) and wheel speeds, and the friction estimate minus the
     pseudo-measured friction (3.11) at the estimated wheel speed (4.32).
     """
-    e_hat = quat_to_euler_xyz(q_hat)
+    e_hat = angles[0]
+    e_m = angles[1]
+    quat_to_euler_xyz_into(q_hat, e_hat)
     for s in range(2):
-        e_m = quat_to_euler_xyz(q_str[s])
+        quat_to_euler_xyz_into(q_str[s], e_m)
         for a in range(3):
             out[3 * s + a] = wrap_angle(e_hat[a] - e_m[a])
     for a in range(3):
@@ -541,13 +540,34 @@ def run_closed_loop(
         nominal_diagonal[a] = p.fdi_model.inertia[a, a]
     ext_cmd = np.empty(3)
     q_step = p.fdi_model.q_psd.copy()  # Q of the step: with the thruster term, if any
-    # the sparsity of F, Q and Φ, fixed by the model's blocks, and the work arrays
-    f_index, f_count = row_pattern(jacobian_structure(n_states, n_constant))
-    q_index, q_count = row_pattern(process_noise_structure(n_states))
-    phi_index, phi_count = row_pattern(transition_pattern(n_states, n_constant))
+    # the states the dynamics see (the rest are constants), which fixes the blocks of F,
+    # Φ and Q_d, and the work arrays
+    n_dynamic = n_states - n_constant
     phi = np.empty((n_states, n_states))
     qd = np.empty((n_states, n_states))
     work = np.empty((n_states, n_states))
+    # F in place: zero where jacobian_structure says, the rest written every step
+    f = np.zeros((n_states, n_states))
+    jacobian_scratch = np.empty((2, 3, 3))
+    update_work = np.empty((7, n_states))
+    update_index = np.empty(6, dtype=np.int64)
+    x_filter = np.empty(N_TRUTH_STATES)  # [q̂, ω̂, ω̂_w] through the prediction
+    rk4_work = np.empty((5, N_TRUTH_STATES))
+    # made here, not module constants: numba freezes a global array read-only, another
+    # type for rk4_step_into, which would compile twice (issue 13)
+    no_friction = np.array([0.0, 0.0, 1.0])  # ζ_c = ζ_v = 0: the law adds nothing
+    no_fault = np.ones((N_WHEELS, 2))
+    quat_work = np.empty((2, 4))
+    rate_m = np.empty(3)
+    speed_m = np.empty(N_WHEELS)
+    angles = np.empty((2, 3))
+    e = np.empty(3)  # the controller's error angles
+    e_est = np.empty(3)
+    e_true = np.empty(3)
+    openings = np.empty(N_THRUSTERS)
+    thr_force = np.empty(3)
+    t_thr = np.empty(3)
+    mags = np.empty(N_THRUSTERS)
     torque_psd = np.empty((3, 3))
     qh = np.zeros(N_WHEELS)
     z = np.empty(N_MEASUREMENTS)
@@ -608,9 +628,11 @@ def run_closed_loop(
         q = x[0:4]
         # 1. sensors (3.14)-(3.16)
         for s in range(2):
-            q_str[s] = star_tracker(q, p.truth.str_misalignment[s], noise.star_tracker[k, s])
-        rate_m = rate_unit(x[4:7], p.truth.rmu_axis, p.truth.rmu_angle, noise.rate[k])
-        speed_m = tachometers(x[7:11], tacho_scale, noise.tachometer[k])
+            star_tracker_into(
+                q, p.truth.str_misalignment[s], noise.star_tracker[k, s], quat_work, q_str[s]
+            )
+        rate_unit_into(x[4:7], p.truth.rmu_axis, p.truth.rmu_angle, noise.rate[k], rate_m)
+        tachometers_into(x[7:11], tacho_scale, noise.tachometer[k], speed_m)
         if n_ring > 0:
             if diag_start < 0:
                 tacho_ring[k % n_ring, :, 0] = speed_m
@@ -627,7 +649,7 @@ def run_closed_loop(
                     ph[i, i] = p.fdi_model.p0_diag[i]
             else:
                 for s in range(2):
-                    z[3 * s : 3 * s + 3] = attitude_measurement(q_str[s], qh)
+                    attitude_measurement_into(q_str[s], qh, quat_work, z[3 * s : 3 * s + 3])
                 z[6:9] = rate_m
                 z[9:13] = speed_m
                 qh = measurement_update(
@@ -643,6 +665,8 @@ def run_closed_loop(
                     innov_var,
                     friction_sign_limit,
                     p.fdi_model.rate_unit_states,
+                    update_work,
+                    update_index,
                 )
                 if i0 >= 0:
                     for a in range(i0, i0 + 3):
@@ -676,7 +700,7 @@ def run_closed_loop(
                 rate_hat = rate_unit_prediction(xh[3:6], xh[r0 : r0 + 3])
             else:
                 rate_hat = xh[3:6]
-            _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, p.fdi_model.friction, res)
+            _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, p.fdi_model.friction, res, angles)
             glr_update(glr_buffer, glr_sums, k, res, mu, p.fdi.sigma, g)
             if k >= p.fdi.cusum_start_step:
                 cusum_update(
@@ -839,12 +863,12 @@ def run_closed_loop(
                 for i in range(lo, hi):
                     for j in range(lo, hi):
                         summary.residual_products[i, j] += res[i] * res[j]
-            e_est = attitude_error_angles(q, qh)
+            attitude_error_angles_into(q, qh, quat_work, e_est)
             for a in range(3):
                 summary.est_error_sq[a] += e_est[a] * e_est[a]
             summary.est_error_sq[3] += 1.0
         # 3. controller on the STR1 error angles, T = -K(z) e (5.1.3)
-        e = attitude_error_angles(q_str[0], p.reference.q_ref[k])
+        attitude_error_angles_into(q_str[0], p.reference.q_ref[k], quat_work, e)
         for a in range(3):
             error[a] = e[a]
             y = p.control.ctrl_d[a] * e[a]
@@ -912,21 +936,24 @@ def run_closed_loop(
             for i in range(first, order):
                 xc[a, i] = xc_new[i]
         # 4. thrusters: faults (3.21) and equipment (3.7)-(3.9)
-        openings = faulty_openings(
-            p.reference.schedule[k], p.fault.kind, p.fault.index, p.fault.m1, active
+        faulty_openings_into(
+            p.reference.schedule[k], p.fault.kind, p.fault.index, p.fault.m1, active, openings
         )
-        _, t_thr, mags = delivered_force_torque(
+        delivered_force_torque_into(
             openings,
             p.truth.thrust,
             noise.thrust[k],
             p.truth.thrust_directions,
             p.truth.thrust_positions,
+            thr_force,
+            t_thr,
+            mags,
         )
         for j in range(3):
             ext_torque[j] = t_thr[j] + p.truth.disturbance[j]
         # statistics of the truth before the step
         if p.reference.score_mask[k]:
-            e_true = attitude_error_angles(q, p.reference.q_ref[k])
+            attitude_error_angles_into(q, p.reference.q_ref[k], quat_work, e_true)
             for j in range(3):
                 summary.pointing_sq[j] += e_true[j] * e_true[j]
             summary.pointing_sq[3] += 1.0
@@ -978,22 +1005,21 @@ def run_closed_loop(
                     acc += p.reference.assumed_openings[k, i] * p.fdi_model.thrust_torque[i, j]
                 thr_torque_cmd[j] = acc
             if i0 >= 0:
-                inertia = estimated_inertia(p.fdi_model.inertia, xh[i0 : i0 + 3])
-                # C order: numba's inv is typed any-layout, and its callees would compile
-                # once more for it
-                inertia_inv = np.ascontiguousarray(np.linalg.inv(inertia))
-            f = filter_jacobian(
+                estimated_inertia_into(p.fdi_model.inertia, xh[i0 : i0 + 3], inertia, inertia_inv)
+            filter_jacobian_into(
                 xh[3:6],
                 xh[6:10],
                 inertia,
                 inertia_inv,
                 p.fdi_model.wheel_axes,
                 wheel_inertia,
+                f,
+                jacobian_scratch,
             )
             if i0 >= 0:
                 for j in range(3):
                     ext_cmd[j] = thr_torque_cmd[j] + p.fdi_model.disturbance[j]
-                f = inertia_jacobian(
+                inertia_jacobian_into(
                     f,
                     xh[3:6],
                     xh[6:10],
@@ -1006,7 +1032,7 @@ def run_closed_loop(
                     p.fdi_model.wheel_axes,
                     wheel_inertia,
                 )
-            f = padded_jacobian(f, n_states)  # the rate-unit states are constants
+            # the rate-unit states are constants: their rows and columns of f stay zero
             if p.fdi_model.thruster_noise:
                 # the misalignments' torque error at the commanded openings, in ω̇ (issue 12)
                 torque_psd[:, :] = 0.0
@@ -1023,30 +1049,34 @@ def run_closed_loop(
                             for d in range(3):
                                 acc += inertia_inv[a, c] * torque_psd[c, d] * inertia_inv[b, d]
                         q_step[3 + a, 3 + b] = p.fdi_model.q_psd[3 + a, 3 + b] + acc
-            # Φ, Q_d and Φ P Φᵀ + Q_d on their non-zero patterns, in place (issue 13)
-            transition_matrix_into(f, f_index, f_count, p.reference.dt, phi)
-            discrete_process_noise_into(
-                f, f_index, f_count, q_step, q_index, q_count, p.reference.dt, work, qd
-            )
-            propagate_covariance_into(ph, phi, phi_index, phi_count, qd, work)
-            qh, w_new, v_new = propagate_state(
-                qh,
-                xh[3:6],
-                xh[6:10],
+            # Φ, Q_d and Φ P Φᵀ + Q_d on their blocks, in place (issue 13)
+            transition_matrix_into(f, p.reference.dt, n_dynamic, phi)
+            discrete_process_noise_into(f, q_step, p.reference.dt, n_dynamic, work, qd)
+            propagate_covariance_into(ph, phi, n_dynamic, qd, work)
+            x_filter[0:4] = qh
+            x_filter[4:7] = xh[3:6]
+            x_filter[7:11] = xh[6:10]
+            for j in range(3):
+                ext_cmd[j] = thr_torque_cmd[j] + p.fdi_model.disturbance[j]
+            propagate_state_into(
+                x_filter,
                 xh[10:14],
-                thr_torque_cmd,
+                ext_cmd,
                 u_rw,
                 p.reference.dt,
                 inertia,
                 inertia_inv,
-                p.fdi_model.disturbance,
                 p.fdi_model.wheel_axes,
                 wheel_inertia,
+                no_friction,
+                no_fault,
+                rk4_work,
             )
-            xh[3:6] = w_new
-            xh[6:10] = v_new
+            qh[:] = x_filter[0:4]
+            xh[3:6] = x_filter[4:7]
+            xh[6:10] = x_filter[7:11]
         # ... and the truth propagation (3.10)-(3.19)
-        x = rk4_step(
+        rk4_step_into(
             x,
             p.reference.dt,
             ext_torque,
@@ -1058,6 +1088,8 @@ def run_closed_loop(
             p.truth.wheel_inertia,
             p.truth.friction,
             friction_factors,
+            rk4_work,
+            x,
         )
     for i in range(N_WHEELS):
         summary.extremes[0] = max(summary.extremes[0], abs(x[7 + i]))

@@ -17,7 +17,7 @@ from aocs.core.dimensions import N_TRUTH_STATES
 from aocs.core.quaternion import attitude_matrix
 from aocs.core.wheels import friction_torque
 
-__all__ = ["state_derivative", "rk4_step", "inertial_momentum"]
+__all__ = ["state_derivative", "rk4_step", "rk4_step_into", "inertial_momentum"]
 
 
 @njit(cache=True)
@@ -116,6 +116,110 @@ def state_derivative(
 
 
 @njit(cache=True)
+def rk4_step_into(
+    x: np.ndarray,
+    dt: float,
+    external_torque: np.ndarray,
+    wheel_command: np.ndarray,
+    wheel_noise: np.ndarray,
+    inertia: np.ndarray,
+    inertia_inv: np.ndarray,
+    wheel_axes: np.ndarray,
+    wheel_inertia: float,
+    friction: np.ndarray,
+    friction_factors: np.ndarray,
+    work: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """One classical fixed-step RK4 step of :func:`state_derivative` (ODE4, 5.1), into ``out``.
+
+    The inputs are held over the step; the quaternion is renormalised afterwards (the
+    RK4 map is not norm preserving; the correction is at round-off level at 0.1 s).
+    Nothing is allocated: the loops call it every step (issue 13).
+
+    Parameters
+    ----------
+    x : ndarray, shape (11,)
+        State at the start of the step.
+    dt : float
+        Step, s.
+    external_torque, wheel_command, wheel_noise, inertia, inertia_inv, wheel_axes, \
+wheel_inertia, friction, friction_factors
+        As in :func:`state_derivative`.
+    work : ndarray, shape (5, 11)
+        Work array: the four slopes and the stage state.
+    out : ndarray, shape (11,)
+        State at the end of the step; may be ``x`` itself (each element of ``x`` is read
+        last just before the same element of ``out`` is written).
+    """
+    k = work
+    xs = work[4]  # stage state
+    state_derivative(
+        x,
+        external_torque,
+        wheel_command,
+        wheel_noise,
+        inertia,
+        inertia_inv,
+        wheel_axes,
+        wheel_inertia,
+        friction,
+        friction_factors,
+        k[0],
+    )
+    for i in range(N_TRUTH_STATES):
+        xs[i] = x[i] + 0.5 * dt * k[0, i]
+    state_derivative(
+        xs,
+        external_torque,
+        wheel_command,
+        wheel_noise,
+        inertia,
+        inertia_inv,
+        wheel_axes,
+        wheel_inertia,
+        friction,
+        friction_factors,
+        k[1],
+    )
+    for i in range(N_TRUTH_STATES):
+        xs[i] = x[i] + 0.5 * dt * k[1, i]
+    state_derivative(
+        xs,
+        external_torque,
+        wheel_command,
+        wheel_noise,
+        inertia,
+        inertia_inv,
+        wheel_axes,
+        wheel_inertia,
+        friction,
+        friction_factors,
+        k[2],
+    )
+    for i in range(N_TRUTH_STATES):
+        xs[i] = x[i] + dt * k[2, i]
+    state_derivative(
+        xs,
+        external_torque,
+        wheel_command,
+        wheel_noise,
+        inertia,
+        inertia_inv,
+        wheel_axes,
+        wheel_inertia,
+        friction,
+        friction_factors,
+        k[3],
+    )
+    for i in range(N_TRUTH_STATES):
+        out[i] = x[i] + (dt / 6.0) * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
+    n = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
+    for j in range(4):
+        out[j] /= n
+
+
+@njit(cache=True)
 def rk4_step(
     x: np.ndarray,
     dt: float,
@@ -131,8 +235,7 @@ def rk4_step(
 ) -> np.ndarray:
     """One classical fixed-step RK4 step of :func:`state_derivative` (ODE4, 5.1).
 
-    The inputs are held over the step; the quaternion is renormalised afterwards (the
-    RK4 map is not norm preserving; the correction is at round-off level at 0.1 s).
+    :func:`rk4_step_into` with its arrays allocated.
 
     Parameters
     ----------
@@ -149,7 +252,10 @@ wheel_inertia, friction, friction_factors
     ndarray, shape (11,)
         State at the end of the step.
     """
-    args = (
+    out = np.empty(N_TRUTH_STATES)
+    rk4_step_into(
+        x,
+        dt,
         external_torque,
         wheel_command,
         wheel_noise,
@@ -159,25 +265,9 @@ wheel_inertia, friction, friction_factors
         wheel_inertia,
         friction,
         friction_factors,
+        np.empty((5, N_TRUTH_STATES)),
+        out,
     )
-    k = np.empty((4, N_TRUTH_STATES))  # the four slopes
-    xs = np.empty(N_TRUTH_STATES)  # stage state
-    state_derivative(x, *args, k[0])
-    for i in range(N_TRUTH_STATES):
-        xs[i] = x[i] + 0.5 * dt * k[0, i]
-    state_derivative(xs, *args, k[1])
-    for i in range(N_TRUTH_STATES):
-        xs[i] = x[i] + 0.5 * dt * k[1, i]
-    state_derivative(xs, *args, k[2])
-    for i in range(N_TRUTH_STATES):
-        xs[i] = x[i] + dt * k[2, i]
-    state_derivative(xs, *args, k[3])
-    out = np.empty(N_TRUTH_STATES)
-    for i in range(N_TRUTH_STATES):
-        out[i] = x[i] + (dt / 6.0) * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
-    n = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
-    for j in range(4):
-        out[j] /= n
     return out
 
 

@@ -22,32 +22,34 @@ import numpy as np
 from numba import njit
 
 from aocs.core.dimensions import N_MEASUREMENTS, N_STATES, N_TRUTH_STATES
-from aocs.core.dynamics import rk4_step
+from aocs.core.dynamics import rk4_step_into
 from aocs.core.quaternion import (
-    gibbs_to_quat,
-    quat_conjugate,
-    quat_multiply,
+    gibbs_to_quat_into,
+    quat_multiply_into,
     quat_normalize,
-    quat_to_gibbs,
 )
 
 __all__ = [
     "MEASURED_STATE",
     "filter_jacobian",
+    "filter_jacobian_into",
     "estimated_inertia",
+    "estimated_inertia_into",
     "inertia_jacobian",
+    "inertia_jacobian_into",
     "jacobian_structure",
     "process_noise_structure",
-    "row_pattern",
     "transition_pattern",
     "transition_matrix",
     "transition_matrix_into",
     "discrete_process_noise",
     "discrete_process_noise_into",
     "propagate_state",
+    "propagate_state_into",
     "propagate_covariance",
     "propagate_covariance_into",
     "attitude_measurement",
+    "attitude_measurement_into",
     "rate_unit_prediction",
     "padded_jacobian",
     "measurement_update",
@@ -68,6 +70,134 @@ def _mv3(a: np.ndarray, v: np.ndarray) -> np.ndarray:
             acc += a[i, j] * v[j]
         out[i] = acc
     return out
+
+
+@njit(cache=True)
+def _row_dot(a: np.ndarray, i: int, v: np.ndarray) -> float:
+    """``(a @ v)[i]``, summed as :func:`_mv3` sums it."""
+    acc = 0.0
+    for j in range(v.shape[0]):
+        acc += a[i, j] * v[j]
+    return acc
+
+
+@njit(cache=True)
+def _row_dot_sum(a: np.ndarray, i: int, u: np.ndarray, v: np.ndarray) -> float:
+    """``(a @ (u + v))[i]``, summed as :func:`_mv3` sums it."""
+    acc = 0.0
+    for j in range(u.shape[0]):
+        acc += a[i, j] * (u[j] + v[j])
+    return acc
+
+
+@njit(cache=True)
+def _row_dot3(a: np.ndarray, i: int, v0: float, v1: float, v2: float) -> float:
+    """``(a @ [v0, v1, v2])[i]``, summed as :func:`_mv3` sums it."""
+    acc = 0.0
+    acc += a[i, 0] * v0
+    acc += a[i, 1] * v1
+    acc += a[i, 2] * v2
+    return acc
+
+
+@njit(cache=True)
+def filter_jacobian_into(
+    w: np.ndarray,
+    wheel_speed: np.ndarray,
+    inertia: np.ndarray,
+    inertia_inv: np.ndarray,
+    wheel_axes: np.ndarray,
+    wheel_inertia: float,
+    f: np.ndarray,
+    scratch: np.ndarray,
+) -> None:
+    """:func:`filter_jacobian` into ``f``, allocating nothing (issue 13).
+
+    Only the non-zeros of :func:`jacobian_structure` in the first 14 rows and columns
+    are written; every other element of ``f`` keeps what it held (zeros, or the inertia
+    columns of :func:`inertia_jacobian_into`).
+
+    Parameters
+    ----------
+    w, wheel_speed, inertia, inertia_inv, wheel_axes, wheel_inertia
+        As for :func:`filter_jacobian`.
+    f : ndarray, shape (n, n), n >= 14
+        Output F.
+    scratch : ndarray, shape (2, 3, 3)
+        Work array.
+    """
+    # attitude error: -[ω×] δg + ½ δω
+    f[0, 1] = w[2]
+    f[0, 2] = -w[1]
+    f[1, 0] = -w[2]
+    f[1, 2] = w[0]
+    f[2, 0] = w[1]
+    f[2, 1] = -w[0]
+    for i in range(3):
+        f[i, 3 + i] = 0.5
+    # H = J ω + J_w M ω_w, as _mv3 sums it
+    h0 = 0.0
+    h1 = 0.0
+    h2 = 0.0
+    for j in range(3):
+        h0 += inertia[0, j] * w[j]
+        h1 += inertia[1, j] * w[j]
+        h2 += inertia[2, j] * w[j]
+    m0 = 0.0
+    m1 = 0.0
+    m2 = 0.0
+    for j in range(4):
+        m0 += wheel_axes[0, j] * wheel_speed[j]
+        m1 += wheel_axes[1, j] * wheel_speed[j]
+        m2 += wheel_axes[2, j] * wheel_speed[j]
+    h0 += wheel_inertia * m0
+    h1 += wheel_inertia * m1
+    h2 += wheel_inertia * m2
+    # [H×] - [ω×] J
+    g = scratch[0]
+    g[0, 0] = 0.0
+    g[0, 1] = -h2
+    g[0, 2] = h1
+    g[1, 0] = h2
+    g[1, 1] = 0.0
+    g[1, 2] = -h0
+    g[2, 0] = -h1
+    g[2, 1] = h0
+    g[2, 2] = 0.0
+    wx = scratch[1]  # [ω×]
+    wx[0, 0] = 0.0
+    wx[0, 1] = -w[2]
+    wx[0, 2] = w[1]
+    wx[1, 0] = w[2]
+    wx[1, 1] = 0.0
+    wx[1, 2] = -w[0]
+    wx[2, 0] = -w[1]
+    wx[2, 1] = w[0]
+    wx[2, 2] = 0.0
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                g[i, j] -= wx[i, k] * inertia[k, j]
+    for i in range(3):
+        for j in range(3):
+            a = 0.0
+            for k in range(3):
+                a += inertia_inv[i, k] * g[k, j]
+            f[3 + i, 3 + j] = a
+    for i in range(3):
+        for j in range(4):
+            a = 0.0  # (J⁻¹ [ω×] M)_ij, with J⁻¹ [ω×] summed first as before
+            b = 0.0
+            for k in range(3):
+                jwx = 0.0
+                for c in range(3):
+                    jwx += inertia_inv[i, c] * wx[c, k]
+                a += jwx * wheel_axes[k, j]
+                b += inertia_inv[i, k] * wheel_axes[k, j]
+            f[3 + i, 6 + j] = -a * wheel_inertia
+            f[3 + i, 10 + j] = -b
+    for i in range(4):
+        f[6 + i, 10 + i] = 1.0 / wheel_inertia
 
 
 @njit(cache=True)
@@ -105,52 +235,9 @@ def filter_jacobian(
         F.
     """
     f = np.zeros((N_STATES, N_STATES))
-    # attitude error: -[ω×] δg + ½ δω
-    f[0, 1] = w[2]
-    f[0, 2] = -w[1]
-    f[1, 0] = -w[2]
-    f[1, 2] = w[0]
-    f[2, 0] = w[1]
-    f[2, 1] = -w[0]
-    for i in range(3):
-        f[i, 3 + i] = 0.5
-    h = _mv3(inertia, w) + wheel_inertia * _mv3(wheel_axes, wheel_speed)
-    # [H×] - [ω×] J
-    g = np.zeros((3, 3))
-    g[0, 1] = -h[2]
-    g[0, 2] = h[1]
-    g[1, 0] = h[2]
-    g[1, 2] = -h[0]
-    g[2, 0] = -h[1]
-    g[2, 1] = h[0]
-    wx = np.zeros((3, 3))
-    wx[0, 1] = -w[2]
-    wx[0, 2] = w[1]
-    wx[1, 0] = w[2]
-    wx[1, 2] = -w[0]
-    wx[2, 0] = -w[1]
-    wx[2, 1] = w[0]
-    for i in range(3):
-        for j in range(3):
-            for k in range(3):
-                g[i, j] -= wx[i, k] * inertia[k, j]
-    jwx = np.zeros((3, 3))  # J⁻¹ [ω×]
-    for i in range(3):
-        for j in range(3):
-            for k in range(3):
-                f[3 + i, 3 + j] += inertia_inv[i, k] * g[k, j]
-                jwx[i, j] += inertia_inv[i, k] * wx[k, j]
-    for i in range(3):
-        for j in range(4):
-            a = 0.0
-            b = 0.0
-            for k in range(3):
-                a += jwx[i, k] * wheel_axes[k, j]
-                b += inertia_inv[i, k] * wheel_axes[k, j]
-            f[3 + i, 6 + j] = -a * wheel_inertia
-            f[3 + i, 10 + j] = -b
-    for i in range(4):
-        f[6 + i, 10 + i] = 1.0 / wheel_inertia
+    filter_jacobian_into(
+        w, wheel_speed, inertia, inertia_inv, wheel_axes, wheel_inertia, f, np.empty((2, 3, 3))
+    )
     return f
 
 
@@ -177,6 +264,46 @@ def estimated_inertia(inertia: np.ndarray, theta: np.ndarray) -> np.ndarray:
     for a in range(3):
         j[a, a] = inertia[a, a] * (1.0 + theta[a])
     return j
+
+
+@njit(cache=True)
+def estimated_inertia_into(
+    inertia: np.ndarray, theta: np.ndarray, out: np.ndarray, out_inv: np.ndarray
+) -> None:
+    """:func:`estimated_inertia` and its inverse into ``out``, ``out_inv`` (issue 13).
+
+    The inverse is the adjugate over the determinant, written out: numba's
+    ``np.linalg.inv`` (LAPACK, with its copies and work arrays) cost more than the
+    rest of a robust step's bookkeeping. Ĵ is positive definite and, with θ̂ bounded
+    (``FdiDesign.inertia_bound``), as well conditioned as J_0.
+
+    Parameters
+    ----------
+    inertia : ndarray, shape (3, 3)
+        Nominal J_0.
+    theta : ndarray, shape (3,)
+        θ̂.
+    out, out_inv : ndarray, shape (3, 3)
+        Ĵ and Ĵ⁻¹.
+    """
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = inertia[a, b]
+        out[a, a] = inertia[a, a] * (1.0 + theta[a])
+    j = out
+    c00 = j[1, 1] * j[2, 2] - j[1, 2] * j[2, 1]
+    c01 = j[1, 2] * j[2, 0] - j[1, 0] * j[2, 2]
+    c02 = j[1, 0] * j[2, 1] - j[1, 1] * j[2, 0]
+    det = j[0, 0] * c00 + j[0, 1] * c01 + j[0, 2] * c02
+    out_inv[0, 0] = c00 / det
+    out_inv[1, 0] = c01 / det
+    out_inv[2, 0] = c02 / det
+    out_inv[0, 1] = (j[0, 2] * j[2, 1] - j[0, 1] * j[2, 2]) / det
+    out_inv[1, 1] = (j[0, 0] * j[2, 2] - j[0, 2] * j[2, 0]) / det
+    out_inv[2, 1] = (j[0, 1] * j[2, 0] - j[0, 0] * j[2, 1]) / det
+    out_inv[0, 2] = (j[0, 1] * j[1, 2] - j[0, 2] * j[1, 1]) / det
+    out_inv[1, 2] = (j[0, 2] * j[1, 0] - j[0, 0] * j[1, 2]) / det
+    out_inv[2, 2] = (j[0, 0] * j[1, 1] - j[0, 1] * j[1, 0]) / det
 
 
 @njit(cache=True)
@@ -228,27 +355,75 @@ def inertia_jacobian(
     n0 = f.shape[0]
     out = np.zeros((n0 + 3, n0 + 3))
     out[:n0, :n0] = f
-    h = _mv3(inertia, w) + wheel_inertia * _mv3(wheel_axes, wheel_speed)
-    t_rw = _mv3(wheel_axes, wheel_command + friction)
-    tau = np.empty(3)
-    tau[0] = external_torque[0] - t_rw[0] - (w[1] * h[2] - w[2] * h[1])
-    tau[1] = external_torque[1] - t_rw[1] - (w[2] * h[0] - w[0] * h[2])
-    tau[2] = external_torque[2] - t_rw[2] - (w[0] * h[1] - w[1] * h[0])
-    w_dot = _mv3(inertia_inv, tau)
-    v = np.empty(3)
+    inertia_jacobian_into(
+        out,
+        w,
+        wheel_speed,
+        friction,
+        external_torque,
+        wheel_command,
+        inertia,
+        inertia_inv,
+        nominal_diagonal,
+        wheel_axes,
+        wheel_inertia,
+    )
+    return out
+
+
+@njit(cache=True)
+def inertia_jacobian_into(
+    f: np.ndarray,
+    w: np.ndarray,
+    wheel_speed: np.ndarray,
+    friction: np.ndarray,
+    external_torque: np.ndarray,
+    wheel_command: np.ndarray,
+    inertia: np.ndarray,
+    inertia_inv: np.ndarray,
+    nominal_diagonal: np.ndarray,
+    wheel_axes: np.ndarray,
+    wheel_inertia: float,
+) -> None:
+    """The inertia columns of :func:`inertia_jacobian` into ``f``, allocating nothing.
+
+    Writes ``F[3:6, 14:17]``, ``∂ω̇/∂θ``; nothing else of ``f`` changes (issue 13).
+
+    Parameters
+    ----------
+    f : ndarray, shape (n, n), n >= 17
+        F of the 14 states already in place (:func:`filter_jacobian_into`).
+    w, wheel_speed, friction, external_torque, wheel_command, inertia, inertia_inv, \
+nominal_diagonal, wheel_axes, wheel_inertia
+        As for :func:`inertia_jacobian`.
+    """
+    n0 = N_STATES
+    # h = Ĵ ω + J_w M ω_w, T_rw = M (u + T̂_f) and ω̇, summed as _mv3 sums them
+    h0 = _row_dot(inertia, 0, w) + wheel_inertia * _row_dot(wheel_axes, 0, wheel_speed)
+    h1 = _row_dot(inertia, 1, w) + wheel_inertia * _row_dot(wheel_axes, 1, wheel_speed)
+    h2 = _row_dot(inertia, 2, w) + wheel_inertia * _row_dot(wheel_axes, 2, wheel_speed)
+    tau0 = external_torque[0] - _row_dot_sum(wheel_axes, 0, wheel_command, friction)
+    tau1 = external_torque[1] - _row_dot_sum(wheel_axes, 1, wheel_command, friction)
+    tau2 = external_torque[2] - _row_dot_sum(wheel_axes, 2, wheel_command, friction)
+    tau0 -= w[1] * h2 - w[2] * h1
+    tau1 -= w[2] * h0 - w[0] * h2
+    tau2 -= w[0] * h1 - w[1] * h0
+    wd0 = _row_dot3(inertia_inv, 0, tau0, tau1, tau2)
+    wd1 = _row_dot3(inertia_inv, 1, tau0, tau1, tau2)
+    wd2 = _row_dot3(inertia_inv, 2, tau0, tau1, tau2)
     for a in range(3):
         # v = ω̇_a e_a + ω_a (ω × e_a)
-        v[:] = 0.0
-        v[a] = w_dot[a]
-        e = np.zeros(3)
-        e[a] = 1.0
-        v[0] += w[a] * (w[1] * e[2] - w[2] * e[1])
-        v[1] += w[a] * (w[2] * e[0] - w[0] * e[2])
-        v[2] += w[a] * (w[0] * e[1] - w[1] * e[0])
-        col = _mv3(inertia_inv, v)
+        e0 = 1.0 if a == 0 else 0.0
+        e1 = 1.0 if a == 1 else 0.0
+        e2 = 1.0 if a == 2 else 0.0
+        v0 = wd0 if a == 0 else 0.0
+        v1 = wd1 if a == 1 else 0.0
+        v2 = wd2 if a == 2 else 0.0
+        v0 += w[a] * (w[1] * e2 - w[2] * e1)
+        v1 += w[a] * (w[2] * e0 - w[0] * e2)
+        v2 += w[a] * (w[0] * e1 - w[1] * e0)
         for i in range(3):
-            out[3 + i, n0 + a] = -nominal_diagonal[a] * col[i]
-    return out
+            f[3 + i, n0 + a] = -nominal_diagonal[a] * _row_dot3(inertia_inv, i, v0, v1, v2)
 
 
 @njit(cache=True)
@@ -324,31 +499,6 @@ def process_noise_structure(n_states: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def row_pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Column indices of each row's possible non-zeros: a sparse row pattern.
-
-    Parameters
-    ----------
-    mask : ndarray of bool, shape (n, m)
-
-    Returns
-    -------
-    index : ndarray of int, shape (n, m)
-        ``index[i, :count[i]]`` are the columns of row i where ``mask`` is True.
-    count : ndarray of int, shape (n,)
-    """
-    n, m = mask.shape
-    index = np.zeros((n, m), dtype=np.int64)
-    count = np.zeros(n, dtype=np.int64)
-    for i in range(n):
-        for j in range(m):
-            if mask[i, j]:
-                index[i, count[i]] = j
-                count[i] += 1
-    return index, count
-
-
-@njit(cache=True)
 def transition_pattern(n_states: int, constant_states: int = 0) -> np.ndarray:
     """Where ``Φ = I + F Δt + (F Δt)²/2`` can be non-zero, from :func:`jacobian_structure`.
 
@@ -382,19 +532,24 @@ def transition_pattern(n_states: int, constant_states: int = 0) -> np.ndarray:
 
 
 @njit(cache=True)
-def transition_matrix_into(
-    f: np.ndarray, f_index: np.ndarray, f_count: np.ndarray, dt: float, phi: np.ndarray
-) -> None:
-    """Φ ≈ I + F Δt + (F Δt)²/2 of (4.18) into ``phi``, on F's non-zeros only (issue 13).
+def transition_matrix_into(f: np.ndarray, dt: float, n_dynamic: int, phi: np.ndarray) -> None:
+    """Φ ≈ I + F Δt + (F Δt)²/2 of (4.18) into ``phi``, from F's blocks (issue 13).
+
+    With the blocks of :func:`jacobian_structure` (g 0:3, w 3:6, s 6:10, t 10:14, θ
+    14:17): a g row of F has entries in g and w only, a w row in w..θ, an s row one in t;
+    the t, θ and constant rows are zero. So ``(F²)_g = Σ_{k<6} F_gk F_k``,
+    ``(F²)_w = Σ_{k∈w} F_wk F_k`` plus ``F_{w,s} F_{s,t}`` in the t columns, and the
+    rows from s on are those of ``I + F Δt``: about 150 products instead of a dense
+    14×14×14 one.
 
     Parameters
     ----------
     f : ndarray, shape (n, n)
-        Jacobian F.
-    f_index, f_count : ndarray of int
-        :func:`row_pattern` of :func:`jacobian_structure`.
+        Jacobian F on :func:`jacobian_structure`.
     dt : float
         Step, s.
+    n_dynamic : int
+        The states the dynamics see (14, or 17 with θ); the rest are constants.
     phi : ndarray, shape (n, n)
         Output Φ.
     """
@@ -404,46 +559,53 @@ def transition_matrix_into(
         for j in range(n):
             phi[i, j] = 0.0
         phi[i, i] = 1.0
-        for kk in range(f_count[i]):
-            k = f_index[i, kk]
-            fik = f[i, k]
-            phi[i, k] += fik * dt
-            for jj in range(f_count[k]):
-                j = f_index[k, jj]
-                phi[i, j] += h * fik * f[k, j]
+    for a in range(3):  # g rows
+        for c in range(n_dynamic):
+            acc = 0.0
+            for k in range(6):
+                acc += f[a, k] * f[k, c]
+            phi[a, c] += f[a, c] * dt + h * acc
+    for a in range(3, 6):  # w rows
+        for c in range(3, n_dynamic):
+            acc = 0.0
+            for k in range(3, 6):
+                acc += f[a, k] * f[k, c]
+            if 10 <= c < 14:
+                acc += f[a, c - 4] * f[c - 4, c]
+            phi[a, c] += f[a, c] * dt + h * acc
+    for i in range(6, 10):  # s rows: (F²)_s = 0
+        phi[i, i + 4] = f[i, i + 4] * dt
 
 
 @njit(cache=True)
 def discrete_process_noise_into(
     f: np.ndarray,
-    f_index: np.ndarray,
-    f_count: np.ndarray,
     q: np.ndarray,
-    q_index: np.ndarray,
-    q_count: np.ndarray,
     dt: float,
+    n_dynamic: int,
     fq: np.ndarray,
     qd: np.ndarray,
 ) -> None:
-    """Q_d of :func:`discrete_process_noise` into ``qd``, on the non-zeros (issue 13).
+    """Q_d of :func:`discrete_process_noise` into ``qd``, from the blocks (issue 13).
 
-    ``Q_d ≈ Q Δt + (F Q + Q Fᵀ) Δt²/2 + F Q Fᵀ Δt³/3``, the upper triangle computed
-    and mirrored.
+    ``Q_d ≈ Q Δt + (F Q + Q Fᵀ) Δt²/2 + F Q Fᵀ Δt³/3``. Q is block diagonal, dense in
+    the ω block (:func:`process_noise_structure`), so ``G = F Q`` has rows g, w and s
+    only (g: columns g, w; w: w..θ; s: t), and ``G Fᵀ`` is non-zero only where both
+    states are in g, w or s: its g, w and s columns take 6, ``n_dynamic - 3`` and one
+    product. The upper triangle is computed and mirrored.
 
     Parameters
     ----------
     f : ndarray, shape (n, n)
-        Jacobian F.
-    f_index, f_count : ndarray of int
-        :func:`row_pattern` of :func:`jacobian_structure`.
+        Jacobian F on :func:`jacobian_structure`.
     q : ndarray, shape (n, n)
-        Process noise PSD Q (4.19), symmetric.
-    q_index, q_count : ndarray of int
-        :func:`row_pattern` of :func:`process_noise_structure`.
+        Process noise PSD Q (4.19) on :func:`process_noise_structure`, symmetric.
     dt : float
         Step, s.
+    n_dynamic : int
+        As for :func:`transition_matrix_into`.
     fq : ndarray, shape (n, n)
-        Work array: receives F Q.
+        Work array: receives G = F Q.
     qd : ndarray, shape (n, n)
         Output Q_d.
     """
@@ -451,20 +613,35 @@ def discrete_process_noise_into(
     for i in range(n):
         for j in range(n):
             fq[i, j] = 0.0
-        for kk in range(f_count[i]):
-            k = f_index[i, kk]
-            fik = f[i, k]
-            for jj in range(q_count[k]):
-                j = q_index[k, jj]
-                fq[i, j] += fik * q[k, j]
+    for a in range(3):  # g rows: F_gg Q_gg and ½ Q_ww
+        for c in range(6):
+            acc = 0.0
+            for k in range(6):
+                acc += f[a, k] * q[k, c]
+            fq[a, c] = acc
+    for a in range(3, 6):  # w rows: F_ww Q_ww, then F_w· Q_·· on the diagonal blocks
+        for c in range(3, 6):
+            acc = 0.0
+            for k in range(3, 6):
+                acc += f[a, k] * q[k, c]
+            fq[a, c] = acc
+        for c in range(6, n_dynamic):
+            fq[a, c] = f[a, c] * q[c, c]
+    for i in range(6, 10):  # s rows: F_st Q_tt
+        fq[i, i + 4] = f[i, i + 4] * q[i + 4, i + 4]
     h2 = 0.5 * dt * dt
     h3 = dt**3 / 3.0
     for i in range(n):
         for j in range(i, n):
-            acc = 0.0  # (F Q Fᵀ)_ij = Σ_k (F Q)_ik F_jk
-            for kk in range(f_count[j]):
-                k = f_index[j, kk]
-                acc += fq[i, k] * f[j, k]
+            acc = 0.0  # (F Q Fᵀ)_ij = Σ_k (F Q)_ik F_jk over row j's entries
+            if j < 3:
+                for k in range(6):
+                    acc += fq[i, k] * f[j, k]
+            elif j < 6:
+                for k in range(3, n_dynamic):
+                    acc += fq[i, k] * f[j, k]
+            elif j < 10:
+                acc = fq[i, j + 4] * f[j, j + 4]
             v = q[i, j] * dt + (fq[i, j] + fq[j, i]) * h2 + acc * h3
             qd[i, j] = v
             qd[j, i] = v
@@ -474,15 +651,16 @@ def discrete_process_noise_into(
 def propagate_covariance_into(
     p: np.ndarray,
     phi: np.ndarray,
-    phi_index: np.ndarray,
-    phi_count: np.ndarray,
+    n_dynamic: int,
     qd: np.ndarray,
     m: np.ndarray,
 ) -> None:
-    """``P ← Φ P Φᵀ + Q_d`` (4.18) in place, on Φ's non-zeros (issue 13).
+    """``P ← Φ P Φᵀ + Q_d`` (4.18) in place, on Φ's blocks (issue 13).
 
-    ``M = Φ P`` row by row over Φ's pattern, then the upper triangle of ``M Φᵀ + Q_d``,
-    mirrored: the result is symmetric by construction.
+    Φ from :func:`transition_matrix_into`: its g rows have entries in the first
+    ``n_dynamic`` columns, its w rows from column 3 on, an s row two (its own and its t
+    column), every later row is the identity's. ``M = Φ P`` row by row, then the upper
+    triangle of ``M Φᵀ + Q_d``, mirrored: the result is symmetric by construction.
 
     Parameters
     ----------
@@ -490,8 +668,8 @@ def propagate_covariance_into(
         Covariance after the update; replaced by the predicted one.
     phi : ndarray, shape (n, n)
         Transition Φ.
-    phi_index, phi_count : ndarray of int
-        :func:`row_pattern` of :func:`transition_pattern`.
+    n_dynamic : int
+        As for :func:`transition_matrix_into`.
     qd : ndarray, shape (n, n)
         Discrete process noise, symmetric.
     m : ndarray, shape (n, n)
@@ -499,19 +677,33 @@ def propagate_covariance_into(
     """
     n = p.shape[0]
     for i in range(n):
-        for j in range(n):
-            m[i, j] = 0.0
-        for kk in range(phi_count[i]):
-            k = phi_index[i, kk]
-            a = phi[i, k]
+        if i < 6:
+            lo = 0 if i < 3 else 3
             for j in range(n):
-                m[i, j] += a * p[k, j]
+                m[i, j] = 0.0
+            for k in range(lo, n_dynamic):
+                a = phi[i, k]
+                for j in range(n):
+                    m[i, j] += a * p[k, j]
+        elif i < 10:
+            a = phi[i, i]
+            b = phi[i, i + 4]
+            for j in range(n):
+                m[i, j] = a * p[i, j] + b * p[i + 4, j]
+        else:
+            for j in range(n):
+                m[i, j] = p[i, j]
     for i in range(n):
         for j in range(i, n):
             acc = qd[i, j]
-            for kk in range(phi_count[j]):
-                k = phi_index[j, kk]
-                acc += m[i, k] * phi[j, k]
+            if j < 6:
+                lo = 0 if j < 3 else 3
+                for k in range(lo, n_dynamic):
+                    acc += m[i, k] * phi[j, k]
+            elif j < 10:
+                acc += m[i, j] * phi[j, j] + m[i, j + 4] * phi[j, j + 4]
+            else:
+                acc += m[i, j]
             p[i, j] = acc
     for i in range(n):
         for j in range(i + 1, n):
@@ -619,14 +811,64 @@ def propagate_state(
     x[4:7] = w
     x[7:11] = wheel_speed
     external = thruster_torque + disturbance
-    # made here, not module constants: numba freezes a global array read-only, another
-    # type for rk4_step, which would compile twice (issue 13)
-    no_friction = np.array([0.0, 0.0, 1.0])  # ζ_c = ζ_v = 0: the law adds nothing
-    no_fault = np.ones((4, 2))
-    x = rk4_step(
+    propagate_state_into(
+        x,
+        friction,
+        external,
+        wheel_command,
+        dt,
+        inertia,
+        inertia_inv,
+        wheel_axes,
+        wheel_inertia,
+        np.array([0.0, 0.0, 1.0]),
+        np.ones((4, 2)),
+        np.empty((5, N_TRUTH_STATES)),
+    )
+    return x[0:4].copy(), x[4:7].copy(), x[7:11].copy()
+
+
+@njit(cache=True)
+def propagate_state_into(
+    x: np.ndarray,
+    friction: np.ndarray,
+    external_torque: np.ndarray,
+    wheel_command: np.ndarray,
+    dt: float,
+    inertia: np.ndarray,
+    inertia_inv: np.ndarray,
+    wheel_axes: np.ndarray,
+    wheel_inertia: float,
+    no_friction: np.ndarray,
+    no_fault: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """:func:`propagate_state` in place, allocating nothing (issue 13).
+
+    Parameters
+    ----------
+    x : ndarray, shape (11,)
+        ``[q̂, ω̂, ω̂_w]`` after the update; replaced by their values at the end of the
+        step, q̂ with a non-negative scalar part.
+    friction : ndarray, shape (4,)
+        T̂_f, held.
+    external_torque : ndarray, shape (3,)
+        ``T̂_thr + T_D``, N m.
+    wheel_command : ndarray, shape (4,)
+        u, N m.
+    dt, inertia, inertia_inv, wheel_axes, wheel_inertia
+        As for :func:`propagate_state`.
+    no_friction : ndarray, shape (3,)
+        ``[0, 0, 1]``: ζ_c = ζ_v = 0, the friction law adds nothing.
+    no_fault : ndarray, shape (4, 2)
+        Ones: no friction fault factors.
+    work : ndarray, shape (5, 11)
+        Work array of :func:`aocs.core.dynamics.rk4_step_into`.
+    """
+    rk4_step_into(
         x,
         dt,
-        external,
+        external_torque,
         wheel_command,
         friction,
         inertia,
@@ -635,11 +877,12 @@ def propagate_state(
         wheel_inertia,
         no_friction,
         no_fault,
+        work,
+        x,
     )
     if x[3] < 0.0:
         for i in range(4):
             x[i] = -x[i]
-    return x[0:4].copy(), x[4:7].copy(), x[7:11].copy()
 
 
 @njit(cache=True)
@@ -687,7 +930,34 @@ def attitude_measurement(q_meas: np.ndarray, q_hat: np.ndarray) -> np.ndarray:
     ndarray, shape (3,)
         Gibbs vector of the measured attitude error.
     """
-    return quat_to_gibbs(quat_multiply(q_meas, quat_conjugate(q_hat)))
+    out = np.empty(3)
+    attitude_measurement_into(q_meas, q_hat, np.empty((2, 4)), out)
+    return out
+
+
+@njit(cache=True)
+def attitude_measurement_into(
+    q_meas: np.ndarray, q_hat: np.ndarray, work: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`attitude_measurement` into ``out``, allocating nothing (issue 13), (4.22).
+
+    Parameters
+    ----------
+    q_meas, q_hat : ndarray, shape (4,)
+        As for :func:`attitude_measurement`.
+    work : ndarray, shape (2, 4)
+        Work array.
+    out : ndarray, shape (3,)
+        δg_m.
+    """
+    conj = work[0]
+    conj[0] = -q_hat[0]
+    conj[1] = -q_hat[1]
+    conj[2] = -q_hat[2]
+    conj[3] = q_hat[3]
+    quat_multiply_into(q_meas, conj, work[1])
+    for a in range(3):
+        out[a] = work[1, a] / work[1, 3]
 
 
 @njit(cache=True)
@@ -776,6 +1046,8 @@ def measurement_update(
     innovation_var: np.ndarray,
     friction_sign_limit: float = math.inf,
     rate_unit_states: int = -1,
+    work: np.ndarray | None = None,
+    work_index: np.ndarray | None = None,
 ) -> np.ndarray:
     """Measurement update (4.23)-(4.24), MEKF reset (4.25)-(4.26) and friction sign (4.27)-(4.29).
 
@@ -817,6 +1089,11 @@ def measurement_update(
         them the three rate-unit scalars predict ``ω̂ + ε̂ × ω̂`` (:func:`rate_unit_prediction`)
         and their H rows have six entries, all linearised at the prior, so that the
         sequence equals the batch EKF update.
+    work : ndarray, shape (7, n), optional
+        Work array, so that a loop calling this every step allocates nothing for it
+        (issue 13); allocated here if not given.
+    work_index : ndarray of int64, shape (6,), optional
+        Integer work array, likewise.
 
     Returns
     -------
@@ -824,12 +1101,16 @@ def measurement_update(
         Updated global attitude q̂⁺.
     """
     n = x.shape[0]
+    if work is None:
+        work = np.empty((7, n))
+    if work_index is None:
+        work_index = np.empty(6, dtype=np.int64)
     # the rate unit's rows with the misalignment states, linearised once at the prior:
     # the scalars then equal the batch EKF update (4.23)-(4.24) exactly
-    h = np.empty((3, 6))
-    idx = np.empty(6, dtype=np.int64)
-    pred = np.empty(3)
-    x_lin = np.empty(6)
+    h = work[4:7, 0:6]
+    idx = work_index
+    pred = work[2, 0:3]
+    x_lin = work[3, 0:6]
     if rate_unit_states >= 0:
         for a in range(3):
             pred[a] = _rate_unit_row(x, a, rate_unit_states, h[a], idx)
@@ -847,8 +1128,9 @@ def measurement_update(
         else:
             innovation[j] = z[j] - x[s]
             innovation_var[j] = p[s, s] + r_diag[j]
-    tf_prior = x[10:14].copy()
-    col = np.empty(n)
+    tf_prior = work[1, 0:4]
+    tf_prior[:] = x[10:14]
+    col = work[0]
     for j in range(N_MEASUREMENTS):
         s = MEASURED_STATE[j]
         if rate_unit_states >= 0 and 6 <= j < 9:
@@ -877,7 +1159,10 @@ def measurement_update(
                 p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P hᵀ h P / S, symmetric
 
     # MEKF reset (4.25)-(4.26)
-    q_new = quat_normalize(quat_multiply(gibbs_to_quat(x[0:3]), q_hat))
+    # into the work rows, the normalised result the one array made here
+    gibbs_to_quat_into(x[0:3], work[2, 0:4])
+    quat_multiply_into(work[2, 0:4], q_hat, work[3, 0:4])
+    q_new = quat_normalize(work[3, 0:4])
     x[0] = 0.0
     x[1] = 0.0
     x[2] = 0.0

@@ -28,21 +28,27 @@ from numba import njit
 
 __all__ = [
     "quat_multiply",
+    "quat_multiply_into",
     "quat_conjugate",
     "quat_normalize",
     "attitude_matrix",
     "omega_matrix",
     "quat_derivative",
     "gibbs_to_quat",
+    "gibbs_to_quat_into",
     "quat_to_gibbs",
     "quat_to_euler_xyz",
+    "quat_to_euler_xyz_into",
     "euler_xyz_to_quat",
+    "euler_xyz_to_quat_into",
     "axis_angle_quat",
     "rotate_about_axis",
+    "rotate_about_axis_into",
     "wrap_angle",
     "quats_to_euler_xyz",
     "error_angles_xyz",
     "attitude_error_angles",
+    "attitude_error_angles_into",
 ]
 
 
@@ -61,11 +67,25 @@ def quat_multiply(q: np.ndarray, p: np.ndarray) -> np.ndarray:
         ``[q4 p_v + p4 q_v - q_v × p_v, q4 p4 - q_v · p_v]``.
     """
     out = np.empty(4)
+    quat_multiply_into(q, p, out)
+    return out
+
+
+@njit(cache=True)
+def quat_multiply_into(q: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """:func:`quat_multiply` into ``out`` (not ``q`` or ``p`` itself), allocating nothing.
+
+    Parameters
+    ----------
+    q, p : ndarray, shape (4,)
+        Quaternions, scalar last.
+    out : ndarray, shape (4,)
+        ``q ⊗ p``.
+    """
     out[0] = q[3] * p[0] + p[3] * q[0] - (q[1] * p[2] - q[2] * p[1])
     out[1] = q[3] * p[1] + p[3] * q[1] - (q[2] * p[0] - q[0] * p[2])
     out[2] = q[3] * p[2] + p[3] * q[2] - (q[0] * p[1] - q[1] * p[0])
     out[3] = q[3] * p[3] - (q[0] * p[0] + q[1] * p[1] + q[2] * p[2])
-    return out
 
 
 @njit(cache=True)
@@ -209,13 +229,27 @@ def gibbs_to_quat(g: np.ndarray) -> np.ndarray:
     ndarray, shape (4,)
         Quaternion, scalar last.
     """
-    n = 1.0 / math.sqrt(1.0 + g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
     out = np.empty(4)
+    gibbs_to_quat_into(g, out)
+    return out
+
+
+@njit(cache=True)
+def gibbs_to_quat_into(g: np.ndarray, out: np.ndarray) -> None:
+    """:func:`gibbs_to_quat` into ``out``, allocating nothing (issue 13).
+
+    Parameters
+    ----------
+    g : ndarray, shape (3,)
+        Gibbs vector.
+    out : ndarray, shape (4,)
+        Unit quaternion, scalar last.
+    """
+    n = 1.0 / math.sqrt(1.0 + g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
     out[0] = g[0] * n
     out[1] = g[1] * n
     out[2] = g[2] * n
     out[3] = n
-    return out
 
 
 @njit(cache=True)
@@ -256,18 +290,40 @@ def quat_to_euler_xyz(q: np.ndarray) -> np.ndarray:
     ndarray, shape (3,)
         ``[φ, θ, ψ]`` in rad, ``φ, ψ ∈ (-π, π]``, ``θ ∈ [-π/2, π/2]``.
     """
-    a = attitude_matrix(q)
+    out = np.empty(3)
+    quat_to_euler_xyz_into(q, out)
+    return out
+
+
+@njit(cache=True)
+def quat_to_euler_xyz_into(q: np.ndarray, out: np.ndarray) -> None:
+    """:func:`quat_to_euler_xyz` into ``out``, allocating nothing (issue 13).
+
+    Only the five elements of :func:`attitude_matrix` the angles need are formed, by the
+    same expressions.
+
+    Parameters
+    ----------
+    q : ndarray, shape (4,)
+        Unit quaternion, scalar last.
+    out : ndarray, shape (3,)
+        ``[φ, θ, ψ]``, rad.
+    """
+    x, y, z, w = q[0], q[1], q[2], q[3]
+    a00 = w * w + x * x - y * y - z * z
+    a10 = 2.0 * (x * y - w * z)
+    a20 = 2.0 * (x * z + w * y)
+    a21 = 2.0 * (y * z - w * x)
+    a22 = w * w - x * x - y * y + z * z
     # R = A^T = Rx(φ) Ry(θ) Rz(ψ); R[0,2] = sin θ, R[1,2] = -sin φ cos θ, ...
-    s = a[2, 0]
+    s = a20
     if s > 1.0:
         s = 1.0
     elif s < -1.0:
         s = -1.0
-    out = np.empty(3)
-    out[0] = math.atan2(-a[2, 1], a[2, 2])
+    out[0] = math.atan2(-a21, a22)
     out[1] = math.asin(s)
-    out[2] = math.atan2(-a[1, 0], a[0, 0])
-    return out
+    out[2] = math.atan2(-a10, a00)
 
 
 @njit(cache=True)
@@ -285,16 +341,30 @@ def euler_xyz_to_quat(e: np.ndarray) -> np.ndarray:
         Unit quaternion, scalar last.
     """
     # q = qz ⊗ qy ⊗ qx (A = Rzᵀ Ryᵀ Rxᵀ: the first rotation is the rightmost factor),
+    out = np.empty(4)
+    euler_xyz_to_quat_into(e, out)
+    return out
+
+
+@njit(cache=True)
+def euler_xyz_to_quat_into(e: np.ndarray, out: np.ndarray) -> None:
+    """:func:`euler_xyz_to_quat` into ``out``, allocating nothing (issue 13).
+
+    Parameters
+    ----------
+    e : ndarray, shape (3,)
+        ``[φ, θ, ψ]``, rad.
+    out : ndarray, shape (4,)
+        The quaternion, scalar last.
+    """
     # multiplied out
     cx, sx = math.cos(0.5 * e[0]), math.sin(0.5 * e[0])
     cy, sy = math.cos(0.5 * e[1]), math.sin(0.5 * e[1])
     cz, sz = math.cos(0.5 * e[2]), math.sin(0.5 * e[2])
-    out = np.empty(4)
     out[0] = sx * cy * cz + cx * sy * sz
     out[1] = cx * sy * cz - sx * cy * sz
     out[2] = cx * cy * sz + sx * sy * cz
     out[3] = cx * cy * cz - sx * sy * sz
-    return out
 
 
 @njit(cache=True)
@@ -343,14 +413,30 @@ def rotate_about_axis(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarr
     ndarray, shape (3,)
         ``v cos ε + (k × v) sin ε + k (k · v)(1 - cos ε)``.
     """
+    out = np.empty(3)
+    rotate_about_axis_into(v, axis, angle, out)
+    return out
+
+
+@njit(cache=True)
+def rotate_about_axis_into(v: np.ndarray, axis: np.ndarray, angle: float, out: np.ndarray) -> None:
+    """:func:`rotate_about_axis` into ``out`` (not ``v`` itself), allocating nothing.
+
+    Parameters
+    ----------
+    v, axis : ndarray, shape (3,)
+        Vector and unit axis.
+    angle : float
+        Rotation angle, rad.
+    out : ndarray, shape (3,)
+        The rotated vector.
+    """
     c = math.cos(angle)
     s = math.sin(angle)
     kv = axis[0] * v[0] + axis[1] * v[1] + axis[2] * v[2]
-    out = np.empty(3)
     out[0] = v[0] * c + (axis[1] * v[2] - axis[2] * v[1]) * s + axis[0] * kv * (1.0 - c)
     out[1] = v[1] * c + (axis[2] * v[0] - axis[0] * v[2]) * s + axis[1] * kv * (1.0 - c)
     out[2] = v[2] * c + (axis[0] * v[1] - axis[1] * v[0]) * s + axis[2] * kv * (1.0 - c)
-    return out
 
 
 @njit(cache=True)
@@ -427,4 +513,30 @@ def attitude_error_angles(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     ndarray, shape (3,)
         Error angles about body X, Y, Z, rad.
     """
-    return quat_to_euler_xyz(quat_multiply(q, quat_conjugate(q_ref)))
+    out = np.empty(3)
+    attitude_error_angles_into(q, q_ref, np.empty((2, 4)), out)
+    return out
+
+
+@njit(cache=True)
+def attitude_error_angles_into(
+    q: np.ndarray, q_ref: np.ndarray, work: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`attitude_error_angles` into ``out``, allocating nothing (issue 13).
+
+    Parameters
+    ----------
+    q, q_ref : ndarray, shape (4,)
+        Attitude and reference, scalar last.
+    work : ndarray, shape (2, 4)
+        Work array.
+    out : ndarray, shape (3,)
+        Error angles about body X, Y, Z, rad.
+    """
+    conj = work[0]
+    conj[0] = -q_ref[0]
+    conj[1] = -q_ref[1]
+    conj[2] = -q_ref[2]
+    conj[3] = q_ref[3]
+    quat_multiply_into(q, conj, work[1])
+    quat_to_euler_xyz_into(work[1], out)

@@ -13,9 +13,20 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from aocs.core.quaternion import euler_xyz_to_quat, quat_multiply, rotate_about_axis
+from aocs.core.quaternion import (
+    euler_xyz_to_quat_into,
+    quat_multiply_into,
+    rotate_about_axis_into,
+)
 
-__all__ = ["star_tracker", "rate_unit", "tachometers"]
+__all__ = [
+    "star_tracker",
+    "star_tracker_into",
+    "rate_unit",
+    "rate_unit_into",
+    "tachometers",
+    "tachometers_into",
+]
 
 
 @njit(cache=True)
@@ -36,7 +47,33 @@ def star_tracker(q: np.ndarray, misalignment: np.ndarray, noise_angles: np.ndarr
     ndarray, shape (4,)
         Measured attitude ``φ(η) ⊗ χ(ε) ⊗ q``, unit norm.
     """
-    return quat_multiply(euler_xyz_to_quat(noise_angles), quat_multiply(misalignment, q))
+    out = np.empty(4)
+    star_tracker_into(q, misalignment, noise_angles, np.empty((2, 4)), out)
+    return out
+
+
+@njit(cache=True)
+def star_tracker_into(
+    q: np.ndarray,
+    misalignment: np.ndarray,
+    noise_angles: np.ndarray,
+    work: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`star_tracker` into ``out``, allocating nothing (issue 13), (3.14).
+
+    Parameters
+    ----------
+    q, misalignment, noise_angles
+        As for :func:`star_tracker`.
+    work : ndarray, shape (2, 4)
+        Work array.
+    out : ndarray, shape (4,)
+        Measured attitude ``φ(η) ⊗ χ(ε) ⊗ q``.
+    """
+    euler_xyz_to_quat_into(noise_angles, work[0])
+    quat_multiply_into(misalignment, q, work[1])
+    quat_multiply_into(work[0], work[1], out)
 
 
 @njit(cache=True)
@@ -61,9 +98,35 @@ def rate_unit(
     ndarray, shape (3,)
         Measured rate, rad/s.
     """
+    out = np.empty(3)
+    rate_unit_into(rate, misalignment_axis, misalignment_angle, noise, out)
+    return out
+
+
+@njit(cache=True)
+def rate_unit_into(
+    rate: np.ndarray,
+    misalignment_axis: np.ndarray,
+    misalignment_angle: float,
+    noise: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`rate_unit` into ``out`` (not ``rate`` itself), allocating nothing, (3.15).
+
+    Parameters
+    ----------
+    rate, misalignment_axis, misalignment_angle, noise
+        As for :func:`rate_unit`.
+    out : ndarray, shape (3,)
+        Measured rate, rad/s.
+    """
     if misalignment_angle == 0.0:
-        return rate + noise
-    return rotate_about_axis(rate, misalignment_axis, misalignment_angle) + noise
+        for a in range(3):
+            out[a] = rate[a] + noise[a]
+        return
+    rotate_about_axis_into(rate, misalignment_axis, misalignment_angle, out)
+    for a in range(3):
+        out[a] += noise[a]
 
 
 @njit(cache=True)
@@ -84,4 +147,23 @@ def tachometers(speeds: np.ndarray, scale: np.ndarray, noise: np.ndarray) -> np.
     ndarray, shape (4,)
         Measured wheel speeds, rad/s.
     """
-    return scale * speeds + noise
+    out = np.empty(speeds.shape[0])
+    tachometers_into(speeds, scale, noise, out)
+    return out
+
+
+@njit(cache=True)
+def tachometers_into(
+    speeds: np.ndarray, scale: np.ndarray, noise: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`tachometers` into ``out``, allocating nothing (issue 13), (3.16).
+
+    Parameters
+    ----------
+    speeds, scale, noise
+        As for :func:`tachometers`.
+    out : ndarray, shape (4,)
+        Measured wheel speeds, rad/s.
+    """
+    for i in range(speeds.shape[0]):
+        out[i] = scale[i] * speeds[i] + noise[i]

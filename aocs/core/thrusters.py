@@ -19,7 +19,9 @@ __all__ = [
     "FAULT_RW_FRICTION",
     "FAULT_RW_TACHOMETER",
     "faulty_openings",
+    "faulty_openings_into",
     "delivered_force_torque",
+    "delivered_force_torque_into",
 ]
 
 FAULT_NONE = 0
@@ -59,9 +61,28 @@ def faulty_openings(
     ndarray, shape (N,)
         Delivered openings.
     """
-    out = u.copy()
+    out = np.empty(u.shape[0])
+    faulty_openings_into(u, kind, component, magnitude, active, out)
+    return out
+
+
+@njit(cache=True)
+def faulty_openings_into(
+    u: np.ndarray, kind: int, component: int, magnitude: float, active: bool, out: np.ndarray
+) -> None:
+    """:func:`faulty_openings` into ``out`` (not ``u`` itself), allocating nothing, (3.21).
+
+    Parameters
+    ----------
+    u, kind, component, magnitude, active
+        As for :func:`faulty_openings`.
+    out : ndarray, shape (N,)
+        Delivered openings.
+    """
+    for i in range(u.shape[0]):
+        out[i] = u[i]
     if not active:
-        return out
+        return
     if kind == FAULT_LEAKAGE:
         out[component] = max(magnitude, u[component])
     elif kind == FAULT_STUCK_OPEN:
@@ -71,7 +92,6 @@ def faulty_openings(
     elif kind == FAULT_LOE:
         for i in range(out.shape[0]):
             out[i] = (1.0 - magnitude) * u[i]
-    return out
 
 
 @njit(cache=True)
@@ -110,10 +130,42 @@ def delivered_force_torque(
     magnitudes : ndarray, shape (N,)
         Force magnitude ``(F_i + η_i) ū_i`` of each thruster, N.
     """
+    force = np.empty(3)
+    torque = np.empty(3)
+    mags = np.empty(openings.shape[0])
+    delivered_force_torque_into(
+        openings, max_thrust, noise, directions, positions, force, torque, mags
+    )
+    return force, torque, mags
+
+
+@njit(cache=True)
+def delivered_force_torque_into(
+    openings: np.ndarray,
+    max_thrust: np.ndarray,
+    noise: np.ndarray,
+    directions: np.ndarray,
+    positions: np.ndarray,
+    force: np.ndarray,
+    torque: np.ndarray,
+    magnitudes: np.ndarray,
+) -> None:
+    """:func:`delivered_force_torque` into its outputs, allocating nothing (3.7-3.9).
+
+    Parameters
+    ----------
+    openings, max_thrust, noise, directions, positions
+        As for :func:`delivered_force_torque`.
+    force, torque : ndarray, shape (3,)
+        Total force (N) and torque (N m) in body axes.
+    magnitudes : ndarray, shape (N,)
+        Force magnitude of each thruster, N.
+    """
     n = openings.shape[0]
-    force = np.zeros(3)
-    torque = np.zeros(3)
-    mags = np.zeros(n)
+    force[:] = 0.0
+    torque[:] = 0.0
+    magnitudes[:] = 0.0
+    mags = magnitudes
     for i in range(n):
         if openings[i] == 0.0:
             continue
@@ -128,4 +180,3 @@ def delivered_force_torque(
         torque[0] += positions[i, 1] * bz - positions[i, 2] * by
         torque[1] += positions[i, 2] * bx - positions[i, 0] * bz
         torque[2] += positions[i, 0] * by - positions[i, 1] * bx
-    return force, torque, mags
