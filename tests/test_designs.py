@@ -98,6 +98,22 @@ def test_campaign_folders_and_rows_record_the_design(tmp_path, case):
 # ---------------------------------------------------------------- the inertia states
 
 
+def test_the_estimated_inertia_and_its_inverse_match_numpy(case):
+    """Ĵ of the inertia states and the adjugate Ĵ⁻¹ the kernel uses (issue 13) against
+    ``numpy.linalg.inv``, over θ̂ up to the bound and the case's products of inertia."""
+    model = estimator_model(case, FDI_DESIGNS["robust"])
+    bound = FDI_DESIGNS["robust"].inertia_bound
+    rng = np.random.default_rng(12)
+    j, j_inv = np.empty((3, 3)), np.empty((3, 3))
+    for theta in [np.zeros(3), np.full(3, bound), np.full(3, -bound)] + [
+        rng.uniform(-bound, bound, 3) for _ in range(20)
+    ]:
+        est.estimated_inertia_into(model.inertia, theta, j, j_inv)
+        np.testing.assert_array_equal(j, est.estimated_inertia(model.inertia, theta))
+        np.testing.assert_allclose(j_inv, np.linalg.inv(j), rtol=1e-13, atol=0)
+        np.testing.assert_allclose(j_inv @ j, np.eye(3), rtol=0, atol=1e-14)
+
+
 def test_inertia_columns_of_the_jacobian_match_central_differences(case):
     """∂ω̇/∂θ of (issue 12) against central differences of the truth dynamics (3.17)."""
     model = estimator_model(case, FDI_DESIGNS["inertia"])

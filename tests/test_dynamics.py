@@ -120,3 +120,30 @@ def test_external_torque_integrates_to_rate_and_angle():
     assert x[5] == pytest.approx(1e-3 * t / 200.0, rel=1e-12)
     angle = Rotation.from_quat(x[:4]).as_rotvec()
     np.testing.assert_allclose(angle, [0, 0.5 * 1e-3 * t**2 / 200.0, 0], atol=1e-12)
+
+
+def test_the_in_place_step_the_loops_take_equals_the_allocating_one():
+    """``rk4_step_into(x, ..., out=x)`` (the kernel's, issue 13) is ``rk4_step`` exactly.
+
+    With friction on, a wheel fault's factors and a work array full of NaN: a stage that
+    read the work array before writing it, or ``x`` after writing ``out``, would differ.
+    """
+    from aocs.core.dynamics import rk4_step_into
+
+    case = aocs.load_case()
+    rng = np.random.default_rng(8)
+    j = np.array([[3000.0, 12.0, -8.0], [12.0, 3500.0, 5.0], [-8.0, 5.0, 2500.0]])
+    axes = np.array(case.wheels.axes)
+    friction = np.array([0.005, 2e-5, 1.2])
+    factors = np.array([[1.0, 1.0], [3.0, 14.0], [1.0, 1.0], [1.0, 1.0]])
+    for _ in range(20):
+        q = rng.normal(size=4)
+        x = np.concatenate([q / np.linalg.norm(q), rng.normal(0, 0.01, 3), rng.normal(0, 200, 4)])
+        args = (
+            DT, rng.normal(0, 0.5, 3), rng.normal(0, 0.1, 4), rng.normal(0, 1e-4, 4), j,
+            np.linalg.inv(j), axes, 0.108, friction, factors,
+        )  # fmt: skip
+        expected = rk4_step(x, *args)
+        in_place = x.copy()
+        rk4_step_into(in_place, *args, np.full((5, 11), np.nan), in_place)
+        assert (in_place == expected).all()

@@ -858,3 +858,34 @@ def test_the_structured_prediction_equals_the_dense_textbook_one(case, n_states,
     est.propagate_covariance_into(p, phi, n_dynamic, qd, work)
     np.testing.assert_allclose(p, expected, rtol=1e-13, atol=1e-13 * np.abs(expected).max())
     assert (p == p.T).all()
+
+
+@pytest.mark.parametrize("rate_unit_states", [-1, 17])
+def test_the_update_reads_no_work_array_element_before_writing_it(rate_unit_states):
+    """The kernel passes its work arrays (issue 13): filled with NaN, the update is the same.
+
+    A random state and covariance of 20 states, with and without the rate unit's
+    misalignment states; the update with its own arrays is the reference.
+    """
+    rng = np.random.default_rng(21)
+    n = 20
+    x = rng.normal(0, 0.01, n)
+    x[0:3] = 0.0
+    x[6:10] = rng.normal(0, 100, 4)
+    a = rng.normal(size=(n, n)) * 1e-3
+    p = a @ a.T + 1e-6 * np.eye(n)
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    z = rng.normal(0, 1e-3, 13)
+    args = (rng.uniform(1e-10, 1e-6, 13), rng.normal(0, 0.01, 4), 0.108, 0.3)
+    outputs = []
+    for work in (None, np.full((7, n), np.nan)):
+        xk, pk, iv, ivar = x.copy(), p.copy(), np.zeros(13), np.zeros(13)
+        extra = () if work is None else (work, np.full(6, -(2**40), dtype=np.int64))
+        qk = est.measurement_update(
+            xk, pk, q, z, *args, iv, ivar, np.inf, rate_unit_states, *extra
+        )
+        outputs.append((xk, pk, qk, iv, ivar))
+    for own, given in zip(*outputs, strict=True):
+        assert (own == given).all()
+    assert np.isfinite(outputs[1][1]).all()
