@@ -59,9 +59,15 @@ from aocs.fdi.estimator import (
     INERTIA_STATE_NAMES,
     RATE_UNIT_STATE_NAMES,
     STATE_NAMES,
+    THRUSTER_ALIGNMENT_STATE_NAMES,
     estimator_model,
 )
-from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES, isolation_log_steps
+from aocs.fdi.isolation import (
+    RESIDUAL_GROUPS,
+    RESIDUAL_NAMES,
+    friction_shown,
+    isolation_log_steps,
+)
 from aocs.fdi.outcome import CROSSING_SCALES, first_effect_step, run_outcome
 from aocs.fdi.reconfiguration import (
     RECOVERY_DIAGNOSIS_S,
@@ -139,8 +145,10 @@ def _column_docs() -> dict[str, str]:
         cols[f"thruster{i}_command"] = f"commanded opening of thruster {i}, 0..1"
         cols[f"thruster{i}_opening"] = f"delivered (faulty) opening of thruster {i}, 0..1"
         cols[f"thruster{i}_force_N"] = f"delivered force magnitude of thruster {i}, N"
-    units = ["rad"] * 3 + ["rad/s"] * 7 + ["N m"] * 4 + ["-"] * 3 + ["rad"] * 3
-    names = STATE_NAMES + INERTIA_STATE_NAMES + RATE_UNIT_STATE_NAMES
+    units = ["rad"] * 3 + ["rad/s"] * 7 + ["N m"] * 4 + ["-"] * 3 + ["rad"] * 27
+    names = (
+        STATE_NAMES + INERTIA_STATE_NAMES + THRUSTER_ALIGNMENT_STATE_NAMES + RATE_UNIT_STATE_NAMES
+    )
     for name, unit in zip(names, units, strict=True):
         cols[f"est_{name}"] = f"filter estimate of {name} after the update, {unit}"
         cols[f"est_{name}_sigma"] = f"filter 1-sigma of {name}, sqrt(P_ii), {unit}"
@@ -355,6 +363,8 @@ def _loop_params(
             inertia_states=est.design.inertia_states,
             inertia_bound=est.design.inertia_bound,
             rate_unit_states=est.design.rate_unit_states,
+            alignment_states=est.design.thruster_alignment_states,
+            alignment_torque=est.alignment_torque,
             wheel_axes=est.wheel_axes,
             wheel_inertia=w.inertia_kg_m2,
             disturbance=np.array(case.spacecraft.disturbance_torque_Nm),
@@ -496,6 +506,7 @@ class RunResult:
         """
         if scale == 1.0:
             first, start, log = self.fdi.first_cross, self.fdi.log_start[0], self.fdi.decision_log
+            balance = self.fdi.log_balance
         else:
             hits = [j for j, c in enumerate(CROSSING_SCALES) if abs(float(scale) - c) <= 1e-9 * c]
             if not hits or self.fdi.scale_crossings.shape[0] != len(CROSSING_SCALES):
@@ -504,12 +515,19 @@ class RunResult:
             j = hits[0]
             first = self.fdi.scale_crossings[j]
             start, log = self.fdi.scale_log_start[j], self.fdi.scale_decision_log[j]
+            balance = self.fdi.scale_log_balance[j]
+        shown = None
+        if self.design is not None and self.design.momentum_isolation and start >= 0:
+            # the log's window: up to its length, or to the run's last step
+            steps = min(log.shape[0], self.case.simulation.n_steps - int(start)) - 1
+            shown = friction_shown(balance, self.case, steps)
         return run_outcome(
             self.fault,
             self._scenario.schedule,
             self.case.simulation.dt_s,
             first,
             log > 0.5 if start >= 0 else None,
+            friction_shown=shown,
         )
 
     def thruster_diagnosis(self) -> ThrusterDiagnosis | None:

@@ -51,6 +51,9 @@ from aocs.core.closed_loop import _residuals
 from aocs.core.cusum import cusum_update
 from aocs.core.dynamics import rk4_step_into
 from aocs.core.estimator import (
+    active_columns_into,
+    add_alignment_torque,
+    alignment_jacobian_into,
     attitude_measurement_into,
     discrete_process_noise_into,
     estimated_inertia_into,
@@ -172,6 +175,8 @@ def _propagation(
     q_psd,
     i0,
     r0,
+    alignment_torque,
+    a0,
 ):
     n_states = xh.shape[1]
     n_constant = 3 if r0 >= 0 else 0
@@ -182,6 +187,7 @@ def _propagation(
     ext = np.empty(3)
     inertia, inertia_inv = j0.copy(), j0_inv.copy()
     n_dynamic = n_states - n_constant
+    active_buffer = np.empty(n_dynamic, dtype=np.int64)
     p = np.empty((n_states, n_states))
     phi = np.empty((n_states, n_states))
     qd = np.empty((n_states, n_states))
@@ -199,6 +205,8 @@ def _propagation(
             for i in range(thrust_torque.shape[0]):
                 s += schedule[k, i] * thrust_torque[i, c]
             torque[c] = s
+        if a0 >= 0:
+            add_alignment_torque(schedule[k], alignment_torque, xh[k], a0, torque)
         for c in range(3):
             ext[c] = torque[c] + disturbance[c]
         if i0 >= 0:
@@ -209,10 +217,13 @@ def _propagation(
                 f, xh[k, 3:6], xh[k, 6:10], xh[k, 10:14], ext, u[k], inertia, inertia_inv,
                 diag, axes, jw,
             )  # fmt: skip
+        if a0 >= 0:
+            alignment_jacobian_into(f, schedule[k], alignment_torque, inertia_inv, a0)
         p[:, :] = ph[k]
-        transition_matrix_into(f, dt, n_dynamic, phi)
-        discrete_process_noise_into(f, q_psd, dt, n_dynamic, work, qd)
-        propagate_covariance_into(p, phi, n_dynamic, qd, work)
+        active = active_buffer[: active_columns_into(schedule[k], a0, n_dynamic, active_buffer)]
+        transition_matrix_into(f, dt, active, phi)
+        discrete_process_noise_into(f, q_psd, dt, active, work, qd)
+        propagate_covariance_into(p, phi, active, qd, work)
         x[0:4] = qh[k]
         x[4:7] = xh[k, 3:6]
         x[7:11] = xh[k, 6:10]
@@ -422,7 +433,8 @@ def stage_profile(fdi: bool | str = True, steps: int = 20_000, seed: int = 0) ->
         "filter_propagation": _per_step_us(
             _propagation, n, xh, ph, qh, p.reference.schedule, m.thrust_torque, u,
             p.reference.dt, m.inertia, m.inertia_inv, m.disturbance, m.wheel_axes,
-            m.wheel_inertia, m.q_psd, m.inertia_states, m.rate_unit_states,
+            m.wheel_inertia, m.q_psd, m.inertia_states, m.rate_unit_states, m.alignment_torque,
+            m.alignment_states,
         ),
         "measurement_update": _per_step_us(
             _update, n, xh, ph, qh, q_str, rate_m, speed_m, m.r_diag, u, m.wheel_inertia,

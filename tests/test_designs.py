@@ -18,7 +18,7 @@ from aocs.core.dynamics import state_derivative
 from aocs.fdi.calibration import Calibration, default_calibration
 from aocs.fdi.consistency import consistency_table
 from aocs.fdi.designs import FDI_DESIGNS, fdi_design
-from aocs.fdi.estimator import estimator_model, thruster_error_psd
+from aocs.fdi.estimator import estimator_model, thruster_alignment_axes, thruster_error_psd
 from aocs.model.uncertainty import UNCERTAINTY_SOURCES, draw_uncertainty
 from aocs.montecarlo import campaign
 from aocs.montecarlo.calibrate import calibrate
@@ -220,16 +220,76 @@ def test_rate_unit_states_converge_to_the_drawn_misalignment_within_3_sigma(case
     assert np.all(sig[-1] < 0.6 * prior)
 
 
-@pytest.mark.parametrize("uncertain", [False, "inertia", True])
-def test_robust_filter_consistency_app_b2(case, uncertain):
-    """App. B.2 with the robust filter: ≥ 99.5 % inside ±3σ, nominal and uncertain runs."""
+def _drawn_thruster_alignment(case, u):
+    """The drawn misalignments on the filter's two axes per thruster (the states' truth)."""
+    delta = u.thruster_angles_rad[:, None] * np.asarray(u.thruster_rotation_axes)  # (3.8)
+    return np.einsum("ikc,ik->ic", thruster_alignment_axes(case), delta).ravel()
+
+
+def test_thruster_alignment_torque_is_the_first_order_torque_error(case):
+    """F u r × (f' - f) of the truth's rotated directions (3.8), against the states' torque."""
+    thr = case.thrusters
+    torque = estimator_model(case, FDI_DESIGNS["robust"]).alignment_torque
+    axes = thruster_alignment_axes(case)
+    # the axes are orthonormal and normal to the nominal direction
+    for i in range(thr.count):
+        np.testing.assert_allclose(axes[i].T @ axes[i], np.eye(2), atol=1e-12)
+        np.testing.assert_allclose(thr.force_directions[i] @ axes[i], 0.0, atol=1e-12)
+    u = draw_uncertainty(case, np.random.default_rng(3))
+    exact = thr.max_thrust_N[:, None] * np.cross(
+        thr.positions_m, u.thruster_directions(case) - thr.force_directions
+    )
+    linear = np.einsum("ijc,ic->ij", torque, _drawn_thruster_alignment(case, u).reshape(12, 2))
+    # first order: the rest is O(δ²), δ ≈ 0.5° = 8.7 mrad
+    scale = np.abs(exact).max()
+    np.testing.assert_allclose(linear, exact, atol=2e-2 * scale)
+    assert np.abs(linear - exact).max() > 0.0
+
+
+@pytest.mark.parametrize("seed", [12, 31])
+def test_thruster_and_inertia_states_converge_with_every_source_on(case, seed):
+    """All of Table 5.3 on: δ̂ and θ̂ of the robust design stay within 3σ of the draw."""
     run = aocs.simulate(
-        seed=21, uncertain=uncertain, fdi="robust", calibration=calibration_for(case, "robust")
+        seed=seed, uncertain=True, fdi="robust", calibration=calibration_for(case, "robust")
+    )
+    u = run.uncertainty
+    a0 = FDI_DESIGNS["robust"].thruster_alignment_states
+    after_slew = run.t_s >= 2400.0
+    for name, sl, truth in [
+        ("thruster", slice(a0, a0 + 24), _drawn_thruster_alignment(case, u)),
+        ("inertia", slice(14, 17), u.inertia_rel_error),
+    ]:
+        est_ = run.traces.estimate[after_slew, sl]
+        sig = run.traces.sigma[after_slew, sl]
+        z = np.abs(est_ - truth) / sig
+        print(f"\n[{name} states, seed {seed}] max |x̂ - x|/σ {z.max():.2f}")
+        assert np.all(z <= 3.0)
+    # informative: every thruster's σ below its prior (σ_ε/√2) by the end of the run
+    prior = np.deg2rad(case.uncertainty.thruster_misalignment_deg) / np.sqrt(2.0)
+    assert np.all(run.traces.sigma[-1, a0 : a0 + 24] < prior)
+
+
+@pytest.mark.parametrize(
+    ("design", "uncertain"),
+    [
+        ("robust", False),
+        ("robust", "inertia"),
+        ("robust", True),
+        ("robust_thruster_noise", True),
+    ],
+)
+def test_robust_filter_consistency_app_b2(case, design, uncertain):
+    """App. B.2 with the robust filters: ≥ 99.5 % inside ±3σ, nominal and uncertain runs."""
+    run = aocs.simulate(
+        seed=21, uncertain=uncertain, fdi=design, calibration=calibration_for(case, design)
     )
     frame = run.to_frame()
-    assert list(frame.columns) == list(aocs.COLUMNS)  # the inertia and rate-unit states
+    columns = list(frame.columns)
+    assert columns == [c for c in aocs.COLUMNS if c in columns]
+    if design == "robust":  # every state of COLUMNS: inertia, thrusters', rate unit's
+        assert columns == list(aocs.COLUMNS)
     table = consistency_table(frame)
-    print(f"\n[robust consistency, {uncertain}]\n{table['within_pct'].round(2).to_string()}")
+    print(f"\n[{design} consistency, {uncertain}]\n{table['within_pct'].round(2).to_string()}")
     assert (table["within_pct"] >= 99.5).all()
 
 
@@ -256,7 +316,8 @@ def test_thruster_error_psd_matches_drawn_misalignments(case):
 
 def test_designs_without_the_thruster_term_have_none(case):
     assert not estimator_model(case).thruster_error_psd.any()
-    assert estimator_model(case, FDI_DESIGNS["robust"]).thruster_error_psd.any()
+    assert not estimator_model(case, FDI_DESIGNS["robust"]).thruster_error_psd.any()
+    assert estimator_model(case, FDI_DESIGNS["robust_thruster_noise"]).thruster_error_psd.any()
 
 
 # ---------------------------------------------------------------- filterpy cross-check
@@ -275,8 +336,20 @@ def _robust_inputs(case, run, model):
     return tr.q_str, tr.rate_meas, tr.wheel_speed_meas, tr.wheel_cmd, thr, sched
 
 
+def _commanded_torque(model, x, thr_k, sched_k):
+    """The thrusters' torque the filter predicts with: nominal, plus any misalignments'."""
+    a0 = model.design.thruster_alignment_states
+    if a0 < 0:
+        return thr_k
+    alpha = x[a0 : a0 + 24].reshape(12, 2)
+    return thr_k + np.einsum("i,ijc,ic->j", sched_k, model.alignment_torque, alpha)
+
+
 def _robust_predict_inputs(model, x, thr_k, u_k, sched_k, dt):
-    """Ĵ(θ̂), F (n×n), Φ, Q_d of the step, as the kernel forms them (issue 12)."""
+    """Ĵ(θ̂), F (n×n), Φ, Q_d of the step, as the kernel forms them (issue 12).
+
+    ``thr_k`` is :func:`_commanded_torque`'s.
+    """
     j = est.estimated_inertia(model.inertia, x[14:17])
     j_inv = np.linalg.inv(j)
     f14 = est.filter_jacobian(x[3:6], x[6:10], j, j_inv, model.wheel_axes, model.wheel_inertia)
@@ -294,6 +367,11 @@ def _robust_predict_inputs(model, x, thr_k, u_k, sched_k, dt):
         model.wheel_inertia,
     )
     f = est.padded_jacobian(f, model.p0_diag.shape[0])  # the rate-unit states: constants
+    a0 = model.design.thruster_alignment_states
+    if a0 >= 0:  # ∂ω̇/∂δ_i = Ĵ⁻¹ u_i F_i A_i [e_a e_b]
+        f = f.copy()
+        for i in range(12):
+            f[3:6, a0 + 2 * i : a0 + 2 * i + 2] = j_inv @ (sched_k[i] * model.alignment_torque[i])
     q = model.q_psd.copy()
     torque = np.einsum("i,iab->ab", sched_k**2, model.thruster_error_psd)
     q[3:6, 3:6] += j_inv @ torque @ j_inv.T
@@ -323,9 +401,10 @@ def _robust_prior(model, x, q_hat, thr_k, u_k, j, j_inv, dt):
 def _robust_fast_step(model, inputs, k, x, p, q, dt, limit=np.inf):
     """One kernel cycle of the robust filter: predict from step k, update with k+1."""
     q_str, rate, wheel, u, thr, sched = inputs
-    j, j_inv, _, phi, qd = _robust_predict_inputs(model, x, thr[k], u[k], sched[k], dt)
+    thr_k = _commanded_torque(model, x, thr[k], sched[k])
+    j, j_inv, _, phi, qd = _robust_predict_inputs(model, x, thr_k, u[k], sched[k], dt)
     p = est.propagate_covariance(p, phi, qd)
-    x, q = _robust_prior(model, x, q, thr[k], u[k], j, j_inv, dt)
+    x, q = _robust_prior(model, x, q, thr_k, u[k], j, j_inv, dt)
     z = np.r_[
         est.attitude_measurement(q_str[k + 1, 0], q),
         est.attitude_measurement(q_str[k + 1, 1], q),
@@ -349,27 +428,30 @@ def _robust_fast_step(model, inputs, k, x, p, q, dt, limit=np.inf):
     return x, p, q
 
 
-def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
+@pytest.mark.parametrize(("design", "n_states"), [("robust_thruster_noise", 20), ("robust", 44)])
+def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case, design, n_states):
     """The robust filter's sequential updates against filterpy's batch EKF, to 1e-9.
 
     Both start at K0 from the kernel's recorded posterior (P = diag σ²) and are fed the
     recorded measurements and inputs. Reference: ``filterpy.kalman.predict``/``update``
-    (13×13 S; H of (4.24) with zero columns for θ, and the rate unit's rows of the
-    misalignment states, ``h = ω + ε × ω`` linearised at the prior: the EKF's
+    (13×13 S; H of (4.24) with zero columns for θ and the thrusters' misalignments, and
+    the rate unit's rows of the misalignment states, ``h = ω + ε × ω`` linearised at the
+    prior: the EKF's
     ``y = z - h(x⁻)`` is passed to filterpy's linear update as ``z - h(x⁻) + H x⁻``), the
     MEKF reset (4.25)-(4.26) and the friction sign logic (4.27)-(4.29) written out;
     shared: the model, F, Φ and Q_d.
     """
     from filterpy.kalman import predict, update
 
-    run = aocs.simulate(seed=7, fdi="robust", calibration=calibration_for(case, "robust"))
-    model = estimator_model(case, FDI_DESIGNS["robust"])
+    run = aocs.simulate(seed=7, fdi=design, calibration=calibration_for(case, design))
+    model = estimator_model(case, FDI_DESIGNS[design])
     inputs = _robust_inputs(case, run, model)
     q_str, rate, wheel, u, thr, sched = inputs
     dt = case.simulation.dt_s
     n = model.p0_diag.shape[0]
     r0 = model.design.rate_unit_states
-    assert n == 20 and r0 == 17  # the inertia and the rate-unit states
+    a0 = model.design.thruster_alignment_states
+    assert n == n_states and r0 == n - 3  # the rate-unit states come last
     h_lin = np.zeros((13, n))
     h_lin[0:3, 0:3] = h_lin[3:6, 0:3] = np.eye(3)
     h_lin[9:13, 6:10] = np.eye(4)
@@ -383,12 +465,13 @@ def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
     pr = np.diag(tr.sigma[K0] ** 2)
     xf, qf, pf = xr.copy(), qr.copy(), pr.copy()
     jw, gamma = model.wheel_inertia, model.gamma
-    worst = {"x": 0.0, "P": 0.0, "q": 0.0}
-    theta_moved = eps_moved = 0.0
+    worst = {"x": 0.0, "P": 0.0, "P_in_sigmas": 0.0, "q": 0.0}
+    theta_moved = eps_moved = alignment_moved = 0.0
     for k in range(K0, K0 + N_CROSS):
         # reference
-        j, j_inv, _, phi, qd = _robust_predict_inputs(model, xr, thr[k], u[k], sched[k], dt)
-        x_prior, q_prior = _robust_prior(model, xr, qr, thr[k], u[k], j, j_inv, dt)
+        thr_k = _commanded_torque(model, xr, thr[k], sched[k])
+        j, j_inv, _, phi, qd = _robust_predict_inputs(model, xr, thr_k, u[k], sched[k], dt)
+        x_prior, q_prior = _robust_prior(model, xr, qr, thr_k, u[k], j, j_inv, dt)
         _, p_prior = predict(xr, pr, F=phi, Q=qd)
         z = np.r_[
             est.attitude_measurement(q_str[k + 1, 0], q_prior),
@@ -419,28 +502,37 @@ def test_robust_filter_equals_a_filterpy_reference_over_a_slew(case):
             x_post[10 + i] = sgn * (abs(tf_prior[i]) + sgn * inc)
         theta_moved = max(theta_moved, float(np.abs(x_post[14:17] - xr[14:17]).max()))
         eps_moved = max(eps_moved, float(np.abs(x_post[r0 : r0 + 3] - xr[r0 : r0 + 3]).max()))
+        if a0 >= 0:
+            moved = float(np.abs(x_post[a0 : a0 + 24] - xr[a0 : a0 + 24]).max())
+            alignment_moved = max(alignment_moved, moved)
         xr = x_post
         # package fast path
         xf, pf, qf = _robust_fast_step(model, inputs, k, xf, pf, qf, dt)
         scale = np.abs(xr) + 1e-3 * np.abs(tr.estimate[K0 : K0 + N_CROSS]).max(0) + 1e-300
         worst["x"] = max(worst["x"], float(np.max(np.abs(xf - xr) / scale)))
         d = np.sqrt(np.diag(pr))
-        worst["P"] = max(
-            worst["P"], float(np.max(np.abs(pf - pr) / (np.abs(pr) + 1e-6 * np.outer(d, d))))
-        )
+        # relative to the entry, below a correlation of 1e-5 relative to σ_i σ_j: with 44
+        # states, near-zero covariances are differences of sums that cancel, whose
+        # round-off shows only relative to the sum's own size (the second figure)
+        dd = np.outer(d, d)
+        worst["P"] = max(worst["P"], float(np.max(np.abs(pf - pr) / (np.abs(pr) + 1e-5 * dd))))
+        worst["P_in_sigmas"] = max(worst["P_in_sigmas"], float(np.max(np.abs(pf - pr) / dd)))
         worst["q"] = max(worst["q"], float(np.max(np.abs(qf - qr))))
     print(
-        f"\n[robust cross-check] {N_CROSS} steps from {K0}: {worst}, θ moved {theta_moved:.2e},"
+        f"\n[{design} cross-check] {N_CROSS} steps from {K0}: {worst}, θ moved {theta_moved:.2e},"
         f" ε moved {eps_moved:.2e}"
     )
     assert theta_moved > 0.0 and eps_moved > 0.0  # the added states were updated
-    assert max(worst.values()) <= 1e-9
+    assert (alignment_moved > 0.0) == (a0 >= 0)
+    assert max(worst["x"], worst["P"], worst["q"]) <= 1e-9
+    assert worst["P_in_sigmas"] <= 1e-13
 
 
-def test_robust_fast_path_reproduces_the_kernel_from_its_start(case):
+@pytest.mark.parametrize("design", ["robust_thruster_noise", "robust"])
+def test_robust_fast_path_reproduces_the_kernel_from_its_start(case, design):
     """From the kernel's initialisation, the offline fast path gives the recorded filter."""
-    run = aocs.simulate(seed=8, fdi="robust", calibration=calibration_for(case, "robust"))
-    model = estimator_model(case, FDI_DESIGNS["robust"])
+    run = aocs.simulate(seed=8, fdi=design, calibration=calibration_for(case, design))
+    model = estimator_model(case, FDI_DESIGNS[design])
     inputs = _robust_inputs(case, run, model)
     q_str, rate, wheel = inputs[:3]
     dt = case.simulation.dt_s

@@ -800,7 +800,7 @@ def test_friction_sign_logic_leaves_estimates_beyond_physical_friction_alone(mod
 # ---------------------------------------------------- the structured fast path (issue 13)
 
 
-@pytest.mark.parametrize("name", ["thesis", "inertia", "rate_unit", "robust"])
+@pytest.mark.parametrize("name", ["thesis", "inertia", "rate_unit", "alignment", "robust"])
 def test_the_block_structure_covers_every_non_zero_of_f_and_q(case, name):
     """The patterns the kernel iterates over hold every entry the model can make non-zero."""
     from aocs.fdi.designs import FDI_DESIGNS
@@ -823,6 +823,11 @@ def test_the_block_structure_covers_every_non_zero_of_f_and_q(case, name):
                 m.wheel_inertia,
             )  # fmt: skip
         f = est.padded_jacobian(f, n_states)
+        if design.estimate_thruster_alignment:
+            f = f.copy()
+            openings = rng.uniform(0.0, 1.0, 12)
+            a0 = design.thruster_alignment_states
+            est.alignment_jacobian_into(f, openings, m.alignment_torque, m.inertia_inv, a0)
         seen |= f != 0.0
         phi = scipy.linalg.expm(f * 0.1)
         outside = np.abs(phi[~est.transition_pattern(n_states, n_constant)])
@@ -833,7 +838,9 @@ def test_the_block_structure_covers_every_non_zero_of_f_and_q(case, name):
     assert not (m.q_psd != 0.0)[~est.process_noise_structure(n_states)].any()
 
 
-@pytest.mark.parametrize(("n_states", "n_constant"), [(14, 0), (17, 0), (17, 3), (20, 3)])
+@pytest.mark.parametrize(
+    ("n_states", "n_constant"), [(14, 0), (17, 0), (17, 3), (20, 3), (38, 0), (44, 3)]
+)
 def test_the_structured_prediction_equals_the_dense_textbook_one(case, n_states, n_constant):
     """Φ, Q_d and Φ P Φᵀ + Q_d from the blocks equal the dense (4.18)-(4.19) to round-off.
 
@@ -850,12 +857,13 @@ def test_the_structured_prediction_equals_the_dense_textbook_one(case, n_states,
     p = a @ a.T
     n_dynamic = n_states - n_constant
     phi, qd, work = (np.full((n_states, n_states), np.nan) for _ in range(3))
-    est.transition_matrix_into(f, dt, n_dynamic, phi)
+    active = np.arange(n_dynamic)
+    est.transition_matrix_into(f, dt, active, phi)
     np.testing.assert_allclose(phi, est.transition_matrix(f, dt), rtol=0, atol=1e-14)
-    est.discrete_process_noise_into(f, q, dt, n_dynamic, work, qd)
+    est.discrete_process_noise_into(f, q, dt, active, work, qd)
     np.testing.assert_allclose(qd, est.discrete_process_noise(f, q, dt), rtol=0, atol=1e-14)
     expected = est.propagate_covariance(p, phi, qd)
-    est.propagate_covariance_into(p, phi, n_dynamic, qd, work)
+    est.propagate_covariance_into(p, phi, active, qd, work)
     np.testing.assert_allclose(p, expected, rtol=1e-13, atol=1e-13 * np.abs(expected).max())
     assert (p == p.T).all()
 

@@ -1,19 +1,25 @@
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 import aocs
 from aocs.core import isolation as rule
+from aocs.core.wheels import friction_torque
+from aocs.fdi.estimator import estimator_model
 from aocs.fdi.isolation import (
     ISOLATION_LOG_S,
     LABELS,
+    MOMENTUM_TEST_QUANTILE,
     RESIDUAL_GROUPS,
     RESIDUAL_NAMES,
     equipment_of,
     fault_type_of,
+    friction_shown,
     isolate,
     isolate_sequence,
     isolation_log_steps,
+    momentum_balance_noise,
     signature_matrix,
 )
 from aocs.thesis import SAMPLE_FAULTS, SAMPLE_SEED
@@ -199,6 +205,46 @@ def test_isolate_sequence_falls_back_to_the_first_symptoms():
     assert isolate_sequence(_log(["att1_x"], ["att2_y"]))[0] == "unknown"
 
 
+def test_a_thrusters_match_gives_way_to_a_friction_the_balances_show():
+    """Issue 12: rate first, then wheel 2's friction; the balances decide which answers."""
+    log = _log(["rate_y"], ["rate_y", "wheel2_friction"], ["rate_y", "wheel2_friction"])
+    none = np.zeros(4, dtype=bool)
+    wheel2 = np.array([False, True, False, False])
+    assert isolate_sequence(log)[0] == "thrusters"  # Table 4.1 alone: the first match
+    assert isolate_sequence(log, none)[0] == "thrusters"
+    label, fired = isolate_sequence(log, wheel2)
+    assert label == "rw2_friction" and fired[RESIDUAL_NAMES.index("wheel2_friction")]
+    # a balance that shows another wheel, or a later match of a tachometer, changes nothing
+    assert isolate_sequence(log, np.array([True, False, False, False]))[0] == "thrusters"
+    tacho = _log(["rate_y"], ["wheel2_speed", "wheel2_friction"])
+    assert isolate_sequence(tacho, wheel2)[0] == "thrusters"
+    # and a log whose first match is a wheel's is read as before
+    first = _log(["wheel2_friction"], ["rate_y"])
+    assert isolate_sequence(first, wheel2)[0] == "rw2_friction"
+
+
+def test_friction_shown_reads_each_balance_against_its_noise(case):
+    """The wheel's own change must be significant, the body's not (χ² of the noise model)."""
+    body, wheels = momentum_balance_noise(case, 100)
+    chi1 = stats.chi2.ppf(MOMENTUM_TEST_QUANTILE, 1)
+    chi3 = stats.chi2.ppf(MOMENTUM_TEST_QUANTILE, 3)
+    balance = np.zeros((2, 7))
+    just_below = 0.99 * np.sqrt(chi1 * wheels[2])
+    balance[1, 5] = just_below
+    assert not friction_shown(balance, case, 100).any()
+    balance[1, 5] = just_below / 0.98
+    assert friction_shown(balance, case, 100).tolist() == [False, False, True, False]
+    # an external torque error of the body's own χ²₃ threshold vetoes it
+    direction = np.array([1.0, -2.0, 0.5])
+    scale = np.sqrt(chi3 / (direction @ np.linalg.solve(body, direction)))
+    balance[1, :3] = 1.01 * scale * direction
+    assert not friction_shown(balance, case, 100).any()
+    balance[1, :3] = 0.99 * scale * direction
+    assert friction_shown(balance, case, 100)[2]
+    balance[1, 0] = np.nan
+    assert not friction_shown(balance, case, 100).any()
+
+
 # ------------------------------------------------------------- faults before arming (9.3)
 # These run the closed loop: the decision log is kept by the kernel (aocs.core.closed_loop).
 
@@ -309,3 +355,67 @@ def test_recorded_redecision_equals_the_kernel(case, fault, uncertain):
     np.testing.assert_array_equal(log, run.fdi.decision_log)
     if fault.kind != "none" or uncertain:
         assert int(start[0]) >= 0  # the comparison covered a log
+
+
+# ------------------------------------------------------- the momentum balances (issue 12)
+# Independent truth: the truth dynamics conserve the total angular momentum but for the
+# external torques (3.17)-(3.18), and the wheel obeys (3.11) with its true friction; the
+# noise is the sensors' specification (momentum_balance_noise).
+
+WINDOW = 100  # the decision log's 10 s
+
+
+def _window_changes(run, starts):
+    b = run.traces.momentum_balance
+    return b[starts + WINDOW] - b[starts]
+
+
+def test_fault_free_balances_move_by_their_noise_alone(case):
+    """Non-overlapping 10-s windows of a fault-free run: χ² means of 3 (body), 1 (wheels)."""
+    run = aocs.simulate(seed=4, record_every=1)
+    starts = np.arange(600, 89_000, WINDOW)
+    y = _window_changes(run, starts)
+    body, wheels = momentum_balance_noise(case, WINDOW)
+    chi_body = np.einsum("ka,ka->k", y[:, :3], np.linalg.solve(body, y[:, :3].T).T)
+    chi_wheels = y[:, 3:] ** 2 / wheels
+    print(
+        f"\n[balances] χ² means: body {chi_body.mean():.2f}, wheels {chi_wheels.mean(0).round(2)}"
+    )
+    assert 2.5 < chi_body.mean() < 3.6
+    assert np.all((0.8 < chi_wheels.mean(0)) & (chi_wheels.mean(0) < 1.25))
+    # the test's quantile: about one window in 1000 beyond it
+    assert (chi_body > stats.chi2.ppf(MOMENTUM_TEST_QUANTILE, 3)).mean() < 0.01
+
+
+def test_a_leak_shows_in_the_body_balance_a_friction_fault_in_its_wheels(case):
+    """The balances' changes equal the truth's missing torques, integrated, within noise."""
+    dt = case.simulation.dt_s
+    body, wheels = momentum_balance_noise(case, WINDOW)
+    leak = aocs.simulate(aocs.Fault("leakage", 5, 0.1, t_f_s=3000.0), seed=2, record_every=1)
+    tr = leak.traces
+    model = estimator_model(case)
+    commanded = leak._scenario.schedule[: tr.rcs_torque.shape[0]] @ model.thrust_torque
+    starts = np.arange(30_000, 31_000, WINDOW)
+    y = _window_changes(leak, starts)
+    for s, change in zip(starts, y, strict=True):
+        missing = (tr.rcs_torque[s : s + WINDOW] - commanded[s : s + WINDOW]).sum(0) * dt
+        assert np.abs(missing).max() > 10 * np.sqrt(body.diagonal().max())  # a real signal
+        np.testing.assert_allclose(change[:3], missing, atol=5 * np.sqrt(body.diagonal()).max())
+        assert np.all(np.abs(change[3:]) < 5 * np.sqrt(wheels))  # the wheels keep to (3.11)
+    fault = aocs.Fault(
+        "rw_friction", 3, coulomb_magnitude=6.0, viscous_magnitude=2.0, t_f_s=3000.0
+    )
+    wheel = aocs.simulate(fault, seed=2, record_every=1)
+    tr = wheel.traces
+    w = case.wheels
+    nominal = np.vectorize(friction_torque)(  # the model's friction at the true speed
+        tr.wheel_speed, w.coulomb_friction_Nm, w.viscous_friction_Nm, w.viscous_exponent, 1.0, 1.0
+    )
+    y = _window_changes(wheel, starts)
+    for s, change in zip(starts, y, strict=True):
+        missing = (tr.friction[s : s + WINDOW, 2] - nominal[s : s + WINDOW, 2]).sum() * dt
+        assert abs(missing) > 5 * np.sqrt(wheels[2])
+        assert abs(change[5] - missing) < 5 * np.sqrt(wheels[2])
+        assert np.all(np.abs(np.delete(change[3:], 2)) < 5 * np.sqrt(wheels[0]))
+        chi_body = change[:3] @ np.linalg.solve(body, change[:3])
+        assert chi_body < stats.chi2.ppf(MOMENTUM_TEST_QUANTILE, 3)  # internal: H kept

@@ -37,6 +37,9 @@ from aocs.core.dimensions import (
 )
 from aocs.core.dynamics import rk4_step_into
 from aocs.core.estimator import (
+    active_columns_into,
+    add_alignment_torque,
+    alignment_jacobian_into,
     attitude_measurement_into,
     discrete_process_noise_into,
     estimated_inertia_into,
@@ -146,6 +149,10 @@ class FdiModel(NamedTuple):
     inertia_bound: float
     # first of the 3 rate-unit misalignment states ε (issue 12), or -1
     rate_unit_states: int
+    # first of the 24 thruster misalignment states, two angles a thruster (issue 12), or -1
+    alignment_states: int
+    # (12, 3, 2) torque per unit opening of a unit angle about each misalignment axis
+    alignment_torque: np.ndarray
     wheel_axes: np.ndarray  # (3, 4) nominal M
     wheel_inertia: float
     disturbance: np.ndarray  # (3,) T_D, N m
@@ -264,6 +271,9 @@ TRACE_SHAPES: dict[str, tuple[int, ...]] = {
     "wheel_cmd": (N_WHEELS,),  # motor torque commands, N m
     "rcs_torque": (3,),  # delivered thruster torque over step k, N m
     "estimate": ("n_states",),  # filter state after the update (δg reset to 0)
+    # the momentum balances of the measurements, the body's B(k) and each wheel's own
+    # (issue 12; see run_closed_loop)
+    "momentum_balance": (3 + N_WHEELS,),
     "sigma": ("n_states",),  # sqrt(diag P) after the update
     "q_hat": (4,),  # estimated attitude after the update
     "innovation": (N_MEASUREMENTS,),  # z - H x̂⁻
@@ -312,6 +322,11 @@ SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
     # each segment's H(b) - H(a) - Σ (T̂_thr(u) + T_D - ω × H) Δt from the measurements,
     # and [first alarm step, complete segments]
     "diagnosis_segments": (("n_diagnosis", 3), 0.0, np.float64),
+    # the momentum balances (the body's 3, each wheel's) at the first and the latest step
+    # of the decision log, and of the log of each crossing scale (issue 12,
+    # aocs.fdi.isolation.friction_shown)
+    "log_balance": ((2, 3 + N_WHEELS), np.nan, np.float64),
+    "scale_log_balance": (("n_scales", 2, 3 + N_WHEELS), np.nan, np.float64),
     "diagnosis_window": ((2,), -1, np.int64),
     # each wheel's own balance (3.11) over the same segments (aocs.fdi.wheel_faults): the
     # segment means of J_w ω_m - Σ u Δt, of -ζ_c Σ tanh(ω_m) Δt and of
@@ -433,16 +448,27 @@ def _filter_finite(x_hat: np.ndarray, p_hat: np.ndarray, q_hat: np.ndarray) -> b
 
 @njit(cache=True)
 def _measured_momentum(
-    rate_m: np.ndarray, speed_m: np.ndarray, model: FdiModel, out: np.ndarray
+    rate_m: np.ndarray, speed_m: np.ndarray, inertia: np.ndarray, model: FdiModel, out: np.ndarray
 ) -> None:
-    """``H = J ω + J_w M ω_w`` of the measured rate and wheel speeds, nominal model (3.17)."""
+    """``H = Ĵ ω + J_w M ω_w`` of the measured rate and wheel speeds (3.17), the filter's Ĵ."""
     for a in range(3):
         acc = 0.0
         for b in range(3):
-            acc += model.inertia[a, b] * rate_m[b]
+            acc += inertia[a, b] * rate_m[b]
         for i in range(N_WHEELS):
             acc += model.wheel_inertia * model.wheel_axes[a, i] * speed_m[i]
         out[a] = acc
+
+
+@njit(cache=True)
+def _log_balance(k: int, start: int, log_steps: int, balance: np.ndarray, out: np.ndarray) -> None:
+    """Keep the momentum balance at a decision log's first step and its latest (issue 12)."""
+    if start < 0 or k - start >= log_steps:
+        return
+    for a in range(balance.shape[0]):
+        if k == start:
+            out[0, a] = balance[a]
+        out[1, a] = balance[a]
 
 
 @njit(cache=True)
@@ -530,6 +556,7 @@ def run_closed_loop(
     n_states = p.fdi_model.p0_diag.shape[0]
     i0 = p.fdi_model.inertia_states
     r0 = p.fdi_model.rate_unit_states
+    a0 = p.fdi_model.alignment_states
     n_constant = 3 if r0 >= 0 else 0  # the rate-unit states come last (FdiDesign)
     xh = np.zeros(n_states)
     ph = np.zeros((n_states, n_states))
@@ -543,6 +570,7 @@ def run_closed_loop(
     # the states the dynamics see (the rest are constants), which fixes the blocks of F,
     # Φ and Q_d, and the work arrays
     n_dynamic = n_states - n_constant
+    active_buffer = np.empty(n_dynamic, dtype=np.int64)  # the columns of F in use this step
     phi = np.empty((n_states, n_states))
     qd = np.empty((n_states, n_states))
     work = np.empty((n_states, n_states))
@@ -594,9 +622,16 @@ def run_closed_loop(
     # the thruster diagnosis' window (issue 14): momentum at the segment's start and the
     # running Σ (T̂_thr + T_D - ω × H) of the segment
     diag_start = -1
-    h_meas = np.empty(3)
-    h_segment = np.empty(3)
-    rhs_sum = np.zeros(3)
+    # the momentum balance B(k) = H(k) - Σ_{j<k} (T̂_thr(u_j) + T_D - ω_j × H_j) Δt of the
+    # measurements, the filter's Ĵ and thruster model: constant but for the noise unless an
+    # external torque is missing from the model, so B(b) - B(a) is the torque error
+    # integrated over [a, b) (issue 14) and tells a thruster fault from a wheel's (issue 12)
+    h_meas = np.zeros(3)
+    # after the body's three, each wheel's own balance J_w ω_m(k) - Σ_{j<k} (u + T_f) Δt
+    # (3.11, T_f of the model): constant but for the noise unless its friction is faulty
+    balance = np.zeros(3 + N_WHEELS)
+    integrated = np.zeros(3 + N_WHEELS)  # the sums Σ_{j<k}
+    b_segment = np.empty(3)
     # each wheel's balance over the window: running Σ u Δt and friction regressors since
     # its start, and their sums over the segment (issue 14)
     wheel_run = np.zeros((N_WHEELS, 3))
@@ -783,15 +818,18 @@ def run_closed_loop(
                         break
         # the momentum balance over the window after the first alarm, from the
         # measurements and the assumed openings (aocs.fdi.thruster_faults)
+        if p.fdi.enabled:
+            _measured_momentum(rate_m, speed_m, inertia, p.fdi_model, h_meas)
+            for a in range(3):
+                balance[a] = h_meas[a] - integrated[a]
+            for i in range(N_WHEELS):
+                balance[3 + i] = wheel_inertia * speed_m[i] - integrated[3 + i]
         if diag_start >= 0 and summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
-            _measured_momentum(rate_m, speed_m, p.fdi_model, h_meas)
             if (k - diag_start) % p.fdi.diagnosis_segment_steps == 0:
                 done = (k - diag_start) // p.fdi.diagnosis_segment_steps
                 if done > 0:
                     for a in range(3):
-                        summary.diagnosis_segments[done - 1, a] = (
-                            h_meas[a] - h_segment[a] - rhs_sum[a] * p.reference.dt
-                        )
+                        summary.diagnosis_segments[done - 1, a] = balance[a] - b_segment[a]
                     for i in range(N_WHEELS):
                         for c in range(3):
                             summary.wheel_segments[done - 1, i, c] = (
@@ -799,18 +837,9 @@ def run_closed_loop(
                             )
                     summary.diagnosis_window[1] = done
                 for a in range(3):
-                    h_segment[a] = h_meas[a]
-                    rhs_sum[a] = 0.0
+                    b_segment[a] = balance[a]
                 wheel_sum[:, :] = 0.0
             if summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
-                for a in range(3):
-                    acc = p.fdi_model.disturbance[a]
-                    for i in range(p.fdi_model.thrust_torque.shape[0]):
-                        acc += p.reference.assumed_openings[k, i] * p.fdi_model.thrust_torque[i, a]
-                    b = (a + 1) % 3
-                    c = (a + 2) % 3
-                    acc -= rate_m[b] * h_meas[c] - rate_m[c] * h_meas[b]  # ω × H
-                    rhs_sum[a] += acc
                 for i in range(N_WHEELS):
                     wheel_sum[i, 0] += wheel_inertia * speed_m[i] - wheel_run[i, 0]
                     wheel_sum[i, 1] += wheel_run[i, 1]
@@ -823,6 +852,7 @@ def run_closed_loop(
             log_decisions(
                 k, g, p.fdi.thresholds, armed, lam_log, summary.decision_log, summary.log_start
             )
+            _log_balance(k, summary.log_start[0], p.fdi.log_steps, balance, summary.log_balance)
             for j in range(n_scales):
                 start = summary.scale_log_start[j]
                 if start < 0 or k - start < p.fdi.log_steps:
@@ -834,6 +864,13 @@ def run_closed_loop(
                         lam_log,
                         summary.scale_decision_log[j],
                         summary.scale_log_start[j : j + 1],
+                    )
+                    _log_balance(
+                        k,
+                        summary.scale_log_start[j],
+                        p.fdi.log_steps,
+                        balance,
+                        summary.scale_log_balance[j],
                     )
         if armed:
             for i in range(N_RESIDUALS):
@@ -913,17 +950,24 @@ def run_closed_loop(
                 tacho_ring[k % n_ring, :, 1] = u_rw
             elif k - diag_start <= n_ring:
                 summary.tacho_around_alarm[n_ring + k - diag_start - 1, :, 1] = u_rw
-        if diag_start >= 0 and summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
-            # J_w ω(k+1) = J_w ω(k) + (u + T_f) Δt (3.11), T_f at the measured speed
+        if p.fdi.enabled:
+            # J_w ω(k+1) = J_w ω(k) + (u + T_f) Δt (3.11), T_f of the model at the measured
+            # speed: each wheel's own balance, and its regressors over the diagnosis window
+            window = diag_start >= 0 and summary.diagnosis_window[1] < p.fdi.diagnosis_segments
             for i in range(N_WHEELS):
                 w = speed_m[i]
-                wheel_run[i, 0] += u_rw[i] * p.reference.dt
-                wheel_run[i, 1] -= p.fdi_model.friction[0] * math.tanh(w) * p.reference.dt
-                wheel_run[i, 2] -= (
+                drive = u_rw[i] * p.reference.dt
+                coulomb = -p.fdi_model.friction[0] * math.tanh(w) * p.reference.dt
+                viscous = -(
                     p.fdi_model.friction[1]
                     * math.copysign(abs(w) ** p.fdi_model.friction[2], w)
                     * p.reference.dt
                 )
+                integrated[3 + i] += drive + coulomb + viscous
+                if window:
+                    wheel_run[i, 0] += drive
+                    wheel_run[i, 1] += coulomb
+                    wheel_run[i, 2] += viscous
         for a in range(3):
             # x <- A x + B e, written out: BLAS calls on 4x4 blocks cost more than the math
             for i in range(order):
@@ -985,6 +1029,7 @@ def run_closed_loop(
             tr.wheel_cmd[r] = u_rw
             tr.rcs_torque[r] = t_thr
             tr.estimate[r] = xh
+            tr.momentum_balance[r] = balance
             for i in range(n_states):
                 tr.sigma[r, i] = math.sqrt(ph[i, i])
             tr.q_hat[r] = qh
@@ -1004,6 +1049,11 @@ def run_closed_loop(
                 for i in range(p.fdi_model.thrust_torque.shape[0]):
                     acc += p.reference.assumed_openings[k, i] * p.fdi_model.thrust_torque[i, j]
                 thr_torque_cmd[j] = acc
+            if a0 >= 0:  # the estimated misalignments' torque (issue 12)
+                add_alignment_torque(
+                    p.reference.assumed_openings[k], p.fdi_model.alignment_torque, xh, a0,
+                    thr_torque_cmd,
+                )  # fmt: skip
             if i0 >= 0:
                 estimated_inertia_into(p.fdi_model.inertia, xh[i0 : i0 + 3], inertia, inertia_inv)
             filter_jacobian_into(
@@ -1032,6 +1082,11 @@ def run_closed_loop(
                     p.fdi_model.wheel_axes,
                     wheel_inertia,
                 )
+            if a0 >= 0:
+                alignment_jacobian_into(
+                    f, p.reference.assumed_openings[k], p.fdi_model.alignment_torque,
+                    inertia_inv, a0,
+                )  # fmt: skip
             # the rate-unit states are constants: their rows and columns of f stay zero
             if p.fdi_model.thruster_noise:
                 # the misalignments' torque error at the commanded openings, in ω̇ (issue 12)
@@ -1050,14 +1105,24 @@ def run_closed_loop(
                                 acc += inertia_inv[a, c] * torque_psd[c, d] * inertia_inv[b, d]
                         q_step[3 + a, 3 + b] = p.fdi_model.q_psd[3 + a, 3 + b] + acc
             # Φ, Q_d and Φ P Φᵀ + Q_d on their blocks, in place (issue 13)
-            transition_matrix_into(f, p.reference.dt, n_dynamic, phi)
-            discrete_process_noise_into(f, q_step, p.reference.dt, n_dynamic, work, qd)
-            propagate_covariance_into(ph, phi, n_dynamic, qd, work)
+            n_active = active_columns_into(
+                p.reference.assumed_openings[k], a0, n_dynamic, active_buffer
+            )
+            active = active_buffer[:n_active]
+            transition_matrix_into(f, p.reference.dt, active, phi)
+            discrete_process_noise_into(f, q_step, p.reference.dt, active, work, qd)
+            propagate_covariance_into(ph, phi, active, qd, work)
             x_filter[0:4] = qh
             x_filter[4:7] = xh[3:6]
             x_filter[7:11] = xh[6:10]
             for j in range(3):
                 ext_cmd[j] = thr_torque_cmd[j] + p.fdi_model.disturbance[j]
+            for a in range(3):  # the balance's integral over this step: T̂_thr + T_D - ω × H
+                b = (a + 1) % 3
+                c = (a + 2) % 3
+                integrated[a] += (
+                    ext_cmd[a] - (rate_m[b] * h_meas[c] - rate_m[c] * h_meas[b])
+                ) * p.reference.dt
             propagate_state_into(
                 x_filter,
                 xh[10:14],

@@ -427,20 +427,124 @@ nominal_diagonal, wheel_axes, wheel_inertia
 
 
 @njit(cache=True)
+def add_alignment_torque(
+    openings: np.ndarray, alignment_torque: np.ndarray, x: np.ndarray, a0: int, out: np.ndarray
+) -> None:
+    """Add the estimated thruster misalignments' torque to ``out`` (3.8, issue 12).
+
+    ``Σ_i u_i F_i A_i [e_a e_b] δ̂_i`` (:func:`aocs.fdi.estimator.thruster_alignment_torque`),
+    the first-order torque error of the estimated misalignments at the openings: (4.17)'s
+    thruster torque on the estimated geometry.
+
+    Parameters
+    ----------
+    openings : ndarray, shape (12,)
+        Openings of the step.
+    alignment_torque : ndarray, shape (12, 3, 2)
+        Torque per unit opening and unit angle about each misalignment axis, N m.
+    x : ndarray, shape (n,)
+        Filter state; the misalignment angles of thruster i at ``a0 + 2 i``, ``a0 + 2 i + 1``.
+    a0 : int
+        Index of the first misalignment state.
+    out : ndarray, shape (3,)
+        The nominal thruster torque, to which the error is added, N m.
+    """
+    for i in range(alignment_torque.shape[0]):
+        u = openings[i]
+        if u > 0.0:
+            for j in range(3):
+                out[j] += u * (
+                    alignment_torque[i, j, 0] * x[a0 + 2 * i]
+                    + alignment_torque[i, j, 1] * x[a0 + 2 * i + 1]
+                )
+
+
+@njit(cache=True)
+def alignment_jacobian_into(
+    f: np.ndarray,
+    openings: np.ndarray,
+    alignment_torque: np.ndarray,
+    inertia_inv: np.ndarray,
+    a0: int,
+) -> None:
+    """The misalignment columns of F, ``∂ω̇/∂δ_i = Ĵ⁻¹ u_i F_i A_i [e_a e_b]`` (issue 12).
+
+    Zero while thruster i is closed: a misalignment is seen only when its thruster fires.
+
+    Parameters
+    ----------
+    f : ndarray, shape (n, n)
+        Jacobian F; its ω rows in the misalignment columns are written.
+    openings : ndarray, shape (12,)
+        Openings of the step.
+    alignment_torque : ndarray, shape (12, 3, 2)
+        As for :func:`add_alignment_torque`.
+    inertia_inv : ndarray, shape (3, 3)
+        The filter's Ĵ⁻¹.
+    a0 : int
+        Index of the first misalignment state.
+    """
+    for i in range(alignment_torque.shape[0]):
+        u = openings[i]
+        for c in range(2):
+            for a in range(3):
+                acc = 0.0
+                for b in range(3):
+                    acc += inertia_inv[a, b] * alignment_torque[i, b, c]
+                f[3 + a, a0 + 2 * i + c] = u * acc
+
+
+@njit(cache=True)
+def active_columns_into(openings: np.ndarray, a0: int, n_dynamic: int, out: np.ndarray) -> int:
+    """The columns the dynamic rows of F may hold this step, into ``out`` (issue 12).
+
+    Every state the dynamics see, ascending, less the misalignment states of the thrusters
+    closed this step (their columns of F are zero, :func:`alignment_jacobian_into`):
+    :func:`transition_matrix_into` and the products after it then skip those zeros.
+
+    Parameters
+    ----------
+    openings : ndarray, shape (12,)
+        Openings of the step.
+    a0 : int
+        Index of the first misalignment state, -1 for a design without them.
+    n_dynamic : int
+        How many of the first states the dynamics see.
+    out : ndarray of int64, shape (n_dynamic,)
+        Receives the columns.
+
+    Returns
+    -------
+    int
+        How many of ``out`` are set.
+    """
+    count = 0
+    for c in range(n_dynamic):
+        if a0 >= 0 and a0 <= c < a0 + 2 * openings.shape[0] and openings[(c - a0) // 2] <= 0.0:
+            continue
+        out[count] = c
+        count += 1
+    return count
+
+
+@njit(cache=True)
 def jacobian_structure(n_states: int, constant_states: int = 0) -> np.ndarray:
     """Where F (4.18) can be non-zero: its blocks, from :func:`filter_jacobian` (issue 13).
 
     With the blocks g (δg, 0:3), w (ω, 3:6), s (ω_w, 6:10), t (T_f, 10:14) and i (θ,
     14:17, the inertia states of :func:`inertia_jacobian`): ``F_gg = -[ω×]``,
     ``F_gw = ½ I``, ``F_ww``, ``F_ws``, ``F_wt``, ``F_wi`` dense, ``F_st = I / J_w``;
-    every other block is zero (T_f and θ are random walks, ω_w sees only T_f). The last
+    every other block is zero (T_f and θ are random walks, ω_w sees only T_f). The
+    thrusters' misalignment states after θ (issue 12) are constants the body rate sees
+    (:func:`alignment_jacobian_into`): ω rows only, like θ's. The last
     ``constant_states`` states (the rate unit's misalignment, issue 12) are constants
     the dynamics do not see: their rows and columns are zero.
 
     Parameters
     ----------
     n_states : int
-        14 (4.16), 17 or 20; the blocks beyond 14 are θ's, then the constants.
+        14 (4.16), more for a robust design: the blocks beyond 14 are θ's and the
+        thrusters' misalignments, then the constants.
     constant_states : int, default 0
         How many of the last states are constants.
 
@@ -532,7 +636,7 @@ def transition_pattern(n_states: int, constant_states: int = 0) -> np.ndarray:
 
 
 @njit(cache=True)
-def transition_matrix_into(f: np.ndarray, dt: float, n_dynamic: int, phi: np.ndarray) -> None:
+def transition_matrix_into(f: np.ndarray, dt: float, active: np.ndarray, phi: np.ndarray) -> None:
     """Φ ≈ I + F Δt + (F Δt)²/2 of (4.18) into ``phi``, from F's blocks (issue 13).
 
     With the blocks of :func:`jacobian_structure` (g 0:3, w 3:6, s 6:10, t 10:14, θ
@@ -548,25 +652,31 @@ def transition_matrix_into(f: np.ndarray, dt: float, n_dynamic: int, phi: np.nda
         Jacobian F on :func:`jacobian_structure`.
     dt : float
         Step, s.
-    n_dynamic : int
-        The states the dynamics see (14, or 17 with θ); the rest are constants.
+    active : ndarray of int64
+        The columns the dynamic rows of F may hold this step, ascending from 0, 1, 2:
+        every state the dynamics see (14, 17 with θ, ...), less any thruster misalignment
+        state whose thruster is closed (its column of F is zero, :func:`alignment_jacobian_into`);
+        the rest are constants.
     phi : ndarray, shape (n, n)
         Output Φ.
     """
     n = f.shape[0]
+    n_active = active.shape[0]
     h = 0.5 * dt * dt
     for i in range(n):
         for j in range(n):
             phi[i, j] = 0.0
         phi[i, i] = 1.0
     for a in range(3):  # g rows
-        for c in range(n_dynamic):
+        for t in range(n_active):
+            c = active[t]
             acc = 0.0
             for k in range(6):
                 acc += f[a, k] * f[k, c]
             phi[a, c] += f[a, c] * dt + h * acc
     for a in range(3, 6):  # w rows
-        for c in range(3, n_dynamic):
+        for t in range(3, n_active):
+            c = active[t]
             acc = 0.0
             for k in range(3, 6):
                 acc += f[a, k] * f[k, c]
@@ -582,7 +692,7 @@ def discrete_process_noise_into(
     f: np.ndarray,
     q: np.ndarray,
     dt: float,
-    n_dynamic: int,
+    active: np.ndarray,
     fq: np.ndarray,
     qd: np.ndarray,
 ) -> None:
@@ -602,7 +712,7 @@ def discrete_process_noise_into(
         Process noise PSD Q (4.19) on :func:`process_noise_structure`, symmetric.
     dt : float
         Step, s.
-    n_dynamic : int
+    active : ndarray of int64
         As for :func:`transition_matrix_into`.
     fq : ndarray, shape (n, n)
         Work array: receives G = F Q.
@@ -610,6 +720,7 @@ def discrete_process_noise_into(
         Output Q_d.
     """
     n = f.shape[0]
+    n_active = active.shape[0]
     for i in range(n):
         for j in range(n):
             fq[i, j] = 0.0
@@ -625,7 +736,8 @@ def discrete_process_noise_into(
             for k in range(3, 6):
                 acc += f[a, k] * q[k, c]
             fq[a, c] = acc
-        for c in range(6, n_dynamic):
+        for t in range(6, n_active):
+            c = active[t]
             fq[a, c] = f[a, c] * q[c, c]
     for i in range(6, 10):  # s rows: F_st Q_tt
         fq[i, i + 4] = f[i, i + 4] * q[i + 4, i + 4]
@@ -638,7 +750,8 @@ def discrete_process_noise_into(
                 for k in range(6):
                     acc += fq[i, k] * f[j, k]
             elif j < 6:
-                for k in range(3, n_dynamic):
+                for t in range(3, n_active):
+                    k = active[t]
                     acc += fq[i, k] * f[j, k]
             elif j < 10:
                 acc = fq[i, j + 4] * f[j, j + 4]
@@ -651,7 +764,7 @@ def discrete_process_noise_into(
 def propagate_covariance_into(
     p: np.ndarray,
     phi: np.ndarray,
-    n_dynamic: int,
+    active: np.ndarray,
     qd: np.ndarray,
     m: np.ndarray,
 ) -> None:
@@ -668,7 +781,7 @@ def propagate_covariance_into(
         Covariance after the update; replaced by the predicted one.
     phi : ndarray, shape (n, n)
         Transition Φ.
-    n_dynamic : int
+    active : ndarray of int64
         As for :func:`transition_matrix_into`.
     qd : ndarray, shape (n, n)
         Discrete process noise, symmetric.
@@ -676,12 +789,14 @@ def propagate_covariance_into(
         Work array: receives Φ P.
     """
     n = p.shape[0]
+    n_active = active.shape[0]
     for i in range(n):
         if i < 6:
             lo = 0 if i < 3 else 3
             for j in range(n):
                 m[i, j] = 0.0
-            for k in range(lo, n_dynamic):
+            for t in range(lo, n_active):
+                k = active[t]
                 a = phi[i, k]
                 for j in range(n):
                     m[i, j] += a * p[k, j]
@@ -698,7 +813,8 @@ def propagate_covariance_into(
             acc = qd[i, j]
             if j < 6:
                 lo = 0 if j < 3 else 3
-                for k in range(lo, n_dynamic):
+                for t in range(lo, n_active):
+                    k = active[t]
                     acc += m[i, k] * phi[j, k]
             elif j < 10:
                 acc += m[i, j] * phi[j, j] + m[i, j + 4] * phi[j, j + 4]

@@ -11,7 +11,10 @@ and by the re-decision of a recorded run for other thresholds
    the fault acts its crossings are logged (unheld), opened only by the rate and wheel
    residuals (6..16) that Table 4.1 isolates with.
 2. **The reading** (:func:`isolate_log`): the first logged λ(k) that matches a column of
-   Table 4.1 (:func:`match_signature`) decides; if none does, the first symptoms: the
+   Table 4.1 (:func:`match_signature`) decides (for a design that reads the momentum
+   balances, a thrusters' match gives way to a later friction match of a wheel whose own
+   balance shows its friction off the model while the body's shows no external torque
+   error, issue 12); if none does, the first symptoms: the
    first λ(k) with a wheel residual names the wheel when they all belong to one wheel,
    tachometer if its speed residual is among them, friction if only its friction residual
    is. A run whose log never opened (no alarm at or after the fault's first effect) is
@@ -94,13 +97,23 @@ def match_signature(fired: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def isolate_log(log: np.ndarray) -> tuple[int, int]:
+def isolate_log(log: np.ndarray, friction_shown: np.ndarray) -> tuple[int, int]:
     """Read a decision log (4.38): the first matching λ(k), else the first symptoms.
+
+    Where ``friction_shown`` marks a wheel (the momentum balances over the log's window
+    show that wheel's friction off its model and no external torque error,
+    :func:`aocs.fdi.isolation.friction_shown`; issue 12), a thrusters' match gives way to
+    a later λ(k) of the log that matches that wheel's friction: a thruster fault changes
+    the body's total angular momentum, a wheel's friction only moves momentum between the
+    wheel and the body (3.17)-(3.18), and its torque step moves the rate residuals first,
+    before the friction estimate follows.
 
     Parameters
     ----------
     log : ndarray, shape (m, 17)
         λ(k) of the m logged steps, 0/1 or bool (rows after the run's end are zeros).
+    friction_shown : ndarray of bool, shape (4,)
+        The wheels whose balance shows a friction fault; all False for Table 4.1 alone.
 
     Returns
     -------
@@ -112,6 +125,11 @@ def isolate_log(log: np.ndarray) -> tuple[int, int]:
     for r in range(log.shape[0]):
         code = match_signature(log[r])
         if code != UNKNOWN:
+            if code == THRUSTERS:
+                for later in range(r + 1, log.shape[0]):
+                    wheel_code = match_signature(log[later])
+                    if FRICTION <= wheel_code < UNKNOWN and friction_shown[wheel_code - FRICTION]:
+                        return wheel_code, later
             return code, r
     # no λ(k) matches: the filter's coupling spread a wheel fault to the other wheels'
     # residuals before the faulty wheel's signature was complete; the first symptoms decide

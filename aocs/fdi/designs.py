@@ -16,13 +16,24 @@ selects one by name (:data:`FDI_DESIGNS`); ``fdi=True`` is the thesis' design an
 * ``"rate_unit"``: the estimation remedy for the rate unit: the filter also estimates the
   rate unit's small misalignment rotation ε (3 constant states), ``ω_m = ω + ε × ω``
   (3.15 to first order), observable whenever the body turns.
-* ``"robust"``: the best combination found (see ``environment-notes.md``).
+* ``"alignment"``: the estimation remedy for the thrusters: the filter also estimates
+  each thruster's misalignment (3.8) as two small angles (24 constant states), whose
+  torque error at the commanded openings enters the model (4.17).
+* ``"thruster_noise"``, ``"baseline"``: the remedies that adapt the test (process noise
+  of the thrusters' misalignment torque by the openings; a per-run baseline of the
+  attitude residuals).
+* ``"robust_thruster_noise"``: the previous best combination, which took the thrusters'
+  misalignment torque as process noise; kept for the comparison.
+* ``"robust"``: the best combination found (see ``environment-notes.md``): inertia,
+  thruster- and rate-unit-misalignment states, the attitude baseline, the friction hold,
+  and isolation that reads the momentum balance.
 
 Examples
 --------
 >>> from aocs.fdi.designs import FDI_DESIGNS, fdi_design
 >>> sorted(FDI_DESIGNS)
-['baseline', 'inertia', 'rate_unit', 'robust', 'thesis', 'thruster_noise']
+['alignment', 'baseline', 'inertia', 'rate_unit', 'robust', 'robust_thruster_noise', 'thesis',
+ 'thruster_noise']
 >>> fdi_design(True).name, fdi_design(False)
 ('thesis', None)
 """
@@ -33,6 +44,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from aocs._validate import Boolean, Options, check_parameters
+from aocs.core.dimensions import N_THRUSTERS
 
 __all__ = ["FdiDesign", "FDI_DESIGNS", "DEFAULT_DESIGN", "FDI_CHOICES", "fdi_design"]
 
@@ -82,6 +94,17 @@ class FdiDesign:
         ``J_w |ω̂_w| < γ``, and for this long after: at a zero crossing the Coulomb
         friction changes sign faster than the estimate can follow, a transient of the
         known excitation that no fault-free nominal run shows.
+    estimate_thruster_alignment : bool
+        The filter estimates each thruster's misalignment (3.8) as two small angles about
+        two fixed axes normal to its nominal direction (24 constant states after any
+        inertia states), whose torque error ``F u r × (δ × f)`` enters (4.17) at the
+        commanded openings.
+    momentum_isolation : bool
+        Isolation reads the momentum balances over the decision log's window
+        (:func:`aocs.fdi.isolation.friction_shown`): when a wheel's own balance shows its
+        friction off the model and the body's shows no external torque error, a
+        thrusters' signature gives way to a later friction signature of that wheel
+        (:func:`aocs.core.isolation.isolate_log`).
     """
 
     name: str
@@ -94,11 +117,18 @@ class FdiDesign:
     baseline_time_constant_s: float = 0.0
     baseline_groups: tuple[str, ...] = ()
     friction_hold_s: float = 0.0
+    estimate_thruster_alignment: bool = False
+    momentum_isolation: bool = False
 
     @property
     def n_states(self) -> int:
-        """Number of filter states: 14 (4.16), 3 more for each of two sets of states."""
-        return 14 + 3 * self.estimate_inertia + 3 * self.estimate_rate_unit_alignment
+        """Number of filter states: 14 (4.16), then inertia, thruster and rate-unit sets."""
+        return (
+            14
+            + 3 * self.estimate_inertia
+            + 2 * N_THRUSTERS * self.estimate_thruster_alignment
+            + 3 * self.estimate_rate_unit_alignment
+        )
 
     @property
     def inertia_states(self) -> int:
@@ -106,17 +136,25 @@ class FdiDesign:
         return 14 if self.estimate_inertia else -1
 
     @property
+    def thruster_alignment_states(self) -> int:
+        """Index of the first thruster misalignment state, or -1 for none."""
+        if not self.estimate_thruster_alignment:
+            return -1
+        return 14 + 3 * self.estimate_inertia
+
+    @property
     def rate_unit_states(self) -> int:
         """Index of the first rate-unit misalignment state, or -1 for none."""
         if not self.estimate_rate_unit_alignment:
             return -1
-        return 14 + 3 * self.estimate_inertia
+        return 14 + 3 * self.estimate_inertia + 2 * N_THRUSTERS * self.estimate_thruster_alignment
 
 
 _INERTIA = dict(estimate_inertia=True, inertia_random_walk_per_sqrt_s=1.0e-5)
 _THRUSTER = dict(thruster_error_correlation_s=10.0)
 _BASELINE = dict(baseline_time_constant_s=1000.0, baseline_groups=("attitude",))
 _RATE_UNIT = dict(estimate_rate_unit_alignment=True)
+_ALIGNMENT = dict(estimate_thruster_alignment=True)
 
 #: The designs by name.
 FDI_DESIGNS: dict[str, FdiDesign] = {
@@ -133,14 +171,28 @@ FDI_DESIGNS: dict[str, FdiDesign] = {
     "rate_unit": FdiDesign(
         "rate_unit", "thesis + rate-unit misalignment as filter states", **_RATE_UNIT
     ),
-    "robust": FdiDesign(
-        "robust",
+    "alignment": FdiDesign(
+        "alignment", "thesis + thruster misalignments as filter states", **_ALIGNMENT
+    ),
+    "robust_thruster_noise": FdiDesign(
+        "robust_thruster_noise",
         "inertia and rate-unit states + thruster-misalignment process noise + attitude baseline",
         **_INERTIA,
         **_RATE_UNIT,
         **_THRUSTER,
         **_BASELINE,
         friction_hold_s=30.0,
+    ),
+    "robust": FdiDesign(
+        "robust",
+        "inertia, thruster- and rate-unit-misalignment states + attitude baseline"
+        " + momentum-balance isolation",
+        **_INERTIA,
+        **_ALIGNMENT,
+        **_RATE_UNIT,
+        **_BASELINE,
+        friction_hold_s=30.0,
+        momentum_isolation=True,
     ),
 }
 

@@ -31,7 +31,10 @@ __all__ = [
     "STATE_NAMES",
     "INERTIA_STATE_NAMES",
     "RATE_UNIT_STATE_NAMES",
+    "THRUSTER_ALIGNMENT_STATE_NAMES",
     "thruster_error_psd",
+    "thruster_alignment_axes",
+    "thruster_alignment_torque",
 ]
 
 #: Names of the 14 filter states (4.16).
@@ -56,6 +59,12 @@ RATE_UNIT_STATE_NAMES = (
     "rate_unit_misalignment_x",
     "rate_unit_misalignment_y",
     "rate_unit_misalignment_z",
+)
+
+#: Names of the thruster misalignment states (issue 12): per thruster, the small rotation
+#: δ_i = a_i e_a + b_i e_b normal to its nominal direction (:func:`thruster_alignment_axes`), rad.
+THRUSTER_ALIGNMENT_STATE_NAMES = tuple(
+    f"thruster{i}_misalignment_{c}" for i in range(1, 13) for c in "ab"
 )
 
 
@@ -92,6 +101,9 @@ class EstimatorModel:
     thruster_error_psd : ndarray, shape (12, 3, 3)
         Per thruster, the body-torque PSD its misalignment adds per unit opening squared
         (:func:`thruster_error_psd`); zeros for a design without it.
+    alignment_torque : ndarray, shape (12, 3, 2)
+        Per thruster, the body torque per unit opening of a unit rotation about each of its
+        two misalignment axes (:func:`thruster_alignment_torque`).
     """
 
     inertia: np.ndarray
@@ -107,13 +119,15 @@ class EstimatorModel:
     worst_case: tuple[int, ...]
     design: FdiDesign
     thruster_error_psd: np.ndarray
+    alignment_torque: np.ndarray
 
     @property
     def state_names(self) -> tuple[str, ...]:
-        """Names of the filter states: the thesis', any inertia, any rate-unit states."""
+        """Names of the filter states: the thesis', any inertia, thruster, rate-unit states."""
         return (
             STATE_NAMES
             + (INERTIA_STATE_NAMES if self.design.estimate_inertia else ())
+            + (THRUSTER_ALIGNMENT_STATE_NAMES if self.design.estimate_thruster_alignment else ())
             + (RATE_UNIT_STATE_NAMES if self.design.estimate_rate_unit_alignment else ())
         )
 
@@ -175,6 +189,60 @@ def thruster_error_psd(case: StudyCase, correlation_s: float) -> np.ndarray:
     return out
 
 
+def thruster_alignment_axes(case: StudyCase) -> np.ndarray:
+    """Two orthonormal axes normal to each thruster's nominal direction (issue 12).
+
+    A misalignment (3.8) is a small rotation δ_i normal to f_i; the filter estimates its
+    two components ``δ_i = a_i e_a + b_i e_b`` on these axes: ``e_a`` is f_i crossed with
+    the body axis least aligned with it, normalised, and ``e_b = f_i × e_a``.
+
+    Parameters
+    ----------
+    case : StudyCase
+        Nominal thruster directions.
+
+    Returns
+    -------
+    ndarray, shape (12, 3, 2)
+        Columns e_a, e_b of each thruster.
+    """
+    dirs = case.thrusters.force_directions
+    out = np.zeros((dirs.shape[0], 3, 2))
+    for i, f in enumerate(dirs):
+        e_a = np.cross(f, np.eye(3)[int(np.argmin(np.abs(f)))])
+        e_a /= np.linalg.norm(e_a)
+        out[i, :, 0] = e_a
+        out[i, :, 1] = np.cross(f, e_a)
+    return out
+
+
+def thruster_alignment_torque(case: StudyCase) -> np.ndarray:
+    """Body torque of each thruster per unit opening and unit misalignment angle (issue 12).
+
+    To first order a thruster rotated by δ normal to f delivers ``F (f + δ × f)`` (3.8),
+    so the torque error at opening u is ``F u r × (δ × f) = F u A δ`` with
+    ``A = -[r×][f×]`` (as in :func:`thruster_error_psd`); on the axes of
+    :func:`thruster_alignment_axes`, ``F A [e_a e_b]``.
+
+    Parameters
+    ----------
+    case : StudyCase
+        Nominal thruster geometry.
+
+    Returns
+    -------
+    ndarray, shape (12, 3, 2)
+        N m per unit opening per rad.
+    """
+    thr = case.thrusters
+    axes = thruster_alignment_axes(case)
+    out = np.zeros_like(axes)
+    for i in range(thr.count):
+        a = -_cross_matrix(thr.positions_m[i]) @ _cross_matrix(thr.force_directions[i])
+        out[i] = thr.max_thrust_N[i] * a @ axes[i]
+    return out
+
+
 def _cross_matrix(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
@@ -223,6 +291,12 @@ def _model(case: StudyCase, design: FdiDesign) -> EstimatorModel:
         q = np.pad(q, (0, 3))
         q[14:17, 14:17] = design.inertia_random_walk_per_sqrt_s**2 * np.eye(3)
         p0 = np.concatenate([p0, [case.uncertainty.inertia_rel_sigma**2] * 3])
+    if design.estimate_thruster_alignment:
+        # δ_i: constants from 0; Table 5.3 draws an angle of σ about an axis uniform in
+        # the plane normal to f_i, so each of the two components has the variance σ²/2
+        q = np.pad(q, (0, 2 * thr.count))
+        sigma_thr = np.deg2rad(case.uncertainty.thruster_misalignment_deg)
+        p0 = np.concatenate([p0, [sigma_thr**2 / 2.0] * (2 * thr.count)])
     if design.estimate_rate_unit_alignment:
         # ε: a constant from 0; the table draws an angle of σ about an axis uniform on the
         # sphere (aocs.model.uncertainty), so each component has the variance σ²/3
@@ -247,6 +321,7 @@ def _model(case: StudyCase, design: FdiDesign) -> EstimatorModel:
         worst_case=worst,
         design=design,
         thruster_error_psd=thruster_error_psd(case, design.thruster_error_correlation_s),
+        alignment_torque=thruster_alignment_torque(case),
     )
 
 

@@ -25,9 +25,11 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from aocs.core import isolation as _rule
 from aocs.core.dimensions import N_RESIDUALS, N_WHEELS, RESIDUAL_GROUP_STARTS
+from aocs.model.case import StudyCase
 
 __all__ = [
     "RESIDUAL_NAMES",
@@ -40,6 +42,9 @@ __all__ = [
     "isolate",
     "isolate_sequence",
     "isolation_log_steps",
+    "MOMENTUM_TEST_QUANTILE",
+    "momentum_balance_noise",
+    "friction_shown",
     "equipment_of",
     "fault_type_of",
 ]
@@ -142,7 +147,98 @@ def isolate(fired: np.ndarray) -> str:
     return LABELS[_rule.match_signature(fired.astype(np.float64))]
 
 
-def isolate_sequence(decision_log: np.ndarray) -> tuple[str, np.ndarray]:
+#: The significance of the momentum-balance tests of :func:`friction_shown`: a
+#: fault-free window reads as a friction fault, or as an external torque error, once in
+#: 1000; a fault that moves the rate residuals first reads far beyond it.
+MOMENTUM_TEST_QUANTILE = 0.999
+
+
+def momentum_balance_noise(case: StudyCase, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Noise of the momentum balances' change over ``steps`` steps (issue 12).
+
+    The body's ``B = H - Σ (T̂_thr + T_D - ω × H) Δt`` with ``H = J ω_m + J_w M ω_w,m``
+    (3.17): each end carries the rate unit's and the tachometers' white noise (3.14,
+    3.16), ``J Jᵀ σ_ω² + J_w² M Mᵀ σ_t²``; the wheels' motor noise is internal and the
+    thrusters' force noise, integrated, orders of magnitude less. Each wheel's own
+    ``J_w ω_m - Σ (u + T_f) Δt`` (3.11): its tachometer at both ends, and the motor
+    torque noise summed over the steps, ``steps (σ_u Δt)²``. Nominal J and M, the FDI
+    system's model.
+
+    Parameters
+    ----------
+    case : StudyCase
+        Nominal inertia, wheels and sensors.
+    steps : int
+        Length of the window, steps.
+
+    Returns
+    -------
+    body : ndarray, shape (3, 3)
+        Covariance of the body's balance change, (N m s)².
+    wheels : ndarray, shape (4,)
+        Variance of each wheel's, (N m s)².
+    """
+    j = np.asarray(case.spacecraft.inertia_kg_m2, dtype=float)
+    m = np.asarray(case.wheels.axes, dtype=float)
+    tacho = case.wheels.inertia_kg_m2 * case.sensors.tachometer_noise_rad_s
+    body = 2.0 * (case.sensors.rmu_noise_rad_s**2 * j @ j.T + tacho**2 * m @ m.T)
+    motor = case.wheels.torque_noise_Nm * case.simulation.dt_s
+    wheels = np.full(m.shape[1], 2.0 * tacho**2 + steps * motor**2)
+    return body, wheels
+
+
+def friction_shown(balance: np.ndarray, case: StudyCase, steps: int) -> np.ndarray:
+    """The wheels whose own balance shows a friction fault while the body's shows none.
+
+    Over a decision log's window (the kernel's ``log_balance``: the balances at its first
+    and latest step), a wheel friction fault moves momentum between the wheel and the
+    body only: the wheel's own balance (3.11) changes by the torque its model misses, the
+    body's total (3.17)-(3.18) does not. A thruster fault does the opposite: the body's
+    changes by the missing thruster torque, every wheel keeps to its model. A wheel is
+    marked when its change is significant (χ²₁ beyond the :data:`MOMENTUM_TEST_QUANTILE`
+    quantile) and the body's is not (χ²₃ below it).
+
+    Parameters
+    ----------
+    balance : ndarray, shape (2, 7)
+        The body's three balances and each wheel's, at the window's first and latest step.
+    case : StudyCase
+        For the noise (:func:`momentum_balance_noise`).
+    steps : int
+        Steps from the first to the latest.
+
+    Returns
+    -------
+    ndarray of bool, shape (4,)
+        All False also for a non-finite balance.
+
+    Examples
+    --------
+    >>> import aocs, numpy as np
+    >>> case = aocs.load_case()
+    >>> still = np.zeros((2, 7))
+    >>> wheel2 = still.copy(); wheel2[1, 4] = -0.3  # 0.03 N m of friction over 10 s
+    >>> friction_shown(still, case, 100).tolist(), friction_shown(wheel2, case, 100).tolist()
+    ([False, False, False, False], [False, True, False, False])
+    >>> both = wheel2.copy(); both[1, 0] = 2.0  # and 0.2 N m of external torque
+    >>> friction_shown(both, case, 100).any()
+    np.False_
+    """
+    y = np.asarray(balance, dtype=float)
+    y = y[1] - y[0]
+    shown = np.zeros(N_WHEELS, dtype=bool)
+    if not np.all(np.isfinite(y)):
+        return shown
+    body, wheels = momentum_balance_noise(case, steps)
+    external = float(y[:3] @ np.linalg.solve(body, y[:3]))
+    if external >= stats.chi2.ppf(MOMENTUM_TEST_QUANTILE, 3):
+        return shown
+    return y[3:] ** 2 / wheels >= stats.chi2.ppf(MOMENTUM_TEST_QUANTILE, 1)
+
+
+def isolate_sequence(
+    decision_log: np.ndarray, friction_shown: np.ndarray | None = None
+) -> tuple[str, np.ndarray]:
     """Isolate from the decision vectors λ(k) logged after the first alarm (4.38).
 
     :func:`aocs.core.isolation.isolate_log`: the first λ(k) that matches a signature of
@@ -162,6 +258,10 @@ def isolate_sequence(decision_log: np.ndarray) -> tuple[str, np.ndarray]:
     ----------
     decision_log : ndarray of bool, shape (m, 17)
         λ(k) of the m steps from the first alarm, in the order of :data:`RESIDUAL_NAMES`.
+    friction_shown : ndarray of bool, shape (4,), optional
+        For the designs that read the momentum balances, :func:`friction_shown` of the
+        log's window: a thrusters' match gives way to a later friction match of a marked
+        wheel (:func:`aocs.core.isolation.isolate_log`). None: Table 4.1 alone.
 
     Returns
     -------
@@ -171,7 +271,10 @@ def isolate_sequence(decision_log: np.ndarray) -> tuple[str, np.ndarray]:
         The decision vector that decided (the union of the log when none did).
     """
     log = np.asarray(decision_log, dtype=bool).reshape(-1, N_RESIDUALS)
-    code, row = _rule.isolate_log(log.astype(np.float64))
+    shown = np.zeros(N_WHEELS, dtype=np.bool_)
+    if friction_shown is not None:
+        shown[:] = np.asarray(friction_shown, dtype=bool)
+    code, row = _rule.isolate_log(log.astype(np.float64), shown)
     fired = log[row] if row >= 0 else log.any(axis=0)
     return LABELS[code], fired
 

@@ -204,6 +204,7 @@ def run_outcome(
     first_cross_step: np.ndarray,
     decision_log: np.ndarray | None,
     isolated_as: str | None = None,
+    friction_shown: np.ndarray | None = None,
 ) -> dict:
     """Performance indices of one run (3.2.2, 5.2); see the module docstring.
 
@@ -228,6 +229,9 @@ def run_outcome(
         The label the log gave, when it was read already (a stored row's
         ``isolated_as_at_<scale>``, :func:`isolation_column`); then ``decision_log`` is
         not read and ``fired`` is ``""``.
+    friction_shown : ndarray of bool, shape (4,), optional
+        For a design that reads the momentum balances, the wheels whose balance over the
+        log's window shows a friction fault (:func:`aocs.fdi.isolation.friction_shown`).
 
     Returns
     -------
@@ -288,7 +292,7 @@ def run_outcome(
         isolated_as = "unknown"
     else:
         # the first λ(k) after the alarm that matches a signature, else the first symptoms
-        isolated_as, fired = isolate_sequence(decision_log)
+        isolated_as, fired = isolate_sequence(decision_log, friction_shown)
 
     truth = expected_label(fault)
     equipment_isolated = bool(

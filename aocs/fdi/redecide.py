@@ -19,6 +19,7 @@ from aocs.core.isolation import redecide_recorded
 from aocs.fdi.isolation import (
     N_RESIDUALS,
     RESIDUAL_GROUPS,
+    friction_shown,
     isolation_log_steps,
 )
 from aocs.fdi.outcome import first_effect_step, run_outcome
@@ -123,6 +124,20 @@ def rethreshold(result, thresholds: np.ndarray) -> dict:
         0 if effect is None else int(effect),
         isolation_log_steps(dt),
     )
-    out = run_outcome(result.fault, schedule, dt, first, log > 0.5 if log_start[0] >= 0 else None)
+    shown = None
+    start = int(log_start[0])
+    if result.design is not None and result.design.momentum_isolation and start >= 0:
+        # the balances at the log's first step and its latest, as the kernel keeps them
+        last = min(start + isolation_log_steps(dt), case.simulation.n_steps) - 1
+        balance = result.traces.momentum_balance[[start, last]]
+        shown = friction_shown(balance, case, last - start)
+    out = run_outcome(
+        result.fault,
+        schedule,
+        dt,
+        first,
+        log > 0.5 if start >= 0 else None,
+        friction_shown=shown,
+    )
     out["first_cross_s"] = np.where(first >= 0, first * dt, np.nan)
     return out

@@ -355,7 +355,12 @@ def diagnose_segments(
 
 
 def diagnose_run(run: Any, window_s: float = 300.0, segment_s: float = 1.0) -> ThrusterDiagnosis:
-    """:func:`diagnose_thruster_fault` on a run's own signals, from its first alarm on.
+    """The hypothesis bank on a traced run's momentum balance, from its first alarm on.
+
+    The balance is the kernel's own (``traces.momentum_balance``: the filter's Ĵ and
+    thruster model, which for the thesis' design are the nominal ones of
+    :func:`torque_error_segments`), so with the kernel's window and segments this is
+    :meth:`aocs.simulation.RunResult.thruster_diagnosis`.
 
     Parameters
     ----------
@@ -397,12 +402,16 @@ def diagnose_run(run: Any, window_s: float = 300.0, segment_s: float = 1.0) -> T
     k0 = int(round(alarm_s / dt))
     k1 = min(k0 + int(round(c["window_s"] / dt)), len(run.t_s) - 1)
     design = run.design if run.design is not None else FDI_DESIGNS["thesis"]
-    tr = run.traces
-    return diagnose_thruster_fault(
-        tr.rate_meas[k0 : k1 + 1],
-        tr.wheel_speed_meas[k0 : k1 + 1],
-        scenario_for(case).schedule[k0:k1],
-        estimator_model(case, design),
+    steps = max(1, int(round(c["segment_s"] / dt)))
+    count = (k1 - k0) // steps
+    if count < 1:
+        raise ValueError(f"the window holds {k1 - k0} steps, fewer than one segment ({steps})")
+    # the kernel's own momentum balance of the body (its Ĵ and thruster model), at the edges
+    balance = run.traces.momentum_balance[k0 + steps * np.arange(count + 1), :3]
+    return diagnose_segments(
+        np.diff(balance, axis=0),
+        scenario_for(case).schedule[k0 : k0 + count * steps],
+        estimator_model(case, design).thrust_torque,
         dt,
-        c["segment_s"],
+        steps,
     )

@@ -303,7 +303,16 @@ def designs_summary(folder: str | Path | None = None, seed: int = REFERENCE_SEED
 
 #: The FDI designs :func:`design_comparison` compares: the thesis', each remedy alone and
 #: their combination (:data:`aocs.fdi.designs.FDI_DESIGNS`).
-COMPARED_DESIGNS = ("thesis", "inertia", "rate_unit", "thruster_noise", "baseline", "robust")
+COMPARED_DESIGNS = (
+    "thesis",
+    "inertia",
+    "rate_unit",
+    "alignment",
+    "thruster_noise",
+    "baseline",
+    "robust_thruster_noise",
+    "robust",
+)
 
 
 def design_comparison(
