@@ -62,11 +62,17 @@ def test_same_seed_gives_bit_identical_run(nominal):
 
 
 def test_frame_columns_documented_and_index(nominal):
-    from aocs.fdi.estimator import INERTIA_STATE_NAMES, RATE_UNIT_STATE_NAMES
+    from aocs.fdi.estimator import (
+        INERTIA_STATE_NAMES,
+        RATE_UNIT_STATE_NAMES,
+        THRUSTER_ALIGNMENT_STATE_NAMES,
+    )
 
     df = nominal.to_frame()
-    # the thesis' design has no inertia or rate-unit states (issue 12): every other column
-    extra = tuple(f"est_{n}" for n in INERTIA_STATE_NAMES + RATE_UNIT_STATE_NAMES)
+    # the thesis' design has no inertia, thruster or rate-unit states (issue 12): every
+    # other column
+    added = INERTIA_STATE_NAMES + THRUSTER_ALIGNMENT_STATE_NAMES + RATE_UNIT_STATE_NAMES
+    extra = tuple(f"est_{n}" for n in added)
     assert list(df.columns) == [c for c in aocs.COLUMNS if not c.startswith(extra)]
     assert df.index.name == "t_s" and len(df) == 90_000
     assert df.index[1] == pytest.approx(0.1)
