@@ -39,8 +39,10 @@ from aocs.fdi.consistency import (
 )
 from aocs.fdi.isolation import (
     ISOLATION_LOG_S,
+    N_WHEELS,
     RESIDUAL_GROUPS,
     RESIDUAL_NAMES,
+    friction_shown,
     signature_matrix,
 )
 from aocs.model.case import StudyCase, load_case
@@ -384,7 +386,12 @@ def glr_explained(
             lw=0,
             label=f"isolation log ({ISOLATION_LOG_S:g} s)",
         )
-        _, row = isolate_log(np.ascontiguousarray(run.fdi.decision_log))
+        log = np.ascontiguousarray(run.fdi.decision_log)
+        shown = np.zeros(N_WHEELS, dtype=np.bool_)  # Table 4.1 alone, or the balances too
+        if run.design is not None and run.design.momentum_isolation:
+            steps = min(log.shape[0], run.case.simulation.n_steps - start) - 1
+            shown = friction_shown(run.fdi.log_balance, run.case, steps)
+        _, row = isolate_log(log, shown)
         if row >= 0:
             decided_s = (start + row) * dt
             ax_d.axvline(
