@@ -31,7 +31,7 @@ selects one by name (:data:`FDI_DESIGNS`); ``fdi=True`` is the thesis' design an
 Examples
 --------
 >>> from aocs.fdi.designs import FDI_DESIGNS, fdi_design
->>> sorted(FDI_DESIGNS)
+>>> sorted(FDI_DESIGNS)  # doctest: +NORMALIZE_WHITESPACE
 ['alignment', 'baseline', 'inertia', 'rate_unit', 'robust', 'robust_thruster_noise', 'thesis',
  'thruster_noise']
 >>> fdi_design(True).name, fdi_design(False)
