@@ -189,8 +189,10 @@ def _propagation(
     n_dynamic = n_states - n_constant
     active_buffer = np.empty(n_dynamic, dtype=np.int64)
     p = np.empty((n_states, n_states))
-    phi = np.empty((n_states, n_states))
-    qd = np.empty((n_states, n_states))
+    # Φ's rows from N_EVOLVING_STATES on stay the identity's, Q_d's block there off its
+    # diagonal zero: set here once, never written in the loop
+    phi = np.eye(n_states)
+    qd = np.zeros((n_states, n_states))
     work = np.empty((n_states, n_states))
     f = np.zeros((n_states, n_states))
     scratch = np.empty((2, 3, 3))
@@ -243,7 +245,7 @@ def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit, 
     z = np.empty(13)
     innov = np.empty(13)
     innov_var = np.empty(13)
-    work = np.empty((7, n_states))
+    work = np.empty((6, n_states))
     work_index = np.empty(6, dtype=np.int64)
     quat_work = np.empty((2, 4))
     acc = 0.0

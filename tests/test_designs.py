@@ -15,13 +15,13 @@ import pytest
 import aocs
 from aocs.core import estimator as est
 from aocs.core.dynamics import state_derivative
-from aocs.fdi.calibration import Calibration, default_calibration
+from aocs.fdi.calibration import Calibration, calibration_file, default_calibration
 from aocs.fdi.consistency import consistency_table
 from aocs.fdi.designs import FDI_DESIGNS, fdi_design
 from aocs.fdi.estimator import estimator_model, thruster_alignment_axes, thruster_error_psd
 from aocs.model.uncertainty import UNCERTAINTY_SOURCES, draw_uncertainty
 from aocs.montecarlo import campaign
-from aocs.montecarlo.calibrate import calibrate
+from aocs.montecarlo.calibrate import CALIBRATION_SEED_BASE, calibrate
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +69,21 @@ def test_true_is_the_thesis_design():
 def test_a_calibration_of_another_design_is_refused(case):
     with pytest.raises(ValueError, match="made for the FDI design 'thesis', not 'robust'"):
         aocs.simulate(fdi="robust", calibration=default_calibration(case), record_every=0)
+
+
+def test_the_robust_design_is_calibrated_on_uncertain_runs_outside_the_study(case):
+    """Its one shipped calibration was made on uncertain fault-free runs of seeds from
+    CALIBRATION_SEED_BASE on (not the study's campaign streams), and ``calibrate``
+    defaults to each design's choice: uncertain for robust, nominal for the thesis'."""
+    prov = default_calibration(case, fdi="robust").provenance
+    assert prov["fdi_design"] == "robust" and prov["uncertain"] is True
+    assert prov["seeds"][0] >= CALIBRATION_SEED_BASE and prov["n_runs"] >= 50
+    assert calibration_file(False, "robust") == calibration_file(True, "robust")
+    assert default_calibration(case, uncertain=True, fdi="robust").provenance == prov
+    assert default_calibration(case).provenance["uncertain"] is False
+    for design, expected in (("robust", True), ("thesis", False)):
+        made = calibrate(n_runs=2, case=case, seed_base=7_000_000, workers=1, fdi=design)
+        assert made.provenance["uncertain"] is expected
 
 
 def test_the_thesis_design_is_unchanged_by_the_switch(case):

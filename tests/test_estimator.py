@@ -839,13 +839,18 @@ def test_the_block_structure_covers_every_non_zero_of_f_and_q(case, name):
 
 
 @pytest.mark.parametrize(
-    ("n_states", "n_constant"), [(14, 0), (17, 0), (17, 3), (20, 3), (38, 0), (44, 3)]
+    ("n_states", "n_constant", "n_noisy"),
+    [(14, 0, 14), (17, 0, 17), (17, 3, 17), (20, 3, 20), (38, 0, 38), (44, 3, 44), (44, 3, 17)],
 )
-def test_the_structured_prediction_equals_the_dense_textbook_one(case, n_states, n_constant):
+def test_the_structured_prediction_equals_the_dense_textbook_one(
+    case, n_states, n_constant, n_noisy
+):
     """Φ, Q_d and Φ P Φᵀ + Q_d from the blocks equal the dense (4.18)-(4.19) to round-off.
 
     F and Q are random on their whole patterns (every entry the blocks allow), P random
-    dense, so a block the structured code leaves out would show here.
+    dense, so a block the structured code leaves out would show here. With ``n_noisy <
+    n_states`` the last states have no process noise, as the robust design's
+    misalignment constants (δ, ε): Q_d's shortcut for them is checked too.
     """
     rng = np.random.default_rng(5)
     dt = 0.1
@@ -853,16 +858,27 @@ def test_the_structured_prediction_equals_the_dense_textbook_one(case, n_states,
     f = np.where(s, rng.normal(size=(n_states, n_states)), 0.0)
     q = np.where(est.process_noise_structure(n_states), rng.normal(size=(n_states,) * 2), 0.0)
     q = q @ q.T * est.process_noise_structure(n_states)  # symmetric on its pattern
+    q[n_noisy:, n_noisy:] = 0.0
     a = rng.normal(size=(n_states, n_states))
     p = a @ a.T
     n_dynamic = n_states - n_constant
+    # NaN where the structured functions must not write: Φ's rows from N_EVOLVING_STATES
+    # on, Q_d off the diagonal between those states; the dense textbook values there are
+    # the identity's and zero, which the kernel sets once
+    e = est.N_EVOLVING_STATES
     phi, qd, work = (np.full((n_states, n_states), np.nan) for _ in range(3))
     active = np.arange(n_dynamic)
     est.transition_matrix_into(f, dt, active, phi)
-    np.testing.assert_allclose(phi, est.transition_matrix(f, dt), rtol=0, atol=1e-14)
+    dense_phi = est.transition_matrix(f, dt)
+    np.testing.assert_allclose(phi[:e], dense_phi[:e], rtol=0, atol=1e-14)
+    assert np.isnan(phi[e:]).all() and (dense_phi[e:] == np.eye(n_states)[e:]).all()
     est.discrete_process_noise_into(f, q, dt, active, work, qd)
-    np.testing.assert_allclose(qd, est.discrete_process_noise(f, q, dt), rtol=0, atol=1e-14)
-    expected = est.propagate_covariance(p, phi, qd)
+    dense_qd = est.discrete_process_noise(f, q, dt)
+    untouched = np.zeros((n_states, n_states), dtype=bool)
+    untouched[e:, e:] = ~np.eye(n_states - e, dtype=bool)
+    np.testing.assert_allclose(qd[~untouched], dense_qd[~untouched], rtol=0, atol=1e-14)
+    assert np.isnan(qd[untouched]).all() and (dense_qd[untouched] == 0.0).all()
+    expected = est.propagate_covariance(p, dense_phi, dense_qd)
     est.propagate_covariance_into(p, phi, active, qd, work)
     np.testing.assert_allclose(p, expected, rtol=1e-13, atol=1e-13 * np.abs(expected).max())
     assert (p == p.T).all()
@@ -887,7 +903,7 @@ def test_the_update_reads_no_work_array_element_before_writing_it(rate_unit_stat
     z = rng.normal(0, 1e-3, 13)
     args = (rng.uniform(1e-10, 1e-6, 13), rng.normal(0, 0.01, 4), 0.108, 0.3)
     outputs = []
-    for work in (None, np.full((7, n), np.nan)):
+    for work in (None, np.full((6, n), np.nan)):
         xk, pk, iv, ivar = x.copy(), p.copy(), np.zeros(13), np.zeros(13)
         extra = () if work is None else (work, np.full(6, -(2**40), dtype=np.int64))
         qk = est.measurement_update(

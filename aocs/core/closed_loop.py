@@ -571,13 +571,15 @@ def run_closed_loop(
     # Φ and Q_d, and the work arrays
     n_dynamic = n_states - n_constant
     active_buffer = np.empty(n_dynamic, dtype=np.int64)  # the columns of F in use this step
-    phi = np.empty((n_states, n_states))
-    qd = np.empty((n_states, n_states))
+    # Φ's rows from N_EVOLVING_STATES on stay the identity's, Q_d's block there off its
+    # diagonal zero: set here once, never written in the loop
+    phi = np.eye(n_states)
+    qd = np.zeros((n_states, n_states))
     work = np.empty((n_states, n_states))
     # F in place: zero where jacobian_structure says, the rest written every step
     f = np.zeros((n_states, n_states))
     jacobian_scratch = np.empty((2, 3, 3))
-    update_work = np.empty((7, n_states))
+    update_work = np.empty((6, n_states))
     update_index = np.empty(6, dtype=np.int64)
     x_filter = np.empty(N_TRUTH_STATES)  # [q̂, ω̂, ω̂_w] through the prediction
     rk4_work = np.empty((5, N_TRUTH_STATES))

@@ -55,6 +55,10 @@ __all__ = [
     "measurement_update",
 ]
 
+#: The states with a non-zero row of F (δg, ω, ω_w; 4.17): from T_f on every state is a
+#: random walk or a constant, so Φ's rows from here on are the identity's (issue 13).
+N_EVOLVING_STATES = 10
+
 #: State index each scalar measurement observes (H is a selection matrix, 4.24):
 #: δg of tracker 1 and 2, the RMU rate, the four tachometers.
 MEASURED_STATE = np.array([0, 1, 2, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9])
@@ -644,7 +648,8 @@ def transition_matrix_into(f: np.ndarray, dt: float, active: np.ndarray, phi: np
     the t, θ and constant rows are zero. So ``(F²)_g = Σ_{k<6} F_gk F_k``,
     ``(F²)_w = Σ_{k∈w} F_wk F_k`` plus ``F_{w,s} F_{s,t}`` in the t columns, and the
     rows from s on are those of ``I + F Δt``: about 150 products instead of a dense
-    14×14×14 one.
+    14×14×14 one. Only the first :data:`N_EVOLVING_STATES` rows are written: the later
+    ones are the identity's whatever the step, so the caller sets them once.
 
     Parameters
     ----------
@@ -657,13 +662,13 @@ def transition_matrix_into(f: np.ndarray, dt: float, active: np.ndarray, phi: np
         every state the dynamics see (14, 17 with θ, ...), less any thruster misalignment
         state whose thruster is closed (its column of F is zero, :func:`alignment_jacobian_into`);
         the rest are constants.
-    phi : ndarray, shape (n, n)
-        Output Φ.
+    phi : ndarray, shape (m, n), m >= 10
+        Output: Φ's first :data:`N_EVOLVING_STATES` rows; any later row is left as it is.
     """
     n = f.shape[0]
     n_active = active.shape[0]
     h = 0.5 * dt * dt
-    for i in range(n):
+    for i in range(N_EVOLVING_STATES):
         for j in range(n):
             phi[i, j] = 0.0
         phi[i, i] = 1.0
@@ -702,7 +707,9 @@ def discrete_process_noise_into(
     the ω block (:func:`process_noise_structure`), so ``G = F Q`` has rows g, w and s
     only (g: columns g, w; w: w..θ; s: t), and ``G Fᵀ`` is non-zero only where both
     states are in g, w or s: its g, w and s columns take 6, ``n_dynamic - 3`` and one
-    product. The upper triangle is computed and mirrored.
+    product. Between two states from T_f on (F's zero rows) Q_d is ``Q Δt``, diagonal:
+    only its diagonal is written there, the zeros off it never (the caller sets them
+    once). The rows before are computed as their upper triangle and mirrored.
 
     Parameters
     ----------
@@ -714,15 +721,21 @@ def discrete_process_noise_into(
         Step, s.
     active : ndarray of int64
         As for :func:`transition_matrix_into`.
-    fq : ndarray, shape (n, n)
-        Work array: receives G = F Q.
+    fq : ndarray, shape (m, n), m >= 10
+        Work array: its first :data:`N_EVOLVING_STATES` rows receive those of G = F Q.
     qd : ndarray, shape (n, n)
-        Output Q_d.
+        Output Q_d, but for the off-diagonal entries between two states from T_f on,
+        which are left as they are.
     """
     n = f.shape[0]
     n_active = active.shape[0]
-    for i in range(n):
-        for j in range(n):
+    # the states from the last with process noise on (the misalignment constants) have
+    # none: Q_d is zero in their rows and columns (Q diagonal there, F's rows zero)
+    n_noisy = n
+    while n_noisy > N_EVOLVING_STATES and q[n_noisy - 1, n_noisy - 1] == 0.0:
+        n_noisy -= 1
+    for i in range(N_EVOLVING_STATES):
+        for j in range(n_noisy):
             fq[i, j] = 0.0
     for a in range(3):  # g rows: F_gg Q_gg and ½ Q_ww
         for c in range(6):
@@ -738,13 +751,15 @@ def discrete_process_noise_into(
             fq[a, c] = acc
         for t in range(6, n_active):
             c = active[t]
+            if c >= n_noisy:
+                break
             fq[a, c] = f[a, c] * q[c, c]
     for i in range(6, 10):  # s rows: F_st Q_tt
         fq[i, i + 4] = f[i, i + 4] * q[i + 4, i + 4]
     h2 = 0.5 * dt * dt
     h3 = dt**3 / 3.0
-    for i in range(n):
-        for j in range(i, n):
+    for i in range(N_EVOLVING_STATES):
+        for j in range(i, n_noisy):
             acc = 0.0  # (F Q Fᵀ)_ij = Σ_k (F Q)_ik F_jk over row j's entries
             if j < 3:
                 for k in range(6):
@@ -752,12 +767,20 @@ def discrete_process_noise_into(
             elif j < 6:
                 for t in range(3, n_active):
                     k = active[t]
+                    if k >= n_noisy:
+                        break
                     acc += fq[i, k] * f[j, k]
             elif j < 10:
                 acc = fq[i, j + 4] * f[j, j + 4]
-            v = q[i, j] * dt + (fq[i, j] + fq[j, i]) * h2 + acc * h3
+            g_ji = fq[j, i] if j < N_EVOLVING_STATES else 0.0  # G's later rows are zero
+            v = q[i, j] * dt + (fq[i, j] + g_ji) * h2 + acc * h3
             qd[i, j] = v
             qd[j, i] = v
+        for j in range(n_noisy, n):
+            qd[i, j] = 0.0
+            qd[j, i] = 0.0
+    for i in range(N_EVOLVING_STATES, n):
+        qd[i, i] = q[i, i] * dt
 
 
 @njit(cache=True)
@@ -770,45 +793,46 @@ def propagate_covariance_into(
 ) -> None:
     """``P ← Φ P Φᵀ + Q_d`` (4.18) in place, on Φ's blocks (issue 13).
 
-    Φ from :func:`transition_matrix_into`: its g rows have entries in the first
-    ``n_dynamic`` columns, its w rows from column 3 on, an s row two (its own and its t
-    column), every later row is the identity's. ``M = Φ P`` row by row, then the upper
-    triangle of ``M Φᵀ + Q_d``, mirrored: the result is symmetric by construction.
+    Φ from :func:`transition_matrix_into`: its g rows have entries in the active
+    columns, its w rows from column 3 on, an s row two (its own and its t column), and
+    every row from :data:`N_EVOLVING_STATES` on is the identity's. So ``M = Φ P`` is
+    needed in the first rows only, the rows and columns of those states take
+    ``M Φᵀ + Q_d`` (upper triangle, mirrored: symmetric by construction), and the block
+    between the later states (frictions, θ, misalignments: random walks and constants)
+    only adds Q_d's diagonal, without a product.
 
     Parameters
     ----------
     p : ndarray, shape (n, n)
         Covariance after the update; replaced by the predicted one.
-    phi : ndarray, shape (n, n)
-        Transition Φ.
+    phi : ndarray, shape (m, n), m >= 10
+        Transition Φ, or its first :data:`N_EVOLVING_STATES` rows (the only ones read).
     active : ndarray of int64
         As for :func:`transition_matrix_into`.
     qd : ndarray, shape (n, n)
-        Discrete process noise, symmetric.
-    m : ndarray, shape (n, n)
-        Work array: receives Φ P.
+        Discrete process noise, symmetric; between two states from T_f on only its
+        diagonal is read (:func:`discrete_process_noise_into`).
+    m : ndarray, shape (m, n), m >= 10
+        Work array: its first :data:`N_EVOLVING_STATES` rows receive those of Φ P.
     """
     n = p.shape[0]
     n_active = active.shape[0]
-    for i in range(n):
-        if i < 6:
-            lo = 0 if i < 3 else 3
+    m = np.empty((N_EVOLVING_STATES, n))
+    for i in range(6):
+        lo = 0 if i < 3 else 3
+        for j in range(n):
+            m[i, j] = 0.0
+        for t in range(lo, n_active):
+            k = active[t]
+            a = phi[i, k]
             for j in range(n):
-                m[i, j] = 0.0
-            for t in range(lo, n_active):
-                k = active[t]
-                a = phi[i, k]
-                for j in range(n):
-                    m[i, j] += a * p[k, j]
-        elif i < 10:
-            a = phi[i, i]
-            b = phi[i, i + 4]
-            for j in range(n):
-                m[i, j] = a * p[i, j] + b * p[i + 4, j]
-        else:
-            for j in range(n):
-                m[i, j] = p[i, j]
-    for i in range(n):
+                m[i, j] += a * p[k, j]
+    for i in range(6, 10):
+        a = phi[i, i]
+        b = phi[i, i + 4]
+        for j in range(n):
+            m[i, j] = a * p[i, j] + b * p[i + 4, j]
+    for i in range(N_EVOLVING_STATES):
         for j in range(i, n):
             acc = qd[i, j]
             if j < 6:
@@ -821,9 +845,9 @@ def propagate_covariance_into(
             else:
                 acc += m[i, j]
             p[i, j] = acc
-    for i in range(n):
-        for j in range(i + 1, n):
-            p[j, i] = p[i, j]
+            p[j, i] = acc
+    for i in range(N_EVOLVING_STATES, n):
+        p[i, i] += qd[i, i]
 
 
 @njit(cache=True)
@@ -1167,9 +1191,12 @@ def measurement_update(
 ) -> np.ndarray:
     """Measurement update (4.23)-(4.24), MEKF reset (4.25)-(4.26) and friction sign (4.27)-(4.29).
 
-    ``x`` and ``p`` are updated in place. The measurements are processed as 13 scalar
+    ``x`` and ``p`` are updated in place. The 13 measurements are processed as scalar
     updates (R diagonal): for measurement j of state s, ``S = P_ss + R_j``,
-    ``K = P[:, s] / S``, ``x ← x + K (z_j - x_s)``, ``P ← P - K Kᵀ S``. Afterwards
+    ``K = P[:, s] / S``, ``x ← x + K (z_j - x_s)``, ``P ← P - K Kᵀ S``. The two trackers'
+    readings of the same δg_s (H = e_s for both) are one scalar, their information-
+    weighted mean ``(z_1/R_1 + z_2/R_2) R`` with ``1/R = 1/R_1 + 1/R_2``: exactly the two
+    sequential scalars, with one pass over P instead of two (issue 13). Afterwards
     ``q̂ ← δq(δg) ⊗ q̂`` and ``δg ← 0``; each friction estimate takes the sign of (4.28),
     ``-sign(ĉ_i)`` with ``ĉ_i = u_i + T̂_f,i`` when the wheel momentum ``|J_w ω̂_w,i|`` is
     below γ, else ``-sign(ω̂_w,i)``, and the magnitude ``|T̂_f,i⁻| + sign · ΔT̂_f,i`` (4.29),
@@ -1205,7 +1232,7 @@ def measurement_update(
         them the three rate-unit scalars predict ``ω̂ + ε̂ × ω̂`` (:func:`rate_unit_prediction`)
         and their H rows have six entries, all linearised at the prior, so that the
         sequence equals the batch EKF update.
-    work : ndarray, shape (7, n), optional
+    work : ndarray, shape (6, n), optional
         Work array, so that a loop calling this every step allocates nothing for it
         (issue 13); allocated here if not given.
     work_index : ndarray of int64, shape (6,), optional
@@ -1218,15 +1245,15 @@ def measurement_update(
     """
     n = x.shape[0]
     if work is None:
-        work = np.empty((7, n))
+        work = np.empty((6, n))
     if work_index is None:
         work_index = np.empty(6, dtype=np.int64)
     # the rate unit's rows with the misalignment states, linearised once at the prior:
     # the scalars then equal the batch EKF update (4.23)-(4.24) exactly
-    h = work[4:7, 0:6]
+    h = work[3:6, 0:6]
     idx = work_index
-    pred = work[2, 0:3]
-    x_lin = work[3, 0:6]
+    pred = work[1, 0:3]
+    x_lin = work[2, 0:6]
     if rate_unit_states >= 0:
         for a in range(3):
             pred[a] = _rate_unit_row(x, a, rate_unit_states, h[a], idx)
@@ -1244,30 +1271,45 @@ def measurement_update(
         else:
             innovation[j] = z[j] - x[s]
             innovation_var[j] = p[s, s] + r_diag[j]
-    tf_prior = work[1, 0:4]
+    tf_prior = work[0, 0:4]
     tf_prior[:] = x[10:14]
-    col = work[0]
-    for j in range(N_MEASUREMENTS):
+    # P hᵀ in an array of this call's own: with the work array the compiler must assume
+    # it may alias P and does not vectorise the rank-one update (half the speed, n = 44)
+    col = np.empty(n)
+    # both trackers measure δg_s with H = e_s and independent noise: their two scalars are
+    # exactly one of the information-weighted mean, with 1/R = 1/R_1 + 1/R_2 (one
+    # rank-one update of P instead of two)
+    for j in range(3, N_MEASUREMENTS):
         s = MEASURED_STATE[j]
+        if j < 6:
+            r1 = r_diag[j - 3]
+            r2 = r_diag[j]
+            zj = (z[j - 3] * r2 + z[j] * r1) / (r1 + r2)
+            rj = r1 * r2 / (r1 + r2)
+        else:
+            zj = z[j]
+            rj = r_diag[j]
         if rate_unit_states >= 0 and 6 <= j < 9:
             hj = h[j - 6]
-            # against the state updated by the previous scalars; col = P hᵀ
-            nu = z[j] - pred[j - 6]
+            # against the state updated by the previous scalars; col = P hᵀ, by rows of
+            # the symmetric P
+            nu = zj - pred[j - 6]
             for c in range(6):
                 nu -= hj[c] * (x[idx[c]] - x_lin[c])
             for a in range(n):
-                acc = 0.0
-                for c in range(6):
-                    acc += p[a, idx[c]] * hj[c]
-                col[a] = acc
-            ss = r_diag[j]
+                col[a] = 0.0
+            for c in range(6):
+                hc = hj[c]
+                for a in range(n):
+                    col[a] += hc * p[idx[c], a]
+            ss = rj
             for c in range(6):
                 ss += hj[c] * col[idx[c]]
         else:
-            nu = z[j] - x[s]  # against the state updated by the previous scalars
-            ss = p[s, s] + r_diag[j]
+            nu = zj - x[s]  # against the state updated by the previous scalars
+            ss = p[s, s] + rj
             for a in range(n):
-                col[a] = p[a, s]
+                col[a] = p[s, a]
         for a in range(n):
             ka = col[a] / ss  # gain K_a
             x[a] += ka * nu
@@ -1276,9 +1318,9 @@ def measurement_update(
 
     # MEKF reset (4.25)-(4.26)
     # into the work rows, the normalised result the one array made here
-    gibbs_to_quat_into(x[0:3], work[2, 0:4])
-    quat_multiply_into(work[2, 0:4], q_hat, work[3, 0:4])
-    q_new = quat_normalize(work[3, 0:4])
+    gibbs_to_quat_into(x[0:3], work[1, 0:4])
+    quat_multiply_into(work[1, 0:4], q_hat, work[2, 0:4])
+    q_new = quat_normalize(work[2, 0:4])
     x[0] = 0.0
     x[1] = 0.0
     x[2] = 0.0

@@ -269,13 +269,18 @@ def calibration_file(uncertain: bool = False, fdi: bool | str = DEFAULT_DESIGN) 
     Returns
     -------
     str
-        ``data/calibration[_<design>][_uncertain].json``, below the package.
+        ``data/calibration[_<design>][_uncertain].json``, below the package; for a
+        design calibrated on uncertain runs
+        (:attr:`aocs.fdi.designs.FdiDesign.calibrated_on_uncertain_runs`) its one file
+        ``data/calibration_<design>.json`` whatever ``uncertain`` says.
     """
     design = fdi_design(fdi)
     if design is None:
         raise ValueError("fdi=False runs no FDI system: it has no calibration")
     if design.name == DEFAULT_DESIGN:
         return CALIBRATION_FILES[bool(uncertain)]
+    if design.calibrated_on_uncertain_runs:  # its one calibration is the uncertain one
+        return f"data/calibration_{design.name}.json"
     return f"data/calibration_{design.name}{'_uncertain' if uncertain else ''}.json"
 
 

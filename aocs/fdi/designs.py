@@ -105,6 +105,12 @@ class FdiDesign:
         friction off the model and the body's shows no external torque error, a
         thrusters' signature gives way to a later friction signature of that wheel
         (:func:`aocs.core.isolation.isolate_log`).
+    calibrated_on_uncertain_runs : bool
+        The design's thresholds (and μ_i, σ_i) are calibrated on fault-free runs with
+        the second campaign's uncertainties drawn (3.1.5), not on nominal ones as the
+        thesis' Table 5.2: a design meant to hold under the uncertainties is calibrated
+        under them. Its one shipped calibration is then that one
+        (:func:`aocs.fdi.calibration.calibration_file`), for both campaigns.
     """
 
     name: str
@@ -119,6 +125,7 @@ class FdiDesign:
     friction_hold_s: float = 0.0
     estimate_thruster_alignment: bool = False
     momentum_isolation: bool = False
+    calibrated_on_uncertain_runs: bool = False
 
     @property
     def n_states(self) -> int:
@@ -193,6 +200,7 @@ FDI_DESIGNS: dict[str, FdiDesign] = {
         **_BASELINE,
         friction_hold_s=30.0,
         momentum_isolation=True,
+        calibrated_on_uncertain_runs=True,
     ),
 }
 

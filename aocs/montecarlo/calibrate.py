@@ -71,7 +71,7 @@ def calibrate(
     seed_base: int = CALIBRATION_SEED_BASE,
     margin: float = DEFAULT_MARGIN,
     workers: int | None = None,
-    uncertain: bool = False,
+    uncertain: bool | None = None,
     fdi: bool | str = DEFAULT_DESIGN,
     cusum_drift: float = DEFAULT_CUSUM_DRIFT,
 ) -> Calibration:
@@ -97,10 +97,12 @@ def calibrate(
         Threshold over the largest fault-free GLR, > 1.
     workers : int, optional
         Worker processes (default: all cores; 1 runs in this process).
-    uncertain : bool, default False
+    uncertain : bool, optional
         Calibrate on runs with the second campaign's uncertainties drawn (each run from
-        its seed) instead of nominal ones. The shipped calibration is nominal, as the
-        thesis' Table 5.2; with it nearly every uncertain run raises a false alarm.
+        its seed) instead of nominal ones. By default the design's choice
+        (:attr:`aocs.fdi.designs.FdiDesign.calibrated_on_uncertain_runs`): nominal for
+        the thesis' design, as its Table 5.2 (with it nearly every uncertain run raises
+        a false alarm), uncertain for the robust one.
     fdi : bool or str, default "thesis"
         The FDI design to calibrate (:data:`aocs.fdi.designs.FDI_DESIGNS`); the
         calibration records it and runs of another design refuse it.
@@ -127,7 +129,7 @@ def calibrate(
             "seed_base": Integer(0),
             "margin": Real(1.0, low_open=True),
             "workers": [None, Integer(1)],
-            "uncertain": Boolean(),
+            "uncertain": [None, Boolean()],
             "fdi": FDI_CHOICES[1:],
             "cusum_drift": Real(0.0),
         },
@@ -135,6 +137,8 @@ def calibrate(
     n_runs, seed_base, margin = checked["n_runs"], checked["seed_base"], checked["margin"]
     workers, uncertain = checked["workers"], checked["uncertain"]
     design, drift = checked["fdi"], checked["cusum_drift"]
+    if uncertain is None:
+        uncertain = FDI_DESIGNS[design].calibrated_on_uncertain_runs
     tag = {"fdi_design": design}
     case = load_case() if case is None else case
     seeds = [seed_base + i for i in range(n_runs)]
@@ -192,15 +196,20 @@ def main(argv: list[str] | None = None) -> None:
     Parameters
     ----------
     argv : list of str, optional
-        ``--runs N`` (default 50), ``--margin M``, ``--workers W``, ``--uncertain``,
-        ``--out PATH`` (default: the package's ``data/calibration.json``, or
-        ``data/calibration_uncertain.json`` with ``--uncertain``).
+        ``--runs N`` (default 50), ``--margin M``, ``--workers W``, ``--uncertain``
+        (default: the design's choice), ``--fdi NAME``, ``--out PATH`` (default: the
+        package's file of the design, :func:`aocs.fdi.calibration.calibration_file`).
     """
     parser = argparse.ArgumentParser(prog="aocs calibrate", description=__doc__)
     parser.add_argument("--runs", type=int, default=50)
     parser.add_argument("--margin", type=float, default=DEFAULT_MARGIN)
     parser.add_argument("--workers", type=int, default=None)
-    parser.add_argument("--uncertain", action="store_true", help="calibrate on uncertain runs")
+    parser.add_argument(
+        "--uncertain",
+        action="store_true",
+        default=None,
+        help="calibrate on uncertain runs (default: the design's choice, uncertain for robust)",
+    )
     parser.add_argument(
         "--fdi", default=DEFAULT_DESIGN, choices=tuple(FDI_DESIGNS), help="the FDI design"
     )
@@ -209,6 +218,8 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--out", default=None, help="default: the package's shipped file")
     args = parser.parse_args(argv)
+    if args.uncertain is None:
+        args.uncertain = FDI_DESIGNS[args.fdi].calibrated_on_uncertain_runs
     if args.out is None:
         args.out = str(resources.files("aocs") / calibration_file(args.uncertain, args.fdi))
     t0 = time.perf_counter()
