@@ -6,8 +6,9 @@ kept beside it (4.8): δg is estimated by the MEKF and reset to zero after every
 is propagated with the model (4.17) by RK4, the covariance with ``Φ = e^{F Δt}`` and the
 discrete process noise ``Q_d`` of the PSD ``Q`` (4.18)-(4.19); the measurements (4.21)
 update it. Because R is diagonal the 13 scalar measurements are processed one after the
-other, which equals the batch update (4.23)-(4.24) in exact arithmetic and costs
-O(n²) instead of a 13×13 inverse.
+other (the two trackers' readings of the same angle as one scalar of their information
+sum), which equals the batch update (4.23)-(4.24) in exact arithmetic and costs O(n²)
+instead of a 13×13 inverse.
 
 The names follow the textbook: ``F`` Jacobian, ``Phi`` transition, ``P`` covariance,
 ``Q`` process noise PSD, ``Qd`` its discrete form, ``R`` measurement noise (diagonal),
@@ -813,7 +814,9 @@ def propagate_covariance_into(
         Discrete process noise, symmetric; between two states from T_f on only its
         diagonal is read (:func:`discrete_process_noise_into`).
     m : ndarray, shape (m, n), m >= 10
-        Work array: its first :data:`N_EVOLVING_STATES` rows receive those of Φ P.
+        Not used: ``Φ P`` goes into rows this call allocates (left from a timing trial
+        that showed no gain, ``environment-notes.md`` item 118; the work array comes back
+        with the next change of the kernel's code).
     """
     n = p.shape[0]
     n_active = active.shape[0]
@@ -1317,7 +1320,7 @@ def measurement_update(
                 p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P hᵀ h P / S, symmetric
 
     # MEKF reset (4.25)-(4.26)
-    # into the work rows, the normalised result the one array made here
+    # into the work rows; the normalised result is one of the two arrays made here
     gibbs_to_quat_into(x[0:3], work[1, 0:4])
     quat_multiply_into(work[1, 0:4], q_hat, work[2, 0:4])
     q_new = quat_normalize(work[2, 0:4])
