@@ -218,10 +218,8 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--out", default=None, help="default: the package's shipped file")
     args = parser.parse_args(argv)
-    if args.uncertain is None:
-        args.uncertain = FDI_DESIGNS[args.fdi].calibrated_on_uncertain_runs
-    if args.out is None:
-        args.out = str(resources.files("aocs") / calibration_file(args.uncertain, args.fdi))
+    if args.out is None:  # a design calibrated on uncertain runs has one file whatever the flag
+        args.out = str(resources.files("aocs") / calibration_file(bool(args.uncertain), args.fdi))
     t0 = time.perf_counter()
     cal = calibrate(
         n_runs=args.runs,
