@@ -599,6 +599,7 @@ def run_closed_loop(
     t_thr = np.empty(3)
     mags = np.empty(N_THRUSTERS)
     torque_psd = np.empty((3, 3))
+    rate_psd = np.empty((3, 3))
     qh = np.zeros(N_WHEELS)
     z = np.empty(N_MEASUREMENTS)
     innov = np.zeros(N_MEASUREMENTS)
@@ -1093,19 +1094,28 @@ def run_closed_loop(
             if p.fdi_model.thruster_noise:
                 # the misalignments' torque error at the commanded openings, in ω̇ (issue 12)
                 torque_psd[:, :] = 0.0
+                rate_psd[:, :] = 0.0
+                n_open = 0
                 for i in range(p.fdi_model.thruster_error_psd.shape[0]):
                     u2 = p.reference.assumed_openings[k, i] * p.reference.assumed_openings[k, i]
                     if u2 > 0.0:
+                        n_open += 1
                         for a in range(3):
                             for b in range(3):
                                 torque_psd[a, b] += u2 * p.fdi_model.thruster_error_psd[i, a, b]
+                # J⁻¹ T J⁻ᵀ, the nine sums term by term side by side (one at a time waits
+                # out the add's latency at each of its 9 terms); with every thruster
+                # closed T is zero and so is the sum
+                if n_open > 0:
+                    for c in range(3):
+                        for d in range(3):
+                            for a in range(3):
+                                w = inertia_inv[a, c] * torque_psd[c, d]
+                                for b in range(3):
+                                    rate_psd[a, b] += w * inertia_inv[b, d]
                 for a in range(3):
                     for b in range(3):
-                        acc = 0.0
-                        for c in range(3):
-                            for d in range(3):
-                                acc += inertia_inv[a, c] * torque_psd[c, d] * inertia_inv[b, d]
-                        q_step[3 + a, 3 + b] = p.fdi_model.q_psd[3 + a, 3 + b] + acc
+                        q_step[3 + a, 3 + b] = p.fdi_model.q_psd[3 + a, 3 + b] + rate_psd[a, b]
             # Φ, Q_d and Φ P Φᵀ + Q_d on their blocks, in place (issue 13)
             n_active = active_columns_into(
                 p.reference.assumed_openings[k], a0, n_dynamic, active_buffer

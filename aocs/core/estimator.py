@@ -759,27 +759,39 @@ def discrete_process_noise_into(
         fq[i, i + 4] = f[i, i + 4] * q[i + 4, i + 4]
     h2 = 0.5 * dt * dt
     h3 = dt**3 / 3.0
+    # (F Q Fᵀ)_ij = Σ_k (F Q)_ik F_jk over row j's entries; in the g and w columns the
+    # sums for all i are taken at once, term by term, so that they do not wait on each
+    # other (one at a time waits out the add's latency at every term)
+    c = np.zeros((6, 6))
+    for j in range(3):
+        for k in range(6):
+            b = f[j, k]
+            for i in range(j + 1):
+                c[i, j] += fq[i, k] * b
+    for j in range(3, 6):
+        for t in range(3, n_active):
+            k = active[t]
+            if k >= n_noisy:
+                break
+            b = f[j, k]
+            for i in range(j + 1):
+                c[i, j] += fq[i, k] * b
     for i in range(N_EVOLVING_STATES):
-        for j in range(i, n_noisy):
-            acc = 0.0  # (F Q Fᵀ)_ij = Σ_k (F Q)_ik F_jk over row j's entries
-            if j < 3:
-                for k in range(6):
-                    acc += fq[i, k] * f[j, k]
-            elif j < 6:
-                for t in range(3, n_active):
-                    k = active[t]
-                    if k >= n_noisy:
-                        break
-                    acc += fq[i, k] * f[j, k]
-            elif j < 10:
-                acc = fq[i, j + 4] * f[j, j + 4]
-            g_ji = fq[j, i] if j < N_EVOLVING_STATES else 0.0  # G's later rows are zero
-            v = q[i, j] * dt + (fq[i, j] + g_ji) * h2 + acc * h3
+        for j in range(i, N_EVOLVING_STATES):
+            acc = c[i, j] if j < 6 else fq[i, j + 4] * f[j, j + 4]
+            v = q[i, j] * dt + (fq[i, j] + fq[j, i]) * h2 + acc * h3
             qd[i, j] = v
             qd[j, i] = v
+        # from T_f on, G's rows and F's are zero: the same sum with those terms 0, a row
+        # at a time
+        qi, gi, di = q[i], fq[i], qd[i]
+        for j in range(N_EVOLVING_STATES, n_noisy):
+            di[j] = qi[j] * dt + (gi[j] + 0.0) * h2 + 0.0 * h3
         for j in range(n_noisy, n):
-            qd[i, j] = 0.0
-            qd[j, i] = 0.0
+            di[j] = 0.0
+    for j in range(N_EVOLVING_STATES, n):  # their first columns by symmetry
+        for i in range(N_EVOLVING_STATES):
+            qd[j, i] = qd[i, j]
     for i in range(N_EVOLVING_STATES, n):
         qd[i, i] = q[i, i] * dt
 
@@ -814,43 +826,67 @@ def propagate_covariance_into(
         Discrete process noise, symmetric; between two states from T_f on only its
         diagonal is read (:func:`discrete_process_noise_into`).
     m : ndarray, shape (m, n), m >= 10
-        Not used: ``Φ P`` goes into rows this call allocates (left from a timing trial
-        that showed no gain, ``environment-notes.md`` item 118; the work array comes back
-        with the next change of the kernel's code).
+        Work array: its first :data:`N_EVOLVING_STATES` rows receive those of ``Φ P``.
     """
     n = p.shape[0]
     n_active = active.shape[0]
-    m = np.empty((N_EVOLVING_STATES, n))
     for i in range(6):
         lo = 0 if i < 3 else 3
+        mi = m[i]
         for j in range(n):
-            m[i, j] = 0.0
-        for t in range(lo, n_active):
+            mi[j] = 0.0
+        # four rows of P per pass over M's row (the same sums, term by term, with a
+        # quarter of the stores: the pass is bound by them)
+        t = lo
+        while t + 4 <= n_active:
+            k0, k1, k2, k3 = active[t], active[t + 1], active[t + 2], active[t + 3]
+            a0, a1, a2, a3 = phi[i, k0], phi[i, k1], phi[i, k2], phi[i, k3]
+            p0, p1, p2, p3 = p[k0], p[k1], p[k2], p[k3]
+            for j in range(n):
+                mi[j] = (((mi[j] + a0 * p0[j]) + a1 * p1[j]) + a2 * p2[j]) + a3 * p3[j]
+            t += 4
+        while t < n_active:
             k = active[t]
             a = phi[i, k]
+            pk = p[k]
             for j in range(n):
-                m[i, j] += a * p[k, j]
+                mi[j] += a * pk[j]
+            t += 1
     for i in range(6, 10):
         a = phi[i, i]
         b = phi[i, i + 4]
         for j in range(n):
             m[i, j] = a * p[i, j] + b * p[i + 4, j]
+    # the g and w columns, (M Φᵀ)_ij = Σ_t M_ik Φ_jk over Φ's active columns: summed for
+    # all i at once, term by term, so that the sums do not wait on each other (one sum at
+    # a time waits out the add's latency at every term)
+    c = np.empty((6, 6))
+    for j in range(6):
+        for i in range(j + 1):
+            c[i, j] = qd[i, j]
+        lo = 0 if j < 3 else 3
+        for t in range(lo, n_active):
+            k = active[t]
+            b = phi[j, k]
+            for i in range(j + 1):
+                c[i, j] += m[i, k] * b
+    for i in range(6):
+        for j in range(i, 6):
+            p[i, j] = c[i, j]
+            p[j, i] = c[i, j]
     for i in range(N_EVOLVING_STATES):
-        for j in range(i, n):
-            acc = qd[i, j]
-            if j < 6:
-                lo = 0 if j < 3 else 3
-                for t in range(lo, n_active):
-                    k = active[t]
-                    acc += m[i, k] * phi[j, k]
-            elif j < 10:
-                acc += m[i, j] * phi[j, j] + m[i, j + 4] * phi[j, j + 4]
-            else:
-                acc += m[i, j]
+        for j in range(max(i, 6), N_EVOLVING_STATES):
+            acc = qd[i, j] + (m[i, j] * phi[j, j] + m[i, j + 4] * phi[j, j + 4])
             p[i, j] = acc
             p[j, i] = acc
-    for i in range(N_EVOLVING_STATES, n):
-        p[i, i] += qd[i, i]
+        pi, qi, mi = p[i], qd[i], m[i]
+        for j in range(N_EVOLVING_STATES, n):
+            pi[j] = qi[j] + mi[j]
+    # the later rows' first columns by symmetry, a row at a time
+    for j in range(N_EVOLVING_STATES, n):
+        for i in range(N_EVOLVING_STATES):
+            p[j, i] = p[i, j]
+        p[j, j] += qd[j, j]
 
 
 @njit(cache=True)
@@ -1303,8 +1339,9 @@ def measurement_update(
                 col[a] = 0.0
             for c in range(6):
                 hc = hj[c]
+                pc = p[idx[c]]
                 for a in range(n):
-                    col[a] += hc * p[idx[c], a]
+                    col[a] += hc * pc[a]
             ss = rj
             for c in range(6):
                 ss += hj[c] * col[idx[c]]
