@@ -319,7 +319,10 @@ def regenerate(
     done: dict[str, list[Path] | str] = {}
     for group in groups:
         t0 = time.perf_counter()
-        figures = makers[group]()
+        # a group's figures are drawn together, then saved and closed: matplotlib's
+        # warning about more than 20 open figures does not apply
+        with plt.rc_context({"figure.max_open_warning": 0}):
+            figures = makers[group]()
         if isinstance(figures, str):
             done[group] = figures
             print(f"{group}: skipped: {figures}", flush=True)
