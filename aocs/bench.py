@@ -17,8 +17,9 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
 - ``fdi_run_traced_wall_s``: the same with every step recorded and the DataFrame built
   (the notebook path);
 - ``fdi_robust_run_wall_s``: ``fdi_run_wall_s`` with the robust FDI design
-  (``fdi="robust"``, issue 12) in the loop, measured in the same call, and its ratio to
-  the thesis' design, ``fdi_robust_over_thesis``;
+  (``fdi="robust"``, issue 12) in the loop, measured in the same call (the two designs'
+  runs alternated seed by seed), and its ratio to the thesis' design,
+  ``fdi_robust_over_thesis``;
 - ``kernel_allocations_per_step`` and ``kernel_robust_allocations_per_step``: numba
   arrays allocated per step of an untraced 9000-s FDI run of each design (counted by
   numba's ``NUMBA_NRT_STATS`` in a fresh process, the run's set-up included; issue 13);
@@ -114,13 +115,24 @@ def _median(repeats: int, record_every: int, fdi: bool | str) -> float:
     return statistics.median(_run_once(s, record_every, fdi) for s in range(1, repeats + 1))
 
 
+def _paired_medians(repeats: int) -> tuple[float, float]:
+    # the two designs' runs alternated seed by seed: a shared machine's drift over the
+    # call then reaches both medians alike, not one of them (issue 12's ratio)
+    _run_once(0, 0, True)
+    _run_once(0, 0, "robust")
+    thesis, robust = [], []
+    for s in range(1, repeats + 1):
+        thesis.append(_run_once(s, 0, True))
+        robust.append(_run_once(s, 0, "robust"))
+    return statistics.median(thesis), statistics.median(robust)
+
+
 def _single_run(quick: bool) -> Iterator[Figure]:
     repeats = 3 if quick else 5
     yield "closed_loop_run_wall_s", _median(repeats, 0, False), "s"
-    thesis = _median(repeats, 0, True)
+    thesis, robust = _paired_medians(repeats)
     yield "fdi_run_wall_s", thesis, "s"
     yield "fdi_run_traced_wall_s", _median(repeats, 1, True), "s"
-    robust = _median(repeats, 0, "robust")
     yield "fdi_robust_run_wall_s", robust, "s"
     yield "fdi_robust_over_thesis", robust / thesis, "-"
 
