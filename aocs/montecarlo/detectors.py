@@ -12,7 +12,7 @@ a rerun:
   (:func:`aocs.montecarlo.thresholds.roc_curve`);
 - :func:`operating_points` -- false alarms, detection and mean detection delay of a group
   and detector at every kept scale, by the definitions of 3.2.2 applied to the group
-  alone;
+  alone (:func:`all_operating_points`: of every group and detector at once);
 - :func:`detector_comparison` -- at a stated false-alarm rate, the best detector of each
   group and its margin over the GLR.
 
@@ -33,8 +33,7 @@ from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
 from aocs.fdi.outcome import CROSSING_SCALES, DETECTORS, crossing_column, detector_crossing_column
 from aocs.model.case import StudyCase, load_case
 from aocs.model.faults import FAULT_KINDS
-from aocs.montecarlo import sampling
-from aocs.montecarlo.thresholds import roc_auc, roc_curve
+from aocs.montecarlo.thresholds import roc_auc, roc_curve, row_faults
 
 __all__ = [
     "DETECTOR_LABELS",
@@ -42,6 +41,7 @@ __all__ = [
     "detector_roc",
     "group_alarm_times",
     "operating_points",
+    "all_operating_points",
     "detector_comparison",
 ]
 
@@ -185,11 +185,7 @@ def _kept_scale(scale: float) -> float:
 def _fault_steps(rows: pd.DataFrame, case: StudyCase) -> np.ndarray:
     """The fault step ``k_f`` times dt of each row (the run's end for a fault-free one)."""
     dt, n = case.simulation.dt_s, case.simulation.n_steps
-    out = np.empty(len(rows))
-    for j, (_, row) in enumerate(rows.iterrows()):
-        fault = sampling.row_fault(row.to_dict(), case)
-        out[j] = fault.kernel_values(dt, n)[4] * dt
-    return out
+    return np.array([f.kernel_values(dt, n)[4] * dt for f in row_faults(rows, case)], dtype=float)
 
 
 def operating_points(
@@ -234,9 +230,54 @@ def operating_points(
     detector, group, kinds = _check(detector, group, kinds)
     case = load_case() if case is None else case
     ok = rows[rows["status"].eq("ok")]
+    return _operating_points(ok, _fault_steps(ok, case), detector, group, kinds)
+
+
+def all_operating_points(
+    rows: pd.DataFrame,
+    kinds: tuple[str, ...] | str | None = None,
+    case: StudyCase | None = None,
+) -> pd.DataFrame:
+    """:func:`operating_points` of every residual group and detector, in one table.
+
+    The same numbers, with the rows' faults read once for all of them.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows.
+    kinds : tuple of str or str, optional
+        Fault kinds whose runs count for detection; all faulty kinds if omitted.
+    case : StudyCase, optional
+        The study case the rows were made with (the shipped one when omitted).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The columns of :func:`operating_points` after ``group`` and ``detector``, the
+        groups in :data:`aocs.fdi.isolation.RESIDUAL_GROUPS` order, the detectors in
+        :data:`aocs.fdi.outcome.DETECTORS` order.
+    """
+    _, _, kinds = _check(DETECTORS[0], next(iter(RESIDUAL_GROUPS)), kinds)
+    case = load_case() if case is None else case
+    ok = rows[rows["status"].eq("ok")]
+    t_f = _fault_steps(ok, case)
+    parts = []
+    for group in RESIDUAL_GROUPS:
+        for detector in DETECTORS:
+            points = _operating_points(ok, t_f, detector, group, kinds)
+            points.insert(0, "detector", detector)
+            points.insert(0, "group", group)
+            parts.append(points)
+    return pd.concat(parts, ignore_index=True)
+
+
+def _operating_points(
+    ok: pd.DataFrame, t_f: np.ndarray, detector: str, group: str, kinds: tuple[str, ...]
+) -> pd.DataFrame:
+    """:func:`operating_points` on the rows that ran, with their fault steps given."""
     kind = ok["kind"].astype(str).to_numpy()
     free = kind == "none"
-    t_f = _fault_steps(ok, case)
     detectable = ok["detectable"].astype(object).where(ok["detectable"].notna(), False)
     pos = np.isin(kind, kinds) & detectable.astype(bool).to_numpy()
     if not free.any() or not pos.any():
@@ -308,10 +349,11 @@ def detector_comparison(
     )["false_alarm_rate"]
     for detector in DETECTORS:
         detector_thresholds(calibration, detector)  # refused here, before any work
+    table = all_operating_points(rows, kinds, case)
     out = []
     for group in RESIDUAL_GROUPS:
         for detector in DETECTORS:
-            points = operating_points(rows, detector, group, kinds, case)
+            points = table[table["group"].eq(group) & table["detector"].eq(detector)]
             within = points[points["false_alarm_rate"] <= rate]
             if within.empty:
                 point = {"scale": np.nan, "false_alarm_rate": np.nan}

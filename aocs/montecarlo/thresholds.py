@@ -42,6 +42,7 @@ from aocs.montecarlo import sampling
 from aocs.montecarlo.metrics import case_summary
 
 __all__ = [
+    "row_faults",
     "rethreshold_rows",
     "rethreshold_at_scales",
     "threshold_rates",
@@ -247,11 +248,8 @@ def rethreshold_at_scales(
         raise ValueError(f"rows lack {isolation_column(uniform)!r}: rerun them")
     labels = rows[isolation_column(uniform)].to_numpy() if uniform is not None else None
     exact = {c: out[c].astype(object).to_numpy().copy() for c in _EXACT + _EXACT_ISOLATION}
-    # the columns a fault is made of, as plain records: far cheaper than a row per iloc
-    fault_columns = [c for c in _FAULT_COLUMNS if c in rows.columns]
-    records = rows[fault_columns].to_dict("records")
-    for i in np.flatnonzero(out["status"].eq("ok").to_numpy()):
-        fault = sampling.row_fault(records[i], case)
+    ok = np.flatnonzero(out["status"].eq("ok").to_numpy())
+    for i, fault in zip(ok, row_faults(rows.iloc[ok], case), strict=True):
         first = np.where(np.isfinite(times[i]), np.round(times[i] / dt), -1).astype(np.int64)
         if uniform is not None:
             res = run_outcome(fault, schedule, dt, first, None, str(labels[i]))
@@ -298,6 +296,29 @@ _FAULT_COLUMNS = (
 )
 # exact too when one scale holds for every group
 _EXACT_ISOLATION = ("isolated_as", "equipment_isolated", "fault_type_isolated")
+
+
+def row_faults(rows: pd.DataFrame, case: StudyCase | None = None) -> list[Fault]:
+    """The fault of every campaign row (:func:`aocs.montecarlo.sampling.row_fault`).
+
+    Read from the few columns a fault is made of, as plain records: a whole row per
+    fault (``iterrows``, ``Series.to_dict``) costs about a hundred times more, as a
+    campaign row holds some 500 columns.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Campaign rows (or :func:`aocs.montecarlo.sampling.sample_runs`).
+    case : StudyCase, optional
+        When given, each fault is validated against it.
+
+    Returns
+    -------
+    list of Fault
+        One per row, in order.
+    """
+    columns = [c for c in _FAULT_COLUMNS if c in rows.columns]
+    return [sampling.row_fault(record, case) for record in rows[columns].to_dict("records")]
 
 
 def _fired_mask(fired: object) -> np.ndarray:

@@ -22,9 +22,9 @@ from aocs.fdi.redecide import GROUPS, group_thresholds
 from aocs.model.case import StudyCase, load_case
 from aocs.montecarlo.detectors import (
     DETECTOR_LABELS,
+    all_operating_points,
     detector_comparison,
     detector_roc,
-    operating_points,
 )
 from aocs.montecarlo.thresholds import roc_auc, roc_curve, threshold_rates
 
@@ -496,7 +496,7 @@ def detector_delay_figure(campaigns: Mapping[str, pd.DataFrame]) -> plt.Figure:
 
     The delay side of the detectors' comparison: for every campaign and residual group,
     each detector's operating points at the kept threshold scales
-    (:func:`aocs.montecarlo.detectors.operating_points`: false alarms over the fault-free
+    (:func:`aocs.montecarlo.detectors.all_operating_points`: false alarms over the fault-free
     stretches, mean delay of the detected runs, both exact at those scales), joined in
     the order of the scales. No thesis counterpart.
 
@@ -516,10 +516,11 @@ def detector_delay_figure(campaigns: Mapping[str, pd.DataFrame]) -> plt.Figure:
         n, len(GROUPS), figsize=(3.1 * len(GROUPS), 2.8 * n), squeeze=False, sharex=True,
     )  # fmt: skip
     for r, (title, rows) in enumerate(campaigns.items()):
+        table = all_operating_points(rows)
         for c, group in enumerate(GROUPS):
             ax = axes[r, c]
             for detector, style in _DETECTOR_STYLE.items():
-                points = operating_points(rows, detector, group)
+                points = table[table["group"].eq(group) & table["detector"].eq(detector)]
                 ok = points[np.isfinite(points["mean_delay_s"]) & (points["mean_delay_s"] > 0)]
                 ax.plot(ok["false_alarm_rate"], ok["mean_delay_s"], color=style["color"],
                         linestyle=style["linestyle"], marker=style["marker"], markersize=3,
