@@ -373,6 +373,9 @@ def _normalise(df: pd.DataFrame) -> pd.DataFrame:
             )
         elif s.dtype == bool or str(s.dtype) == "boolean":
             df[col] = s.astype("boolean")
+        elif pd.api.types.is_integer_dtype(s.dtype):
+            # a count: float, as an all-number object column is made below
+            df[col] = s.astype("float64")
         elif s.dtype == object:
             vals = [v for v in s if not _isnull(v)]
             if vals and all(isinstance(v, (bool, np.bool_)) for v in vals):
@@ -392,6 +395,23 @@ def _normalise(df: pd.DataFrame) -> pd.DataFrame:
         elif str(s.dtype) in ("str", "string"):
             df[col] = s.astype(object).where(s.notna(), None)
     return df
+
+
+def _concat(frames: list[pd.DataFrame]) -> pd.DataFrame:
+    """The frames one below the other, for :func:`_normalise` to give stable dtypes.
+
+    Frames whose shared columns agree in dtype (files this module wrote) are joined as
+    they are; otherwise every value goes through ``object`` first, so that no column is
+    cast by pandas' concatenation rules before it is normalised (a slow path: a row holds
+    some 500 columns).
+    """
+    dtypes: dict[str, Any] = {}
+    for f in frames:
+        for col, dtype in f.dtypes.items():
+            if dtypes.setdefault(col, dtype) != dtype:
+                frames = [g.astype(object).where(g.notna(), None) for g in frames]
+                return pd.concat(frames, ignore_index=True)
+    return pd.concat(frames, ignore_index=True)
 
 
 def _reference_columns(frames: list[pd.DataFrame]) -> list[str]:
@@ -487,8 +507,7 @@ def _read_kind(root: Path, kind: str) -> pd.DataFrame | None:
     if not frames:
         return None
     reference = _reference_columns(frames)
-    frames = [f.astype(object).where(f.notna(), None) for f in frames]
-    df = pd.concat(frames, ignore_index=True)
+    df = _concat(frames)
     df = df.drop_duplicates("run_id", keep="last")
     df = _normalise(df).sort_values("run_index", kind="stable").reset_index(drop=True)
     return _order_columns(df, reference)
@@ -518,8 +537,7 @@ def _concat_kinds(frames: Iterable[pd.DataFrame | None]) -> pd.DataFrame:
     if len(frames) == 1:
         return frames[0].reset_index(drop=True)
     reference = _reference_columns(frames)
-    frames = [f.astype(object).where(f.notna(), None) for f in frames]
-    df = _normalise(pd.concat(frames, ignore_index=True))
+    df = _normalise(_concat(frames))
     order = {k: i for i, k in enumerate(FAULT_KINDS)}
     df = df.sort_values(
         ["kind", "run_index"], key=lambda s: s.map(order) if s.name == "kind" else s
