@@ -40,6 +40,12 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
   (:class:`aocs.explore.SampleRunExplorer`): a simulation control changed (a traced
   9000-s run) and a threshold slider moved (re-decide and draw the figure, not yet
   rendered by the browser), medians of 3 after warm-up;
+- ``basilisk_run_wall_s`` and ``fdi_run_over_basilisk`` (only where Basilisk is
+  installed, ``pip install bsk``): the Basilisk dynamics-and-control run of the study
+  case's spacecraft and scenario length (:mod:`aocs.basilisk_reference`), its
+  ``ExecuteSimulation`` alone, and the ratio to it of the FDI run timed as
+  ``fdi_run_wall_s`` (the whole ``aocs.simulate`` call), the two alternated, medians of 3
+  (``--quick``: 1; issue 13's goal: ≤ 0.4);
 - ``study_wall_s`` (only with ``--study``): the full two-campaign study, 2100 runs.
 
 Later issues add their figures the same way, as functions registered in ``FIGURES``.
@@ -60,6 +66,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import aocs
+from aocs.basilisk_reference import basilisk_run_wall_s
 from aocs.explore import SampleRunExplorer
 from aocs.montecarlo import campaign, study
 from aocs.stage_profile import stage_profile
@@ -238,7 +245,21 @@ def _study() -> Iterator[Figure]:
         yield "study_wall_s", time.perf_counter() - t0, "s"
 
 
-#: The benchmark's figure producers, in print order; each takes ``quick``.
+def _basilisk(quick: bool) -> Iterator[Figure]:
+    try:
+        import Basilisk  # noqa: F401
+    except ImportError:  # the yardstick is optional: no figure without it
+        return
+    _run_once(0, 0, True)  # warm-up: compilation and scenario
+    ours, theirs = [], []
+    for s in range(1, (1 if quick else 3) + 1):
+        theirs.append(basilisk_run_wall_s())
+        ours.append(_run_once(s, 0, True))
+    basilisk = statistics.median(theirs)
+    yield "basilisk_run_wall_s", basilisk, "s"
+    yield "fdi_run_over_basilisk", statistics.median(ours) / basilisk, "-"
+
+
 def _explorer(quick: bool) -> Iterator[Figure]:
     import matplotlib
 
@@ -271,10 +292,12 @@ def _stages(quick: bool) -> Iterator[Figure]:
         yield f"stage_robust_{name}_us_per_step", robust[name], "us"
 
 
+#: The benchmark's figure producers, in print order; each takes ``quick``.
 FIGURES: list[Callable[[bool], Iterator[Figure]]] = [
     _cold_compile,
     _fresh_process,
     _single_run,
+    _basilisk,
     _allocations,
     _batch,
     _campaign,

@@ -18,12 +18,12 @@ LINE = re.compile(r"^campaign runs: (\d+)/(\d+) \((\d+) %\), .* elapsed.*$", re.
 def test_progress_line_format():
     line = campaign._progress_line
     assert line("campaign runs", 0, 150, 0.2) == "campaign runs: 0/150 (0 %), 0 s elapsed"
-    # 41 s for 37 runs: 113 left take 125 s
-    assert line("campaign runs", 37, 150, 41.0) == (
+    assert line("campaign runs", 37, 150, 41.0, 125.0) == (
         "campaign runs: 37/150 (24 %), 41 s elapsed, ~2 min left"
     )
-    assert line("x", 149, 150, 100.0) == "x: 149/150 (99 %), 2 min elapsed, ~1 s left"
-    assert line("x", 150, 150, 5400.0) == "x: 150/150 (100 %), 1.5 h elapsed"
+    assert line("x", 37, 150, 41.0) == "x: 37/150 (24 %), 41 s elapsed"  # not known yet
+    assert line("x", 149, 150, 100.0, 0.7) == "x: 149/150 (99 %), 2 min elapsed, ~1 s left"
+    assert line("x", 150, 150, 5400.0, 3.0) == "x: 150/150 (100 %), 1.5 h elapsed"
 
 
 class Clock:
@@ -44,7 +44,8 @@ def test_progress_lines_are_throttled():
     assert len(out) == 1
     clock.t = 1010.0
     lines.update()
-    assert out[-1] == "runs: 3/5 (60 %), 10 s elapsed, ~7 s left"
+    # the 2 runs after the first took 9 s: the 2 left take 9 s
+    assert out[-1] == "runs: 3/5 (60 %), 10 s elapsed, ~9 s left"
     clock.t = 1015.0
     lines.update()
     lines.update()
@@ -55,15 +56,32 @@ def test_progress_lines_are_throttled():
     assert len(out) == 3
 
 
+def test_the_time_left_leaves_out_the_first_run_and_its_start():
+    # the first run also compiled the kernel (60 s); then a run every 2 s
+    clock, out = Clock(), []
+    lines = campaign._ProgressLines(1000, out.append, interval_s=0.0, clock=clock)
+    clock.t += 60.0
+    lines.update()
+    assert out[-1] == "campaign runs: 1/1000 (0 %), 60 s elapsed"  # no estimate from one run
+    for _ in range(9):
+        clock.t += 2.0
+        lines.update()
+    # 991 runs left at 2 s each, not at the 7.8 s each of elapsed / n
+    assert out[-1] == "campaign runs: 10/1000 (1 %), 78 s elapsed, ~33 min left"
+
+
 def test_progress_lines_of_a_stopped_campaign():
     clock, out = Clock(), []
     lines = campaign._ProgressLines(4, out.append, interval_s=10.0, clock=clock)
     clock.t += 3.0
     lines.update()
+    lines.update(2)
+    clock.t += 3.0
     lines.close()
     assert out == [
         "campaign runs: 0/4 (0 %), 0 s elapsed",
-        "campaign runs: 1/4 (25 %), 3 s elapsed, ~9 s left, stopped",
+        # 2 runs in the 3 s after the first: the last one takes 1.5 s
+        "campaign runs: 3/4 (75 %), 6 s elapsed, ~2 s left, stopped",
     ]
 
 

@@ -37,6 +37,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "aocs.explore",
             "aocs.figures",
             "aocs.bench",
+            "aocs.basilisk_reference",
             "aocs.stage_profile",
             "aocs.cli",
         ),

@@ -308,6 +308,15 @@ def test_component_axes_have_integer_ticks_at_every_component(kind, count):
 # --------------------------------------------------------------------------- explorer
 
 
+@pytest.fixture(autouse=True)
+def _close_figures():
+    # the explorer and the figure functions hand back figures the tests only read
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
 @pytest.fixture(scope="module")
 def explorer(rows):
     case = load_case()

@@ -892,16 +892,18 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h"
 
 
-def _progress_line(desc: str, n: int, total: int, elapsed_s: float) -> str:
+def _progress_line(
+    desc: str, n: int, total: int, elapsed_s: float, left_s: float | None = None
+) -> str:
     """One plain progress line.
 
     E.g. ``campaign runs: 37/150 (24 %), 41 s elapsed, ~2 min left``; the percentage is
-    rounded down, so that 100 % means done.
+    rounded down, so that 100 % means done, and the time left is written when it is known.
     """
     pct = 100 * n // total if total else 100
     line = f"{desc}: {n}/{total} ({pct} %), {_duration(elapsed_s)} elapsed"
-    if 0 < n < total:
-        line += f", ~{_duration(elapsed_s / n * (total - n))} left"
+    if left_s is not None and 0 < n < total:
+        line += f", ~{_duration(left_s)} left"
     return line
 
 
@@ -910,7 +912,10 @@ class _ProgressLines:
 
     Written at the start, at most every ``interval_s`` seconds and at the end, for the
     logs and terminals where a bar redrawn in place does not show (papermill's terminal,
-    a redirected ``python -m aocs campaign``).
+    a redirected ``python -m aocs campaign``). The time left is estimated from the runs
+    finished after the first: the first run of each worker also pays for its start and,
+    on a fresh install, for numba's compilation (a minute or more), which would make the
+    estimate of a long campaign hours too long.
     """
 
     def __init__(
@@ -926,15 +931,25 @@ class _ProgressLines:
         self.n = 0
         self.t0 = clock()
         self._last_n: int | None = None
+        self._first: tuple[float, int] | None = None  # time and count of the first update
         self._emit(self.t0)
+
+    def _left_s(self, now: float) -> float | None:
+        if self._first is None or self.n <= self._first[1]:
+            return None
+        t_first, n_first = self._first
+        return (now - t_first) / (self.n - n_first) * (self.total - self.n)
 
     def _emit(self, now: float, suffix: str = "") -> None:
         self._last_t, self._last_n = now, self.n
-        self.write(_progress_line(self.desc, self.n, self.total, now - self.t0) + suffix)
+        line = _progress_line(self.desc, self.n, self.total, now - self.t0, self._left_s(now))
+        self.write(line + suffix)
 
     def update(self, n: int = 1) -> None:
         self.n += n
         now = self.clock()
+        if self._first is None:
+            self._first = (now, self.n)
         if now - self._last_t >= self.interval_s:
             self._emit(now)
 

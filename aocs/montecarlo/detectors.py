@@ -91,16 +91,19 @@ def detector_thresholds(calibration: Calibration, detector: str) -> np.ndarray:
     return np.asarray(calibration.group_thresholds, dtype=float)
 
 
+def _check_kinds(kinds: object) -> tuple[str, ...]:
+    checked = check_parameters(
+        {"kinds": _FAULTY if kinds is None else kinds}, {"kinds": Subset(_FAULTY)}
+    )
+    return tuple(checked["kinds"])
+
+
 def _check(detector: str, group: str, kinds: object) -> tuple[str, str, tuple[str, ...]]:
     checked = check_parameters(
-        {"detector": detector, "group": group, "kinds": _FAULTY if kinds is None else kinds},
-        {
-            "detector": Options(DETECTORS),
-            "group": Options(tuple(RESIDUAL_GROUPS)),
-            "kinds": Subset(_FAULTY),
-        },
+        {"detector": detector, "group": group},
+        {"detector": Options(DETECTORS), "group": Options(tuple(RESIDUAL_GROUPS))},
     )
-    return checked["detector"], checked["group"], tuple(checked["kinds"])
+    return checked["detector"], checked["group"], _check_kinds(kinds)
 
 
 def detector_roc(
@@ -258,7 +261,7 @@ def all_operating_points(
         groups in :data:`aocs.fdi.isolation.RESIDUAL_GROUPS` order, the detectors in
         :data:`aocs.fdi.outcome.DETECTORS` order.
     """
-    _, _, kinds = _check(DETECTORS[0], next(iter(RESIDUAL_GROUPS)), kinds)
+    kinds = _check_kinds(kinds)
     case = load_case() if case is None else case
     ok = rows[rows["status"].eq("ok")]
     t_f = _fault_steps(ok, case)
