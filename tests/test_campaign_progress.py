@@ -66,7 +66,7 @@ def test_the_time_left_leaves_out_the_first_run_and_its_start():
     for _ in range(9):
         clock.t += 2.0
         lines.update()
-    # 991 runs left at 2 s each, not at the 7.8 s each of elapsed / n
+    # 990 runs left at 2 s each, not at the 7.8 s each of elapsed / n
     assert out[-1] == "campaign runs: 10/1000 (1 %), 78 s elapsed, ~33 min left"
 
 
