@@ -30,7 +30,7 @@ import numpy as np
 
 from aocs.model.case import StudyCase, load_case
 
-__all__ = ["BasiliskRun", "basilisk_run", "basilisk_run_wall_s"]
+__all__ = ["BasiliskRun", "basilisk_run_wall_s"]
 
 _RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
@@ -270,31 +270,6 @@ class BasiliskRun:
         }
 
 
-def basilisk_run(case: StudyCase | None = None, t_end_s: float | None = None) -> BasiliskRun:
-    """Build the Basilisk reference run of the study case and run it.
-
-    Parameters
-    ----------
-    case : StudyCase, optional
-        The study case (the shipped one when omitted).
-    t_end_s : float, optional
-        Simulated time, s; the case's scenario length when omitted.
-
-    Returns
-    -------
-    BasiliskRun
-        The run, with its wall time in ``wall_s``.
-
-    Raises
-    ------
-    ImportError
-        If Basilisk is not installed.
-    """
-    run = BasiliskRun(case, t_end_s)
-    run.wall_s = run.run()
-    return run
-
-
 def basilisk_run_wall_s(case: StudyCase | None = None) -> float:
     """Wall time of one Basilisk reference run of the scenario's length, s.
 
@@ -307,5 +282,10 @@ def basilisk_run_wall_s(case: StudyCase | None = None) -> float:
     -------
     float
         Seconds of ``ExecuteSimulation``.
+
+    Raises
+    ------
+    ImportError
+        If Basilisk is not installed.
     """
-    return basilisk_run(case).wall_s
+    return BasiliskRun(case).run()
