@@ -39,7 +39,9 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
 - ``explorer_rerun_s`` and ``explorer_redraw_s``: the sample-run explorer's callbacks
   (:class:`aocs.explore.SampleRunExplorer`): a simulation control changed (a traced
   9000-s run) and a threshold slider moved (re-decide and draw the figure, not yet
-  rendered by the browser), medians of 3 after warm-up;
+  rendered by the browser), medians of 3 after warm-up; ``explorer_threshold_move_s``:
+  what the widget does for a threshold slider (re-decide, move the shown figure's
+  lines, :meth:`~aocs.explore.SampleRunExplorer.move_thresholds`, and render its PNG);
 - ``basilisk_run_wall_s`` and ``fdi_run_over_basilisk`` (only where Basilisk is
   installed, ``pip install bsk``): the Basilisk dynamics-and-control run of the study
   case's spacecraft and scenario length (:mod:`aocs.basilisk_reference`), its
@@ -54,6 +56,7 @@ Later issues add their figures the same way, as functions registered in ``FIGURE
 from __future__ import annotations
 
 import argparse
+import io
 import itertools
 import json
 import os
@@ -279,6 +282,17 @@ def _explorer(quick: bool) -> Iterator[Figure]:
         plt.close(fig)
     yield "explorer_rerun_s", statistics.median(reruns), "s"
     yield "explorer_redraw_s", statistics.median(redraws), "s"
+    # a threshold slider's whole response in the widget: re-decide, move the lines of
+    # the figure shown, and render it to the PNG the browser gets
+    fig, _ = ex.move_thresholds()
+    moves = []
+    for i in range(3):
+        t0 = time.perf_counter()
+        fig, _ = ex.move_thresholds({"rate": 0.5 + 0.5 * i})
+        fig.savefig(io.BytesIO(), format="png", dpi=100)
+        moves.append(time.perf_counter() - t0)
+    plt.close(fig)
+    yield "explorer_threshold_move_s", statistics.median(moves), "s"
 
 
 def _stages(quick: bool) -> Iterator[Figure]:

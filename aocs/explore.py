@@ -29,7 +29,7 @@ from aocs.model.faults import FAULT_KINDS, WHEEL_FAULTS, Fault
 from aocs.montecarlo.metrics import case_summary
 from aocs.montecarlo.thresholds import kept_scales, rethreshold_at_scales, threshold_rates
 from aocs.plotting.campaign import roc_figure
-from aocs.plotting.sample_runs import glr_overview
+from aocs.plotting.sample_runs import GlrOverview, glr_overview
 from aocs.simulation import simulate
 from aocs.thesis import SAMPLE_FAULTS, SAMPLE_SEED
 
@@ -376,6 +376,7 @@ class SampleRunExplorer(_DeferredRedraws):
     calibration: Calibration | None = None
     zoom_s: tuple[float, float] = (-30.0, 120.0)
     result: object = field(default=None, init=False, repr=False)
+    _overview: GlrOverview | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.case = load_case() if self.case is None else self.case
@@ -433,12 +434,39 @@ class SampleRunExplorer(_DeferredRedraws):
             The figure of :func:`aocs.plotting.sample_runs.glr_overview` and a one-line
             status (detected / isolated as / false alarm / missed).
         """
+        thr, outcome = self._decide(scales)
+        fig = glr_overview(self.result, thr, outcome=outcome, zoom_s=self.zoom_s)
+        return fig, _status_text(outcome)
+
+    def move_thresholds(self, scales: Mapping[str, float] | None = None):
+        """:meth:`redraw`, on the figure drawn last where it can be: what a slider calls.
+
+        The threshold lines and the alarm mark of the last figure of this run move in
+        place (:meth:`aocs.plotting.sample_runs.GlrOverview.follow`); a new figure is
+        drawn for a new run or when the zoom window moves. The figure returned may thus
+        be the one returned before, changed.
+
+        Parameters
+        ----------
+        scales : Mapping of str to float, optional
+            Threshold scale per group of :data:`GROUPS`.
+
+        Returns
+        -------
+        (matplotlib.figure.Figure, str)
+            As for :meth:`redraw`.
+        """
+        thr, outcome = self._decide(scales)
+        view = self._overview
+        if view is None or view.result is not self.result or not view.follow(thr, outcome):
+            view = self._overview = GlrOverview(self.result, thr, outcome, self.zoom_s)
+        return view.figure, _status_text(outcome)
+
+    def _decide(self, scales: Mapping[str, float] | None) -> tuple[np.ndarray, dict]:
         if self.result is None:
             raise ValueError("simulate a run first")
         thr = group_thresholds(self.calibration.thresholds, scales)
-        outcome = rethreshold(self.result, thr)
-        fig = glr_overview(self.result, thr, outcome=outcome, zoom_s=self.zoom_s)
-        return fig, _status_text(outcome)
+        return thr, rethreshold(self.result, thr)
 
     def widget(
         self, kind: str = "leakage", seed: int = SAMPLE_SEED, schedule: Scheduler | None = None
@@ -537,7 +565,7 @@ class SampleRunExplorer(_DeferredRedraws):
                 redraws.show("simulating ...")
                 self.simulate(**params)
                 kept["params"] = params
-            fig, text = self.redraw({g: s.value for g, s in sliders.items()})
+            fig, text = self.move_thresholds({g: s.value for g, s in sliders.items()})
             _show_figure(out, fig, dpi=100)
             return text
 

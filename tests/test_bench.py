@@ -31,6 +31,7 @@ def test_bench_quick_prints_one_json_figure_per_line():
         "kernel_robust_allocations_per_step",
         "explorer_rerun_s",
         "explorer_redraw_s",
+        "explorer_threshold_move_s",
         "campaign_cpu_efficiency",
         "stage_kernel_us_per_step",
         *(f"stage_{s}_us_per_step" for s in STAGES),

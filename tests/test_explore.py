@@ -245,6 +245,40 @@ def test_explorer_widget_callbacks_rethreshold_without_rerunning(case):
     assert status == "no alarm" and len(fig.axes) == 8
 
 
+def _png_pixels(fig) -> np.ndarray:
+    import io
+
+    import matplotlib.image
+
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=100)  # the widget's resolution
+    png.seek(0)
+    return matplotlib.image.imread(png, format="png")
+
+
+def test_a_threshold_slider_moves_the_lines_on_the_figure_it_showed(case):
+    pytest.importorskip("ipywidgets")
+    import base64
+    import io
+
+    import matplotlib.image
+
+    ex = SampleRunExplorer(case=case)
+    ex.widget(kind="leakage")
+    first = ex._overview.figure
+    ex.controls["rate"].value = 0.3
+    assert ex._overview.figure is first  # moved in place, not drawn anew
+    shown = ex.output.outputs[0]["data"]["image/png"]
+    if isinstance(shown, str):  # the widget's output keeps PNGs base64-encoded
+        shown = base64.b64decode(shown)
+    pixels = matplotlib.image.imread(io.BytesIO(shown), format="png")
+    fresh, status = ex.redraw({"rate": 0.3})  # what a new figure shows
+    np.testing.assert_array_equal(pixels, _png_pixels(fresh))
+    assert ex.status.value == status
+    ex.controls["seed"].value = 7  # a new run: a new figure
+    assert ex._overview.figure is not first and ex._overview.result is ex.result
+
+
 def test_scale_for_false_alarm_rate_gives_that_many_fault_free_alarms():
     rng = np.random.default_rng(3)
     rows = _gaussian_rows(rng, n_free=40, n_fault=5)
@@ -334,7 +368,7 @@ def test_explorer_draws_a_burst_of_slider_moves_once_with_the_last_value(case):
     ex.widget(kind="none", schedule=queue.append)
     # the second redraw sees a change arrive while it draws
     later_change = {1: lambda: setattr(ex.controls["attitude"], "value", 2.0)}
-    drawn = _counting(ex, "redraw", during=later_change)
+    drawn = _counting(ex, "move_thresholds", during=later_change)
     values = [1.0 + 0.05 * i for i in range(1, 11)]  # ten arrow-key presses
     for v in values:
         ex.controls["rate"].value = v

@@ -65,6 +65,40 @@ def test_glr_overview_moves_the_threshold_lines_with_the_scale(leakage):
     assert top == pytest.approx(float((leakage.traces.glr[:, 6:9] / thr[6:9] * 2.5).max()))
 
 
+def _pixels(fig) -> np.ndarray:
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba()).copy()
+
+
+def test_following_new_thresholds_draws_what_a_new_figure_draws(leakage):
+    base = leakage.calibration.thresholds
+    before = group_thresholds(base, {"rate": 2.0})
+    view = sp.GlrOverview(leakage, before, rethreshold(leakage, before))
+    # lower rate and attitude thresholds: the lines move and the first alarm comes earlier
+    after = group_thresholds(base, {"rate": 0.3, "attitude": 0.5})
+    outcome = rethreshold(leakage, after)
+    assert outcome["first_alarm_s"] < rethreshold(leakage, before)["first_alarm_s"]
+    assert view.follow(after, outcome)
+    fresh = sp.glr_overview(leakage, after, outcome=outcome)
+    np.testing.assert_array_equal(_pixels(view.figure), _pixels(fresh))
+    # and back: a followed figure follows again
+    assert view.follow(before, rethreshold(leakage, before))
+    again = sp.glr_overview(leakage, before, outcome=rethreshold(leakage, before))
+    np.testing.assert_array_equal(_pixels(view.figure), _pixels(again))
+
+
+def test_a_fault_free_figure_does_not_follow_an_alarm_that_moves_its_zoom(fault_free):
+    base = fault_free.calibration.thresholds
+    view = sp.GlrOverview(fault_free, base, fault_free.outcome())  # no alarm: after arming
+    drawn = _pixels(view.figure)
+    arm = int(round(fault_free.case.fdi.arm_after_s / fault_free.case.simulation.dt_s))
+    thr = base * 0.999 * float((fault_free.traces.glr[arm:] / base).max())
+    outcome = rethreshold(fault_free, thr)
+    assert outcome["false_alarm"]  # the zoom window would move to the alarm
+    assert not view.follow(thr, outcome)
+    np.testing.assert_array_equal(_pixels(view.figure), drawn)  # left as it was
+
+
 def _zoom_extent(ax):
     """The x range of an axis' data lines (not of the vertical marks)."""
     xs = np.concatenate([ln.get_xdata() for ln in ax.get_lines() if len(ln.get_xdata()) > 2])

@@ -21,6 +21,7 @@ __all__ = [
     "SAMPLE_FIGURES",
     "residuals_and_glr",
     "glr_overview",
+    "GlrOverview",
     "thruster_forces",
     "faulty_thruster_force",
     "state_signals",
@@ -92,15 +93,25 @@ def _block_max(t: np.ndarray, y: np.ndarray, n: int = 3000) -> tuple[np.ndarray,
     return t[:m:step], y[:m].reshape(-1, step, *y.shape[1:]).max(axis=1)
 
 
-def _mark_times(ax, result, outcome: dict | None) -> None:
+def _mark_times(ax, result, outcome: dict | None):
+    """Mark t_f (dotted) and the outcome's first alarm (black); return the alarm's line."""
     if result.fault.kind != "none":
         ax.axvline(result.fault.t_f_s, color="0.3", ls=":", lw=1.0)
+    return _alarm_mark(ax, outcome)
+
+
+def _alarm_mark(ax, outcome: dict | None):
     if outcome is not None and np.isfinite(outcome.get("first_alarm_s", np.nan)):
-        ax.axvline(outcome["first_alarm_s"], color="k", ls="-", lw=0.7)
+        return ax.axvline(outcome["first_alarm_s"], color="k", ls="-", lw=0.7)
+    return None
 
 
-def _glr_panel(ax, result, thresholds, group, sl, outcome, decimate) -> None:
-    """g_i/Υ_i of one group with its thresholds (Υ'_i/Υ_i) on a log axis."""
+def _glr_panel(ax, result, thresholds, group, sl, outcome, decimate):
+    """g_i/Υ_i of one group with its thresholds (Υ'_i/Υ_i) on a log axis.
+
+    Returns the threshold lines with their residual indices, and the first alarm's line
+    (None without one).
+    """
     base = result.calibration.thresholds
     idx = list(RESIDUAL_GROUPS[group])
     t = result.t_s[sl]
@@ -108,13 +119,14 @@ def _glr_panel(ax, result, thresholds, group, sl, outcome, decimate) -> None:
     if decimate:
         t, g = _block_max(t, g)
     g = np.maximum(g, 1e-3)
+    lines = []
     for j, i in enumerate(idx):
         ax.plot(t, g[:, j], lw=0.8, color=f"C{j}", label=RESIDUAL_NAMES[i])
-        ax.axhline(thresholds[i] / base[i], color=f"C{j}", ls="--", lw=0.9)
+        lines.append((ax.axhline(thresholds[i] / base[i], color=f"C{j}", ls="--", lw=0.9), i))
     ax.set_yscale("log")
     ax.set_ylim(1e-3, max(10.0, float(g.max()) * 2))
     ax.set_ylabel("g / Υ [-]")
-    _mark_times(ax, result, outcome)
+    return lines, _mark_times(ax, result, outcome)
 
 
 def _residual_panel(ax, result, group, sl, decimate: bool = False) -> None:
@@ -207,22 +219,91 @@ def glr_overview(
     matplotlib.figure.Figure
         Four rows (residual groups); left the whole run (block maxima), right the zoom.
     """
-    thr = np.asarray(thresholds, dtype=float)
-    fig, axes = plt.subplots(4, 2, figsize=(11, 8.5), sharex="col")
-    whole = slice(0, result.t_s.size)
-    zoom = _window(result, zoom_s, {} if outcome is None else outcome)  # the marked alarm
-    for row, group in enumerate(RESIDUAL_GROUPS):
-        _glr_panel(axes[row, 0], result, thr, group, whole, outcome, decimate=True)
-        _glr_panel(axes[row, 1], result, thr, group, zoom, outcome, decimate=False)
-        axes[row, 0].set_title(f"GLR: {_GROUP_TITLES[group]}", fontsize=9)
-        axes[row, 1].set_title(f"GLR: {_GROUP_TITLES[group]} (zoom)", fontsize=9)
-        axes[row, 0].legend(fontsize=7, loc="upper left", ncol=3)
-    for ax in axes[-1]:
-        ax.set_xlabel("time [s]")
-    _fit_x(axes[0, 1], result.t_s[zoom])  # the zoom column shares its x axis
-    fig.suptitle(_run_title(result))
-    fig.tight_layout()
-    return fig
+    return GlrOverview(result, thresholds, outcome, zoom_s).figure
+
+
+class GlrOverview:
+    """:func:`glr_overview`'s figure, kept to follow threshold changes in place.
+
+    The curves are g/Υ with the calibrated Υ, so a change of the thresholds moves only
+    the dashed threshold lines and the first alarm's mark, as long as the zoom window
+    stays where it was (a fault-free run's window follows its first alarm).
+    :meth:`follow` makes that change on the figure drawn before; drawing the figure anew
+    (mostly matplotlib's ``tight_layout`` of eight log axes) is most of what a threshold
+    slider of the sample-run explorer costs.
+
+    Parameters
+    ----------
+    result, thresholds, outcome, zoom_s
+        As for :func:`glr_overview`.
+
+    Attributes
+    ----------
+    figure : matplotlib.figure.Figure
+        The figure of :func:`glr_overview`.
+    result : aocs.simulation.RunResult
+        The run drawn.
+    """
+
+    def __init__(
+        self,
+        result,
+        thresholds: np.ndarray,
+        outcome: dict | None = None,
+        zoom_s: tuple[float, float] = (-30.0, 120.0),
+    ) -> None:
+        thr = np.asarray(thresholds, dtype=float)
+        fig, axes = plt.subplots(4, 2, figsize=(11, 8.5), sharex="col")
+        whole = slice(0, result.t_s.size)
+        zoom = _window(result, zoom_s, {} if outcome is None else outcome)  # the marked alarm
+        self._lines: list = []
+        self._alarms: list = []
+        for row, group in enumerate(RESIDUAL_GROUPS):
+            for col, (sl, decimate) in enumerate(((whole, True), (zoom, False))):
+                ax = axes[row, col]
+                lines, alarm = _glr_panel(ax, result, thr, group, sl, outcome, decimate)
+                self._lines += lines
+                self._alarms.append([ax, alarm])
+            axes[row, 0].set_title(f"GLR: {_GROUP_TITLES[group]}", fontsize=9)
+            axes[row, 1].set_title(f"GLR: {_GROUP_TITLES[group]} (zoom)", fontsize=9)
+            axes[row, 0].legend(fontsize=7, loc="upper left", ncol=3)
+        for ax in axes[-1]:
+            ax.set_xlabel("time [s]")
+        _fit_x(axes[0, 1], result.t_s[zoom])  # the zoom column shares its x axis
+        fig.suptitle(_run_title(result))
+        fig.tight_layout()
+        self.figure, self.result = fig, result
+        self._zoom_s, self._zoom = zoom_s, zoom
+
+    def follow(self, thresholds: np.ndarray, outcome: dict | None = None) -> bool:
+        """Move the threshold lines and the alarm mark to new thresholds, in place.
+
+        Parameters
+        ----------
+        thresholds : ndarray, shape (17,)
+            The new thresholds.
+        outcome : dict, optional
+            The run's outcome for them (:func:`aocs.fdi.redecide.rethreshold`).
+
+        Returns
+        -------
+        bool
+            True if the figure now shows what :func:`glr_overview` would draw for them;
+            False, leaving the figure as it was, if the zoom window would move: draw a
+            new one.
+        """
+        if _window(self.result, self._zoom_s, {} if outcome is None else outcome) != self._zoom:
+            return False
+        thr = np.asarray(thresholds, dtype=float)
+        base = self.result.calibration.thresholds
+        for line, i in self._lines:
+            y = thr[i] / base[i]
+            line.set_ydata([y, y])
+        for mark in self._alarms:
+            if mark[1] is not None:
+                mark[1].remove()
+            mark[1] = _alarm_mark(mark[0], outcome)
+        return True
 
 
 def _run_title(result) -> str:
