@@ -297,6 +297,34 @@ def test_interrupt_with_pool_loses_no_finished_run(ref_leak, tmp_path, monkeypat
     assert_same_rows(df, leak)
 
 
+def test_a_part_file_reads_back_as_pandas_would_have_written_its_row(tmp_path, monkeypatch):
+    # the part of each finished run is written from the row's values (campaign._row_table);
+    # it must read back as pandas' own one-row frame would, for every kind and a failed run
+    rows = []
+    real = campaign._write_part
+
+    def keep(root, row):
+        rows.append(dict(row))
+        real(root, row)
+
+    monkeypatch.setattr(campaign, "_write_part", keep)
+    campaign.run("all", n_runs=1, workers=1, out_dir=tmp_path / "ok", progress=False)
+    short = aocs.load_case().with_values({"simulation.t_end_s": 10.0})  # the runs fail
+    campaign.run("leakage", n_runs=1, workers=1, case=short, out_dir=tmp_path / "failed",
+                 progress=False)  # fmt: skip
+    assert [r["status"] for r in rows] == ["ok"] * 7 + ["failed"]
+    for i, row in enumerate(rows):
+        ours, theirs = tmp_path / f"ours{i}.parquet", tmp_path / f"theirs{i}.parquet"
+        campaign._atomic_parquet(campaign._row_table(row), ours)
+        pd.DataFrame([row]).to_parquet(theirs, index=False)
+        a, b = pd.read_parquet(ours), pd.read_parquet(theirs)
+        pd.testing.assert_frame_equal(a, b, check_exact=True)
+        assert list(a.dtypes) == list(b.dtypes)
+    # a value of another type (here a numpy scalar) takes pandas' way
+    odd = {**rows[0], "wall_s": np.float32(1.5)}
+    assert isinstance(campaign._row_table(odd), pd.DataFrame)
+
+
 # ----------------------------------------------------------------------------- failures
 
 

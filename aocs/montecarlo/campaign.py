@@ -35,6 +35,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import ctypes
 import ctypes.util
+import functools
 import math
 import os
 import signal
@@ -51,6 +52,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.parquet as pq
 
 from aocs._cache import code_fingerprint
 from aocs._validate import Options, check_bool, check_int, check_parameters
@@ -430,20 +432,54 @@ def _order_columns(df: pd.DataFrame, reference: list[str]) -> pd.DataFrame:
     return df[cols]
 
 
-def _atomic_parquet(df: pd.DataFrame, path: Path) -> None:
+def _atomic_parquet(data: pd.DataFrame | pa.Table, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
     try:
-        df.to_parquet(tmp, index=False)
+        if isinstance(data, pa.Table):
+            pq.write_table(data, tmp, compression="snappy")  # as pandas' to_parquet writes
+        else:
+            data.to_parquet(tmp, index=False)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
 
 
+#: A value of each Python type a campaign row holds (:func:`run_one`'s rows hold only
+#: these), for :func:`_row_schema`.
+_ROW_VALUE_SAMPLES: dict[type, Any] = {float: 0.0, str: "", bool: False, int: 0, type(None): None}
+
+
+@functools.lru_cache(maxsize=64)
+def _row_schema(key: tuple[tuple[str, type], ...]) -> pa.Schema:
+    """The Arrow schema, pandas metadata included, of a one-row frame of such a row.
+
+    ``key`` is the row's column names with their values' types; the schema is what
+    ``pandas.DataFrame([row])`` converts to, which depends on those and not on the values.
+    """
+    sample = pd.DataFrame([{name: _ROW_VALUE_SAMPLES[t] for name, t in key}])
+    return pa.Table.from_pandas(sample, preserve_index=False).schema
+
+
+def _row_table(row: Mapping[str, Any]) -> pa.Table | pd.DataFrame:
+    """A finished run's row as the table its part file stores.
+
+    Made straight from the values with the schema pandas would give them: the file reads
+    back as ``pd.DataFrame([row])`` written by pandas would (the same frame and dtypes),
+    at about a third of the cost. ``pd.DataFrame([row]).to_parquet`` converts each of some 500
+    one-value columns on its own, about 0.1 s a run in the campaign's main process, which
+    on two cores is taken from the workers. A row holding other types goes the pandas way.
+    """
+    key = tuple((name, type(value)) for name, value in row.items())
+    if not all(t in _ROW_VALUE_SAMPLES for _, t in key):
+        return pd.DataFrame([row])
+    return pa.Table.from_pydict({name: [value] for name, value in row.items()}, _row_schema(key))
+
+
 def _write_part(root: Path, row: Mapping[str, Any]) -> None:
-    df = pd.DataFrame([row])
-    _atomic_parquet(df, _parts_dir(root, row["kind"]) / f"{row['run_id']}.parquet")
+    part = _parts_dir(root, row["kind"]) / f"{row['run_id']}.parquet"
+    _atomic_parquet(_row_table(row), part)
 
 
 def _quarantine_dir(root: Path) -> Path:
