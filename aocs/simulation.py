@@ -917,6 +917,13 @@ class _Run:
         t0 = time.perf_counter()
         x_final = run_closed_loop(params, self.noise, int(record_every), summary, traces)
         wall = time.perf_counter() - t0
+        if not np.all(np.isfinite(x_final)):
+            # the kernels divide as numpy does (error_model="numpy"): a truth state gone
+            # non-finite fails the run here, as a raised division error did before
+            raise FloatingPointError(
+                f"the truth state became non-finite in the run of {self.fault} (seed "
+                f"{self.seed}): {x_final}"
+            )
         pointing_sq, extremes = summary.pointing_sq, summary.extremes
         count = max(pointing_sq[3], 1.0)
         return RunResult(

@@ -98,7 +98,7 @@ STAGES = (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _truth(n, x, dt, ext, u, wn, j, j_inv, axes, jw, friction):
     factors = np.ones((4, 2))
     work = np.empty((5, 11))
@@ -112,7 +112,7 @@ def _truth(n, x, dt, ext, u, wn, j, j_inv, axes, jw, friction):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sensors(n, x, str_mis, str_noise, rmu_axis, rmu_angle, rate_noise, tacho_noise):
     scale = np.ones(4)
     work = np.empty((2, 4))
@@ -129,7 +129,7 @@ def _sensors(n, x, str_mis, str_noise, rmu_axis, rmu_angle, rate_noise, tacho_no
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rcs(n, schedule, thrust, thrust_noise, directions, positions):
     m = schedule.shape[1]
     openings = np.empty(m)
@@ -146,7 +146,7 @@ def _rcs(n, schedule, thrust, thrust_noise, directions, positions):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wheel_command(n, torque, allocation, friction_hat, speed, t_lim, w_lim, c_lim, p):
     acc = 0.0
     no_null = np.zeros(4)
@@ -157,7 +157,7 @@ def _wheel_command(n, torque, allocation, friction_hat, speed, t_lim, w_lim, c_l
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _propagation(
     n,
     xh,
@@ -237,7 +237,7 @@ def _propagation(
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit, r0):
     n_states = xh.shape[1]
     x = np.empty(n_states)
@@ -265,7 +265,7 @@ def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit, 
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _residuals_glr(
     n, qh, q_str, xh, rate_m, speed_m, friction, length, mu, sigma, thresholds, scales, log_steps,
     r0,
@@ -305,7 +305,7 @@ def _residuals_glr(
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _detectors(
     n, res, mu, sigma, drift, cusum_thr, information, starts, group_thr, length, scales
 ):  # fmt: skip
@@ -335,7 +335,7 @@ def _detectors(
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _window_sums(n, res, mu, sigma, length):
     """The window sums alone, subtracted from the detectors' stage (the GLR's own work)."""
     n_res = res.shape[1]

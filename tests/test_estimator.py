@@ -884,15 +884,15 @@ def test_the_structured_prediction_equals_the_dense_textbook_one(
     assert (p == p.T).all()
 
 
-@pytest.mark.parametrize("rate_unit_states", [-1, 17])
-def test_the_update_reads_no_work_array_element_before_writing_it(rate_unit_states):
+@pytest.mark.parametrize(("n", "rate_unit_states"), [(20, -1), (20, 17), (44, -1), (44, 41)])
+def test_the_update_reads_no_work_array_element_before_writing_it(n, rate_unit_states):
     """The kernel passes its work arrays (issue 13): filled with NaN, the update is the same.
 
-    A random state and covariance of 20 states, with and without the rate unit's
-    misalignment states; the update with its own arrays is the reference.
+    A random state and covariance of 20 states (scalar updates) and 44 (the batch), with
+    and without the rate unit's misalignment states; the update with its own arrays is
+    the reference.
     """
     rng = np.random.default_rng(21)
-    n = 20
     x = rng.normal(0, 0.01, n)
     x[0:3] = 0.0
     x[6:10] = rng.normal(0, 100, 4)
@@ -913,3 +913,51 @@ def test_the_update_reads_no_work_array_element_before_writing_it(rate_unit_stat
     for own, given in zip(*outputs, strict=True):
         assert (own == given).all()
     assert np.isfinite(outputs[1][1]).all()
+
+
+@pytest.mark.parametrize(("n", "rate_unit_states"), [(14, -1), (20, 17), (24, -1), (44, 41)])
+def test_the_update_equals_the_textbook_kalman_update_of_all_13_measurements(n, rate_unit_states):
+    """Both ways of the update (scalars below :data:`BATCH_UPDATE_STATES`, the batch from
+    it on) against ``K = P Hᵀ (H P Hᵀ + R)⁻¹``, ``x⁺ = x + K ν``, ``P⁺ = (I - K H) P``
+    (4.23)-(4.24) with numpy's solve, on all 13 rows: both trackers' rows apart (H = e_s
+    each), so the trackers' information-weighted mean is checked too. The rate unit's rows
+    with its misalignment states ε are ``h = ω + ε × ω``, linearised at the prior:
+    ``∂h/∂ω = I + [ε×]``, ``∂h/∂ε = -[ω×]``. A random prior with δg = 0 and the friction
+    estimates of the sign the logic (4.28) keeps (wheel momenta above γ, T̂_f opposing
+    ω̂, innovations of the noise's size), so that (4.27)-(4.29) leave the plain update.
+    """
+    assert (n >= est.BATCH_UPDATE_STATES) == (n in (24, 44))  # both ways are exercised
+    rng = np.random.default_rng(n)
+    x = rng.normal(0, 0.01, n)
+    x[0:3] = 0.0
+    x[6:10] = rng.uniform(100.0, 200.0, 4) * rng.choice([-1.0, 1.0], 4)
+    x[10:14] = -np.sign(x[6:10]) * rng.uniform(1e-4, 1e-3, 4)
+    a = rng.normal(size=(n, n)) * 1e-3
+    p = a @ a.T + 1e-6 * np.eye(n)
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    r_diag = rng.uniform(1e-8, 1e-6, 13)
+    h = np.zeros((13, n))
+    pred = np.zeros(13)
+    for j, s in enumerate([0, 1, 2, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9]):
+        h[j, s] = 1.0
+        pred[j] = x[s]
+    if rate_unit_states >= 0:
+        w, eps = x[3:6], x[rate_unit_states : rate_unit_states + 3]
+        cross = lambda v: np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])  # noqa: E731
+        h[6:9, 3:6] = np.eye(3) + cross(eps)
+        h[6:9, rate_unit_states : rate_unit_states + 3] = -cross(w)
+        pred[6:9] = w + np.cross(eps, w)
+    z = pred + rng.normal(0, 1e-3, 13)  # innovations of the size of the noise
+    s_mat = h @ p @ h.T + np.diag(r_diag)
+    gain = np.linalg.solve(s_mat, h @ p).T
+    x_ref = x + gain @ (z - pred)
+    p_ref = (np.eye(n) - gain @ h) @ p
+    xk, pk = x.copy(), p.copy()
+    est.measurement_update(
+        xk, pk, q, z, r_diag, np.zeros(4), 0.108, 0.3, np.zeros(13), np.zeros(13), np.inf,
+        rate_unit_states,
+    )  # fmt: skip
+    scale = np.sqrt(np.diag(p_ref))
+    np.testing.assert_allclose(xk[3:], x_ref[3:], rtol=0, atol=1e-9 * scale[3:].max())
+    assert np.max(np.abs(pk - p_ref) / np.outer(scale, scale)) < 1e-9

@@ -17,7 +17,7 @@ import numba
 
 from aocs._cache import cache_root, kernel_source_hash
 
-# must run before the kernel modules are imported: their @njit(cache=True) reads it
+# must run before the kernel modules are imported: their @njit(cache=True, ...) reads it
 numba.config.CACHE_DIR = str(
     Path(os.environ.get("NUMBA_CACHE_DIR") or cache_root() / "numba") / kernel_source_hash()
 )

@@ -382,12 +382,12 @@ def _allocate(rows: int, *shape: int) -> np.ndarray:
     return _empty_2d(rows, shape[0]) if len(shape) == 1 else _empty_3d(rows, *shape)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _empty_2d(rows: int, n: int) -> np.ndarray:
     return np.empty((rows, n))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _empty_3d(rows: int, n: int, m: int) -> np.ndarray:
     return np.empty((rows, n, m))
 
@@ -434,7 +434,7 @@ def empty_summary(
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _filter_finite(x_hat: np.ndarray, p_hat: np.ndarray, q_hat: np.ndarray) -> bool:
     """Whether the filter's state, covariance diagonal and quaternion are all finite."""
     for i in range(x_hat.shape[0]):
@@ -446,7 +446,7 @@ def _filter_finite(x_hat: np.ndarray, p_hat: np.ndarray, q_hat: np.ndarray) -> b
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _measured_momentum(
     rate_m: np.ndarray, speed_m: np.ndarray, inertia: np.ndarray, model: FdiModel, out: np.ndarray
 ) -> None:
@@ -460,7 +460,7 @@ def _measured_momentum(
         out[a] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _log_balance(k: int, start: int, log_steps: int, balance: np.ndarray, out: np.ndarray) -> None:
     """Keep the momentum balance at a decision log's first step and its latest (issue 12)."""
     if start < 0 or k - start >= log_steps:
@@ -471,7 +471,7 @@ def _log_balance(k: int, start: int, log_steps: int, balance: np.ndarray, out: n
         out[1, a] = balance[a]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _residuals(
     q_hat: np.ndarray,
     q_str: np.ndarray,
@@ -506,7 +506,7 @@ def _residuals(
         )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_closed_loop(
     p: LoopParams,
     noise: LoopNoise,

@@ -20,7 +20,7 @@ from numba import njit
 __all__ = ["cusum_update"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cusum_update(
     upper: np.ndarray,
     lower: np.ndarray,

@@ -20,7 +20,7 @@ from aocs.core.wheels import friction_torque
 __all__ = ["state_derivative", "rk4_step", "rk4_step_into", "inertial_momentum"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def state_derivative(
     x: np.ndarray,
     external_torque: np.ndarray,
@@ -115,7 +115,7 @@ def state_derivative(
     dx[3] = 0.5 * (-w0 * q0 - w1 * q1 - w2 * q2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_step_into(
     x: np.ndarray,
     dt: float,
@@ -219,7 +219,7 @@ wheel_inertia, friction, friction_factors
         out[j] /= n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_step(
     x: np.ndarray,
     dt: float,
@@ -271,7 +271,7 @@ wheel_inertia, friction, friction_factors
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def inertial_momentum(
     x: np.ndarray, inertia: np.ndarray, wheel_axes: np.ndarray, wheel_inertia: float
 ) -> np.ndarray:

@@ -8,7 +8,9 @@ discrete process noise ``Q_d`` of the PSD ``Q`` (4.18)-(4.19); the measurements 
 update it. Because R is diagonal the 13 scalar measurements are processed one after the
 other (the two trackers' readings of the same angle as one scalar of their information
 sum), which equals the batch update (4.23)-(4.24) in exact arithmetic and costs O(n²)
-instead of a 13×13 inverse.
+instead of a 13×13 inverse. A filter of :data:`BATCH_UPDATE_STATES` states or more (the
+robust designs' misalignment states, issue 12) takes the ten scalars as one batch through
+the Cholesky factor of their 10×10 S instead, which reads and writes its large P once.
 
 The names follow the textbook: ``F`` Jacobian, ``Phi`` transition, ``P`` covariance,
 ``Q`` process noise PSD, ``Qd`` its discrete form, ``R`` measurement noise (diagonal),
@@ -60,12 +62,20 @@ __all__ = [
 #: random walk or a constant, so Φ's rows from here on are the identity's (issue 13).
 N_EVOLVING_STATES = 10
 
+#: From this many filter states on, :func:`measurement_update` takes its ten scalars as one
+#: batch (:func:`_batch_update`), below it one after the other: the batch reads and
+#: writes P once instead of ten times but has a fixed cost of its own (S's Cholesky
+#: factor, the triangular solves). Timed here on random P (best of three, 20 000 calls):
+#: 14 states 1.5 µs against 2.0, 20 states 2.6 against 2.7, 24 states 3.8 against 3.1,
+#: 44 states 8.2 against 6.1 (environment-notes item 137).
+BATCH_UPDATE_STATES = 21
+
 #: State index each scalar measurement observes (H is a selection matrix, 4.24):
 #: δg of tracker 1 and 2, the RMU rate, the four tachometers.
 MEASURED_STATE = np.array([0, 1, 2, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _mv3(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``a @ v`` for a (3, n) matrix, written out (BLAS calls cost more at this size)."""
     out = np.zeros(3)
@@ -77,7 +87,7 @@ def _mv3(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _row_dot(a: np.ndarray, i: int, v: np.ndarray) -> float:
     """``(a @ v)[i]``, summed as :func:`_mv3` sums it."""
     acc = 0.0
@@ -86,7 +96,7 @@ def _row_dot(a: np.ndarray, i: int, v: np.ndarray) -> float:
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _row_dot_sum(a: np.ndarray, i: int, u: np.ndarray, v: np.ndarray) -> float:
     """``(a @ (u + v))[i]``, summed as :func:`_mv3` sums it."""
     acc = 0.0
@@ -95,7 +105,7 @@ def _row_dot_sum(a: np.ndarray, i: int, u: np.ndarray, v: np.ndarray) -> float:
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _row_dot3(a: np.ndarray, i: int, v0: float, v1: float, v2: float) -> float:
     """``(a @ [v0, v1, v2])[i]``, summed as :func:`_mv3` sums it."""
     acc = 0.0
@@ -105,7 +115,7 @@ def _row_dot3(a: np.ndarray, i: int, v0: float, v1: float, v2: float) -> float:
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def filter_jacobian_into(
     w: np.ndarray,
     wheel_speed: np.ndarray,
@@ -205,7 +215,7 @@ def filter_jacobian_into(
         f[6 + i, 10 + i] = 1.0 / wheel_inertia
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def filter_jacobian(
     w: np.ndarray,
     wheel_speed: np.ndarray,
@@ -246,7 +256,7 @@ def filter_jacobian(
     return f
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def estimated_inertia(inertia: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """The filter's inertia ``Ĵ = J_0 + diag(θ̂ ∘ diag J_0)`` of the inertia states (issue 12).
 
@@ -271,7 +281,7 @@ def estimated_inertia(inertia: np.ndarray, theta: np.ndarray) -> np.ndarray:
     return j
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def estimated_inertia_into(
     inertia: np.ndarray, theta: np.ndarray, out: np.ndarray, out_inv: np.ndarray
 ) -> None:
@@ -311,7 +321,7 @@ def estimated_inertia_into(
     out_inv[2, 2] = (j[0, 0] * j[1, 1] - j[0, 1] * j[1, 0]) / det
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def inertia_jacobian(
     f: np.ndarray,
     w: np.ndarray,
@@ -376,7 +386,7 @@ def inertia_jacobian(
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def inertia_jacobian_into(
     f: np.ndarray,
     w: np.ndarray,
@@ -431,7 +441,7 @@ nominal_diagonal, wheel_axes, wheel_inertia
             f[3 + i, n0 + a] = -nominal_diagonal[a] * _row_dot3(inertia_inv, i, v0, v1, v2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def add_alignment_torque(
     openings: np.ndarray, alignment_torque: np.ndarray, x: np.ndarray, a0: int, out: np.ndarray
 ) -> None:
@@ -464,7 +474,7 @@ def add_alignment_torque(
                 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def alignment_jacobian_into(
     f: np.ndarray,
     openings: np.ndarray,
@@ -499,7 +509,7 @@ def alignment_jacobian_into(
                 f[3 + a, a0 + 2 * i + c] = u * acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def active_columns_into(openings: np.ndarray, a0: int, n_dynamic: int, out: np.ndarray) -> int:
     """The columns the dynamic rows of F may hold this step, into ``out`` (issue 12).
 
@@ -532,7 +542,7 @@ def active_columns_into(openings: np.ndarray, a0: int, n_dynamic: int, out: np.n
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jacobian_structure(n_states: int, constant_states: int = 0) -> np.ndarray:
     """Where F (4.18) can be non-zero: its blocks, from :func:`filter_jacobian` (issue 13).
 
@@ -577,7 +587,7 @@ def jacobian_structure(n_states: int, constant_states: int = 0) -> np.ndarray:
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def process_noise_structure(n_states: int) -> np.ndarray:
     """Where Q (4.19) can be non-zero: block-diagonal over δg, ω, ω_w, T_f (and θ).
 
@@ -607,7 +617,7 @@ def process_noise_structure(n_states: int) -> np.ndarray:
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def transition_pattern(n_states: int, constant_states: int = 0) -> np.ndarray:
     """Where ``Φ = I + F Δt + (F Δt)²/2`` can be non-zero, from :func:`jacobian_structure`.
 
@@ -640,7 +650,7 @@ def transition_pattern(n_states: int, constant_states: int = 0) -> np.ndarray:
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def transition_matrix_into(f: np.ndarray, dt: float, active: np.ndarray, phi: np.ndarray) -> None:
     """Φ ≈ I + F Δt + (F Δt)²/2 of (4.18) into ``phi``, from F's blocks (issue 13).
 
@@ -693,7 +703,7 @@ def transition_matrix_into(f: np.ndarray, dt: float, active: np.ndarray, phi: np
         phi[i, i + 4] = f[i, i + 4] * dt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def discrete_process_noise_into(
     f: np.ndarray,
     q: np.ndarray,
@@ -796,7 +806,7 @@ def discrete_process_noise_into(
         qd[i, i] = q[i, i] * dt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def propagate_covariance_into(
     p: np.ndarray,
     phi: np.ndarray,
@@ -889,7 +899,7 @@ def propagate_covariance_into(
         p[j, j] += qd[j, j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def transition_matrix(f: np.ndarray, dt: float) -> np.ndarray:
     """Transition ``Φ = e^{F Δt} ≈ I + F Δt + (F Δt)² / 2`` (fast path of (4.18)).
 
@@ -917,7 +927,7 @@ def transition_matrix(f: np.ndarray, dt: float) -> np.ndarray:
     return phi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def discrete_process_noise(f: np.ndarray, q: np.ndarray, dt: float) -> np.ndarray:
     """Discrete process noise ``Q_d = ∫₀^Δt Φ(s) Q Φ(s)ᵀ ds`` to third order.
 
@@ -944,7 +954,7 @@ def discrete_process_noise(f: np.ndarray, q: np.ndarray, dt: float) -> np.ndarra
     return q * dt + (fq + fq.T) * (0.5 * dt * dt) + (fq @ f.T) * (dt**3 / 3.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def propagate_state(
     q: np.ndarray,
     w: np.ndarray,
@@ -1007,7 +1017,7 @@ def propagate_state(
     return x[0:4].copy(), x[4:7].copy(), x[7:11].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def propagate_state_into(
     x: np.ndarray,
     friction: np.ndarray,
@@ -1064,7 +1074,7 @@ def propagate_state_into(
             x[i] = -x[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def propagate_covariance(p: np.ndarray, phi: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """Covariance propagation ``P ← Φ P Φᵀ + Q_d`` (4.18), symmetrised.
 
@@ -1093,7 +1103,7 @@ def propagate_covariance(p: np.ndarray, phi: np.ndarray, qd: np.ndarray) -> np.n
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attitude_measurement(q_meas: np.ndarray, q_hat: np.ndarray) -> np.ndarray:
     """Attitude-error measurement ``δg_m = ⟨q_m ⊗ q̂⁻¹⟩_v / ⟨q_m ⊗ q̂⁻¹⟩_s`` (4.22).
 
@@ -1114,7 +1124,7 @@ def attitude_measurement(q_meas: np.ndarray, q_hat: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attitude_measurement_into(
     q_meas: np.ndarray, q_hat: np.ndarray, work: np.ndarray, out: np.ndarray
 ) -> None:
@@ -1139,7 +1149,7 @@ def attitude_measurement_into(
         out[a] = work[1, a] / work[1, 3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rate_unit_prediction(w: np.ndarray, misalignment: np.ndarray) -> np.ndarray:
     """The rate unit's predicted measurement ``ω + ε × ω``: (3.15) to first order in ε.
 
@@ -1162,7 +1172,7 @@ def rate_unit_prediction(w: np.ndarray, misalignment: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def padded_jacobian(f: np.ndarray, n_states: int) -> np.ndarray:
     """F with zero rows and columns appended up to ``n_states``: constant states.
 
@@ -1187,7 +1197,7 @@ def padded_jacobian(f: np.ndarray, n_states: int) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rate_unit_row(x: np.ndarray, a: int, r0: int, h: np.ndarray, idx: np.ndarray) -> float:
     """H row of rate-unit axis a with the misalignment states at r0, and the prediction.
 
@@ -1211,7 +1221,117 @@ def _rate_unit_row(x: np.ndarray, a: int, r0: int, h: np.ndarray, idx: np.ndarra
     return w2 + e0 * w1 - e1 * w0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _batch_update(
+    x: np.ndarray,
+    p: np.ndarray,
+    z: np.ndarray,
+    r_diag: np.ndarray,
+    rate_unit_states: int,
+    h: np.ndarray,
+    idx: np.ndarray,
+    pred: np.ndarray,
+) -> None:
+    """The update (4.23)-(4.24) of the ten scalars as one batch, through S's Cholesky factor.
+
+    With ``S = H P Hᵀ + R = L Lᵀ``, ``W = L⁻¹ H P`` and ``e = L⁻¹ ν``:
+    ``x ← x + Wᵀ e`` (= K ν) and ``P ← P - Wᵀ W`` (= P - K S Kᵀ), the sequential scalars'
+    result in exact arithmetic. For a large filter it is cheaper: each element of P is
+    read and written once for all ten rows instead of once per scalar (issue 12). The rows
+    are those of :func:`measurement_update`: the trackers' information-weighted mean on
+    δg, the rate unit (six entries with its misalignment states, ``h``/``idx``/``pred``
+    from :func:`_rate_unit_row` at the prior), the four tachometers. Arrays are indexed
+    element by element, never by row views: each view costs an atomic reference count up
+    and down, which here cost more than the arithmetic.
+    """
+    n = x.shape[0]
+    m = N_MEASUREMENTS - 3
+    rate_rows = rate_unit_states >= 0
+    # W in an array of this call's own, so that the compiler knows it is not P
+    w = np.empty((m, n))
+    small = np.empty((m + 2, m))
+    chol = small[:m]
+    nu = small[m]
+    rr = small[m + 1]
+    for j in range(3):
+        r1 = r_diag[j]
+        r2 = r_diag[3 + j]
+        rr[j] = r1 * r2 / (r1 + r2)
+        nu[j] = (z[j] * r2 + z[3 + j] * r1) / (r1 + r2) - x[j]
+        rr[3 + j] = r_diag[6 + j]
+        nu[3 + j] = z[6 + j] - (pred[j] if rate_rows else x[3 + j])
+    for j in range(4):
+        rr[6 + j] = r_diag[9 + j]
+        nu[6 + j] = z[9 + j] - x[6 + j]
+    # H P (4.24), row by row of the symmetric P
+    for i in range(m):
+        if rate_rows and 3 <= i < 6:
+            k0, k1, k2, k3, k4, k5 = idx[0], idx[1], idx[2], idx[3], idx[4], idx[5]
+            r = i - 3
+            h0, h1, h2 = h[r, 0], h[r, 1], h[r, 2]
+            h3, h4, h5 = h[r, 3], h[r, 4], h[r, 5]
+            for a in range(n):
+                w[i, a] = ((h0 * p[k0, a] + h1 * p[k1, a]) + (h2 * p[k2, a] + h3 * p[k3, a])) + (
+                    h4 * p[k4, a] + h5 * p[k5, a]
+                )
+        else:
+            s = MEASURED_STATE[i + 3]
+            for a in range(n):
+                w[i, a] = p[s, a]
+    # S = H P Hᵀ + R, its lower triangle, and its Cholesky factor L in place
+    for i in range(m):
+        for j in range(i + 1):
+            if rate_rows and 3 <= j < 6:
+                acc = 0.0
+                for c in range(6):
+                    acc += h[j - 3, c] * w[i, idx[c]]
+            else:
+                acc = w[i, MEASURED_STATE[j + 3]]
+            chol[i, j] = acc
+        chol[i, i] += rr[i]
+    for j in range(m):
+        d = chol[j, j]
+        for k in range(j):
+            d -= chol[j, k] * chol[j, k]
+        d = math.sqrt(d)
+        chol[j, j] = d
+        for i in range(j + 1, m):
+            v = chol[i, j]
+            for k in range(j):
+                v -= chol[i, k] * chol[j, k]
+            chol[i, j] = v / d
+    # W = L⁻¹ H P and e = L⁻¹ ν by forward substitution (W over H P, e over ν)
+    for i in range(m):
+        v = nu[i]
+        for k in range(i):
+            lik = chol[i, k]
+            for a in range(n):
+                w[i, a] -= lik * w[k, a]
+            v -= lik * nu[k]
+        inv = 1.0 / chol[i, i]
+        for a in range(n):
+            w[i, a] *= inv
+        nu[i] = v * inv
+    # x + Wᵀ e and P - Wᵀ W, the ten rows' terms summed pairwise so that the sums do not
+    # wait on each other, and each element of P read and written once
+    e0, e1, e2, e3, e4 = nu[0], nu[1], nu[2], nu[3], nu[4]
+    e5, e6, e7, e8, e9 = nu[5], nu[6], nu[7], nu[8], nu[9]
+    for a in range(n):
+        x[a] += (
+            ((e0 * w[0, a] + e1 * w[1, a]) + (e2 * w[2, a] + e3 * w[3, a]))
+            + ((e4 * w[4, a] + e5 * w[5, a]) + (e6 * w[6, a] + e7 * w[7, a]))
+        ) + (e8 * w[8, a] + e9 * w[9, a])
+    for a in range(n):
+        c0, c1, c2, c3, c4 = w[0, a], w[1, a], w[2, a], w[3, a], w[4, a]
+        c5, c6, c7, c8, c9 = w[5, a], w[6, a], w[7, a], w[8, a], w[9, a]
+        for b in range(n):
+            p[a, b] -= (
+                ((c0 * w[0, b] + c1 * w[1, b]) + (c2 * w[2, b] + c3 * w[3, b]))
+                + ((c4 * w[4, b] + c5 * w[5, b]) + (c6 * w[6, b] + c7 * w[7, b]))
+            ) + (c8 * w[8, b] + c9 * w[9, b])
+
+
+@njit(cache=True, error_model="numpy")
 def measurement_update(
     x: np.ndarray,
     p: np.ndarray,
@@ -1235,7 +1355,9 @@ def measurement_update(
     ``K = P[:, s] / S``, ``x ← x + K (z_j - x_s)``, ``P ← P - K Kᵀ S``. The two trackers'
     readings of the same δg_s (H = e_s for both) are one scalar, their information-
     weighted mean ``(z_1/R_1 + z_2/R_2) R`` with ``1/R = 1/R_1 + 1/R_2``: exactly the two
-    sequential scalars, with one pass over P instead of two (issue 13). Afterwards
+    sequential scalars, with one pass over P instead of two (issue 13). A filter of
+    :data:`BATCH_UPDATE_STATES` states or more takes the ten scalars as one batch
+    (:func:`_batch_update`), equal in exact arithmetic and cheaper there. Afterwards
     ``q̂ ← δq(δg) ⊗ q̂`` and ``δg ← 0``; each friction estimate takes the sign of (4.28),
     ``-sign(ĉ_i)`` with ``ĉ_i = u_i + T̂_f,i`` when the wheel momentum ``|J_w ω̂_w,i|`` is
     below γ, else ``-sign(ω̂_w,i)``, and the magnitude ``|T̂_f,i⁻| + sign · ΔT̂_f,i`` (4.29),
@@ -1312,49 +1434,52 @@ def measurement_update(
             innovation_var[j] = p[s, s] + r_diag[j]
     tf_prior = work[0, 0:4]
     tf_prior[:] = x[10:14]
-    # P hᵀ in an array of this call's own: with the work array the compiler must assume
-    # it may alias P and does not vectorise the rank-one update (half the speed, n = 44)
-    col = np.empty(n)
-    # both trackers measure δg_s with H = e_s and independent noise: their two scalars are
-    # exactly one of the information-weighted mean, with 1/R = 1/R_1 + 1/R_2 (one
-    # rank-one update of P instead of two)
-    for j in range(3, N_MEASUREMENTS):
-        s = MEASURED_STATE[j]
-        if j < 6:
-            r1 = r_diag[j - 3]
-            r2 = r_diag[j]
-            zj = (z[j - 3] * r2 + z[j] * r1) / (r1 + r2)
-            rj = r1 * r2 / (r1 + r2)
-        else:
-            zj = z[j]
-            rj = r_diag[j]
-        if rate_unit_states >= 0 and 6 <= j < 9:
-            hj = h[j - 6]
-            # against the state updated by the previous scalars; col = P hᵀ, by rows of
-            # the symmetric P
-            nu = zj - pred[j - 6]
-            for c in range(6):
-                nu -= hj[c] * (x[idx[c]] - x_lin[c])
-            for a in range(n):
-                col[a] = 0.0
-            for c in range(6):
-                hc = hj[c]
-                pc = p[idx[c]]
+    if n >= BATCH_UPDATE_STATES:
+        _batch_update(x, p, z, r_diag, rate_unit_states, h, idx, pred)
+    else:
+        # P hᵀ in an array of this call's own: with the work array the compiler must assume
+        # it may alias P and does not vectorise the rank-one update (half the speed, n = 44)
+        col = np.empty(n)
+        # both trackers measure δg_s with H = e_s and independent noise: their two scalars are
+        # exactly one of the information-weighted mean, with 1/R = 1/R_1 + 1/R_2 (one
+        # rank-one update of P instead of two)
+        for j in range(3, N_MEASUREMENTS):
+            s = MEASURED_STATE[j]
+            if j < 6:
+                r1 = r_diag[j - 3]
+                r2 = r_diag[j]
+                zj = (z[j - 3] * r2 + z[j] * r1) / (r1 + r2)
+                rj = r1 * r2 / (r1 + r2)
+            else:
+                zj = z[j]
+                rj = r_diag[j]
+            if rate_unit_states >= 0 and 6 <= j < 9:
+                hj = h[j - 6]
+                # against the state updated by the previous scalars; col = P hᵀ, by rows of
+                # the symmetric P
+                nu = zj - pred[j - 6]
+                for c in range(6):
+                    nu -= hj[c] * (x[idx[c]] - x_lin[c])
                 for a in range(n):
-                    col[a] += hc * pc[a]
-            ss = rj
-            for c in range(6):
-                ss += hj[c] * col[idx[c]]
-        else:
-            nu = zj - x[s]  # against the state updated by the previous scalars
-            ss = p[s, s] + rj
+                    col[a] = 0.0
+                for c in range(6):
+                    hc = hj[c]
+                    pc = p[idx[c]]
+                    for a in range(n):
+                        col[a] += hc * pc[a]
+                ss = rj
+                for c in range(6):
+                    ss += hj[c] * col[idx[c]]
+            else:
+                nu = zj - x[s]  # against the state updated by the previous scalars
+                ss = p[s, s] + rj
+                for a in range(n):
+                    col[a] = p[s, a]
             for a in range(n):
-                col[a] = p[s, a]
-        for a in range(n):
-            ka = col[a] / ss  # gain K_a
-            x[a] += ka * nu
-            for b in range(n):
-                p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P hᵀ h P / S, symmetric
+                ka = col[a] / ss  # gain K_a
+                x[a] += ka * nu
+                for b in range(n):
+                    p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P hᵀ h P / S, symmetric
 
     # MEKF reset (4.25)-(4.26)
     # into the work rows; the normalised result is one of the two arrays made here

@@ -77,7 +77,7 @@ def glr_state(n: int, length: int) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros((n, length)), np.zeros(n)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def glr_statistic(window_sum: float, sigma: float, length: int) -> float:
     """GLR statistic of one residual from its centred window sum (4.36).
 
@@ -98,7 +98,7 @@ def glr_statistic(window_sum: float, sigma: float, length: int) -> float:
     return window_sum * window_sum / (2.0 * sigma * sigma * length)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def glr_update(
     buffer: np.ndarray,
     sums: np.ndarray,
@@ -155,7 +155,7 @@ def glr_update(
         g_out[i] = glr_statistic(sums[i], sigma[i], length)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def decisions(g: np.ndarray, thresholds: np.ndarray, out: np.ndarray) -> None:
     """Decision of every residual, ``λ_i(k) = 1 if g_i(k) >= Υ_i else 0`` (4.37).
 
@@ -172,7 +172,7 @@ def decisions(g: np.ndarray, thresholds: np.ndarray, out: np.ndarray) -> None:
         out[i] = g[i] >= thresholds[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def record_first_crossings(lam: np.ndarray, k: int, first_cross: np.ndarray) -> None:
     """Keep the first step at which each decision was 1.
 
@@ -191,7 +191,7 @@ def record_first_crossings(lam: np.ndarray, k: int, first_cross: np.ndarray) -> 
             first_cross[i] = k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def record_scale_crossings(
     statistic: np.ndarray,
     thresholds: np.ndarray,
@@ -231,7 +231,7 @@ def record_scale_crossings(
         next_scale[i] = j
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def group_glr_update(
     sums: np.ndarray,
     information: np.ndarray,

@@ -55,7 +55,7 @@ _SPEED = 9
 _FRICTION = _SPEED + N_WHEELS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def match_signature(fired: np.ndarray) -> int:
     """The column of Table 4.1 a decision vector matches, or :data:`UNKNOWN`.
 
@@ -96,7 +96,7 @@ def match_signature(fired: np.ndarray) -> int:
     return UNKNOWN
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def isolate_log(log: np.ndarray, friction_shown: np.ndarray) -> tuple[int, int]:
     """Read a decision log (4.38): the first matching λ(k), else the first symptoms.
 
@@ -149,7 +149,7 @@ def isolate_log(log: np.ndarray, friction_shown: np.ndarray) -> tuple[int, int]:
     return UNKNOWN, -1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def log_decisions(
     k: int,
     g: np.ndarray,
@@ -194,7 +194,7 @@ def log_decisions(
         decision_log[k - start] = lam_log
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def redecide_recorded(
     glr: np.ndarray,
     thresholds: np.ndarray,

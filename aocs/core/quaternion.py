@@ -52,7 +52,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_multiply(q: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Quaternion product ``q ⊗ p`` with ``A(q ⊗ p) = A(q) A(p)`` (3.14, 4.8).
 
@@ -71,7 +71,7 @@ def quat_multiply(q: np.ndarray, p: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_multiply_into(q: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     """:func:`quat_multiply` into ``out`` (not ``q`` or ``p`` itself), allocating nothing.
 
@@ -88,7 +88,7 @@ def quat_multiply_into(q: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     out[3] = q[3] * p[3] - (q[0] * p[0] + q[1] * p[1] + q[2] * p[2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
     """Conjugate ``q*``, the inverse of a unit quaternion (4.12).
 
@@ -110,7 +110,7 @@ def quat_conjugate(q: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_normalize(q: np.ndarray) -> np.ndarray:
     """Return ``q / ‖q‖`` with a non-negative scalar part (2.1: ``‖q‖ = 1``).
 
@@ -133,7 +133,7 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attitude_matrix(q: np.ndarray) -> np.ndarray:
     """Attitude matrix ``A(q)``: body components of an inertial vector, ``v_B = A v_I``.
 
@@ -161,7 +161,7 @@ def attitude_matrix(q: np.ndarray) -> np.ndarray:
     return a
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def omega_matrix(w: np.ndarray) -> np.ndarray:
     """Kinematics matrix ``W(ω)`` of (3.20).
 
@@ -191,7 +191,7 @@ def omega_matrix(w: np.ndarray) -> np.ndarray:
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_derivative(q: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Attitude kinematics ``q̇ = ½ W(ω) q`` (3.19, 4.10).
 
@@ -215,7 +215,7 @@ def quat_derivative(q: np.ndarray, w: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gibbs_to_quat(g: np.ndarray) -> np.ndarray:
     """Unit quaternion of a Gibbs vector, ``δq(g) = [g, 1] / sqrt(1 + ‖g‖²)`` (2.3, 4.13).
 
@@ -234,7 +234,7 @@ def gibbs_to_quat(g: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gibbs_to_quat_into(g: np.ndarray, out: np.ndarray) -> None:
     """:func:`gibbs_to_quat` into ``out``, allocating nothing (issue 13).
 
@@ -252,7 +252,7 @@ def gibbs_to_quat_into(g: np.ndarray, out: np.ndarray) -> None:
     out[3] = n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_to_gibbs(q: np.ndarray) -> np.ndarray:
     """Gibbs vector of a quaternion, ``g = q_v / q4`` (2.2, 4.12).
 
@@ -273,7 +273,7 @@ def quat_to_gibbs(q: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_to_euler_xyz(q: np.ndarray) -> np.ndarray:
     """Intrinsic X-Y-Z Euler angles of the body w.r.t. the inertial frame (3.1.3).
 
@@ -295,7 +295,7 @@ def quat_to_euler_xyz(q: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_to_euler_xyz_into(q: np.ndarray, out: np.ndarray) -> None:
     """:func:`quat_to_euler_xyz` into ``out``, allocating nothing (issue 13).
 
@@ -326,7 +326,7 @@ def quat_to_euler_xyz_into(q: np.ndarray, out: np.ndarray) -> None:
     out[2] = math.atan2(-a10, a00)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def euler_xyz_to_quat(e: np.ndarray) -> np.ndarray:
     """Quaternion of intrinsic X-Y-Z Euler angles (inverse of :func:`quat_to_euler_xyz`).
 
@@ -346,7 +346,7 @@ def euler_xyz_to_quat(e: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def euler_xyz_to_quat_into(e: np.ndarray, out: np.ndarray) -> None:
     """:func:`euler_xyz_to_quat` into ``out``, allocating nothing (issue 13).
 
@@ -367,7 +367,7 @@ def euler_xyz_to_quat_into(e: np.ndarray, out: np.ndarray) -> None:
     out[3] = cx * cy * cz - sx * sy * sz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def axis_angle_quat(axis: np.ndarray, angle: float) -> np.ndarray:
     """Quaternion of a right-hand rotation of the frame by ``angle`` about unit ``axis``.
 
@@ -392,7 +392,7 @@ def axis_angle_quat(axis: np.ndarray, angle: float) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rotate_about_axis(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     """Rotate vector ``v`` by ``angle`` about unit ``axis`` (Rodrigues): θ(·, ε) of (3.8).
 
@@ -418,7 +418,7 @@ def rotate_about_axis(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarr
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rotate_about_axis_into(v: np.ndarray, axis: np.ndarray, angle: float, out: np.ndarray) -> None:
     """:func:`rotate_about_axis` into ``out`` (not ``v`` itself), allocating nothing.
 
@@ -439,7 +439,7 @@ def rotate_about_axis_into(v: np.ndarray, axis: np.ndarray, angle: float, out: n
     out[2] = v[2] * c + (axis[0] * v[1] - axis[1] * v[0]) * s + axis[2] * kv * (1.0 - c)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap_angle(x: float) -> float:
     """Wrap an angle difference to ``(-π, π]`` (Euler residuals, 4.35).
 
@@ -456,7 +456,7 @@ def wrap_angle(x: float) -> float:
     return x - 2.0 * math.pi * math.ceil((x - math.pi) / (2.0 * math.pi))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quats_to_euler_xyz(qs: np.ndarray) -> np.ndarray:
     """Row-wise :func:`quat_to_euler_xyz` of an array of quaternions.
 
@@ -476,7 +476,7 @@ def quats_to_euler_xyz(qs: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def error_angles_xyz(qs: np.ndarray, q_refs: np.ndarray) -> np.ndarray:
     """Row-wise :func:`attitude_error_angles` (the pointing error of a run's trace).
 
@@ -496,7 +496,7 @@ def error_angles_xyz(qs: np.ndarray, q_refs: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attitude_error_angles(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     """Body-frame error angles of ``q`` w.r.t. ``q_ref``: X-Y-Z Euler of ``q ⊗ q_ref*``.
 
@@ -518,7 +518,7 @@ def attitude_error_angles(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attitude_error_angles_into(
     q: np.ndarray, q_ref: np.ndarray, work: np.ndarray, out: np.ndarray
 ) -> None:

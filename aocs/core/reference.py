@@ -17,7 +17,7 @@ from aocs.core.quaternion import quat_derivative, quat_normalize
 __all__ = ["integrate_reference", "feedforward_torque"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate_reference(
     q0: np.ndarray, alpha_steps: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -63,7 +63,7 @@ def integrate_reference(
     return q, w
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def feedforward_torque(
     omega: np.ndarray, alpha_steps: np.ndarray, inertia: np.ndarray
 ) -> np.ndarray:

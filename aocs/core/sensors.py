@@ -29,7 +29,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def star_tracker(q: np.ndarray, misalignment: np.ndarray, noise_angles: np.ndarray) -> np.ndarray:
     """Measured attitude of one star tracker, (3.14).
 
@@ -52,7 +52,7 @@ def star_tracker(q: np.ndarray, misalignment: np.ndarray, noise_angles: np.ndarr
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def star_tracker_into(
     q: np.ndarray,
     misalignment: np.ndarray,
@@ -76,7 +76,7 @@ def star_tracker_into(
     quat_multiply_into(work[0], work[1], out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rate_unit(
     rate: np.ndarray, misalignment_axis: np.ndarray, misalignment_angle: float, noise: np.ndarray
 ) -> np.ndarray:
@@ -103,7 +103,7 @@ def rate_unit(
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rate_unit_into(
     rate: np.ndarray,
     misalignment_axis: np.ndarray,
@@ -129,7 +129,7 @@ def rate_unit_into(
         out[a] += noise[a]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tachometers(speeds: np.ndarray, scale: np.ndarray, noise: np.ndarray) -> np.ndarray:
     """Measured wheel speeds, ``ω_m,i = ψ_i ω_i + η_i`` (3.16) with the fault scale (3.22).
 
@@ -152,7 +152,7 @@ def tachometers(speeds: np.ndarray, scale: np.ndarray, noise: np.ndarray) -> np.
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tachometers_into(
     speeds: np.ndarray, scale: np.ndarray, noise: np.ndarray, out: np.ndarray
 ) -> None:

@@ -33,7 +33,7 @@ FAULT_RW_FRICTION = 5
 FAULT_RW_TACHOMETER = 6
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def faulty_openings(
     u: np.ndarray, kind: int, component: int, magnitude: float, active: bool
 ) -> np.ndarray:
@@ -66,7 +66,7 @@ def faulty_openings(
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def faulty_openings_into(
     u: np.ndarray, kind: int, component: int, magnitude: float, active: bool, out: np.ndarray
 ) -> None:
@@ -94,7 +94,7 @@ def faulty_openings_into(
             out[i] = (1.0 - magnitude) * u[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def delivered_force_torque(
     openings: np.ndarray,
     max_thrust: np.ndarray,
@@ -139,7 +139,7 @@ def delivered_force_torque(
     return force, torque, mags
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def delivered_force_torque_into(
     openings: np.ndarray,
     max_thrust: np.ndarray,

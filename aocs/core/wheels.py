@@ -15,7 +15,7 @@ from numba import njit
 __all__ = ["friction_torque", "command_wheels", "null_motion_torque"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def friction_torque(
     speed: float,
     coulomb: float,
@@ -56,7 +56,7 @@ def friction_torque(
     return coulomb_factor * f_c + viscous_factor * f_v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def command_wheels(
     body_torque: np.ndarray,
     allocation: np.ndarray,
@@ -131,7 +131,7 @@ def command_wheels(
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def null_motion_torque(
     wheel: int,
     target_speed: float,
