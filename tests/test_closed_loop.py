@@ -187,3 +187,19 @@ def test_uncertain_run_draws_its_parameters_from_the_seed():
     assert a.uncertainty.as_dict() == b.uncertainty.as_dict()
     assert np.array_equal(a.x_final, b.x_final)
     assert np.any(a.uncertainty.inertia_rel_error != 0)
+
+
+def test_a_truth_state_gone_non_finite_fails_the_run(monkeypatch):
+    """The kernels divide as numpy does (``error_model="numpy"``): a division by zero gives
+    inf or NaN instead of raising. A run whose truth state ends non-finite is failed, with
+    the fault and seed named, rather than scored."""
+    import aocs.simulation as sim
+
+    def diverging_kernel(params, noise, record_every, summary, traces):
+        x = params.truth.x0.copy()
+        x[4] = np.nan
+        return x
+
+    monkeypatch.setattr(sim, "run_closed_loop", diverging_kernel)
+    with pytest.raises(FloatingPointError, match=r"truth state became non-finite.*seed 3"):
+        aocs.simulate(seed=3, record_every=0)
