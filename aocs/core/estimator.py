@@ -67,7 +67,8 @@ N_EVOLVING_STATES = 10
 #: writes P once instead of ten times but has a fixed cost of its own (S's Cholesky
 #: factor, the triangular solves). Timed here on random P (best of three, 20 000 calls):
 #: 14 states 1.5 µs against 2.0, 20 states 2.6 against 2.7, 24 states 3.8 against 3.1,
-#: 44 states 8.2 against 6.1 (environment-notes item 137).
+#: 44 states 8.2 against 6.1 with row views, 4.7 indexed as now (environment-notes item
+#: 137).
 BATCH_UPDATE_STATES = 21
 
 #: State index each scalar measurement observes (H is a selection matrix, 4.24):
@@ -1278,7 +1279,8 @@ def _batch_update(
             s = MEASURED_STATE[i + 3]
             for a in range(n):
                 w[i, a] = p[s, a]
-    # S = H P Hᵀ + R, its lower triangle, and its Cholesky factor L in place
+    # S = H P Hᵀ + R, its lower triangle, and its Cholesky factor L in place (10 × 10 by
+    # hand: nothing allocated, no LAPACK call in the step loop)
     for i in range(m):
         for j in range(i + 1):
             if rate_rows and 3 <= j < 6:
