@@ -274,11 +274,11 @@ def _residuals_glr(
     angles = np.empty((2, 3))
     g = np.empty(17)
     lam = np.zeros(17)
-    lam_log = np.zeros(17)
     buffer = np.zeros((17, length))
     sums = np.zeros(17)
     first = np.full(17, -1, dtype=np.int64)
-    log = np.zeros((log_steps, 17))
+    stacked_log = np.zeros((1, log_steps, 17))
+    stacked_thresholds = thresholds.reshape((1, 17))
     start = np.full(1, -1, dtype=np.int64)
     n_scales = scales.shape[0]
     scaled = np.empty((n_scales, 17))
@@ -297,10 +297,8 @@ def _residuals_glr(
         glr_update(buffer, sums, k, res, mu, sigma, g)
         decisions(g, thresholds, lam)
         record_first_crossings(lam, k, first)
-        log_decisions(k, g, thresholds, True, lam_log, log, start)
-        for j in range(n_scales):
-            if starts[j] < 0 or k - starts[j] < log_steps:
-                log_decisions(k, g, scaled[j], True, lam_log, logs[j], starts[j : j + 1])
+        log_decisions(k, g, stacked_thresholds, True, stacked_log, start)
+        log_decisions(k, g, scaled, True, logs, starts)
         acc += g[0]
     return acc
 

@@ -419,3 +419,42 @@ def test_a_leak_shows_in_the_body_balance_a_friction_fault_in_its_wheels(case):
         assert np.all(np.abs(np.delete(change[3:], 2)) < 5 * np.sqrt(wheels[0]))
         chi_body = change[:3] @ np.linalg.solve(body, change[:3])
         assert chi_body < stats.chi2.ppf(MOMENTUM_TEST_QUANTILE, 3)  # internal: H kept
+
+
+def _reference_log(g, thresholds, armed, log_steps):
+    """The log rule (4.38) of one threshold vector, step by step in plain Python."""
+    start, log = -1, np.zeros((log_steps, g.shape[1]))
+    for k in range(g.shape[0]):
+        fired = g[k] >= thresholds
+        if start < 0:
+            openers = range(0 if armed[k] else 6, 17)  # before arming: rate and wheel only
+            if any(fired[i] for i in openers):
+                start = k
+        if start >= 0 and k - start < log_steps:
+            log[k - start] = fired
+    return start, log
+
+
+def test_the_stacked_logs_each_follow_the_rule_of_their_own_thresholds():
+    # one stack for the calibrated Υ and every kept scale (issue 13): each log must be the
+    # one its own thresholds make, whatever the others do, including logs that fill up,
+    # logs opened before arming by a rate or wheel residual only, and logs never opened
+    rng = np.random.default_rng(20261224)
+    n_steps, log_steps = 400, 30
+    g = rng.exponential(1.0, (n_steps, 17))
+    g[150:, 4] += 6.0  # an attitude residual that would open every log, were it armed
+    g[260:, 7] += 3.0  # a rate residual after arming
+    armed = np.arange(n_steps) >= 200
+    scales = np.array([0.8, 1.0, 1.5, 2.5, 40.0])
+    thresholds = np.ascontiguousarray(scales[:, None] * np.full(17, 5.0))
+    logs = np.zeros((scales.size, log_steps, 17))
+    starts = np.full(scales.size, -1, dtype=np.int64)
+    for k in range(n_steps):
+        rule.log_decisions(k, g[k], thresholds, bool(armed[k]), logs, starts)
+    opened = 0
+    for j in range(scales.size):
+        start, log = _reference_log(g, thresholds[j], armed, log_steps)
+        assert starts[j] == start
+        np.testing.assert_array_equal(logs[j], log)
+        opened += start >= 0
+    assert 0 < opened < scales.size  # the largest scale's log never opens

@@ -48,7 +48,7 @@ from aocs.core.estimator import (
     measurement_update,
     propagate_covariance_into,
     propagate_state_into,
-    rate_unit_prediction,
+    rate_unit_prediction_into,
     transition_matrix_into,
 )
 from aocs.core.glr import (
@@ -448,27 +448,44 @@ def _filter_finite(x_hat: np.ndarray, p_hat: np.ndarray, q_hat: np.ndarray) -> b
 
 @njit(cache=True, error_model="numpy")
 def _measured_momentum(
-    rate_m: np.ndarray, speed_m: np.ndarray, inertia: np.ndarray, model: FdiModel, out: np.ndarray
+    rate_m: np.ndarray,
+    speed_m: np.ndarray,
+    inertia: np.ndarray,
+    wheel_axes: np.ndarray,
+    wheel_inertia: float,
+    out: np.ndarray,
 ) -> None:
-    """``H = Ĵ ω + J_w M ω_w`` of the measured rate and wheel speeds (3.17), the filter's Ĵ."""
+    """``H = Ĵ ω + J_w M ω_w`` of the measured rate and wheel speeds (3.17), the filter's Ĵ.
+
+    The model's two entries, not its tuple: a tuple argument costs a reference count of
+    each of its arrays a call (issue 13).
+    """
     for a in range(3):
         acc = 0.0
         for b in range(3):
             acc += inertia[a, b] * rate_m[b]
         for i in range(N_WHEELS):
-            acc += model.wheel_inertia * model.wheel_axes[a, i] * speed_m[i]
+            acc += wheel_inertia * wheel_axes[a, i] * speed_m[i]
         out[a] = acc
 
 
 @njit(cache=True, error_model="numpy")
-def _log_balance(k: int, start: int, log_steps: int, balance: np.ndarray, out: np.ndarray) -> None:
-    """Keep the momentum balance at a decision log's first step and its latest (issue 12)."""
-    if start < 0 or k - start >= log_steps:
-        return
-    for a in range(balance.shape[0]):
-        if k == start:
-            out[0, a] = balance[a]
-        out[1, a] = balance[a]
+def _log_balance(
+    k: int, log_start: np.ndarray, log_steps: int, balance: np.ndarray, out: np.ndarray
+) -> None:
+    """Keep the momentum balance at each decision log's first step and its latest (issue 12).
+
+    ``log_start`` (n_logs,) and ``out`` (n_logs, 2, 3 + 4) stack the logs as
+    :func:`aocs.core.isolation.log_decisions` does, walked by index (no row views).
+    """
+    for j in range(log_start.shape[0]):
+        start = log_start[j]
+        if start < 0 or k - start >= log_steps:
+            continue
+        for a in range(balance.shape[0]):
+            if k == start:
+                out[j, 0, a] = balance[a]
+            out[j, 1, a] = balance[a]
 
 
 @njit(cache=True, error_model="numpy")
@@ -607,7 +624,6 @@ def run_closed_loop(
     res = np.empty(N_RESIDUALS)
     g = np.empty(N_RESIDUALS)
     lam = np.zeros(N_RESIDUALS)
-    lam_log = np.zeros(N_RESIDUALS)  # unheld decisions for the isolation log
     glr_buffer = np.zeros((N_RESIDUALS, p.fdi.glr_length))
     glr_sums = np.zeros(N_RESIDUALS)
     mu = p.fdi.mu.copy()  # the GLR's means: calibrated, or the run's baseline
@@ -645,6 +661,10 @@ def run_closed_loop(
     for j in range(n_scales):
         for i in range(N_RESIDUALS):
             scaled_thresholds[j, i] = p.fdi.crossing_scales[j] * p.fdi.thresholds[i]
+    # the calibrated Υ's log as a stack of one beside the kept scales' (views made once)
+    log_thresholds = p.fdi.thresholds.reshape((1, N_RESIDUALS))
+    main_log = summary.decision_log.reshape((1, summary.decision_log.shape[0], N_RESIDUALS))
+    main_balance = summary.log_balance.reshape((1, 2, summary.log_balance.shape[1]))
     diverged = False
     u_rw = np.zeros(N_WHEELS)
     null_torque = np.zeros(N_WHEELS)
@@ -655,6 +675,20 @@ def run_closed_loop(
         p.control.compensation_limit[0]
         + p.control.compensation_limit[1] * p.control.speed_limit ** p.control.friction[2]
     )
+    # views of the arrays updated in place, made once: a view made in the step costs an
+    # atomic reference count up and one down, more than the copy it serves (issue 13)
+    q = x[0:4]
+    rate = x[4:7]
+    wheel_speed = x[7:11]
+    q_str1, q_str2 = q_str[0], q_str[1]
+    z_str1, z_str2 = z[0:3], z[3:6]
+    w_hat = xh[3:6]
+    ws_hat = xh[6:10]
+    tf_hat = xh[10:14]
+    theta_hat = xh[i0 : i0 + 3] if i0 >= 0 else xh[0:0]
+    eps_hat = xh[r0 : r0 + 3] if r0 >= 0 else xh[0:0]
+    rate_prediction = np.empty(3)  # ω̂ + ε̂ × ω̂ of a design with the rate-unit states
+    str_mis1, str_mis2 = p.truth.str_misalignment[0], p.truth.str_misalignment[1]
     for k in range(n):
         active = k >= p.fault.step
         if active and fault_wheel:
@@ -663,17 +697,15 @@ def run_closed_loop(
                 friction_factors[p.fault.index, 1] = p.fault.m2
             else:
                 tacho_scale[p.fault.index] = p.fault.m1
-        q = x[0:4]
         # 1. sensors (3.14)-(3.16)
-        for s in range(2):
-            star_tracker_into(
-                q, p.truth.str_misalignment[s], noise.star_tracker[k, s], quat_work, q_str[s]
-            )
-        rate_unit_into(x[4:7], p.truth.rmu_axis, p.truth.rmu_angle, noise.rate[k], rate_m)
-        tachometers_into(x[7:11], tacho_scale, noise.tachometer[k], speed_m)
+        star_tracker_into(q, str_mis1, noise.star_tracker[k, 0], quat_work, q_str1)
+        star_tracker_into(q, str_mis2, noise.star_tracker[k, 1], quat_work, q_str2)
+        rate_unit_into(rate, p.truth.rmu_axis, p.truth.rmu_angle, noise.rate[k], rate_m)
+        tachometers_into(wheel_speed, tacho_scale, noise.tachometer[k], speed_m)
         if n_ring > 0:
             if diag_start < 0:
-                tacho_ring[k % n_ring, :, 0] = speed_m
+                for i in range(N_WHEELS):
+                    tacho_ring[k % n_ring, i, 0] = speed_m[i]
             elif k - diag_start <= n_ring:
                 summary.tacho_around_alarm[n_ring + k - diag_start - 1, :, 0] = speed_m
         # 2. FDI: initialisation (4.30) or update (4.21)-(4.29) ...
@@ -686,10 +718,12 @@ def run_closed_loop(
                 for i in range(n_states):
                     ph[i, i] = p.fdi_model.p0_diag[i]
             else:
-                for s in range(2):
-                    attitude_measurement_into(q_str[s], qh, quat_work, z[3 * s : 3 * s + 3])
-                z[6:9] = rate_m
-                z[9:13] = speed_m
+                attitude_measurement_into(q_str1, qh, quat_work, z_str1)
+                attitude_measurement_into(q_str2, qh, quat_work, z_str2)
+                for a in range(3):
+                    z[6 + a] = rate_m[a]
+                for i in range(N_WHEELS):
+                    z[9 + i] = speed_m[i]
                 qh = measurement_update(
                     xh,
                     ph,
@@ -735,9 +769,10 @@ def run_closed_loop(
             group_glr[:] = np.inf
         elif p.fdi.enabled:
             if r0 >= 0:
-                rate_hat = rate_unit_prediction(xh[3:6], xh[r0 : r0 + 3])
+                rate_unit_prediction_into(w_hat, eps_hat, rate_prediction)
+                rate_hat = rate_prediction
             else:
-                rate_hat = xh[3:6]
+                rate_hat = w_hat
             _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, p.fdi_model.friction, res, angles)
             glr_update(glr_buffer, glr_sums, k, res, mu, p.fdi.sigma, g)
             if k >= p.fdi.cusum_start_step:
@@ -822,7 +857,9 @@ def run_closed_loop(
         # the momentum balance over the window after the first alarm, from the
         # measurements and the assumed openings (aocs.fdi.thruster_faults)
         if p.fdi.enabled:
-            _measured_momentum(rate_m, speed_m, inertia, p.fdi_model, h_meas)
+            _measured_momentum(
+                rate_m, speed_m, inertia, p.fdi_model.wheel_axes, wheel_inertia, h_meas
+            )
             for a in range(3):
                 balance[a] = h_meas[a] - integrated[a]
             for i in range(N_WHEELS):
@@ -852,29 +889,14 @@ def run_closed_loop(
         # wheel crossing, not from the arming step, where its effect has spread to nearly
         # every residual at once and matches no signature (aocs.core.isolation)
         if p.fdi.enabled and k >= p.fault.isolation_from_step and (armed or active):
+            log_decisions(k, g, log_thresholds, armed, main_log, summary.log_start)
+            _log_balance(k, summary.log_start, p.fdi.log_steps, balance, main_balance)
             log_decisions(
-                k, g, p.fdi.thresholds, armed, lam_log, summary.decision_log, summary.log_start
+                k, g, scaled_thresholds, armed, summary.scale_decision_log, summary.scale_log_start
             )
-            _log_balance(k, summary.log_start[0], p.fdi.log_steps, balance, summary.log_balance)
-            for j in range(n_scales):
-                start = summary.scale_log_start[j]
-                if start < 0 or k - start < p.fdi.log_steps:
-                    log_decisions(
-                        k,
-                        g,
-                        scaled_thresholds[j],
-                        armed,
-                        lam_log,
-                        summary.scale_decision_log[j],
-                        summary.scale_log_start[j : j + 1],
-                    )
-                    _log_balance(
-                        k,
-                        summary.scale_log_start[j],
-                        p.fdi.log_steps,
-                        balance,
-                        summary.scale_log_balance[j],
-                    )
+            _log_balance(
+                k, summary.scale_log_start, p.fdi.log_steps, balance, summary.scale_log_balance
+            )
         if armed:
             for i in range(N_RESIDUALS):
                 if active:
@@ -908,7 +930,7 @@ def run_closed_loop(
                 summary.est_error_sq[a] += e_est[a] * e_est[a]
             summary.est_error_sq[3] += 1.0
         # 3. controller on the STR1 error angles, T = -K(z) e (5.1.3)
-        attitude_error_angles_into(q_str[0], p.reference.q_ref[k], quat_work, e)
+        attitude_error_angles_into(q_str1, p.reference.q_ref[k], quat_work, e)
         for a in range(3):
             error[a] = e[a]
             y = p.control.ctrl_d[a] * e[a]
@@ -936,7 +958,7 @@ def run_closed_loop(
         u_rw = command_wheels(
             torque_cmd,
             p.control.wheel_allocation,
-            xh[10:14],
+            tf_hat,
             speed_m,
             p.control.torque_limit,
             p.control.speed_limit,
@@ -950,7 +972,8 @@ def run_closed_loop(
                 saturated = True
         if n_ring > 0:
             if diag_start < 0:
-                tacho_ring[k % n_ring, :, 1] = u_rw
+                for i in range(N_WHEELS):
+                    tacho_ring[k % n_ring, i, 1] = u_rw[i]
             elif k - diag_start <= n_ring:
                 summary.tacho_around_alarm[n_ring + k - diag_start - 1, :, 1] = u_rw
         if p.fdi.enabled:
@@ -1019,8 +1042,8 @@ def run_closed_loop(
                     friction_factors[i, 1],
                 )
             tr.q[r] = q
-            tr.rate[r] = x[4:7]
-            tr.wheel_speed[r] = x[7:11]
+            tr.rate[r] = rate
+            tr.wheel_speed[r] = wheel_speed
             tr.friction[r] = true_friction
             tr.thrust_force[r] = mags
             tr.thrust_opening[r] = openings
@@ -1047,6 +1070,7 @@ def run_closed_loop(
                 tr.covariance[r] = ph
         # 5. filter prediction from the assumed inputs (4.17)-(4.20) ...
         if p.fdi.enabled and not diverged:
+            openings_cmd = p.reference.assumed_openings[k]
             for j in range(3):
                 acc = 0.0
                 for i in range(p.fdi_model.thrust_torque.shape[0]):
@@ -1054,14 +1078,14 @@ def run_closed_loop(
                 thr_torque_cmd[j] = acc
             if a0 >= 0:  # the estimated misalignments' torque (issue 12)
                 add_alignment_torque(
-                    p.reference.assumed_openings[k], p.fdi_model.alignment_torque, xh, a0,
+                    openings_cmd, p.fdi_model.alignment_torque, xh, a0,
                     thr_torque_cmd,
                 )  # fmt: skip
             if i0 >= 0:
-                estimated_inertia_into(p.fdi_model.inertia, xh[i0 : i0 + 3], inertia, inertia_inv)
+                estimated_inertia_into(p.fdi_model.inertia, theta_hat, inertia, inertia_inv)
             filter_jacobian_into(
-                xh[3:6],
-                xh[6:10],
+                w_hat,
+                ws_hat,
                 inertia,
                 inertia_inv,
                 p.fdi_model.wheel_axes,
@@ -1074,9 +1098,9 @@ def run_closed_loop(
                     ext_cmd[j] = thr_torque_cmd[j] + p.fdi_model.disturbance[j]
                 inertia_jacobian_into(
                     f,
-                    xh[3:6],
-                    xh[6:10],
-                    xh[10:14],
+                    w_hat,
+                    ws_hat,
+                    tf_hat,
                     ext_cmd,
                     u_rw,
                     inertia,
@@ -1087,14 +1111,16 @@ def run_closed_loop(
                 )
             if a0 >= 0:
                 alignment_jacobian_into(
-                    f, p.reference.assumed_openings[k], p.fdi_model.alignment_torque,
+                    f, openings_cmd, p.fdi_model.alignment_torque,
                     inertia_inv, a0,
                 )  # fmt: skip
             # the rate-unit states are constants: their rows and columns of f stay zero
             if p.fdi_model.thruster_noise:
                 # the misalignments' torque error at the commanded openings, in ω̇ (issue 12)
-                torque_psd[:, :] = 0.0
-                rate_psd[:, :] = 0.0
+                for a in range(3):
+                    for b in range(3):
+                        torque_psd[a, b] = 0.0
+                        rate_psd[a, b] = 0.0
                 n_open = 0
                 for i in range(p.fdi_model.thruster_error_psd.shape[0]):
                     u2 = p.reference.assumed_openings[k, i] * p.reference.assumed_openings[k, i]
@@ -1117,16 +1143,17 @@ def run_closed_loop(
                     for b in range(3):
                         q_step[3 + a, 3 + b] = p.fdi_model.q_psd[3 + a, 3 + b] + rate_psd[a, b]
             # Φ, Q_d and Φ P Φᵀ + Q_d on their blocks, in place (issue 13)
-            n_active = active_columns_into(
-                p.reference.assumed_openings[k], a0, n_dynamic, active_buffer
-            )
+            n_active = active_columns_into(openings_cmd, a0, n_dynamic, active_buffer)
             active = active_buffer[:n_active]
             transition_matrix_into(f, p.reference.dt, active, phi)
             discrete_process_noise_into(f, q_step, p.reference.dt, active, work, qd)
             propagate_covariance_into(ph, phi, active, qd, work)
-            x_filter[0:4] = qh
-            x_filter[4:7] = xh[3:6]
-            x_filter[7:11] = xh[6:10]
+            for i in range(4):
+                x_filter[i] = qh[i]
+            for a in range(3):
+                x_filter[4 + a] = xh[3 + a]
+            for i in range(N_WHEELS):
+                x_filter[7 + i] = xh[6 + i]
             for j in range(3):
                 ext_cmd[j] = thr_torque_cmd[j] + p.fdi_model.disturbance[j]
             for a in range(3):  # the balance's integral over this step: T̂_thr + T_D - ω × H
@@ -1137,7 +1164,7 @@ def run_closed_loop(
                 ) * p.reference.dt
             propagate_state_into(
                 x_filter,
-                xh[10:14],
+                tf_hat,
                 ext_cmd,
                 u_rw,
                 p.reference.dt,
@@ -1149,9 +1176,12 @@ def run_closed_loop(
                 no_fault,
                 rk4_work,
             )
-            qh[:] = x_filter[0:4]
-            xh[3:6] = x_filter[4:7]
-            xh[6:10] = x_filter[7:11]
+            for i in range(4):
+                qh[i] = x_filter[i]
+            for a in range(3):
+                xh[3 + a] = x_filter[4 + a]
+            for i in range(N_WHEELS):
+                xh[6 + i] = x_filter[7 + i]
         # ... and the truth propagation (3.10)-(3.19)
         rk4_step_into(
             x,

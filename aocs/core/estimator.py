@@ -54,6 +54,7 @@ __all__ = [
     "attitude_measurement",
     "attitude_measurement_into",
     "rate_unit_prediction",
+    "rate_unit_prediction_into",
     "padded_jacobian",
     "measurement_update",
 ]
@@ -88,7 +89,8 @@ def _mv3(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True, error_model="numpy")
+# inlined by numba: a call left in the caller keeps its arguments' reference counts
+@njit(cache=True, error_model="numpy", inline="always")
 def _row_dot(a: np.ndarray, i: int, v: np.ndarray) -> float:
     """``(a @ v)[i]``, summed as :func:`_mv3` sums it."""
     acc = 0.0
@@ -97,7 +99,8 @@ def _row_dot(a: np.ndarray, i: int, v: np.ndarray) -> float:
     return acc
 
 
-@njit(cache=True, error_model="numpy")
+# inlined by numba: a call left in the caller keeps its arguments' reference counts
+@njit(cache=True, error_model="numpy", inline="always")
 def _row_dot_sum(a: np.ndarray, i: int, u: np.ndarray, v: np.ndarray) -> float:
     """``(a @ (u + v))[i]``, summed as :func:`_mv3` sums it."""
     acc = 0.0
@@ -106,7 +109,8 @@ def _row_dot_sum(a: np.ndarray, i: int, u: np.ndarray, v: np.ndarray) -> float:
     return acc
 
 
-@njit(cache=True, error_model="numpy")
+# inlined by numba: a call left in the caller keeps its arguments' reference counts
+@njit(cache=True, error_model="numpy", inline="always")
 def _row_dot3(a: np.ndarray, i: int, v0: float, v1: float, v2: float) -> float:
     """``(a @ [v0, v1, v2])[i]``, summed as :func:`_mv3` sums it."""
     acc = 0.0
@@ -1167,10 +1171,16 @@ def rate_unit_prediction(w: np.ndarray, misalignment: np.ndarray) -> np.ndarray:
         Predicted rate-unit reading, rad/s.
     """
     out = np.empty(3)
+    rate_unit_prediction_into(w, misalignment, out)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def rate_unit_prediction_into(w: np.ndarray, misalignment: np.ndarray, out: np.ndarray) -> None:
+    """:func:`rate_unit_prediction` into ``out``, shape (3,), allocating nothing (issue 13)."""
     out[0] = w[0] + misalignment[1] * w[2] - misalignment[2] * w[1]
     out[1] = w[1] + misalignment[2] * w[0] - misalignment[0] * w[2]
     out[2] = w[2] + misalignment[0] * w[1] - misalignment[1] * w[0]
-    return out
 
 
 @njit(cache=True, error_model="numpy")

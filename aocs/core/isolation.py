@@ -155,15 +155,19 @@ def log_decisions(
     g: np.ndarray,
     thresholds: np.ndarray,
     armed: bool,
-    lam_log: np.ndarray,
     decision_log: np.ndarray,
     log_start: np.ndarray,
 ) -> None:
-    """Log the unheld decisions of step ``k`` for isolation (4.38), opening the log if due.
+    """Log the unheld decisions of step ``k`` for isolation (4.38), opening a log if due.
 
-    Call only at steps ``k >= isolation_from_step`` with the FDI system armed or the fault
-    acting. Before arming only the rate and wheel residuals (6..16) open the log: a
-    misalignment bias of the attitude residuals would only use it up.
+    For a stack of logs, one per row of ``thresholds`` (the calibrated Υ, or Υ at each
+    kept scale): log j holds ``λ_i(k) = [g_i(k) >= Υ_ji]`` (4.37) from its first step on,
+    for ``log_steps`` steps. Call only at steps ``k >= isolation_from_step`` with the FDI
+    system armed or the fault acting. Before arming only the rate and wheel residuals
+    (6..16) open a log: a misalignment bias of the attitude residuals would only use it
+    up. The stack is walked by index, with no view of a row: in the closed loop's step
+    each view and call costs atomic reference counts, which cost more than the rule
+    (issue 13).
 
     Parameters
     ----------
@@ -171,27 +175,29 @@ def log_decisions(
         Step.
     g : ndarray, shape (17,)
         GLR statistics of step k (4.36).
-    thresholds : ndarray, shape (17,)
-        Υ_i (4.37).
+    thresholds : ndarray, shape (n_logs, 17)
+        Υ of each log (4.37).
     armed : bool
         The FDI system is armed at step k.
-    lam_log : ndarray, shape (17,)
-        Work array: receives the unheld decisions ``g >= Υ``.
-    decision_log : ndarray, shape (log_steps, 17)
-        The log, filled in place from its start.
-    log_start : ndarray of int, shape (1,)
-        Step of the first logged λ, -1 while the log is closed; updated in place.
+    decision_log : ndarray, shape (n_logs, log_steps, 17)
+        The logs, each filled in place from its start.
+    log_start : ndarray of int, shape (n_logs,)
+        Step of each log's first λ, -1 while it is closed; updated in place.
     """
-    decisions(g, thresholds, lam_log)
-    start = log_start[0]
-    if start < 0:
-        for i in range(0 if armed else _RATE, N_RESIDUALS):
-            if lam_log[i] > 0.0:
-                log_start[0] = k
-                start = k
-                break
-    if start >= 0 and k - start < decision_log.shape[0]:
-        decision_log[k - start] = lam_log
+    log_steps = decision_log.shape[1]
+    for j in range(thresholds.shape[0]):
+        start = log_start[j]
+        if start >= 0 and k - start >= log_steps:
+            continue  # full
+        if start < 0:
+            for i in range(0 if armed else _RATE, N_RESIDUALS):
+                if g[i] >= thresholds[j, i]:
+                    log_start[j] = k
+                    start = k
+                    break
+        if start >= 0:
+            for i in range(N_RESIDUALS):
+                decision_log[j, k - start, i] = 1.0 if g[i] >= thresholds[j, i] else 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -238,12 +244,14 @@ def redecide_recorded(
     decision_log = np.zeros((log_steps, N_RESIDUALS))
     log_start = np.full(1, -1, dtype=np.int64)
     lam = np.zeros(N_RESIDUALS)
-    lam_log = np.zeros(N_RESIDUALS)
+    # the one log as a stack of one (views made once, not per step)
+    stacked_thresholds = thresholds.reshape((1, N_RESIDUALS))
+    stacked_log = decision_log.reshape((1, log_steps, N_RESIDUALS))
     for k in range(glr.shape[0]):
         armed = k >= arm_step
         if armed:
             decisions(glr[k], thresholds, lam)
             record_first_crossings(lam, k, first_cross)
         if k >= isolation_from_step and (armed or k >= fault_step):
-            log_decisions(k, glr[k], thresholds, armed, lam_log, decision_log, log_start)
+            log_decisions(k, glr[k], stacked_thresholds, armed, stacked_log, log_start)
     return first_cross, decision_log, log_start
