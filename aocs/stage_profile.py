@@ -51,6 +51,7 @@ from aocs.core.closed_loop import _residuals
 from aocs.core.cusum import cusum_update
 from aocs.core.dynamics import rk4_step_into
 from aocs.core.estimator import (
+    UPDATE_WORK_ROWS,
     active_columns_into,
     add_alignment_torque,
     alignment_jacobian_into,
@@ -245,7 +246,7 @@ def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit, 
     z = np.empty(13)
     innov = np.empty(13)
     innov_var = np.empty(13)
-    work = np.empty((6, n_states))
+    work = np.empty((UPDATE_WORK_ROWS, n_states))
     work_index = np.empty(6, dtype=np.int64)
     quat_work = np.empty((2, 4))
     acc = 0.0

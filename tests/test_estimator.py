@@ -862,22 +862,42 @@ def test_the_structured_prediction_equals_the_dense_textbook_one(
     a = rng.normal(size=(n_states, n_states))
     p = a @ a.T
     n_dynamic = n_states - n_constant
-    # NaN where the structured functions must not write: Φ's rows from N_EVOLVING_STATES
-    # on, Q_d off the diagonal between those states; the dense textbook values there are
-    # the identity's and zero, which the kernel sets once
+    # NaN where the structured functions need not write, so that a read of such an entry
+    # by the propagation would show: Φ's rows from N_EVOLVING_STATES on (the identity's,
+    # set once by the kernel) and, in the first rows, the entries F's blocks keep zero;
+    # Q_d off the diagonal from those rows on and (zero, set once) in the columns of the
+    # states without process noise
     e = est.N_EVOLVING_STATES
     phi, qd, work = (np.full((n_states, n_states), np.nan) for _ in range(3))
+    qd[:e, n_noisy:] = 0.0
     active = np.arange(n_dynamic)
     est.transition_matrix_into(f, dt, active, phi)
     dense_phi = est.transition_matrix(f, dt)
-    np.testing.assert_allclose(phi[:e], dense_phi[:e], rtol=0, atol=1e-14)
-    assert np.isnan(phi[e:]).all() and (dense_phi[e:] == np.eye(n_states)[e:]).all()
+    written = np.zeros((n_states, n_states), dtype=bool)
+    written[0:3, active] = True  # g rows
+    written[3:6, active[3:]] = True  # w rows
+    for i in range(6, e):  # s rows
+        written[i, [i, i + 4]] = True
+    np.testing.assert_allclose(phi[written], dense_phi[written], rtol=0, atol=1e-14)
+    assert np.isnan(phi[~written]).all()
+    assert (dense_phi[:e][~written[:e]] == 0.0).all()
+    assert (dense_phi[e:] == np.eye(n_states)[e:]).all()
     est.discrete_process_noise_into(f, q, dt, active, work, qd)
     dense_qd = est.discrete_process_noise(f, q, dt)
-    untouched = np.zeros((n_states, n_states), dtype=bool)
-    untouched[e:, e:] = ~np.eye(n_states - e, dtype=bool)
-    np.testing.assert_allclose(qd[~untouched], dense_qd[~untouched], rtol=0, atol=1e-14)
-    assert np.isnan(qd[untouched]).all() and (dense_qd[untouched] == 0.0).all()
+    written = np.zeros((n_states, n_states), dtype=bool)
+    written[:e, :n_noisy] = True
+    written[np.diag_indices(n_states)] = True
+    np.testing.assert_allclose(qd[written], dense_qd[written], rtol=0, atol=1e-14)
+    assert (qd[:e, n_noisy:] == 0.0).all() and (dense_qd[:e, n_noisy:] == 0.0).all()
+    untouched = ~written
+    untouched[:e, n_noisy:] = False
+    assert np.isnan(qd[untouched]).all()
+    # what is not written is either zero (between two later states) or the transpose of
+    # what is (below the first rows), which the propagation does not read
+    later = np.zeros((n_states, n_states), dtype=bool)
+    later[e:, e:] = True
+    assert (dense_qd[untouched & later] == 0.0).all()
+    np.testing.assert_array_equal(dense_qd[e:, :e], dense_qd[:e, e:].T)
     expected = est.propagate_covariance(p, dense_phi, dense_qd)
     est.propagate_covariance_into(p, phi, active, qd, work)
     np.testing.assert_allclose(p, expected, rtol=1e-13, atol=1e-13 * np.abs(expected).max())
@@ -903,7 +923,7 @@ def test_the_update_reads_no_work_array_element_before_writing_it(n, rate_unit_s
     z = rng.normal(0, 1e-3, 13)
     args = (rng.uniform(1e-10, 1e-6, 13), rng.normal(0, 0.01, 4), 0.108, 0.3)
     outputs = []
-    for work in (None, np.full((6, n), np.nan)):
+    for work in (None, np.full((est.UPDATE_WORK_ROWS, n), np.nan)):
         xk, pk, iv, ivar = x.copy(), p.copy(), np.zeros(13), np.zeros(13)
         extra = () if work is None else (work, np.full(6, -(2**40), dtype=np.int64))
         qk = est.measurement_update(

@@ -20,7 +20,10 @@ from aocs.core.wheels import friction_torque
 __all__ = ["state_derivative", "rk4_step", "rk4_step_into", "inertial_momentum"]
 
 
-@njit(cache=True, error_model="numpy")
+# inlined into its caller: rk4_step_into then calls no jitted function, and numba's
+# reference-count pruning removes the atomic count up and down of each of its 13 array
+# arguments, 26 pairs a step for the truth's and the filter's steps (issue 13)
+@njit(cache=True, error_model="numpy", inline="always")
 def state_derivative(
     x: np.ndarray,
     external_torque: np.ndarray,
@@ -152,66 +155,29 @@ wheel_inertia, friction, friction_factors
         State at the end of the step; may be ``x`` itself (each element of ``x`` is read
         last just before the same element of ``out`` is written).
     """
+    # the four stages at one call site, so that the inlined derivative is there once; stage
+    # s evaluates at x + c_s Δt k_{s-1}, c = (0, ½, ½, 1), the state copied for the first
+    for i in range(N_TRUTH_STATES):
+        work[4, i] = x[i]
+    for s in range(4):
+        if s > 0:
+            h = dt if s == 3 else 0.5 * dt
+            for i in range(N_TRUTH_STATES):
+                work[4, i] = x[i] + h * work[s - 1, i]
+        state_derivative(
+            work[4],
+            external_torque,
+            wheel_command,
+            wheel_noise,
+            inertia,
+            inertia_inv,
+            wheel_axes,
+            wheel_inertia,
+            friction,
+            friction_factors,
+            work[s],
+        )
     k = work
-    xs = work[4]  # stage state
-    state_derivative(
-        x,
-        external_torque,
-        wheel_command,
-        wheel_noise,
-        inertia,
-        inertia_inv,
-        wheel_axes,
-        wheel_inertia,
-        friction,
-        friction_factors,
-        k[0],
-    )
-    for i in range(N_TRUTH_STATES):
-        xs[i] = x[i] + 0.5 * dt * k[0, i]
-    state_derivative(
-        xs,
-        external_torque,
-        wheel_command,
-        wheel_noise,
-        inertia,
-        inertia_inv,
-        wheel_axes,
-        wheel_inertia,
-        friction,
-        friction_factors,
-        k[1],
-    )
-    for i in range(N_TRUTH_STATES):
-        xs[i] = x[i] + 0.5 * dt * k[1, i]
-    state_derivative(
-        xs,
-        external_torque,
-        wheel_command,
-        wheel_noise,
-        inertia,
-        inertia_inv,
-        wheel_axes,
-        wheel_inertia,
-        friction,
-        friction_factors,
-        k[2],
-    )
-    for i in range(N_TRUTH_STATES):
-        xs[i] = x[i] + dt * k[2, i]
-    state_derivative(
-        xs,
-        external_torque,
-        wheel_command,
-        wheel_noise,
-        inertia,
-        inertia_inv,
-        wheel_axes,
-        wheel_inertia,
-        friction,
-        friction_factors,
-        k[3],
-    )
     for i in range(N_TRUTH_STATES):
         out[i] = x[i] + (dt / 6.0) * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
     n = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)

@@ -34,6 +34,7 @@ from aocs.core.quaternion import (
 
 __all__ = [
     "MEASURED_STATE",
+    "UPDATE_WORK_ROWS",
     "filter_jacobian",
     "filter_jacobian_into",
     "estimated_inertia",
@@ -71,6 +72,10 @@ N_EVOLVING_STATES = 10
 #: 44 states 8.2 against 6.1 with row views, 4.7 indexed as now (environment-notes item
 #: 137).
 BATCH_UPDATE_STATES = 21
+
+#: Rows of :func:`measurement_update`'s work array: six for the rate unit's rows and the
+#: reset, then the batch's W (10 rows), S's Cholesky factor (10) and its e and R (1 each).
+UPDATE_WORK_ROWS = 6 + 2 * (N_MEASUREMENTS - 3) + 2
 
 #: State index each scalar measurement observes (H is a selection matrix, 4.24):
 #: δg of tracker 1 and 2, the RMU rate, the four tachometers.
@@ -508,6 +513,9 @@ def alignment_jacobian_into(
         u = openings[i]
         for c in range(2):
             for a in range(3):
+                if u == 0.0:  # most steps most thrusters are closed: no product
+                    f[3 + a, a0 + 2 * i + c] = 0.0
+                    continue
                 acc = 0.0
                 for b in range(3):
                     acc += inertia_inv[a, b] * alignment_torque[i, b, c]
@@ -679,22 +687,23 @@ def transition_matrix_into(f: np.ndarray, dt: float, active: np.ndarray, phi: np
         state whose thruster is closed (its column of F is zero, :func:`alignment_jacobian_into`);
         the rest are constants.
     phi : ndarray, shape (m, n), m >= 10
-        Output: Φ's first :data:`N_EVOLVING_STATES` rows; any later row is left as it is.
+        Output: of Φ's first :data:`N_EVOLVING_STATES` rows, the entries that can be
+        non-zero this step (g rows: the active columns; w rows: the active columns from
+        the fourth on; s rows: their own column and their t column); every other entry
+        is left as it is. Zero it once (or start from the identity) for the whole of Φ.
     """
-    n = f.shape[0]
     n_active = active.shape[0]
     h = 0.5 * dt * dt
-    for i in range(N_EVOLVING_STATES):
-        for j in range(n):
-            phi[i, j] = 0.0
-        phi[i, i] = 1.0
+    # each entry is written as (I)_ac + (F Δt + (F Δt)²/2)_ac, the identity's term first, so
+    # that none of the ~440 entries the products never read (44 states, closed thrusters)
+    # has to be cleared each step
     for a in range(3):  # g rows
         for t in range(n_active):
             c = active[t]
             acc = 0.0
             for k in range(6):
                 acc += f[a, k] * f[k, c]
-            phi[a, c] += f[a, c] * dt + h * acc
+            phi[a, c] = (1.0 if c == a else 0.0) + (f[a, c] * dt + h * acc)
     for a in range(3, 6):  # w rows
         for t in range(3, n_active):
             c = active[t]
@@ -703,8 +712,9 @@ def transition_matrix_into(f: np.ndarray, dt: float, active: np.ndarray, phi: np
                 acc += f[a, k] * f[k, c]
             if 10 <= c < 14:
                 acc += f[a, c - 4] * f[c - 4, c]
-            phi[a, c] += f[a, c] * dt + h * acc
+            phi[a, c] = (1.0 if c == a else 0.0) + (f[a, c] * dt + h * acc)
     for i in range(6, 10):  # s rows: (F²)_s = 0
+        phi[i, i] = 1.0
         phi[i, i + 4] = f[i, i + 4] * dt
 
 
@@ -725,7 +735,13 @@ def discrete_process_noise_into(
     states are in g, w or s: its g, w and s columns take 6, ``n_dynamic - 3`` and one
     product. Between two states from T_f on (F's zero rows) Q_d is ``Q Δt``, diagonal:
     only its diagonal is written there, the zeros off it never (the caller sets them
-    once). The rows before are computed as their upper triangle and mirrored.
+    once). The rows before are computed as their upper triangle and mirrored within their
+    first :data:`N_EVOLVING_STATES` columns. Written is only what
+    :func:`propagate_covariance_into` reads: those rows and the diagonal. Their columns
+    for states without process noise (the misalignment constants) are zero whatever the
+    step, and the block below them (``Q_d[i, j]`` for ``i`` from T_f on, ``j`` before
+    it) is ``Q_d[j, i]`` by symmetry; neither is written (issue 12: at 44 states the two
+    are about 600 stores a step that nothing reads).
 
     Parameters
     ----------
@@ -740,8 +756,10 @@ def discrete_process_noise_into(
     fq : ndarray, shape (m, n), m >= 10
         Work array: its first :data:`N_EVOLVING_STATES` rows receive those of G = F Q.
     qd : ndarray, shape (n, n)
-        Output Q_d, but for the off-diagonal entries between two states from T_f on,
-        which are left as they are.
+        Output: Q_d's first :data:`N_EVOLVING_STATES` rows up to the last state with
+        process noise, and its diagonal; every other entry is left as it is. Zero it once
+        and it holds Q_d but for the block below those rows (zero instead of Q_d's
+        transpose there).
     """
     n = f.shape[0]
     n_active = active.shape[0]
@@ -802,11 +820,6 @@ def discrete_process_noise_into(
         qi, gi, di = q[i], fq[i], qd[i]
         for j in range(N_EVOLVING_STATES, n_noisy):
             di[j] = qi[j] * dt + (gi[j] + 0.0) * h2 + 0.0 * h3
-        for j in range(n_noisy, n):
-            di[j] = 0.0
-    for j in range(N_EVOLVING_STATES, n):  # their first columns by symmetry
-        for i in range(N_EVOLVING_STATES):
-            qd[j, i] = qd[i, j]
     for i in range(N_EVOLVING_STATES, n):
         qd[i, i] = q[i, i] * dt
 
@@ -1022,7 +1035,9 @@ def propagate_state(
     return x[0:4].copy(), x[4:7].copy(), x[7:11].copy()
 
 
-@njit(cache=True, error_model="numpy")
+# inlined: a thin wrapper of rk4_step_into, whose call would cost an atomic reference
+# count up and down for each of its array arguments every step (issue 13)
+@njit(cache=True, error_model="numpy", inline="always")
 def propagate_state_into(
     x: np.ndarray,
     friction: np.ndarray,
@@ -1242,6 +1257,7 @@ def _batch_update(
     h: np.ndarray,
     idx: np.ndarray,
     pred: np.ndarray,
+    work: np.ndarray,
 ) -> None:
     """The update (4.23)-(4.24) of the ten scalars as one batch, through S's Cholesky factor.
 
@@ -1253,27 +1269,28 @@ def _batch_update(
     δg, the rate unit (six entries with its misalignment states, ``h``/``idx``/``pred``
     from :func:`_rate_unit_row` at the prior), the four tachometers. Arrays are indexed
     element by element, never by row views: each view costs an atomic reference count up
-    and down, which here cost more than the arithmetic.
+    and down, which here cost more than the arithmetic. ``work`` (:data:`UPDATE_WORK_ROWS`
+    rows) holds W from its row 6 on, then L, e and the rows' R: with nothing allocated
+    and nothing called, numba's reference-count pruning removes the pairs of every
+    argument too (issue 12).
     """
     n = x.shape[0]
     m = N_MEASUREMENTS - 3
     rate_rows = rate_unit_states >= 0
-    # W in an array of this call's own, so that the compiler knows it is not P
-    w = np.empty((m, n))
-    small = np.empty((m + 2, m))
-    chol = small[:m]
-    nu = small[m]
-    rr = small[m + 1]
+    w0 = 6  # W's first row in work; then L (m rows), e and R's diagonal
+    l0 = w0 + m
+    e_row = l0 + m
+    r_row = e_row + 1
     for j in range(3):
         r1 = r_diag[j]
         r2 = r_diag[3 + j]
-        rr[j] = r1 * r2 / (r1 + r2)
-        nu[j] = (z[j] * r2 + z[3 + j] * r1) / (r1 + r2) - x[j]
-        rr[3 + j] = r_diag[6 + j]
-        nu[3 + j] = z[6 + j] - (pred[j] if rate_rows else x[3 + j])
+        work[r_row, j] = r1 * r2 / (r1 + r2)
+        work[e_row, j] = (z[j] * r2 + z[3 + j] * r1) / (r1 + r2) - x[j]
+        work[r_row, 3 + j] = r_diag[6 + j]
+        work[e_row, 3 + j] = z[6 + j] - (pred[j] if rate_rows else x[3 + j])
     for j in range(4):
-        rr[6 + j] = r_diag[9 + j]
-        nu[6 + j] = z[9 + j] - x[6 + j]
+        work[r_row, 6 + j] = r_diag[9 + j]
+        work[e_row, 6 + j] = z[9 + j] - x[6 + j]
     # H P (4.24), row by row of the symmetric P
     for i in range(m):
         if rate_rows and 3 <= i < 6:
@@ -1282,13 +1299,13 @@ def _batch_update(
             h0, h1, h2 = h[r, 0], h[r, 1], h[r, 2]
             h3, h4, h5 = h[r, 3], h[r, 4], h[r, 5]
             for a in range(n):
-                w[i, a] = ((h0 * p[k0, a] + h1 * p[k1, a]) + (h2 * p[k2, a] + h3 * p[k3, a])) + (
-                    h4 * p[k4, a] + h5 * p[k5, a]
-                )
+                work[w0 + i, a] = (
+                    (h0 * p[k0, a] + h1 * p[k1, a]) + (h2 * p[k2, a] + h3 * p[k3, a])
+                ) + (h4 * p[k4, a] + h5 * p[k5, a])
         else:
             s = MEASURED_STATE[i + 3]
             for a in range(n):
-                w[i, a] = p[s, a]
+                work[w0 + i, a] = p[s, a]
     # S = H P Hᵀ + R, its lower triangle, and its Cholesky factor L in place (10 × 10 by
     # hand: nothing allocated, no LAPACK call in the step loop)
     for i in range(m):
@@ -1296,51 +1313,87 @@ def _batch_update(
             if rate_rows and 3 <= j < 6:
                 acc = 0.0
                 for c in range(6):
-                    acc += h[j - 3, c] * w[i, idx[c]]
+                    acc += h[j - 3, c] * work[w0 + i, idx[c]]
             else:
-                acc = w[i, MEASURED_STATE[j + 3]]
-            chol[i, j] = acc
-        chol[i, i] += rr[i]
+                acc = work[w0 + i, MEASURED_STATE[j + 3]]
+            work[l0 + i, j] = acc
+        work[l0 + i, i] += work[r_row, i]
     for j in range(m):
-        d = chol[j, j]
+        d = work[l0 + j, j]
         for k in range(j):
-            d -= chol[j, k] * chol[j, k]
+            d -= work[l0 + j, k] * work[l0 + j, k]
         d = math.sqrt(d)
-        chol[j, j] = d
+        work[l0 + j, j] = d
         for i in range(j + 1, m):
-            v = chol[i, j]
+            v = work[l0 + i, j]
             for k in range(j):
-                v -= chol[i, k] * chol[j, k]
-            chol[i, j] = v / d
+                v -= work[l0 + i, k] * work[l0 + j, k]
+            work[l0 + i, j] = v / d
     # W = L⁻¹ H P and e = L⁻¹ ν by forward substitution (W over H P, e over ν)
     for i in range(m):
-        v = nu[i]
+        v = work[e_row, i]
         for k in range(i):
-            lik = chol[i, k]
+            lik = work[l0 + i, k]
             for a in range(n):
-                w[i, a] -= lik * w[k, a]
-            v -= lik * nu[k]
-        inv = 1.0 / chol[i, i]
+                work[w0 + i, a] -= lik * work[w0 + k, a]
+            v -= lik * work[e_row, k]
+        inv = 1.0 / work[l0 + i, i]
         for a in range(n):
-            w[i, a] *= inv
-        nu[i] = v * inv
+            work[w0 + i, a] *= inv
+        work[e_row, i] = v * inv
     # x + Wᵀ e and P - Wᵀ W, the ten rows' terms summed pairwise so that the sums do not
     # wait on each other, and each element of P read and written once
-    e0, e1, e2, e3, e4 = nu[0], nu[1], nu[2], nu[3], nu[4]
-    e5, e6, e7, e8, e9 = nu[5], nu[6], nu[7], nu[8], nu[9]
+    e0, e1, e2, e3, e4 = (
+        work[e_row, 0],
+        work[e_row, 1],
+        work[e_row, 2],
+        work[e_row, 3],
+        work[e_row, 4],
+    )
+    e5, e6, e7, e8, e9 = (
+        work[e_row, 5],
+        work[e_row, 6],
+        work[e_row, 7],
+        work[e_row, 8],
+        work[e_row, 9],
+    )
     for a in range(n):
         x[a] += (
-            ((e0 * w[0, a] + e1 * w[1, a]) + (e2 * w[2, a] + e3 * w[3, a]))
-            + ((e4 * w[4, a] + e5 * w[5, a]) + (e6 * w[6, a] + e7 * w[7, a]))
-        ) + (e8 * w[8, a] + e9 * w[9, a])
+            (
+                (e0 * work[w0, a] + e1 * work[w0 + 1, a])
+                + (e2 * work[w0 + 2, a] + e3 * work[w0 + 3, a])
+            )
+            + (
+                (e4 * work[w0 + 4, a] + e5 * work[w0 + 5, a])
+                + (e6 * work[w0 + 6, a] + e7 * work[w0 + 7, a])
+            )
+        ) + (e8 * work[w0 + 8, a] + e9 * work[w0 + 9, a])
     for a in range(n):
-        c0, c1, c2, c3, c4 = w[0, a], w[1, a], w[2, a], w[3, a], w[4, a]
-        c5, c6, c7, c8, c9 = w[5, a], w[6, a], w[7, a], w[8, a], w[9, a]
+        c0, c1, c2, c3, c4 = (
+            work[w0, a],
+            work[w0 + 1, a],
+            work[w0 + 2, a],
+            work[w0 + 3, a],
+            work[w0 + 4, a],
+        )
+        c5, c6, c7, c8, c9 = (
+            work[w0 + 5, a],
+            work[w0 + 6, a],
+            work[w0 + 7, a],
+            work[w0 + 8, a],
+            work[w0 + 9, a],
+        )
         for b in range(n):
             p[a, b] -= (
-                ((c0 * w[0, b] + c1 * w[1, b]) + (c2 * w[2, b] + c3 * w[3, b]))
-                + ((c4 * w[4, b] + c5 * w[5, b]) + (c6 * w[6, b] + c7 * w[7, b]))
-            ) + (c8 * w[8, b] + c9 * w[9, b])
+                (
+                    (c0 * work[w0, b] + c1 * work[w0 + 1, b])
+                    + (c2 * work[w0 + 2, b] + c3 * work[w0 + 3, b])
+                )
+                + (
+                    (c4 * work[w0 + 4, b] + c5 * work[w0 + 5, b])
+                    + (c6 * work[w0 + 6, b] + c7 * work[w0 + 7, b])
+                )
+            ) + (c8 * work[w0 + 8, b] + c9 * work[w0 + 9, b])
 
 
 @njit(cache=True, error_model="numpy")
@@ -1405,9 +1458,9 @@ def measurement_update(
         them the three rate-unit scalars predict ``ω̂ + ε̂ × ω̂`` (:func:`rate_unit_prediction`)
         and their H rows have six entries, all linearised at the prior, so that the
         sequence equals the batch EKF update.
-    work : ndarray, shape (6, n), optional
-        Work array, so that a loop calling this every step allocates nothing for it
-        (issue 13); allocated here if not given.
+    work : ndarray, shape (UPDATE_WORK_ROWS, n), optional
+        Work array (:data:`UPDATE_WORK_ROWS`), so that a loop calling this every step
+        allocates nothing for it (issue 13); allocated here if not given.
     work_index : ndarray of int64, shape (6,), optional
         Integer work array, likewise.
 
@@ -1418,7 +1471,9 @@ def measurement_update(
     """
     n = x.shape[0]
     if work is None:
-        work = np.empty((6, n))
+        work = np.empty((UPDATE_WORK_ROWS, n))
+    elif work.shape[0] < UPDATE_WORK_ROWS or work.shape[1] < n:
+        raise ValueError("measurement_update: work must have UPDATE_WORK_ROWS rows of n states")
     if work_index is None:
         work_index = np.empty(6, dtype=np.int64)
     # the rate unit's rows with the misalignment states, linearised once at the prior:
@@ -1445,9 +1500,10 @@ def measurement_update(
             innovation[j] = z[j] - x[s]
             innovation_var[j] = p[s, s] + r_diag[j]
     tf_prior = work[0, 0:4]
-    tf_prior[:] = x[10:14]
+    for i in range(4):  # not a slice assignment: see run_closed_loop's initialisation
+        tf_prior[i] = x[10 + i]
     if n >= BATCH_UPDATE_STATES:
-        _batch_update(x, p, z, r_diag, rate_unit_states, h, idx, pred)
+        _batch_update(x, p, z, r_diag, rate_unit_states, h, idx, pred, work)
     else:
         # P hᵀ in an array of this call's own: with the work array the compiler must assume
         # it may alias P and does not vectorise the rank-one update (half the speed, n = 44)

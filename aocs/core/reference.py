@@ -46,20 +46,40 @@ def integrate_reference(
     n = alpha_steps.shape[0]
     q = np.empty((n + 1, 4))
     w = np.zeros((n + 1, 3))
-    q[0] = quat_normalize(q0)
+    # element by element, the same sums as the array expressions they replace: those and
+    # an array assigned to a row made numba compile its broadcasting and shape-mismatch
+    # machinery, seconds of the first run's wait (issue 13)
+    q_start = quat_normalize(q0)
+    for i in range(4):
+        q[0, i] = q_start[i]
     half = 0.5 * dt
+    sixth = dt / 6.0
+    w_mid = np.empty(3)
+    w_end = np.empty(3)
+    stage = np.empty(4)
     for k in range(n):
         qk = q[k]
-        a = alpha_steps[k]
         wk = w[k]
-        w_mid = wk + half * a
-        w_end = wk + dt * a
+        for a in range(3):
+            w_mid[a] = wk[a] + half * alpha_steps[k, a]
+            w_end[a] = wk[a] + dt * alpha_steps[k, a]
         k1 = quat_derivative(qk, wk)
-        k2 = quat_derivative(qk + half * k1, w_mid)
-        k3 = quat_derivative(qk + half * k2, w_mid)
-        k4 = quat_derivative(qk + dt * k3, w_end)
-        q[k + 1] = quat_normalize(qk + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
-        w[k + 1] = w_end
+        for i in range(4):
+            stage[i] = qk[i] + half * k1[i]
+        k2 = quat_derivative(stage, w_mid)
+        for i in range(4):
+            stage[i] = qk[i] + half * k2[i]
+        k3 = quat_derivative(stage, w_mid)
+        for i in range(4):
+            stage[i] = qk[i] + dt * k3[i]
+        k4 = quat_derivative(stage, w_end)
+        for i in range(4):
+            stage[i] = qk[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        q_next = quat_normalize(stage)
+        for i in range(4):
+            q[k + 1, i] = q_next[i]
+        for a in range(3):
+            w[k + 1, a] = w_end[a]
     return q, w
 
 
