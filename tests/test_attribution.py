@@ -9,12 +9,14 @@ definition (rate = count / runs, a Wilson interval around it).
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
 import aocs
+from aocs._cache import code_fingerprint
 from aocs.fdi.calibration import default_calibration
 from aocs.fdi.isolation import RESIDUAL_GROUPS, RESIDUAL_NAMES
 from aocs.model.scenario import scenario_for
@@ -326,3 +328,25 @@ def test_the_design_reaches_the_simulation(monkeypatch):
     with pytest.raises(RuntimeError, match="stop after the call"):
         att.attribution_run("inertia", 0, fdi="robust")
     assert seen["fdi"] == "robust" and seen["uncertain"] == ("inertia",)
+
+
+@pytest.mark.parametrize(
+    "csv", ["attribution_uncertain_runs.csv", "attribution_uncertain_robust_runs.csv"]
+)
+def test_committed_attribution_runs_were_made_by_the_installed_code(csv):
+    """The committed attribution tables come from the code as it is.
+
+    Like the shipped study rows (``test_shipped_rows_were_made_by_the_installed_code``):
+    a change of any module a run depends on changes the code fingerprint, and the tables
+    of the FDI chapter's notebook and ``environment-notes.md`` must then be rerun
+    (``python -m aocs attribution --runs 30 --workers 2 [--fdi robust] --out
+    campaigns/attribution_uncertain[_robust].csv --force``). The thesis design's table
+    once went nine days stale without any check noticing.
+    """
+    runs = pd.read_csv(Path(__file__).resolve().parents[1] / "campaigns" / csv)
+    assert len(runs) > 0
+    made_by = set(runs["code_fingerprint"].astype(str))
+    assert made_by == {code_fingerprint()}, (
+        f"campaigns/{csv} was made by code {sorted(made_by)}, the installed code is "
+        f"{code_fingerprint()}: rerun `python -m aocs attribution` for it"
+    )
