@@ -711,129 +711,28 @@ def run_closed_loop(
     eps_hat = xh[r0 : r0 + 3] if r0 >= 0 else xh[0:0]
     rate_prediction = np.empty(3)  # ω̂ + ε̂ × ω̂ of a design with the rate-unit states
     str_mis1, str_mis2 = p.truth.str_misalignment[0], p.truth.str_misalignment[1]
-    # every field the step reads, taken out of the parameter tuples once: an array (or a
-    # sub-tuple holding arrays) taken from a tuple in the loop costs an atomic reference
-    # count up and down each time it is passed on (issue 13)
-    control_compensation_limit = p.control.compensation_limit
-    control_ctrl_a = p.control.ctrl_a
-    control_ctrl_b = p.control.ctrl_b
-    control_ctrl_c = p.control.ctrl_c
-    control_ctrl_d = p.control.ctrl_d
-    control_friction = p.control.friction
-    control_speed_limit = p.control.speed_limit
-    control_torque_limit = p.control.torque_limit
-    control_wheel_allocation = p.control.wheel_allocation
-    fault_index = p.fault.index
-    fault_isolation_from_step = p.fault.isolation_from_step
-    fault_kind = p.fault.kind
-    fault_m1 = p.fault.m1
-    fault_m2 = p.fault.m2
-    fault_step = p.fault.step
-    fdi_arm_step = p.fdi.arm_step
-    fdi_baseline = p.fdi.baseline
-    fdi_baseline_steps = p.fdi.baseline_steps
-    fdi_crossing_scales = p.fdi.crossing_scales
-    fdi_cusum_drift = p.fdi.cusum_drift
-    fdi_cusum_start_step = p.fdi.cusum_start_step
-    fdi_cusum_thresholds = p.fdi.cusum_thresholds
-    fdi_diagnosis_segment_steps = p.fdi.diagnosis_segment_steps
-    fdi_diagnosis_segments = p.fdi.diagnosis_segments
-    fdi_enabled = p.fdi.enabled
-    fdi_friction_hold_steps = p.fdi.friction_hold_steps
-    fdi_glr_length = p.fdi.glr_length
-    fdi_group_information = p.fdi.group_information
-    fdi_group_starts = p.fdi.group_starts
-    fdi_group_thresholds = p.fdi.group_thresholds
-    fdi_log_steps = p.fdi.log_steps
-    fdi_sigma = p.fdi.sigma
-    fdi_thresholds = p.fdi.thresholds
-    model_alignment_torque = p.fdi_model.alignment_torque
-    model_disturbance = p.fdi_model.disturbance
-    model_friction = p.fdi_model.friction
-    model_gamma = p.fdi_model.gamma
-    model_inertia = p.fdi_model.inertia
-    model_inertia_bound = p.fdi_model.inertia_bound
-    model_p0_diag = p.fdi_model.p0_diag
-    model_q_psd = p.fdi_model.q_psd
-    model_r_diag = p.fdi_model.r_diag
-    model_rate_unit_states = p.fdi_model.rate_unit_states
-    model_thrust_torque = p.fdi_model.thrust_torque
-    model_thruster_error_psd = p.fdi_model.thruster_error_psd
-    model_thruster_noise = p.fdi_model.thruster_noise
-    model_wheel_axes = p.fdi_model.wheel_axes
-    null_target = p.null_motion.target
-    null_time_constant = p.null_motion.time_constant
-    null_torque_limit = p.null_motion.torque_limit
-    null_vector = p.null_motion.vector
-    null_wheel = p.null_motion.wheel
-    record_covariance = p.record_covariance
-    ref_assumed_openings = p.reference.assumed_openings
-    ref_dt = p.reference.dt
-    ref_q_ref = p.reference.q_ref
-    ref_schedule = p.reference.schedule
-    ref_score_mask = p.reference.score_mask
-    truth_disturbance = p.truth.disturbance
-    truth_friction = p.truth.friction
-    truth_inertia = p.truth.inertia
-    truth_inertia_inv = p.truth.inertia_inv
-    truth_rmu_angle = p.truth.rmu_angle
-    truth_rmu_axis = p.truth.rmu_axis
-    truth_thrust = p.truth.thrust
-    truth_thrust_directions = p.truth.thrust_directions
-    truth_thrust_positions = p.truth.thrust_positions
-    truth_wheel_axes = p.truth.wheel_axes
-    truth_wheel_inertia = p.truth.wheel_inertia
-    noise_rate = noise.rate
-    noise_star_tracker = noise.star_tracker
-    noise_tachometer = noise.tachometer
-    noise_thrust = noise.thrust
-    noise_wheel_torque = noise.wheel_torque
-    sum_cusum_max_after = summary.cusum_max_after
-    sum_cusum_max_before = summary.cusum_max_before
-    sum_cusum_scale_crossings = summary.cusum_scale_crossings
-    sum_diagnosis_segments = summary.diagnosis_segments
-    sum_diagnosis_window = summary.diagnosis_window
-    sum_est_error_sq = summary.est_error_sq
-    sum_extremes = summary.extremes
-    sum_filter_diverged = summary.filter_diverged
-    sum_first_cross = summary.first_cross
-    sum_glr_max_after = summary.glr_max_after
-    sum_glr_max_before = summary.glr_max_before
-    sum_group_glr_max_after = summary.group_glr_max_after
-    sum_group_glr_max_before = summary.group_glr_max_before
-    sum_group_glr_scale_crossings = summary.group_glr_scale_crossings
-    sum_log_start = summary.log_start
-    sum_pointing_sq = summary.pointing_sq
-    sum_residual_moments = summary.residual_moments
-    sum_residual_products = summary.residual_products
-    sum_scale_crossings = summary.scale_crossings
-    sum_scale_decision_log = summary.scale_decision_log
-    sum_scale_log_balance = summary.scale_log_balance
-    sum_scale_log_start = summary.scale_log_start
-    sum_tacho_around_alarm = summary.tacho_around_alarm
-    sum_wheel_segments = summary.wheel_segments
     for k in range(n):
-        active = k >= fault_step
+        active = k >= p.fault.step
         if active and fault_wheel:
-            if fault_kind == FAULT_RW_FRICTION:
-                friction_factors[fault_index, 0] = fault_m1
-                friction_factors[fault_index, 1] = fault_m2
+            if p.fault.kind == FAULT_RW_FRICTION:
+                friction_factors[p.fault.index, 0] = p.fault.m1
+                friction_factors[p.fault.index, 1] = p.fault.m2
             else:
-                tacho_scale[fault_index] = fault_m1
+                tacho_scale[p.fault.index] = p.fault.m1
         # 1. sensors (3.14)-(3.16)
-        star_tracker_into(q, str_mis1, noise_star_tracker[k, 0], quat_work, q_str1)
-        star_tracker_into(q, str_mis2, noise_star_tracker[k, 1], quat_work, q_str2)
-        rate_unit_into(rate, truth_rmu_axis, truth_rmu_angle, noise_rate[k], rate_m)
-        tachometers_into(wheel_speed, tacho_scale, noise_tachometer[k], speed_m)
+        star_tracker_into(q, str_mis1, noise.star_tracker[k, 0], quat_work, q_str1)
+        star_tracker_into(q, str_mis2, noise.star_tracker[k, 1], quat_work, q_str2)
+        rate_unit_into(rate, p.truth.rmu_axis, p.truth.rmu_angle, noise.rate[k], rate_m)
+        tachometers_into(wheel_speed, tacho_scale, noise.tachometer[k], speed_m)
         if n_ring > 0:
             if diag_start < 0:
                 for i in range(N_WHEELS):
                     tacho_ring[k % n_ring, i, 0] = speed_m[i]
             elif k - diag_start <= n_ring:
                 for i in range(N_WHEELS):
-                    sum_tacho_around_alarm[n_ring + k - diag_start - 1, i, 0] = speed_m[i]
+                    summary.tacho_around_alarm[n_ring + k - diag_start - 1, i, 0] = speed_m[i]
         # 2. FDI: initialisation (4.30) or update (4.21)-(4.29) ...
-        if fdi_enabled and not diverged:
+        if p.fdi.enabled and not diverged:
             if k == 0:
                 # element by element: an array assigned to a slice makes numba compile its
                 # shape-mismatch error, string formatting and all (seconds of the cold start)
@@ -845,7 +744,7 @@ def run_closed_loop(
                 for i in range(N_WHEELS):
                     xh[6 + i] = speed_m[i]
                 for i in range(n_states):
-                    ph[i, i] = model_p0_diag[i]
+                    ph[i, i] = p.fdi_model.p0_diag[i]
             else:
                 attitude_measurement_into(q_str1, qh, quat_work, z_str1)
                 attitude_measurement_into(q_str2, qh, quat_work, z_str2)
@@ -858,33 +757,35 @@ def run_closed_loop(
                     ph,
                     qh,
                     z,
-                    model_r_diag,
+                    p.fdi_model.r_diag,
                     u_rw,
                     wheel_inertia,
-                    model_gamma,
+                    p.fdi_model.gamma,
                     innov,
                     innov_var,
                     friction_sign_limit,
-                    model_rate_unit_states,
+                    p.fdi_model.rate_unit_states,
                     update_work,
                     update_index,
                 )
                 if i0 >= 0:
                     for a in range(i0, i0 + 3):
-                        xh[a] = min(max(xh[a], -model_inertia_bound), model_inertia_bound)
+                        xh[a] = min(
+                            max(xh[a], -p.fdi_model.inertia_bound), p.fdi_model.inertia_bound
+                        )
                 if not _filter_finite(xh, ph, qh):
                     # a diverged filter is an alarm on every residual from here on, and the
                     # wheels fall back on the model's friction compensation
                     diverged = True
-                    sum_filter_diverged[0] = k
-        if not fdi_enabled or diverged:
+                    summary.filter_diverged[0] = k
+        if not p.fdi.enabled or diverged:
             # no estimator: compensate the friction model at the measured speed (3.11)
             for i in range(N_WHEELS):
                 xh[10 + i] = friction_torque(
                     speed_m[i],
-                    control_friction[0],
-                    control_friction[1],
-                    control_friction[2],
+                    p.control.friction[0],
+                    p.control.friction[1],
+                    p.control.friction[2],
                     1.0,
                     1.0,
                 )
@@ -894,27 +795,29 @@ def run_closed_loop(
             g[:] = np.inf
             cusum[:] = np.inf
             group_glr[:] = np.inf
-        elif fdi_enabled:
+        elif p.fdi.enabled:
             if r0 >= 0:
                 rate_unit_prediction_into(w_hat, eps_hat, rate_prediction)
                 rate_hat = rate_prediction
             else:
                 rate_hat = w_hat
-            _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, model_friction, res, angles)
-            glr_update(glr_buffer, glr_sums, k, res, mu, fdi_sigma, g)
-            if k >= fdi_cusum_start_step:
-                cusum_update(cusum_upper, cusum_lower, res, mu, fdi_sigma, fdi_cusum_drift, cusum)
-            if fdi_baseline_steps > 0.0:
+            _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, p.fdi_model.friction, res, angles)
+            glr_update(glr_buffer, glr_sums, k, res, mu, p.fdi.sigma, g)
+            if k >= p.fdi.cusum_start_step:
+                cusum_update(
+                    cusum_upper, cusum_lower, res, mu, p.fdi.sigma, p.fdi.cusum_drift, cusum
+                )
+            if p.fdi.baseline_steps > 0.0:
                 # the run's running mean, after the step: the window never tests itself
-                alpha = max(1.0 / (k + 1.0), 1.0 / fdi_baseline_steps)
+                alpha = max(1.0 / (k + 1.0), 1.0 / p.fdi.baseline_steps)
                 for i in range(N_RESIDUALS):
-                    if fdi_baseline[i]:
+                    if p.fdi.baseline[i]:
                         mu[i] += alpha * (res[i] - mu[i])
-            if fdi_friction_hold_steps > 0:
+            if p.fdi.friction_hold_steps > 0:
                 # no friction test across a zero crossing of the wheel (4.28's γ band)
                 for i in range(N_WHEELS):
-                    if abs(wheel_inertia * xh[6 + i]) < model_gamma:
-                        hold_until[i] = k + fdi_friction_hold_steps
+                    if abs(wheel_inertia * xh[6 + i]) < p.fdi_model.gamma:
+                        hold_until[i] = k + p.fdi.friction_hold_steps
                     held = k < hold_until[i]
                     included[13 + i] = not held
                     if held:
@@ -924,51 +827,51 @@ def run_closed_loop(
                         cusum_lower[13 + i] = 0.0
             group_glr_update(
                 glr_sums,
-                fdi_group_information,
-                fdi_group_starts,
+                p.fdi.group_information,
+                p.fdi.group_starts,
                 included,
-                fdi_glr_length,
+                p.fdi.glr_length,
                 group_glr,
             )
         else:
             res[:] = 0.0
             g[:] = 0.0
         # ... decisions and their statistics once the FDI system is armed
-        armed = fdi_enabled and k >= fdi_arm_step
+        armed = p.fdi.enabled and k >= p.fdi.arm_step
         if armed:
-            decisions(g, fdi_thresholds, lam)
-            record_first_crossings(lam, k, sum_first_cross)
+            decisions(g, p.fdi.thresholds, lam)
+            record_first_crossings(lam, k, summary.first_cross)
             # the same first crossing at every kept scale of Υ (increasing): O(1) a step
             record_scale_crossings(
                 g,
-                fdi_thresholds,
-                fdi_crossing_scales,
+                p.fdi.thresholds,
+                p.fdi.crossing_scales,
                 k,
                 next_scale,
-                sum_scale_crossings,
+                summary.scale_crossings,
             )
             record_scale_crossings(
                 cusum,
-                fdi_cusum_thresholds,
-                fdi_crossing_scales,
+                p.fdi.cusum_thresholds,
+                p.fdi.crossing_scales,
                 k,
                 next_scale_cusum,
-                sum_cusum_scale_crossings,
+                summary.cusum_scale_crossings,
             )
             record_scale_crossings(
                 group_glr,
-                fdi_group_thresholds,
-                fdi_crossing_scales,
+                p.fdi.group_thresholds,
+                p.fdi.crossing_scales,
                 k,
                 next_scale_group,
-                sum_group_glr_scale_crossings,
+                summary.group_glr_scale_crossings,
             )
             if diag_start < 0:
                 for i in range(N_RESIDUALS):
                     if lam[i]:
                         diag_start = k
-                        sum_diagnosis_window[0] = k
-                        sum_diagnosis_window[1] = 0
+                        summary.diagnosis_window[0] = k
+                        summary.diagnosis_window[1] = 0
                         # the readings up to the alarm, oldest first (and the
                         # commands up to the step before: this step's comes below)
                         for j in range(n_ring):
@@ -976,34 +879,36 @@ def run_closed_loop(
                                 jr = (k - n_ring + 1 + j) % n_ring
                                 for i in range(N_WHEELS):
                                     for c in range(2):
-                                        sum_tacho_around_alarm[j, i, c] = tacho_ring[jr, i, c]
+                                        summary.tacho_around_alarm[j, i, c] = tacho_ring[jr, i, c]
                         if n_ring > 0:
-                            sum_tacho_around_alarm[n_ring - 1, :, 1] = np.nan
+                            summary.tacho_around_alarm[n_ring - 1, :, 1] = np.nan
                         break
         # the momentum balance over the window after the first alarm, from the
         # measurements and the assumed openings (aocs.fdi.thruster_faults)
-        if fdi_enabled:
-            _measured_momentum(rate_m, speed_m, inertia, model_wheel_axes, wheel_inertia, h_meas)
+        if p.fdi.enabled:
+            _measured_momentum(
+                rate_m, speed_m, inertia, p.fdi_model.wheel_axes, wheel_inertia, h_meas
+            )
             for a in range(3):
                 balance[a] = h_meas[a] - integrated[a]
             for i in range(N_WHEELS):
                 balance[3 + i] = wheel_inertia * speed_m[i] - integrated[3 + i]
-        if diag_start >= 0 and sum_diagnosis_window[1] < fdi_diagnosis_segments:
-            if (k - diag_start) % fdi_diagnosis_segment_steps == 0:
-                done = (k - diag_start) // fdi_diagnosis_segment_steps
+        if diag_start >= 0 and summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
+            if (k - diag_start) % p.fdi.diagnosis_segment_steps == 0:
+                done = (k - diag_start) // p.fdi.diagnosis_segment_steps
                 if done > 0:
                     for a in range(3):
-                        sum_diagnosis_segments[done - 1, a] = balance[a] - b_segment[a]
+                        summary.diagnosis_segments[done - 1, a] = balance[a] - b_segment[a]
                     for i in range(N_WHEELS):
                         for c in range(3):
-                            sum_wheel_segments[done - 1, i, c] = (
-                                wheel_sum[i, c] / fdi_diagnosis_segment_steps
+                            summary.wheel_segments[done - 1, i, c] = (
+                                wheel_sum[i, c] / p.fdi.diagnosis_segment_steps
                             )
-                    sum_diagnosis_window[1] = done
+                    summary.diagnosis_window[1] = done
                 for a in range(3):
                     b_segment[a] = balance[a]
                 wheel_sum[:, :] = 0.0
-            if sum_diagnosis_window[1] < fdi_diagnosis_segments:
+            if summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
                 for i in range(N_WHEELS):
                     wheel_sum[i, 0] += wheel_inertia * speed_m[i] - wheel_run[i, 0]
                     wheel_sum[i, 1] += wheel_run[i, 1]
@@ -1012,53 +917,59 @@ def run_closed_loop(
         # first effect; a fault acting before arming is logged from its own first rate or
         # wheel crossing, not from the arming step, where its effect has spread to nearly
         # every residual at once and matches no signature (aocs.core.isolation)
-        if fdi_enabled and k >= fault_isolation_from_step and (armed or active):
-            log_decisions(k, g, log_thresholds, armed, main_log, sum_log_start)
-            _log_balance(k, sum_log_start, fdi_log_steps, balance, main_balance)
+        if p.fdi.enabled and k >= p.fault.isolation_from_step and (armed or active):
+            log_decisions(k, g, log_thresholds, armed, main_log, summary.log_start)
+            _log_balance(k, summary.log_start, p.fdi.log_steps, balance, main_balance)
             log_decisions(
-                k, g, scaled_thresholds, armed, sum_scale_decision_log, sum_scale_log_start
+                k, g, scaled_thresholds, armed, summary.scale_decision_log, summary.scale_log_start
             )
-            _log_balance(k, sum_scale_log_start, fdi_log_steps, balance, sum_scale_log_balance)
+            _log_balance(
+                k, summary.scale_log_start, p.fdi.log_steps, balance, summary.scale_log_balance
+            )
         if armed:
             for i in range(N_RESIDUALS):
                 if active:
-                    sum_glr_max_after[i] = max(sum_glr_max_after[i], g[i])
-                    sum_cusum_max_after[i] = max(sum_cusum_max_after[i], cusum[i])
+                    summary.glr_max_after[i] = max(summary.glr_max_after[i], g[i])
+                    summary.cusum_max_after[i] = max(summary.cusum_max_after[i], cusum[i])
                 else:
-                    sum_glr_max_before[i] = max(sum_glr_max_before[i], g[i])
-                    sum_cusum_max_before[i] = max(sum_cusum_max_before[i], cusum[i])
+                    summary.glr_max_before[i] = max(summary.glr_max_before[i], g[i])
+                    summary.cusum_max_before[i] = max(summary.cusum_max_before[i], cusum[i])
             for i in range(n_groups):
                 if active:
-                    sum_group_glr_max_after[i] = max(sum_group_glr_max_after[i], group_glr[i])
+                    summary.group_glr_max_after[i] = max(
+                        summary.group_glr_max_after[i], group_glr[i]
+                    )
                 else:
-                    sum_group_glr_max_before[i] = max(sum_group_glr_max_before[i], group_glr[i])
+                    summary.group_glr_max_before[i] = max(
+                        summary.group_glr_max_before[i], group_glr[i]
+                    )
             for i in range(N_RESIDUALS):
-                sum_residual_moments[0, i] += 1.0
-                sum_residual_moments[1, i] += res[i]
-                sum_residual_moments[2, i] += res[i] * res[i]
+                summary.residual_moments[0, i] += 1.0
+                summary.residual_moments[1, i] += res[i]
+                summary.residual_moments[2, i] += res[i] * res[i]
             # Σ r_i r_j within each group: the group covariance the group GLR calibrates on
             for grp in range(n_groups):
-                lo = fdi_group_starts[grp]
-                hi = fdi_group_starts[grp + 1] if grp + 1 < n_groups else N_RESIDUALS
+                lo = p.fdi.group_starts[grp]
+                hi = p.fdi.group_starts[grp + 1] if grp + 1 < n_groups else N_RESIDUALS
                 for i in range(lo, hi):
                     for j in range(lo, hi):
-                        sum_residual_products[i, j] += res[i] * res[j]
+                        summary.residual_products[i, j] += res[i] * res[j]
             attitude_error_angles_into(q, qh, quat_work, e_est)
             for a in range(3):
-                sum_est_error_sq[a] += e_est[a] * e_est[a]
-            sum_est_error_sq[3] += 1.0
+                summary.est_error_sq[a] += e_est[a] * e_est[a]
+            summary.est_error_sq[3] += 1.0
         # 3. controller on the STR1 error angles, T = -K(z) e (5.1.3)
-        attitude_error_angles_into(q_str1, ref_q_ref[k], quat_work, e)
+        attitude_error_angles_into(q_str1, p.reference.q_ref[k], quat_work, e)
         for a in range(3):
             error[a] = e[a]
-            y = control_ctrl_d[a] * e[a]
+            y = p.control.ctrl_d[a] * e[a]
             for i in range(order):
-                y += control_ctrl_c[a, i] * xc[a, i]
+                y += p.control.ctrl_c[a, i] * xc[a, i]
             torque_cmd[a] = -y
         # a wheel driven along the null space, if any (issue 14) ...
-        driven = null_wheel
+        driven = p.null_motion.wheel
         if driven >= 0:
-            target = null_target[k]
+            target = p.null_motion.target[k]
             if math.isnan(target):
                 null_torque[:] = 0.0
             else:
@@ -1066,27 +977,27 @@ def run_closed_loop(
                     driven,
                     target,
                     speed_m[driven],
-                    null_vector,
+                    p.null_motion.vector,
                     wheel_inertia,
-                    null_time_constant,
-                    null_torque_limit,
+                    p.null_motion.time_constant,
+                    p.null_motion.torque_limit,
                     null_torque,
                 )
         # ... and the wheel commanding with the estimated friction compensation (4.1.7)
         u_rw = command_wheels(
             torque_cmd,
-            control_wheel_allocation,
+            p.control.wheel_allocation,
             tf_hat,
             speed_m,
-            control_torque_limit,
-            control_speed_limit,
-            control_compensation_limit,
-            control_friction[2],
+            p.control.torque_limit,
+            p.control.speed_limit,
+            p.control.compensation_limit,
+            p.control.friction[2],
             null_torque,
         )
         saturated = False
         for i in range(N_WHEELS):
-            if abs(u_rw[i]) >= control_torque_limit:
+            if abs(u_rw[i]) >= p.control.torque_limit:
                 saturated = True
         if n_ring > 0:
             if diag_start < 0:
@@ -1094,17 +1005,19 @@ def run_closed_loop(
                     tacho_ring[k % n_ring, i, 1] = u_rw[i]
             elif k - diag_start <= n_ring:
                 for i in range(N_WHEELS):
-                    sum_tacho_around_alarm[n_ring + k - diag_start - 1, i, 1] = u_rw[i]
-        if fdi_enabled:
+                    summary.tacho_around_alarm[n_ring + k - diag_start - 1, i, 1] = u_rw[i]
+        if p.fdi.enabled:
             # J_w ω(k+1) = J_w ω(k) + (u + T_f) Δt (3.11), T_f of the model at the measured
             # speed: each wheel's own balance, and its regressors over the diagnosis window
-            window = diag_start >= 0 and sum_diagnosis_window[1] < fdi_diagnosis_segments
+            window = diag_start >= 0 and summary.diagnosis_window[1] < p.fdi.diagnosis_segments
             for i in range(N_WHEELS):
                 w = speed_m[i]
-                drive = u_rw[i] * ref_dt
-                coulomb = -model_friction[0] * math.tanh(w) * ref_dt
+                drive = u_rw[i] * p.reference.dt
+                coulomb = -p.fdi_model.friction[0] * math.tanh(w) * p.reference.dt
                 viscous = -(
-                    model_friction[1] * math.copysign(abs(w) ** model_friction[2], w) * ref_dt
+                    p.fdi_model.friction[1]
+                    * math.copysign(abs(w) ** p.fdi_model.friction[2], w)
+                    * p.reference.dt
                 )
                 integrated[3 + i] += drive + coulomb + viscous
                 if window:
@@ -1114,45 +1027,47 @@ def run_closed_loop(
         for a in range(3):
             # x <- A x + B e, written out: BLAS calls on 4x4 blocks cost more than the math
             for i in range(order):
-                acc = control_ctrl_b[a, i] * e[a]
+                acc = p.control.ctrl_b[a, i] * e[a]
                 for j in range(order):
-                    acc += control_ctrl_a[a, i, j] * xc[a, j]
+                    acc += p.control.ctrl_a[a, i, j] * xc[a, j]
                 xc_new[i] = acc
             # anti-windup: state 0 is the integrator; hold it while a wheel saturates
             first = 1 if saturated else 0
             for i in range(first, order):
                 xc[a, i] = xc_new[i]
         # 4. thrusters: faults (3.21) and equipment (3.7)-(3.9)
-        faulty_openings_into(ref_schedule[k], fault_kind, fault_index, fault_m1, active, openings)
+        faulty_openings_into(
+            p.reference.schedule[k], p.fault.kind, p.fault.index, p.fault.m1, active, openings
+        )
         delivered_force_torque_into(
             openings,
-            truth_thrust,
-            noise_thrust[k],
-            truth_thrust_directions,
-            truth_thrust_positions,
+            p.truth.thrust,
+            noise.thrust[k],
+            p.truth.thrust_directions,
+            p.truth.thrust_positions,
             thr_force,
             t_thr,
             mags,
         )
         for j in range(3):
-            ext_torque[j] = t_thr[j] + truth_disturbance[j]
+            ext_torque[j] = t_thr[j] + p.truth.disturbance[j]
         # statistics of the truth before the step
-        if ref_score_mask[k]:
-            attitude_error_angles_into(q, ref_q_ref[k], quat_work, e_true)
+        if p.reference.score_mask[k]:
+            attitude_error_angles_into(q, p.reference.q_ref[k], quat_work, e_true)
             for j in range(3):
-                sum_pointing_sq[j] += e_true[j] * e_true[j]
-            sum_pointing_sq[3] += 1.0
+                summary.pointing_sq[j] += e_true[j] * e_true[j]
+            summary.pointing_sq[3] += 1.0
         for i in range(N_WHEELS):
-            sum_extremes[0] = max(sum_extremes[0], abs(x[7 + i]))
-            sum_extremes[1] = max(sum_extremes[1], abs(u_rw[i]))
+            summary.extremes[0] = max(summary.extremes[0], abs(x[7 + i]))
+            summary.extremes[1] = max(summary.extremes[1], abs(u_rw[i]))
         if m > 0 and k % record_every == 0:
             r = k // record_every
             for i in range(N_WHEELS):
                 true_friction[i] = friction_torque(
                     x[7 + i],
-                    truth_friction[0],
-                    truth_friction[1],
-                    truth_friction[2],
+                    p.truth.friction[0],
+                    p.truth.friction[1],
+                    p.truth.friction[2],
                     friction_factors[i, 0],
                     friction_factors[i, 1],
                 )
@@ -1182,36 +1097,36 @@ def run_closed_loop(
             _record_row(tr.decision, r, lam)
             _record_row(tr.cusum, r, cusum)
             _record_row(tr.group_glr, r, group_glr)
-            if record_covariance:
+            if p.record_covariance:
                 _record_matrix(tr.covariance, r, ph)
         # 5. filter prediction from the assumed inputs (4.17)-(4.20) ...
-        if fdi_enabled and not diverged:
-            openings_cmd = ref_assumed_openings[k]
+        if p.fdi.enabled and not diverged:
+            openings_cmd = p.reference.assumed_openings[k]
             for j in range(3):
                 acc = 0.0
-                for i in range(model_thrust_torque.shape[0]):
-                    acc += ref_assumed_openings[k, i] * model_thrust_torque[i, j]
+                for i in range(p.fdi_model.thrust_torque.shape[0]):
+                    acc += p.reference.assumed_openings[k, i] * p.fdi_model.thrust_torque[i, j]
                 thr_torque_cmd[j] = acc
             if a0 >= 0:  # the estimated misalignments' torque (issue 12)
                 add_alignment_torque(
-                    openings_cmd, model_alignment_torque, xh, a0,
+                    openings_cmd, p.fdi_model.alignment_torque, xh, a0,
                     thr_torque_cmd,
                 )  # fmt: skip
             if i0 >= 0:
-                estimated_inertia_into(model_inertia, theta_hat, inertia, inertia_inv)
+                estimated_inertia_into(p.fdi_model.inertia, theta_hat, inertia, inertia_inv)
             filter_jacobian_into(
                 w_hat,
                 ws_hat,
                 inertia,
                 inertia_inv,
-                model_wheel_axes,
+                p.fdi_model.wheel_axes,
                 wheel_inertia,
                 f,
                 jacobian_scratch,
             )
             if i0 >= 0:
                 for j in range(3):
-                    ext_cmd[j] = thr_torque_cmd[j] + model_disturbance[j]
+                    ext_cmd[j] = thr_torque_cmd[j] + p.fdi_model.disturbance[j]
                 inertia_jacobian_into(
                     f,
                     w_hat,
@@ -1222,29 +1137,29 @@ def run_closed_loop(
                     inertia,
                     inertia_inv,
                     nominal_diagonal,
-                    model_wheel_axes,
+                    p.fdi_model.wheel_axes,
                     wheel_inertia,
                 )
             if a0 >= 0:
                 alignment_jacobian_into(
-                    f, openings_cmd, model_alignment_torque,
+                    f, openings_cmd, p.fdi_model.alignment_torque,
                     inertia_inv, a0,
                 )  # fmt: skip
             # the rate-unit states are constants: their rows and columns of f stay zero
-            if model_thruster_noise:
+            if p.fdi_model.thruster_noise:
                 # the misalignments' torque error at the commanded openings, in ω̇ (issue 12)
                 for a in range(3):
                     for b in range(3):
                         torque_psd[a, b] = 0.0
                         rate_psd[a, b] = 0.0
                 n_open = 0
-                for i in range(model_thruster_error_psd.shape[0]):
-                    u2 = ref_assumed_openings[k, i] * ref_assumed_openings[k, i]
+                for i in range(p.fdi_model.thruster_error_psd.shape[0]):
+                    u2 = p.reference.assumed_openings[k, i] * p.reference.assumed_openings[k, i]
                     if u2 > 0.0:
                         n_open += 1
                         for a in range(3):
                             for b in range(3):
-                                torque_psd[a, b] += u2 * model_thruster_error_psd[i, a, b]
+                                torque_psd[a, b] += u2 * p.fdi_model.thruster_error_psd[i, a, b]
                 # J⁻¹ T J⁻ᵀ, the nine sums term by term side by side (one at a time waits
                 # out the add's latency at each of its 9 terms); with every thruster
                 # closed T is zero and so is the sum
@@ -1257,12 +1172,12 @@ def run_closed_loop(
                                     rate_psd[a, b] += w * inertia_inv[b, d]
                 for a in range(3):
                     for b in range(3):
-                        q_step[3 + a, 3 + b] = model_q_psd[3 + a, 3 + b] + rate_psd[a, b]
+                        q_step[3 + a, 3 + b] = p.fdi_model.q_psd[3 + a, 3 + b] + rate_psd[a, b]
             # Φ, Q_d and Φ P Φᵀ + Q_d on their blocks, in place (issue 13)
             n_active = active_columns_into(openings_cmd, a0, n_dynamic, active_buffer)
             active = active_buffer[:n_active]
-            transition_matrix_into(f, ref_dt, active, phi)
-            discrete_process_noise_into(f, q_step, ref_dt, active, work, qd)
+            transition_matrix_into(f, p.reference.dt, active, phi)
+            discrete_process_noise_into(f, q_step, p.reference.dt, active, work, qd)
             propagate_covariance_into(ph, phi, active, qd, work)
             # [q̂, ω̂, ω̂_w] is x_filter[0:11]; ω̂ and ω̂_w are xh[3:10], one place on from q̂'s 4
             for i in range(4):
@@ -1270,22 +1185,22 @@ def run_closed_loop(
             for i in range(4, N_TRUTH_STATES):
                 x_filter[i] = xh[i - 1]
             for j in range(3):
-                ext_cmd[j] = thr_torque_cmd[j] + model_disturbance[j]
+                ext_cmd[j] = thr_torque_cmd[j] + p.fdi_model.disturbance[j]
             for a in range(3):  # the balance's integral over this step: T̂_thr + T_D - ω × H
                 b = (a + 1) % 3
                 c = (a + 2) % 3
                 integrated[a] += (
                     ext_cmd[a] - (rate_m[b] * h_meas[c] - rate_m[c] * h_meas[b])
-                ) * ref_dt
+                ) * p.reference.dt
             propagate_state_into(
                 x_filter,
                 tf_hat,
                 ext_cmd,
                 u_rw,
-                ref_dt,
+                p.reference.dt,
                 inertia,
                 inertia_inv,
-                model_wheel_axes,
+                p.fdi_model.wheel_axes,
                 wheel_inertia,
                 no_friction,
                 no_fault,
@@ -1298,19 +1213,19 @@ def run_closed_loop(
         # ... and the truth propagation (3.10)-(3.19)
         rk4_step_into(
             x,
-            ref_dt,
+            p.reference.dt,
             ext_torque,
             u_rw,
-            noise_wheel_torque[k],
-            truth_inertia,
-            truth_inertia_inv,
-            truth_wheel_axes,
-            truth_wheel_inertia,
-            truth_friction,
+            noise.wheel_torque[k],
+            p.truth.inertia,
+            p.truth.inertia_inv,
+            p.truth.wheel_axes,
+            p.truth.wheel_inertia,
+            p.truth.friction,
             friction_factors,
             rk4_work,
             x,
         )
     for i in range(N_WHEELS):
-        sum_extremes[0] = max(sum_extremes[0], abs(x[7 + i]))
+        summary.extremes[0] = max(summary.extremes[0], abs(x[7 + i]))
     return x
