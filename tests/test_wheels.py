@@ -1,12 +1,13 @@
 """Reaction-wheel friction (3.11, 3.23) and commanding (5.2, 4.1.7)."""
 
 import math
+from decimal import Decimal, localcontext
 
 import numpy as np
 import pytest
 
 import aocs
-from aocs.core.wheels import command_wheels, friction_torque
+from aocs.core.wheels import command_wheels, friction_torque, viscous_power
 from aocs.simulation import friction_compensation_limit
 
 #: the study case's compensation bound [b_c, b_v] (worst friction fault of Table 5.3)
@@ -19,6 +20,26 @@ def test_friction_closed_form(speed, m_c, m_v):
     zc, zv, p = 5e-3, 1e-5, 0.5
     expected = -m_c * zc * math.tanh(speed) - m_v * zv * np.sign(speed) * abs(speed) ** p
     assert friction_torque(speed, zc, zv, p, m_c, m_v) == pytest.approx(expected, rel=1e-15)
+
+
+def test_viscous_power_is_the_correctly_rounded_root_and_pow_otherwise():
+    """|ω|^0.5 as sqrt: the correctly rounded root (a 50-digit decimal one), within one ulp
+    of libm's pow; any other exponent is pow itself."""
+    rng = np.random.default_rng(20261224)
+    speeds = np.concatenate(
+        [[0.0, 1e-300, 5e-324, 1.0, 629.6, math.inf], rng.uniform(0, 700, 2000)]
+    )
+    for w in speeds:
+        root = viscous_power(float(w), 0.5)
+        if math.isfinite(w):
+            with localcontext() as ctx:
+                ctx.prec = 50
+                assert root == float(Decimal(float(w)).sqrt())
+            assert abs(root - w**0.5) <= np.spacing(root)
+        else:
+            assert root == math.inf
+        for p in (1.0, 0.25, 1.5):
+            assert viscous_power(float(w), p) == w**p
 
 
 def test_friction_opposes_rotation_and_coulomb_dominates_at_bias_speed():

@@ -68,7 +68,7 @@ from aocs.core.thrusters import (
     delivered_force_torque_into,
     faulty_openings_into,
 )
-from aocs.core.wheels import command_wheels, friction_torque, null_motion_torque
+from aocs.core.wheels import command_wheels, friction_torque, null_motion_torque, viscous_power
 
 __all__ = [
     "Reference",
@@ -456,6 +456,25 @@ def _record_matrix(out: np.ndarray, r: int, values: np.ndarray) -> None:
 
 
 @njit(cache=True, error_model="numpy")
+def _read_row(values: np.ndarray, k: int, out: np.ndarray) -> None:
+    """``out[:] = values[k]``, element by element.
+
+    A row view passed to a call costs a reference count up and one down each step, more
+    than copying the few numbers into a buffer made once (issue 13).
+    """
+    for i in range(out.shape[0]):
+        out[i] = values[k, i]
+
+
+@njit(cache=True, error_model="numpy")
+def _read_matrix(values: np.ndarray, k: int, out: np.ndarray) -> None:
+    """``out[:, :] = values[k]`` of a 3-d ``values``, element by element (:func:`_read_row`)."""
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            out[i, j] = values[k, i, j]
+
+
+@njit(cache=True, error_model="numpy")
 def _filter_finite(x_hat: np.ndarray, p_hat: np.ndarray, q_hat: np.ndarray) -> bool:
     """Whether the filter's state, covariance diagonal and quaternion are all finite."""
     for i in range(x_hat.shape[0]):
@@ -711,6 +730,54 @@ def run_closed_loop(
     eps_hat = xh[r0 : r0 + 3] if r0 >= 0 else xh[0:0]
     rate_prediction = np.empty(3)  # ω̂ + ε̂ × ω̂ of a design with the rate-unit states
     str_mis1, str_mis2 = p.truth.str_misalignment[0], p.truth.str_misalignment[1]
+    # the tuple fields the step passes to calls, taken out once: taken out in the step, each
+    # costs an atomic reference count up and one down around the call (issue 13); likewise
+    # the step's rows of the noise, reference and schedule, copied into buffers made here
+    truth_inertia, truth_inertia_inv = p.truth.inertia, p.truth.inertia_inv
+    truth_wheel_axes, truth_friction = p.truth.wheel_axes, p.truth.friction
+    thrust, thrust_directions = p.truth.thrust, p.truth.thrust_directions
+    thrust_positions = p.truth.thrust_positions
+    compensation_limit = p.control.compensation_limit
+    wheel_allocation = p.control.wheel_allocation
+    crossing_scales = p.fdi.crossing_scales
+    cusum_thresholds = p.fdi.cusum_thresholds
+    group_information = p.fdi.group_information
+    group_starts = p.fdi.group_starts
+    group_thresholds = p.fdi.group_thresholds
+    fdi_sigma = p.fdi.sigma
+    thresholds = p.fdi.thresholds
+    alignment_torque = p.fdi_model.alignment_torque
+    model_friction = p.fdi_model.friction
+    model_inertia = p.fdi_model.inertia
+    r_diag = p.fdi_model.r_diag
+    model_wheel_axes = p.fdi_model.wheel_axes
+    null_vector = p.null_motion.vector
+    rmu_axis = p.truth.rmu_axis
+    first_cross = summary.first_cross
+    scale_crossings = summary.scale_crossings
+    cusum_scale_crossings = summary.cusum_scale_crossings
+    group_glr_scale_crossings = summary.group_glr_scale_crossings
+    log_start = summary.log_start
+    scale_decision_log = summary.scale_decision_log
+    scale_log_balance = summary.scale_log_balance
+    scale_log_start = summary.scale_log_start
+    star_noise = np.empty((2, 3))
+    star_noise1, star_noise2 = star_noise[0], star_noise[1]
+    rate_noise = np.empty(3)
+    tacho_noise = np.empty(N_WHEELS)
+    thrust_noise = np.empty(noise.thrust.shape[1])
+    wheel_noise = np.empty(N_WHEELS)
+    q_ref = np.empty(4)
+    scheduled = np.empty(p.reference.schedule.shape[1])
+    openings_cmd = np.empty(p.reference.assumed_openings.shape[1])
+    noise_star_tracker, noise_rate, noise_tachometer = (
+        noise.star_tracker,
+        noise.rate,
+        noise.tachometer,
+    )
+    noise_thrust, noise_wheel_torque = noise.thrust, noise.wheel_torque
+    reference_q, schedule = p.reference.q_ref, p.reference.schedule
+    assumed_openings = p.reference.assumed_openings
     for k in range(n):
         active = k >= p.fault.step
         if active and fault_wheel:
@@ -720,10 +787,13 @@ def run_closed_loop(
             else:
                 tacho_scale[p.fault.index] = p.fault.m1
         # 1. sensors (3.14)-(3.16)
-        star_tracker_into(q, str_mis1, noise.star_tracker[k, 0], quat_work, q_str1)
-        star_tracker_into(q, str_mis2, noise.star_tracker[k, 1], quat_work, q_str2)
-        rate_unit_into(rate, p.truth.rmu_axis, p.truth.rmu_angle, noise.rate[k], rate_m)
-        tachometers_into(wheel_speed, tacho_scale, noise.tachometer[k], speed_m)
+        _read_matrix(noise_star_tracker, k, star_noise)
+        _read_row(noise_rate, k, rate_noise)
+        _read_row(noise_tachometer, k, tacho_noise)
+        star_tracker_into(q, str_mis1, star_noise1, quat_work, q_str1)
+        star_tracker_into(q, str_mis2, star_noise2, quat_work, q_str2)
+        rate_unit_into(rate, rmu_axis, p.truth.rmu_angle, rate_noise, rate_m)
+        tachometers_into(wheel_speed, tacho_scale, tacho_noise, speed_m)
         if n_ring > 0:
             if diag_start < 0:
                 for i in range(N_WHEELS):
@@ -757,7 +827,7 @@ def run_closed_loop(
                     ph,
                     qh,
                     z,
-                    p.fdi_model.r_diag,
+                    r_diag,
                     u_rw,
                     wheel_inertia,
                     p.fdi_model.gamma,
@@ -801,11 +871,11 @@ def run_closed_loop(
                 rate_hat = rate_prediction
             else:
                 rate_hat = w_hat
-            _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, p.fdi_model.friction, res, angles)
-            glr_update(glr_buffer, glr_sums, k, res, mu, p.fdi.sigma, g)
+            _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, model_friction, res, angles)
+            glr_update(glr_buffer, glr_sums, k, res, mu, fdi_sigma, g)
             if k >= p.fdi.cusum_start_step:
                 cusum_update(
-                    cusum_upper, cusum_lower, res, mu, p.fdi.sigma, p.fdi.cusum_drift, cusum
+                    cusum_upper, cusum_lower, res, mu, fdi_sigma, p.fdi.cusum_drift, cusum
                 )
             if p.fdi.baseline_steps > 0.0:
                 # the run's running mean, after the step: the window never tests itself
@@ -827,8 +897,8 @@ def run_closed_loop(
                         cusum_lower[13 + i] = 0.0
             group_glr_update(
                 glr_sums,
-                p.fdi.group_information,
-                p.fdi.group_starts,
+                group_information,
+                group_starts,
                 included,
                 p.fdi.glr_length,
                 group_glr,
@@ -839,32 +909,32 @@ def run_closed_loop(
         # ... decisions and their statistics once the FDI system is armed
         armed = p.fdi.enabled and k >= p.fdi.arm_step
         if armed:
-            decisions(g, p.fdi.thresholds, lam)
-            record_first_crossings(lam, k, summary.first_cross)
+            decisions(g, thresholds, lam)
+            record_first_crossings(lam, k, first_cross)
             # the same first crossing at every kept scale of Υ (increasing): O(1) a step
             record_scale_crossings(
                 g,
-                p.fdi.thresholds,
-                p.fdi.crossing_scales,
+                thresholds,
+                crossing_scales,
                 k,
                 next_scale,
-                summary.scale_crossings,
+                scale_crossings,
             )
             record_scale_crossings(
                 cusum,
-                p.fdi.cusum_thresholds,
-                p.fdi.crossing_scales,
+                cusum_thresholds,
+                crossing_scales,
                 k,
                 next_scale_cusum,
-                summary.cusum_scale_crossings,
+                cusum_scale_crossings,
             )
             record_scale_crossings(
                 group_glr,
-                p.fdi.group_thresholds,
-                p.fdi.crossing_scales,
+                group_thresholds,
+                crossing_scales,
                 k,
                 next_scale_group,
-                summary.group_glr_scale_crossings,
+                group_glr_scale_crossings,
             )
             if diag_start < 0:
                 for i in range(N_RESIDUALS):
@@ -886,9 +956,7 @@ def run_closed_loop(
         # the momentum balance over the window after the first alarm, from the
         # measurements and the assumed openings (aocs.fdi.thruster_faults)
         if p.fdi.enabled:
-            _measured_momentum(
-                rate_m, speed_m, inertia, p.fdi_model.wheel_axes, wheel_inertia, h_meas
-            )
+            _measured_momentum(rate_m, speed_m, inertia, model_wheel_axes, wheel_inertia, h_meas)
             for a in range(3):
                 balance[a] = h_meas[a] - integrated[a]
             for i in range(N_WHEELS):
@@ -918,14 +986,10 @@ def run_closed_loop(
         # wheel crossing, not from the arming step, where its effect has spread to nearly
         # every residual at once and matches no signature (aocs.core.isolation)
         if p.fdi.enabled and k >= p.fault.isolation_from_step and (armed or active):
-            log_decisions(k, g, log_thresholds, armed, main_log, summary.log_start)
-            _log_balance(k, summary.log_start, p.fdi.log_steps, balance, main_balance)
-            log_decisions(
-                k, g, scaled_thresholds, armed, summary.scale_decision_log, summary.scale_log_start
-            )
-            _log_balance(
-                k, summary.scale_log_start, p.fdi.log_steps, balance, summary.scale_log_balance
-            )
+            log_decisions(k, g, log_thresholds, armed, main_log, log_start)
+            _log_balance(k, log_start, p.fdi.log_steps, balance, main_balance)
+            log_decisions(k, g, scaled_thresholds, armed, scale_decision_log, scale_log_start)
+            _log_balance(k, scale_log_start, p.fdi.log_steps, balance, scale_log_balance)
         if armed:
             for i in range(N_RESIDUALS):
                 if active:
@@ -949,8 +1013,8 @@ def run_closed_loop(
                 summary.residual_moments[2, i] += res[i] * res[i]
             # Σ r_i r_j within each group: the group covariance the group GLR calibrates on
             for grp in range(n_groups):
-                lo = p.fdi.group_starts[grp]
-                hi = p.fdi.group_starts[grp + 1] if grp + 1 < n_groups else N_RESIDUALS
+                lo = group_starts[grp]
+                hi = group_starts[grp + 1] if grp + 1 < n_groups else N_RESIDUALS
                 for i in range(lo, hi):
                     for j in range(lo, hi):
                         summary.residual_products[i, j] += res[i] * res[j]
@@ -959,7 +1023,8 @@ def run_closed_loop(
                 summary.est_error_sq[a] += e_est[a] * e_est[a]
             summary.est_error_sq[3] += 1.0
         # 3. controller on the STR1 error angles, T = -K(z) e (5.1.3)
-        attitude_error_angles_into(q_str1, p.reference.q_ref[k], quat_work, e)
+        _read_row(reference_q, k, q_ref)
+        attitude_error_angles_into(q_str1, q_ref, quat_work, e)
         for a in range(3):
             error[a] = e[a]
             y = p.control.ctrl_d[a] * e[a]
@@ -977,7 +1042,7 @@ def run_closed_loop(
                     driven,
                     target,
                     speed_m[driven],
-                    p.null_motion.vector,
+                    null_vector,
                     wheel_inertia,
                     p.null_motion.time_constant,
                     p.null_motion.torque_limit,
@@ -986,12 +1051,12 @@ def run_closed_loop(
         # ... and the wheel commanding with the estimated friction compensation (4.1.7)
         u_rw = command_wheels(
             torque_cmd,
-            p.control.wheel_allocation,
+            wheel_allocation,
             tf_hat,
             speed_m,
             p.control.torque_limit,
             p.control.speed_limit,
-            p.control.compensation_limit,
+            compensation_limit,
             p.control.friction[2],
             null_torque,
         )
@@ -1013,10 +1078,10 @@ def run_closed_loop(
             for i in range(N_WHEELS):
                 w = speed_m[i]
                 drive = u_rw[i] * p.reference.dt
-                coulomb = -p.fdi_model.friction[0] * math.tanh(w) * p.reference.dt
+                coulomb = -model_friction[0] * math.tanh(w) * p.reference.dt
                 viscous = -(
-                    p.fdi_model.friction[1]
-                    * math.copysign(abs(w) ** p.fdi_model.friction[2], w)
+                    model_friction[1]
+                    * math.copysign(viscous_power(abs(w), model_friction[2]), w)
                     * p.reference.dt
                 )
                 integrated[3 + i] += drive + coulomb + viscous
@@ -1036,15 +1101,15 @@ def run_closed_loop(
             for i in range(first, order):
                 xc[a, i] = xc_new[i]
         # 4. thrusters: faults (3.21) and equipment (3.7)-(3.9)
-        faulty_openings_into(
-            p.reference.schedule[k], p.fault.kind, p.fault.index, p.fault.m1, active, openings
-        )
+        _read_row(schedule, k, scheduled)
+        _read_row(noise_thrust, k, thrust_noise)
+        faulty_openings_into(scheduled, p.fault.kind, p.fault.index, p.fault.m1, active, openings)
         delivered_force_torque_into(
             openings,
-            p.truth.thrust,
-            noise.thrust[k],
-            p.truth.thrust_directions,
-            p.truth.thrust_positions,
+            thrust,
+            thrust_noise,
+            thrust_directions,
+            thrust_positions,
             thr_force,
             t_thr,
             mags,
@@ -1053,7 +1118,7 @@ def run_closed_loop(
             ext_torque[j] = t_thr[j] + p.truth.disturbance[j]
         # statistics of the truth before the step
         if p.reference.score_mask[k]:
-            attitude_error_angles_into(q, p.reference.q_ref[k], quat_work, e_true)
+            attitude_error_angles_into(q, q_ref, quat_work, e_true)
             for j in range(3):
                 summary.pointing_sq[j] += e_true[j] * e_true[j]
             summary.pointing_sq[3] += 1.0
@@ -1101,25 +1166,25 @@ def run_closed_loop(
                 _record_matrix(tr.covariance, r, ph)
         # 5. filter prediction from the assumed inputs (4.17)-(4.20) ...
         if p.fdi.enabled and not diverged:
-            openings_cmd = p.reference.assumed_openings[k]
+            _read_row(assumed_openings, k, openings_cmd)
             for j in range(3):
                 acc = 0.0
                 for i in range(p.fdi_model.thrust_torque.shape[0]):
-                    acc += p.reference.assumed_openings[k, i] * p.fdi_model.thrust_torque[i, j]
+                    acc += openings_cmd[i] * p.fdi_model.thrust_torque[i, j]
                 thr_torque_cmd[j] = acc
             if a0 >= 0:  # the estimated misalignments' torque (issue 12)
                 add_alignment_torque(
-                    openings_cmd, p.fdi_model.alignment_torque, xh, a0,
+                    openings_cmd, alignment_torque, xh, a0,
                     thr_torque_cmd,
                 )  # fmt: skip
             if i0 >= 0:
-                estimated_inertia_into(p.fdi_model.inertia, theta_hat, inertia, inertia_inv)
+                estimated_inertia_into(model_inertia, theta_hat, inertia, inertia_inv)
             filter_jacobian_into(
                 w_hat,
                 ws_hat,
                 inertia,
                 inertia_inv,
-                p.fdi_model.wheel_axes,
+                model_wheel_axes,
                 wheel_inertia,
                 f,
                 jacobian_scratch,
@@ -1137,12 +1202,12 @@ def run_closed_loop(
                     inertia,
                     inertia_inv,
                     nominal_diagonal,
-                    p.fdi_model.wheel_axes,
+                    model_wheel_axes,
                     wheel_inertia,
                 )
             if a0 >= 0:
                 alignment_jacobian_into(
-                    f, openings_cmd, p.fdi_model.alignment_torque,
+                    f, openings_cmd, alignment_torque,
                     inertia_inv, a0,
                 )  # fmt: skip
             # the rate-unit states are constants: their rows and columns of f stay zero
@@ -1154,7 +1219,7 @@ def run_closed_loop(
                         rate_psd[a, b] = 0.0
                 n_open = 0
                 for i in range(p.fdi_model.thruster_error_psd.shape[0]):
-                    u2 = p.reference.assumed_openings[k, i] * p.reference.assumed_openings[k, i]
+                    u2 = openings_cmd[i] * openings_cmd[i]
                     if u2 > 0.0:
                         n_open += 1
                         for a in range(3):
@@ -1200,7 +1265,7 @@ def run_closed_loop(
                 p.reference.dt,
                 inertia,
                 inertia_inv,
-                p.fdi_model.wheel_axes,
+                model_wheel_axes,
                 wheel_inertia,
                 no_friction,
                 no_fault,
@@ -1211,17 +1276,18 @@ def run_closed_loop(
             for i in range(4, N_TRUTH_STATES):
                 xh[i - 1] = x_filter[i]
         # ... and the truth propagation (3.10)-(3.19)
+        _read_row(noise_wheel_torque, k, wheel_noise)
         rk4_step_into(
             x,
             p.reference.dt,
             ext_torque,
             u_rw,
-            noise.wheel_torque[k],
-            p.truth.inertia,
-            p.truth.inertia_inv,
-            p.truth.wheel_axes,
+            wheel_noise,
+            truth_inertia,
+            truth_inertia_inv,
+            truth_wheel_axes,
             p.truth.wheel_inertia,
-            p.truth.friction,
+            truth_friction,
             friction_factors,
             rk4_work,
             x,

@@ -12,7 +12,37 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["friction_torque", "command_wheels", "null_motion_torque"]
+__all__ = ["friction_torque", "viscous_power", "command_wheels", "null_motion_torque"]
+
+
+@njit(cache=True, error_model="numpy")
+def viscous_power(magnitude: float, exponent: float) -> float:
+    """The viscous term's ``|ω|^p`` of (3.11), for ``magnitude = |ω| >= 0``.
+
+    ``sqrt`` for the study case's p = 0.5: ``x ** 0.5`` calls libm's ``pow``, about 17 ns
+    here against 2.5 for ``sqrt`` (one instruction, correctly rounded), and a step takes
+    24 of them (issue 13). The two agree to within a unit in the last place.
+
+    Parameters
+    ----------
+    magnitude : float
+        ``|ω|``, rad/s.
+    exponent : float
+        Viscous exponent p.
+
+    Returns
+    -------
+    float
+        ``|ω|^p``.
+
+    Examples
+    --------
+    >>> viscous_power(4.0, 0.5), viscous_power(8.0, 1.0 / 3.0) == 8.0 ** (1.0 / 3.0)
+    (2.0, True)
+    """
+    if exponent == 0.5:
+        return math.sqrt(magnitude)
+    return magnitude**exponent
 
 
 @njit(cache=True, error_model="numpy")
@@ -48,9 +78,9 @@ def friction_torque(
     """
     f_c = -coulomb * math.tanh(speed)
     if speed > 0.0:
-        f_v = -viscous * speed**exponent
+        f_v = -viscous * viscous_power(speed, exponent)
     elif speed < 0.0:
-        f_v = viscous * (-speed) ** exponent
+        f_v = viscous * viscous_power(-speed, exponent)
     else:
         f_v = 0.0
     return coulomb_factor * f_c + viscous_factor * f_v
@@ -122,7 +152,9 @@ def command_wheels(
             + allocation[i, 2] * body_torque[2]
         )
         speed = measured_speed[i]
-        bound = compensation_limit[0] + compensation_limit[1] * abs(speed) ** viscous_exponent
+        bound = compensation_limit[0] + compensation_limit[1] * viscous_power(
+            abs(speed), viscous_exponent
+        )
         t_f = min(max(friction_estimate[i], -bound), bound)
         ui = min(max(c_des + null_torque[i] - t_f, -torque_limit), torque_limit)
         if abs(speed) >= speed_limit and ui * speed > 0.0:
