@@ -935,6 +935,35 @@ def test_the_update_reads_no_work_array_element_before_writing_it(n, rate_unit_s
     assert np.isfinite(outputs[1][1]).all()
 
 
+@pytest.mark.parametrize(("n", "rate_unit_states"), [(14, -1), (44, 41)])
+def test_the_update_into_the_prior_attitude_is_the_update_into_a_new_array(n, rate_unit_states):
+    """The step loop's call (issue 13): q̂⁺ written over q̂⁻ (``q_out=q_hat``), through
+    ``measurement_update_into`` with work arrays full of NaN, is to the bit the update
+    that returns a new q̂⁺ (whose reset (4.25)-(4.26) is held to scipy's composition in
+    ``test_mekf_reset_composes_the_gibbs_error_on_the_left_and_zeroes_it``)."""
+    rng = np.random.default_rng(5 + n)
+    x = rng.normal(0, 0.01, n)
+    x[0:3] = 0.0
+    x[6:10] = rng.normal(0, 100, 4)
+    a = rng.normal(size=(n, n)) * 1e-3
+    p = a @ a.T + 1e-6 * np.eye(n)
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    z = rng.normal(0, 1e-3, 13)
+    args = (rng.uniform(1e-10, 1e-6, 13), rng.normal(0, 0.01, 4), 0.108, 0.3)
+    x_new, p_new, iv, ivar = x.copy(), p.copy(), np.zeros(13), np.zeros(13)
+    q_new = est.measurement_update(x_new, p_new, q, z, *args, iv, ivar, np.inf, rate_unit_states)
+    x_in, p_in, q_in = x.copy(), p.copy(), q.copy()
+    work = np.full((est.UPDATE_WORK_ROWS, n), np.nan)
+    est.measurement_update_into(
+        x_in, p_in, q_in, z, *args, np.zeros(13), np.zeros(13), np.inf, rate_unit_states,
+        work, np.zeros(6, dtype=np.int64), q_in,
+    )  # fmt: skip
+    assert (q_in == q_new).all() and (x_in == x_new).all() and (p_in == p_new).all()
+    assert not (q_new == q).all()  # the attitude did move
+    assert math.isclose(np.linalg.norm(q_in), 1.0, rel_tol=1e-15) and q_in[3] >= 0.0
+
+
 @pytest.mark.parametrize(("n", "rate_unit_states"), [(14, -1), (20, 17), (24, -1), (44, 41)])
 def test_the_update_equals_the_textbook_kalman_update_of_all_13_measurements(n, rate_unit_states):
     """Both ways of the update (scalars below :data:`BATCH_UPDATE_STATES`, the batch from

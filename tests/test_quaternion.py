@@ -131,3 +131,14 @@ def test_error_angles_are_body_frame_rotation_from_reference():
 def test_wrap_angle(x, expected):
     assert qm.wrap_angle(x) == pytest.approx(expected, abs=1e-15)
     assert -math.pi < qm.wrap_angle(x) <= math.pi
+
+
+def test_normalize_into_overwrites_in_place_with_scalar_part_non_negative(quats):
+    rng = np.random.default_rng(3)
+    for q in quats[:50]:
+        scaled = q * rng.uniform(0.1, 10.0) * rng.choice([-1.0, 1.0])
+        out = scaled.copy()
+        qm.quat_normalize_into(out, out)  # the kernel's use: out is q
+        assert out[3] >= 0.0
+        assert math.isclose(np.linalg.norm(out), 1.0, rel_tol=1e-15, abs_tol=1e-15)
+        assert same_rotation(out, Rotation.from_quat(scaled).as_quat())

@@ -46,7 +46,7 @@ from aocs.core.estimator import (
     estimated_inertia_into,
     filter_jacobian_into,
     inertia_jacobian_into,
-    measurement_update,
+    measurement_update_into,
     propagate_covariance_into,
     propagate_state_into,
     rate_unit_prediction_into,
@@ -68,7 +68,12 @@ from aocs.core.thrusters import (
     delivered_force_torque_into,
     faulty_openings_into,
 )
-from aocs.core.wheels import command_wheels, friction_torque, null_motion_torque, viscous_power
+from aocs.core.wheels import (
+    command_wheels_into,
+    friction_torque,
+    null_motion_torque,
+    viscous_power,
+)
 
 __all__ = [
     "Reference",
@@ -435,19 +440,21 @@ def empty_summary(
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _record_row(out: np.ndarray, r: int, values: np.ndarray) -> None:
     """``out[r] = values``, element by element.
 
     numba compiles an array assigned to a slice or row with its shape-mismatch error and
     the error's string formatting: about 4 s of a cold start for the kernel's 1-d and 2-d
-    cases (issue 13), against a fraction of a second for this loop.
+    cases (issue 13), against a fraction of a second for this loop. Inlined where it is
+    used: called, the copy costs the call and a reference count up and one down on the
+    tuple field passed, about 35 ns of the 6 ns the copy needs (issue 13).
     """
     for i in range(values.shape[0]):
         out[r, i] = values[i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _record_matrix(out: np.ndarray, r: int, values: np.ndarray) -> None:
     """``out[r] = values`` of a 2-d ``values``, element by element (see :func:`_record_row`)."""
     for i in range(values.shape[0]):
@@ -455,18 +462,19 @@ def _record_matrix(out: np.ndarray, r: int, values: np.ndarray) -> None:
             out[r, i, j] = values[i, j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _read_row(values: np.ndarray, k: int, out: np.ndarray) -> None:
     """``out[:] = values[k]``, element by element.
 
     A row view passed to a call costs a reference count up and one down each step, more
-    than copying the few numbers into a buffer made once (issue 13).
+    than copying the few numbers into a buffer made once (issue 13). Inlined, as
+    :func:`_record_row`.
     """
     for i in range(out.shape[0]):
         out[i] = values[k, i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _read_matrix(values: np.ndarray, k: int, out: np.ndarray) -> None:
     """``out[:, :] = values[k]`` of a 3-d ``values``, element by element (:func:`_read_row`)."""
     for i in range(out.shape[0]):
@@ -476,14 +484,17 @@ def _read_matrix(values: np.ndarray, k: int, out: np.ndarray) -> None:
 
 @njit(cache=True, error_model="numpy")
 def _filter_finite(x_hat: np.ndarray, p_hat: np.ndarray, q_hat: np.ndarray) -> bool:
-    """Whether the filter's state, covariance diagonal and quaternion are all finite."""
+    """Whether the filter's state, covariance diagonal and quaternion are all finite.
+
+    One exit, no early return: numba's reference-count pruning leaves the pairs of the
+    arguments of a function that returns from within a loop (issue 13).
+    """
+    finite = True
     for i in range(x_hat.shape[0]):
-        if not (math.isfinite(x_hat[i]) and math.isfinite(p_hat[i, i])):
-            return False
+        finite = finite and math.isfinite(x_hat[i]) and math.isfinite(p_hat[i, i])
     for i in range(4):
-        if not math.isfinite(q_hat[i]):
-            return False
-    return True
+        finite = finite and math.isfinite(q_hat[i])
+    return finite
 
 
 @njit(cache=True, error_model="numpy")
@@ -729,6 +740,9 @@ def run_closed_loop(
     theta_hat = xh[i0 : i0 + 3] if i0 >= 0 else xh[0:0]
     eps_hat = xh[r0 : r0 + 3] if r0 >= 0 else xh[0:0]
     rate_prediction = np.empty(3)  # ω̂ + ε̂ × ω̂ of a design with the rate-unit states
+    # the rate the residuals compare with the rate unit's: chosen once (an array variable
+    # bound in the step costs a reference count up and one down each time)
+    rate_hat = rate_prediction if r0 >= 0 else w_hat
     str_mis1, str_mis2 = p.truth.str_misalignment[0], p.truth.str_misalignment[1]
     # the tuple fields the step passes to calls, taken out once: taken out in the step, each
     # costs an atomic reference count up and one down around the call (issue 13); likewise
@@ -822,7 +836,7 @@ def run_closed_loop(
                     z[6 + a] = rate_m[a]
                 for i in range(N_WHEELS):
                     z[9 + i] = speed_m[i]
-                qh = measurement_update(
+                measurement_update_into(
                     xh,
                     ph,
                     qh,
@@ -837,6 +851,7 @@ def run_closed_loop(
                     p.fdi_model.rate_unit_states,
                     update_work,
                     update_index,
+                    qh,
                 )
                 if i0 >= 0:
                     for a in range(i0, i0 + 3):
@@ -868,9 +883,6 @@ def run_closed_loop(
         elif p.fdi.enabled:
             if r0 >= 0:
                 rate_unit_prediction_into(w_hat, eps_hat, rate_prediction)
-                rate_hat = rate_prediction
-            else:
-                rate_hat = w_hat
             _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, model_friction, res, angles)
             glr_update(glr_buffer, glr_sums, k, res, mu, fdi_sigma, g)
             if k >= p.fdi.cusum_start_step:
@@ -1049,7 +1061,7 @@ def run_closed_loop(
                     null_torque,
                 )
         # ... and the wheel commanding with the estimated friction compensation (4.1.7)
-        u_rw = command_wheels(
+        command_wheels_into(
             torque_cmd,
             wheel_allocation,
             tf_hat,
@@ -1059,6 +1071,7 @@ def run_closed_loop(
             compensation_limit,
             p.control.friction[2],
             null_torque,
+            u_rw,
         )
         saturated = False
         for i in range(N_WHEELS):

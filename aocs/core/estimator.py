@@ -29,7 +29,7 @@ from aocs.core.dynamics import rk4_step_into
 from aocs.core.quaternion import (
     gibbs_to_quat_into,
     quat_multiply_into,
-    quat_normalize,
+    quat_normalize_into,
 )
 
 __all__ = [
@@ -58,6 +58,7 @@ __all__ = [
     "rate_unit_prediction_into",
     "padded_jacobian",
     "measurement_update",
+    "measurement_update_into",
 ]
 
 #: The states with a non-zero row of F (δg, ω, ω_w; 4.17): from T_f on every state is a
@@ -794,13 +795,17 @@ def discrete_process_noise_into(
     h3 = dt**3 / 3.0
     # (F Q Fᵀ)_ij = Σ_k (F Q)_ik F_jk over row j's entries; in the g and w columns the
     # sums for all i are taken at once, term by term, so that they do not wait on each
-    # other (one at a time waits out the add's latency at every term)
-    c = np.zeros((6, 6))
+    # other (one at a time waits out the add's latency at every term). They are summed in
+    # Q_d's upper g-w block, which the loop after reads each of before it writes it: an
+    # array made here would be one allocation a step (issue 13)
+    for j in range(6):
+        for i in range(j + 1):
+            qd[i, j] = 0.0
     for j in range(3):
         for k in range(6):
             b = f[j, k]
             for i in range(j + 1):
-                c[i, j] += fq[i, k] * b
+                qd[i, j] += fq[i, k] * b
     for j in range(3, 6):
         for t in range(3, n_active):
             k = active[t]
@@ -808,10 +813,10 @@ def discrete_process_noise_into(
                 break
             b = f[j, k]
             for i in range(j + 1):
-                c[i, j] += fq[i, k] * b
+                qd[i, j] += fq[i, k] * b
     for i in range(N_EVOLVING_STATES):
         for j in range(i, N_EVOLVING_STATES):
-            acc = c[i, j] if j < 6 else fq[i, j + 4] * f[j, j + 4]
+            acc = qd[i, j] if j < 6 else fq[i, j + 4] * f[j, j + 4]
             v = q[i, j] * dt + (fq[i, j] + fq[j, i]) * h2 + acc * h3
             qd[i, j] = v
             qd[j, i] = v
@@ -887,21 +892,20 @@ def propagate_covariance_into(
             m[i, j] = a * p[i, j] + b * p[i + 4, j]
     # the g and w columns, (M Φᵀ)_ij = Σ_t M_ik Φ_jk over Φ's active columns: summed for
     # all i at once, term by term, so that the sums do not wait on each other (one sum at
-    # a time waits out the add's latency at every term)
-    c = np.empty((6, 6))
+    # a time waits out the add's latency at every term); summed in P's upper g-w block,
+    # which nothing reads once M is made (an array made here: an allocation a step)
     for j in range(6):
         for i in range(j + 1):
-            c[i, j] = qd[i, j]
+            p[i, j] = qd[i, j]
         lo = 0 if j < 3 else 3
         for t in range(lo, n_active):
             k = active[t]
             b = phi[j, k]
             for i in range(j + 1):
-                c[i, j] += m[i, k] * b
-    for i in range(6):
-        for j in range(i, 6):
-            p[i, j] = c[i, j]
-            p[j, i] = c[i, j]
+                p[i, j] += m[i, k] * b
+    for i in range(1, 6):
+        for j in range(i):
+            p[i, j] = p[j, i]
     for i in range(N_EVOLVING_STATES):
         for j in range(max(i, 6), N_EVOLVING_STATES):
             acc = qd[i, j] + (m[i, j] * phi[j, j] + m[i, j + 4] * phi[j, j + 4])
@@ -1224,10 +1228,13 @@ def padded_jacobian(f: np.ndarray, n_states: int) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy")
-def _rate_unit_row(x: np.ndarray, a: int, r0: int, h: np.ndarray, idx: np.ndarray) -> float:
+def _rate_unit_row(
+    x: np.ndarray, a: int, r0: int, rows: np.ndarray, row: int, idx: np.ndarray
+) -> float:
     """H row of rate-unit axis a with the misalignment states at r0, and the prediction.
 
-    ``h_a = ω_a + (ε × ω)_a``: ``∂h_a/∂ω = e_a + [ε×]_a``, ``∂h_a/∂ε = -[ω×]_a``.
+    ``h_a = ω_a + (ε × ω)_a``: ``∂h_a/∂ω = e_a + [ε×]_a``, ``∂h_a/∂ε = -[ω×]_a``. The
+    row's six entries go to ``rows[row, 0:6]``, their states to ``idx``.
     """
     w0, w1, w2 = x[3], x[4], x[5]
     e0, e1, e2 = x[r0], x[r0 + 1], x[r0 + 2]
@@ -1235,15 +1242,15 @@ def _rate_unit_row(x: np.ndarray, a: int, r0: int, h: np.ndarray, idx: np.ndarra
         idx[b] = 3 + b
         idx[3 + b] = r0 + b
     if a == 0:
-        h[0], h[1], h[2] = 1.0, -e2, e1
-        h[3], h[4], h[5] = 0.0, w2, -w1
+        rows[row, 0], rows[row, 1], rows[row, 2] = 1.0, -e2, e1
+        rows[row, 3], rows[row, 4], rows[row, 5] = 0.0, w2, -w1
         return w0 + e1 * w2 - e2 * w1
     if a == 1:
-        h[0], h[1], h[2] = e2, 1.0, -e0
-        h[3], h[4], h[5] = -w2, 0.0, w0
+        rows[row, 0], rows[row, 1], rows[row, 2] = e2, 1.0, -e0
+        rows[row, 3], rows[row, 4], rows[row, 5] = -w2, 0.0, w0
         return w1 + e2 * w0 - e0 * w2
-    h[0], h[1], h[2] = -e1, e0, 1.0
-    h[3], h[4], h[5] = w1, -w0, 0.0
+    rows[row, 0], rows[row, 1], rows[row, 2] = -e1, e0, 1.0
+    rows[row, 3], rows[row, 4], rows[row, 5] = w1, -w0, 0.0
     return w2 + e0 * w1 - e1 * w0
 
 
@@ -1254,9 +1261,7 @@ def _batch_update(
     z: np.ndarray,
     r_diag: np.ndarray,
     rate_unit_states: int,
-    h: np.ndarray,
     idx: np.ndarray,
-    pred: np.ndarray,
     work: np.ndarray,
 ) -> None:
     """The update (4.23)-(4.24) of the ten scalars as one batch, through S's Cholesky factor.
@@ -1266,8 +1271,9 @@ def _batch_update(
     result in exact arithmetic. For a large filter it is cheaper: each element of P is
     read and written once for all ten rows instead of once per scalar (issue 12). The rows
     are those of :func:`measurement_update`: the trackers' information-weighted mean on
-    δg, the rate unit (six entries with its misalignment states, ``h``/``idx``/``pred``
-    from :func:`_rate_unit_row` at the prior), the four tachometers. Arrays are indexed
+    δg, the rate unit (six entries with its misalignment states: :func:`measurement_update`
+    leaves their H rows in ``work`` rows 3-5, their states in ``idx`` and their predictions
+    in row 1, from :func:`_rate_unit_row` at the prior), the four tachometers. Arrays are indexed
     element by element, never by row views: each view costs an atomic reference count up
     and down, which here cost more than the arithmetic. ``work`` (:data:`UPDATE_WORK_ROWS`
     rows) holds W from its row 6 on, then L, e and the rows' R: with nothing allocated
@@ -1287,7 +1293,7 @@ def _batch_update(
         work[r_row, j] = r1 * r2 / (r1 + r2)
         work[e_row, j] = (z[j] * r2 + z[3 + j] * r1) / (r1 + r2) - x[j]
         work[r_row, 3 + j] = r_diag[6 + j]
-        work[e_row, 3 + j] = z[6 + j] - (pred[j] if rate_rows else x[3 + j])
+        work[e_row, 3 + j] = z[6 + j] - (work[1, j] if rate_rows else x[3 + j])
     for j in range(4):
         work[r_row, 6 + j] = r_diag[9 + j]
         work[e_row, 6 + j] = z[9 + j] - x[6 + j]
@@ -1296,8 +1302,8 @@ def _batch_update(
         if rate_rows and 3 <= i < 6:
             k0, k1, k2, k3, k4, k5 = idx[0], idx[1], idx[2], idx[3], idx[4], idx[5]
             r = i - 3
-            h0, h1, h2 = h[r, 0], h[r, 1], h[r, 2]
-            h3, h4, h5 = h[r, 3], h[r, 4], h[r, 5]
+            h0, h1, h2 = work[3 + r, 0], work[3 + r, 1], work[3 + r, 2]
+            h3, h4, h5 = work[3 + r, 3], work[3 + r, 4], work[3 + r, 5]
             for a in range(n):
                 work[w0 + i, a] = (
                     (h0 * p[k0, a] + h1 * p[k1, a]) + (h2 * p[k2, a] + h3 * p[k3, a])
@@ -1313,7 +1319,7 @@ def _batch_update(
             if rate_rows and 3 <= j < 6:
                 acc = 0.0
                 for c in range(6):
-                    acc += h[j - 3, c] * work[w0 + i, idx[c]]
+                    acc += work[j, c] * work[w0 + i, idx[c]]
             else:
                 acc = work[w0 + i, MEASURED_STATE[j + 3]]
             work[l0 + i, j] = acc
@@ -1341,8 +1347,9 @@ def _batch_update(
         for a in range(n):
             work[w0 + i, a] *= inv
         work[e_row, i] = v * inv
-    # x + Wᵀ e and P - Wᵀ W, the ten rows' terms summed pairwise so that the sums do not
-    # wait on each other, and each element of P read and written once
+    # x + Wᵀ e and P - Wᵀ W in one pass over W's columns (two passes kept the reference
+    # counts of x, P and work, issue 13), the ten rows' terms summed pairwise so that the
+    # sums do not wait on each other, and each element of P read and written once
     e0, e1, e2, e3, e4 = (
         work[e_row, 0],
         work[e_row, 1],
@@ -1358,17 +1365,6 @@ def _batch_update(
         work[e_row, 9],
     )
     for a in range(n):
-        x[a] += (
-            (
-                (e0 * work[w0, a] + e1 * work[w0 + 1, a])
-                + (e2 * work[w0 + 2, a] + e3 * work[w0 + 3, a])
-            )
-            + (
-                (e4 * work[w0 + 4, a] + e5 * work[w0 + 5, a])
-                + (e6 * work[w0 + 6, a] + e7 * work[w0 + 7, a])
-            )
-        ) + (e8 * work[w0 + 8, a] + e9 * work[w0 + 9, a])
-    for a in range(n):
         c0, c1, c2, c3, c4 = (
             work[w0, a],
             work[w0 + 1, a],
@@ -1383,6 +1379,10 @@ def _batch_update(
             work[w0 + 8, a],
             work[w0 + 9, a],
         )
+        x[a] += (
+            ((e0 * c0 + e1 * c1) + (e2 * c2 + e3 * c3))
+            + ((e4 * c4 + e5 * c5) + (e6 * c6 + e7 * c7))
+        ) + (e8 * c8 + e9 * c9)
         for b in range(n):
             p[a, b] -= (
                 (
@@ -1412,6 +1412,7 @@ def measurement_update(
     rate_unit_states: int = -1,
     work: np.ndarray | None = None,
     work_index: np.ndarray | None = None,
+    q_out: np.ndarray | None = None,
 ) -> np.ndarray:
     """Measurement update (4.23)-(4.24), MEKF reset (4.25)-(4.26) and friction sign (4.27)-(4.29).
 
@@ -1463,6 +1464,8 @@ def measurement_update(
         allocates nothing for it (issue 13); allocated here if not given.
     work_index : ndarray of int64, shape (6,), optional
         Integer work array, likewise.
+    q_out : ndarray, shape (4,), optional
+        Receives q̂⁺ and is returned (it may be ``q_hat``); a new array when not given.
 
     Returns
     -------
@@ -1476,34 +1479,84 @@ def measurement_update(
         raise ValueError("measurement_update: work must have UPDATE_WORK_ROWS rows of n states")
     if work_index is None:
         work_index = np.empty(6, dtype=np.int64)
+    if q_out is None:
+        q_out = np.empty(4)
+    measurement_update_into(
+        x, p, q_hat, z, r_diag, wheel_command, wheel_inertia, gamma, innovation,
+        innovation_var, friction_sign_limit, rate_unit_states, work, work_index, q_out,
+    )  # fmt: skip
+    return q_out
+
+
+@njit(cache=True, error_model="numpy")
+def measurement_update_into(
+    x: np.ndarray,
+    p: np.ndarray,
+    q_hat: np.ndarray,
+    z: np.ndarray,
+    r_diag: np.ndarray,
+    wheel_command: np.ndarray,
+    wheel_inertia: float,
+    gamma: float,
+    innovation: np.ndarray,
+    innovation_var: np.ndarray,
+    friction_sign_limit: float,
+    rate_unit_states: int,
+    work: np.ndarray,
+    work_index: np.ndarray,
+    q_out: np.ndarray,
+) -> None:
+    """:func:`measurement_update` (4.23)-(4.29) with its work arrays and q̂⁺'s given.
+
+    What the step loop calls: every array given, nothing allocated but ``P hᵀ``, one exit
+    and no raise, so that numba's reference-count pruning removes the pairs of the
+    arguments (with the optional arguments' checks in the same function it kept all
+    eleven, issue 13).
+
+    Parameters
+    ----------
+    x, p, q_hat, z, r_diag, wheel_command, wheel_inertia, gamma, innovation, innovation_var
+        As for :func:`measurement_update`.
+    friction_sign_limit : float
+        As for :func:`measurement_update` (``math.inf``: the thesis' logic).
+    rate_unit_states : int
+        As for :func:`measurement_update` (-1: none).
+    work : ndarray, shape (UPDATE_WORK_ROWS, n)
+        Work array (:data:`UPDATE_WORK_ROWS` rows of at least n).
+    work_index : ndarray of int64, shape (6,)
+        Integer work array.
+    q_out : ndarray, shape (4,)
+        Receives q̂⁺; it may be ``q_hat``.
+    """
+    n = x.shape[0]
+    # the work rows, indexed in place rather than through views (each view made costs an
+    # atomic reference count up and one down, issue 13): row 0 the friction estimates
+    # before the update, row 1 the rate unit's predictions, row 2 the states they are
+    # linearised at, rows 3-5 their H rows; rows 1 and 2 then hold δq and δq ⊗ q̂⁻
+    idx = work_index
     # the rate unit's rows with the misalignment states, linearised once at the prior:
     # the scalars then equal the batch EKF update (4.23)-(4.24) exactly
-    h = work[3:6, 0:6]
-    idx = work_index
-    pred = work[1, 0:3]
-    x_lin = work[2, 0:6]
     if rate_unit_states >= 0:
         for a in range(3):
-            pred[a] = _rate_unit_row(x, a, rate_unit_states, h[a], idx)
+            work[1, a] = _rate_unit_row(x, a, rate_unit_states, work, 3 + a, idx)
         for c in range(6):
-            x_lin[c] = x[idx[c]]
+            work[2, c] = x[idx[c]]
     for j in range(N_MEASUREMENTS):
         s = MEASURED_STATE[j]
         if rate_unit_states >= 0 and 6 <= j < 9:
             var = 0.0
             for c in range(6):
                 for d in range(6):
-                    var += h[j - 6, c] * p[idx[c], idx[d]] * h[j - 6, d]
-            innovation[j] = z[j] - pred[j - 6]
+                    var += work[j - 3, c] * p[idx[c], idx[d]] * work[j - 3, d]
+            innovation[j] = z[j] - work[1, j - 6]
             innovation_var[j] = var + r_diag[j]
         else:
             innovation[j] = z[j] - x[s]
             innovation_var[j] = p[s, s] + r_diag[j]
-    tf_prior = work[0, 0:4]
-    for i in range(4):  # not a slice assignment: see run_closed_loop's initialisation
-        tf_prior[i] = x[10 + i]
+    for i in range(4):
+        work[0, i] = x[10 + i]
     if n >= BATCH_UPDATE_STATES:
-        _batch_update(x, p, z, r_diag, rate_unit_states, h, idx, pred, work)
+        _batch_update(x, p, z, r_diag, rate_unit_states, idx, work)
     else:
         # P hᵀ in an array of this call's own: with the work array the compiler must assume
         # it may alias P and does not vectorise the rank-one update (half the speed, n = 44)
@@ -1522,22 +1575,22 @@ def measurement_update(
                 zj = z[j]
                 rj = r_diag[j]
             if rate_unit_states >= 0 and 6 <= j < 9:
-                hj = h[j - 6]
+                r = j - 3  # its H row in work
                 # against the state updated by the previous scalars; col = P hᵀ, by rows of
                 # the symmetric P
-                nu = zj - pred[j - 6]
+                nu = zj - work[1, j - 6]
                 for c in range(6):
-                    nu -= hj[c] * (x[idx[c]] - x_lin[c])
+                    nu -= work[r, c] * (x[idx[c]] - work[2, c])
                 for a in range(n):
                     col[a] = 0.0
                 for c in range(6):
-                    hc = hj[c]
-                    pc = p[idx[c]]
+                    hc = work[r, c]
+                    k = idx[c]
                     for a in range(n):
-                        col[a] += hc * pc[a]
+                        col[a] += hc * p[k, a]
                 ss = rj
                 for c in range(6):
-                    ss += hj[c] * col[idx[c]]
+                    ss += work[r, c] * col[idx[c]]
             else:
                 nu = zj - x[s]  # against the state updated by the previous scalars
                 ss = p[s, s] + rj
@@ -1550,21 +1603,22 @@ def measurement_update(
                     p[a, b] -= ka * col[b]  # P - K Kᵀ S = P - P hᵀ h P / S, symmetric
 
     # MEKF reset (4.25)-(4.26)
-    # into the work rows; the normalised result is one of the two arrays made here
-    gibbs_to_quat_into(x[0:3], work[1, 0:4])
-    quat_multiply_into(work[1, 0:4], q_hat, work[2, 0:4])
-    q_new = quat_normalize(work[2, 0:4])
+    # into the work rows, the normalised result into q_out
+    dq = work[1, 0:4]
+    product = work[2, 0:4]
+    gibbs_to_quat_into(x[0:3], dq)
+    quat_multiply_into(dq, q_hat, product)
+    quat_normalize_into(product, q_out)
     x[0] = 0.0
     x[1] = 0.0
     x[2] = 0.0
     # friction sign logic (4.27)-(4.29)
     for i in range(4):
-        delta = x[10 + i] - tf_prior[i]
+        delta = x[10 + i] - work[0, i]
         if abs(wheel_inertia * x[6 + i]) < gamma:
-            c_hat = wheel_command[i] + tf_prior[i]
+            c_hat = wheel_command[i] + work[0, i]
             sgn = -math.copysign(1.0, c_hat)
         else:
             sgn = -math.copysign(1.0, x[6 + i])
-        if abs(tf_prior[i]) <= friction_sign_limit:
-            x[10 + i] = sgn * abs(tf_prior[i]) + delta
-    return q_new
+        if abs(work[0, i]) <= friction_sign_limit:
+            x[10 + i] = sgn * abs(work[0, i]) + delta

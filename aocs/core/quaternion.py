@@ -31,6 +31,7 @@ __all__ = [
     "quat_multiply_into",
     "quat_conjugate",
     "quat_normalize",
+    "quat_normalize_into",
     "attitude_matrix",
     "omega_matrix",
     "quat_derivative",
@@ -124,13 +125,27 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
     ndarray, shape (4,)
         Unit quaternion representing the same attitude.
     """
+    out = np.empty(4)
+    quat_normalize_into(q, out)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def quat_normalize_into(q: np.ndarray, out: np.ndarray) -> None:
+    """:func:`quat_normalize` (2.1) into ``out``, which may be ``q``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (4,)
+        Quaternion, scalar last, non-zero.
+    out : ndarray, shape (4,)
+        Receives the unit quaternion with a non-negative scalar part.
+    """
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if q[3] < 0.0:
         n = -n
-    out = np.empty(4)
     for i in range(4):
         out[i] = q[i] / n
-    return out
 
 
 @njit(cache=True, error_model="numpy")

@@ -145,6 +145,36 @@ def command_wheels(
         Motor torque commands u_i, N m.
     """
     u = np.empty(4)
+    command_wheels_into(
+        body_torque, allocation, friction_estimate, measured_speed, torque_limit,
+        speed_limit, compensation_limit, viscous_exponent, null_torque, u,
+    )  # fmt: skip
+    return u
+
+
+@njit(cache=True, error_model="numpy")
+def command_wheels_into(
+    body_torque: np.ndarray,
+    allocation: np.ndarray,
+    friction_estimate: np.ndarray,
+    measured_speed: np.ndarray,
+    torque_limit: float,
+    speed_limit: float,
+    compensation_limit: np.ndarray,
+    viscous_exponent: float,
+    null_torque: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`command_wheels` (5.2, 4.1.7) into ``out``: the step loop allocates nothing.
+
+    Parameters
+    ----------
+    body_torque, allocation, friction_estimate, measured_speed, torque_limit, speed_limit,
+    compensation_limit, viscous_exponent, null_torque
+        As for :func:`command_wheels`.
+    out : ndarray, shape (4,)
+        Receives the motor torque commands u_i, N m; no input may be it.
+    """
     for i in range(4):
         c_des = -(
             allocation[i, 0] * body_torque[0]
@@ -159,8 +189,7 @@ def command_wheels(
         ui = min(max(c_des + null_torque[i] - t_f, -torque_limit), torque_limit)
         if abs(speed) >= speed_limit and ui * speed > 0.0:
             ui = 0.0
-        u[i] = ui
-    return u
+        out[i] = ui
 
 
 @njit(cache=True, error_model="numpy")
