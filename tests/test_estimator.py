@@ -910,7 +910,8 @@ def test_the_update_reads_no_work_array_element_before_writing_it(n, rate_unit_s
 
     A random state and covariance of 20 states (scalar updates) and 44 (the batch), with
     and without the rate unit's misalignment states; the update with its own arrays is
-    the reference.
+    the reference. So is the kernel's call, ``measurement_update_into`` writing q̂⁺ over
+    q̂⁻, to the bit.
     """
     rng = np.random.default_rng(21)
     x = rng.normal(0, 0.01, n)
@@ -930,38 +931,17 @@ def test_the_update_reads_no_work_array_element_before_writing_it(n, rate_unit_s
             xk, pk, q, z, *args, iv, ivar, np.inf, rate_unit_states, *extra
         )
         outputs.append((xk, pk, qk, iv, ivar))
-    for own, given in zip(*outputs, strict=True):
-        assert (own == given).all()
-    assert np.isfinite(outputs[1][1]).all()
-
-
-@pytest.mark.parametrize(("n", "rate_unit_states"), [(14, -1), (44, 41)])
-def test_the_update_into_the_prior_attitude_is_the_update_into_a_new_array(n, rate_unit_states):
-    """The step loop's call (issue 13): q̂⁺ written over q̂⁻ (``q_out=q_hat``), through
-    ``measurement_update_into`` with work arrays full of NaN, is to the bit the update
-    that returns a new q̂⁺ (whose reset (4.25)-(4.26) is held to scipy's composition in
-    ``test_mekf_reset_composes_the_gibbs_error_on_the_left_and_zeroes_it``)."""
-    rng = np.random.default_rng(5 + n)
-    x = rng.normal(0, 0.01, n)
-    x[0:3] = 0.0
-    x[6:10] = rng.normal(0, 100, 4)
-    a = rng.normal(size=(n, n)) * 1e-3
-    p = a @ a.T + 1e-6 * np.eye(n)
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    z = rng.normal(0, 1e-3, 13)
-    args = (rng.uniform(1e-10, 1e-6, 13), rng.normal(0, 0.01, 4), 0.108, 0.3)
-    x_new, p_new, iv, ivar = x.copy(), p.copy(), np.zeros(13), np.zeros(13)
-    q_new = est.measurement_update(x_new, p_new, q, z, *args, iv, ivar, np.inf, rate_unit_states)
-    x_in, p_in, q_in = x.copy(), p.copy(), q.copy()
+    xk, pk, qk, iv, ivar = x.copy(), p.copy(), q.copy(), np.zeros(13), np.zeros(13)
     work = np.full((est.UPDATE_WORK_ROWS, n), np.nan)
     est.measurement_update_into(
-        x_in, p_in, q_in, z, *args, np.zeros(13), np.zeros(13), np.inf, rate_unit_states,
-        work, np.zeros(6, dtype=np.int64), q_in,
+        xk, pk, qk, z, *args, iv, ivar, np.inf, rate_unit_states, work,
+        np.full(6, -(2**40), dtype=np.int64), qk,
     )  # fmt: skip
-    assert (q_in == q_new).all() and (x_in == x_new).all() and (p_in == p_new).all()
-    assert not (q_new == q).all()  # the attitude did move
-    assert math.isclose(np.linalg.norm(q_in), 1.0, rel_tol=1e-15) and q_in[3] >= 0.0
+    outputs.append((xk, pk, qk, iv, ivar))
+    for own, *given in zip(*outputs, strict=True):
+        assert all((own == other).all() for other in given)
+    assert np.isfinite(outputs[1][1]).all()
+    assert not (outputs[2][2] == q).all()  # q̂⁺ was written over q̂⁻'s array
 
 
 @pytest.mark.parametrize(("n", "rate_unit_states"), [(14, -1), (20, 17), (24, -1), (44, 41)])
