@@ -31,7 +31,11 @@ replayed stages: the controller's state update, the thruster term of the robust 
 process noise, the run's statistics and the loop's own bookkeeping, all written inline
 in the kernel. A replayed stage runs in a tight loop with its inputs in cache, so the
 sum of the stages may differ from the kernel's time by the kernel's memory traffic
-either way.
+either way. The two covariance stages carry their own P from step to step, as the kernel
+does, from the filter's initial P0 (the propagation's is never updated, the update's
+never propagated: the work does not depend on P's values): a recorded P copied in at
+every step read 15 kB a step from memory at 44 states and made the robust design's
+``other`` about -8 µs (issue 13).
 
 ``python -m aocs.bench`` reports them as ``stage_<name>_us_per_step``.
 """
@@ -60,7 +64,7 @@ from aocs.core.estimator import (
     estimated_inertia_into,
     filter_jacobian_into,
     inertia_jacobian_into,
-    measurement_update,
+    measurement_update_into,
     propagate_covariance_into,
     propagate_state_into,
     rate_unit_prediction,
@@ -162,7 +166,7 @@ def _wheel_command(n, torque, allocation, friction_hat, speed, t_lim, w_lim, c_l
 def _propagation(
     n,
     xh,
-    ph,
+    p0,
     qh,
     schedule,
     thrust_torque,
@@ -201,6 +205,7 @@ def _propagation(
     rk4_work = np.empty((5, 11))
     no_friction = np.array([0.0, 0.0, 1.0])
     no_fault = np.ones((4, 2))
+    p[:, :] = p0  # then carried from step to step, as the kernel carries its P
     acc = 0.0
     for k in range(n):
         for c in range(3):
@@ -222,7 +227,6 @@ def _propagation(
             )  # fmt: skip
         if a0 >= 0:
             alignment_jacobian_into(f, schedule[k], alignment_torque, inertia_inv, a0)
-        p[:, :] = ph[k]
         active = active_buffer[: active_columns_into(schedule[k], a0, n_dynamic, active_buffer)]
         transition_matrix_into(f, dt, active, phi)
         discrete_process_noise_into(f, q_psd, dt, active, work, qd)
@@ -239,7 +243,7 @@ def _propagation(
 
 
 @njit(cache=True, error_model="numpy")
-def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit, r0):
+def _update(n, xh, p0, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit, r0):
     n_states = xh.shape[1]
     x = np.empty(n_states)
     p = np.empty((n_states, n_states))
@@ -249,18 +253,19 @@ def _update(n, xh, ph, qh, q_str, rate_m, speed_m, r_diag, u, jw, gamma, limit, 
     work = np.empty((UPDATE_WORK_ROWS, n_states))
     work_index = np.empty(6, dtype=np.int64)
     quat_work = np.empty((2, 4))
+    q_new = np.empty(4)
+    p[:, :] = p0  # then carried from update to update, as the kernel carries its P
     acc = 0.0
     for k in range(1, n):
-        # the previous step's posterior as this step's prior: the same work as the kernel's
+        # the previous step's posterior state as this step's prior: the kernel's branches
         x[:] = xh[k - 1]
-        p[:, :] = ph[k - 1]
         for s in range(2):
             attitude_measurement_into(q_str[k, s], qh[k - 1], quat_work, z[3 * s : 3 * s + 3])
         z[6:9] = rate_m[k]
         z[9:13] = speed_m[k]
-        q_new = measurement_update(
+        measurement_update_into(
             x, p, qh[k - 1], z, r_diag, u[k - 1], jw, gamma, innov, innov_var, limit, r0, work,
-            work_index,
+            work_index, q_new,
         )  # fmt: skip
         acc += q_new[0] + x[0]
     return acc
@@ -394,7 +399,7 @@ def stage_profile(fdi: bool | str = True, steps: int = 20_000, seed: int = 0) ->
     traced = statistics.median(
         simulate(Fault(), seed=seed, record_every=1, fdi=fdi).wall_s for _ in range(3)
     )
-    run = simulate(Fault(), seed=seed, record_every=1, record_covariance=True, fdi=fdi)
+    run = simulate(Fault(), seed=seed, record_every=1, fdi=fdi)
     noise = _draw_noise(case, np.random.default_rng(run_seeds(seed)[0]))
     p = _loop_params(
         case, scenario_for(case), Fault(), nominal_uncertainty(case), run.calibration, True,
@@ -406,7 +411,6 @@ def stage_profile(fdi: bool | str = True, steps: int = 20_000, seed: int = 0) ->
     ext = tr.rcs_torque[:n] + p.truth.disturbance
     u = np.ascontiguousarray(tr.wheel_cmd[:n])
     xh = np.ascontiguousarray(tr.estimate[:n])
-    ph = np.ascontiguousarray(tr.covariance[:n])
     qh = np.ascontiguousarray(tr.q_hat[:n])
     q_str = np.ascontiguousarray(tr.q_str[:n])
     rate_m = np.ascontiguousarray(tr.rate_meas[:n])
@@ -432,14 +436,14 @@ def stage_profile(fdi: bool | str = True, steps: int = 20_000, seed: int = 0) ->
             c.compensation_limit, c.friction[2],
         ),
         "filter_propagation": _per_step_us(
-            _propagation, n, xh, ph, qh, p.reference.schedule, m.thrust_torque, u,
+            _propagation, n, xh, np.diag(m.p0_diag), qh, p.reference.schedule, m.thrust_torque, u,
             p.reference.dt, m.inertia, m.inertia_inv, m.disturbance, m.wheel_axes,
             m.wheel_inertia, m.q_psd, m.inertia_states, m.rate_unit_states, m.alignment_torque,
             m.alignment_states,
         ),
         "measurement_update": _per_step_us(
-            _update, n, xh, ph, qh, q_str, rate_m, speed_m, m.r_diag, u, m.wheel_inertia,
-            m.gamma, sign_limit, m.rate_unit_states,
+            _update, n, xh, np.diag(m.p0_diag), qh, q_str, rate_m, speed_m, m.r_diag, u,
+            m.wheel_inertia, m.gamma, sign_limit, m.rate_unit_states,
         ),
         "residuals_glr": _per_step_us(
             _residuals_glr, n, qh, q_str, xh, rate_m, speed_m, m.friction, f.glr_length,
