@@ -447,8 +447,8 @@ def _record_row(out: np.ndarray, r: int, values: np.ndarray) -> None:
     numba compiles an array assigned to a slice or row with its shape-mismatch error and
     the error's string formatting: about 4 s of a cold start for the kernel's 1-d and 2-d
     cases (issue 13), against a fraction of a second for this loop. Inlined where it is
-    used: called, the copy costs the call and a reference count up and one down on the
-    tuple field passed, about 35 ns of the 6 ns the copy needs (issue 13).
+    used: called, each copy cost the call and a reference count up and one down on the
+    tuple field passed, about 30 ns a row against the 6 ns of the copy (issue 13).
     """
     for i in range(values.shape[0]):
         out[r, i] = values[i]

@@ -1509,9 +1509,12 @@ def measurement_update_into(
     """:func:`measurement_update` (4.23)-(4.29) with its work arrays and q̂⁺'s given.
 
     What the step loop calls: every array given, nothing allocated but ``P hᵀ``, one exit
-    and no raise, so that numba's reference-count pruning removes the pairs of the
-    arguments (with the optional arguments' checks in the same function it kept all
-    eleven, issue 13).
+    and no raise, and the work rows indexed in place rather than through views. Each view
+    and each argument's reference count that numba's pruning keeps costs an atomic count
+    up and one down a step. With the optional arguments' checks in this function and the
+    row views, 16 were kept. Now 9 are: the arguments', which stay as long as a call
+    (:func:`_batch_update`) or an allocation (``P hᵀ``) stands between entry and exit
+    (issue 13, environment-notes 168).
 
     Parameters
     ----------
