@@ -80,7 +80,7 @@ from aocs.core.glr import (
 from aocs.core.isolation import log_decisions
 from aocs.core.sensors import rate_unit_into, star_tracker_into, tachometers_into
 from aocs.core.thrusters import delivered_force_torque_into, faulty_openings_into
-from aocs.core.wheels import command_wheels
+from aocs.core.wheels import command_wheels_into
 from aocs.fdi.designs import FDI_CHOICES
 from aocs.model.case import load_case
 from aocs.model.faults import Fault
@@ -155,10 +155,12 @@ def _rcs(n, schedule, thrust, thrust_noise, directions, positions):
 def _wheel_command(n, torque, allocation, friction_hat, speed, t_lim, w_lim, c_lim, p):
     acc = 0.0
     no_null = np.zeros(4)
+    u = np.empty(4)  # the kernel's commands array, made once as there
     for k in range(n):
-        acc += command_wheels(
-            torque[k], allocation, friction_hat[k], speed[k], t_lim, w_lim, c_lim, p, no_null
-        )[0]
+        command_wheels_into(
+            torque[k], allocation, friction_hat[k], speed[k], t_lim, w_lim, c_lim, p, no_null, u
+        )
+        acc += u[0]
     return acc
 
 
