@@ -239,13 +239,19 @@ def run_seeds(seed: int | np.random.SeedSequence) -> tuple[np.random.SeedSequenc
 def _draw_noise(case: StudyCase, rng: np.random.Generator) -> LoopNoise:
     """Pre-draw all per-step noise of a run in a fixed order (3.8, 3.10, 3.14-3.16)."""
     n = case.simulation.n_steps
+
+    def scaled(shape: tuple[int, ...], sigma: float) -> np.ndarray:
+        draw = rng.standard_normal(shape)
+        draw *= sigma  # in place: the product of a copy, without the copy's memory
+        return draw
+
+    sensors = case.sensors
     return LoopNoise(
-        thrust=rng.standard_normal((n, case.thrusters.count)) * case.thrusters.force_noise_N,
-        wheel_torque=rng.standard_normal((n, 4)) * case.wheels.torque_noise_Nm,
-        star_tracker=rng.standard_normal((n, case.sensors.star_tracker_count, 3))
-        * case.sensors.star_tracker_noise_rad,
-        rate=rng.standard_normal((n, 3)) * case.sensors.rmu_noise_rad_s,
-        tachometer=rng.standard_normal((n, 4)) * case.sensors.tachometer_noise_rad_s,
+        thrust=scaled((n, case.thrusters.count), case.thrusters.force_noise_N),
+        wheel_torque=scaled((n, 4), case.wheels.torque_noise_Nm),
+        star_tracker=scaled((n, sensors.star_tracker_count, 3), sensors.star_tracker_noise_rad),
+        rate=scaled((n, 3), sensors.rmu_noise_rad_s),
+        tachometer=scaled((n, 4), sensors.tachometer_noise_rad_s),
     )
 
 

@@ -61,6 +61,40 @@ def test_same_seed_gives_bit_identical_run(nominal):
     assert not np.array_equal(nominal.x_final, other.x_final)
 
 
+def _address(array):
+    return array.__array_interface__["data"][0]
+
+
+def test_trace_memory_of_a_released_run_is_reused_and_fully_overwritten(nominal, monkeypatch):
+    """A traced run written over a poisoned block of a collected run equals the first."""
+    from aocs.core import closed_loop
+
+    # a memory of its own, so that the blocks other tests left behind are not in it
+    monkeypatch.setattr(closed_loop, "_TRACE_MEMORY", closed_loop._TraceMemory())
+    kept = [trace.copy() for trace in nominal.traces]
+    other = aocs.simulate(seed=SEED + 7)
+    block = other.traces.glr.base
+    assert all(t.base is block for t in other.traces if t.size)  # one block for the traces
+    block[:] = np.nan  # poison: a value not written by the next run would show
+    address = _address(block)
+    # the block stays with any view of it: a column outlives its run
+    column = other.traces.glr[:, 3]
+    del other, block
+    again = aocs.simulate(seed=SEED)  # the column holds the block: fresh memory
+    assert _address(again.traces.q) != address
+    assert np.isnan(column).all()  # not written over
+    del column, again
+    again = aocs.simulate(seed=SEED)  # now the poisoned block is free
+    assert _address(again.traces.q) == address
+    for a, b, c in zip(kept, nominal.traces, again.traces, strict=True):
+        assert np.array_equal(a, b) and np.array_equal(a, c)
+    # a run alive is never written over: the next run of the same size gets other memory
+    third = aocs.simulate(seed=SEED + 1)
+    assert not np.shares_memory(third.traces.q, again.traces.q)
+    for a, b in zip(kept, again.traces, strict=True):
+        assert np.array_equal(a, b)
+
+
 def test_frame_columns_documented_and_index(nominal):
     from aocs.fdi.estimator import (
         INERTIA_STATE_NAMES,

@@ -19,7 +19,10 @@ named tuples of plain arrays and scalars, built by :mod:`aocs.simulation`.
 
 from __future__ import annotations
 
+import itertools
 import math
+import threading
+import weakref
 from typing import NamedTuple
 
 import numpy as np
@@ -352,6 +355,10 @@ LoopSummary.__doc__ = "A run's figures kept whatever it records (:data:`SUMMARY_
 def empty_traces(rows: int, covariance_rows: int = 0, n_states: int = N_STATES) -> LoopTraces:
     """Allocate the traces of a run, by keyword from :data:`TRACE_SHAPES`.
 
+    The traces but the covariance are views of one block of memory, which is the block of
+    an earlier traced run of the same size where no such run is referenced any more
+    (:class:`_TraceMemory`).
+
     Parameters
     ----------
     rows : int
@@ -366,15 +373,66 @@ def empty_traces(rows: int, covariance_rows: int = 0, n_states: int = N_STATES) 
     LoopTraces
         Uninitialised arrays, filled by :func:`run_closed_loop`.
     """
-    return LoopTraces(
-        **{
-            name: _allocate(
-                covariance_rows if name == "covariance" else rows,
-                *(n_states if n == "n_states" else n for n in shape),
-            )
-            for name, shape in TRACE_SHAPES.items()
-        }
-    )
+    shapes = {
+        name: (
+            covariance_rows if name == "covariance" else rows,
+            *(n_states if n == "n_states" else n for n in shape),
+        )
+        for name, shape in TRACE_SHAPES.items()
+    }
+    # the covariance (1.4 GB for a 9000-s run of the robust design) is never kept
+    covariance = _allocate(*shapes.pop("covariance"))
+    sizes = [math.prod(shape) for shape in shapes.values()]
+    block = _TRACE_MEMORY.block(sum(sizes)) if rows else np.empty(0)
+    ends = itertools.accumulate(sizes)
+    views = {
+        name: block[end - size : end].reshape(shape)
+        for (name, shape), size, end in zip(shapes.items(), sizes, ends, strict=True)
+    }
+    return LoopTraces(**views, covariance=covariance)
+
+
+class _TraceMemory:
+    """The memory of traced runs, kept for the next traced runs of the same size (issue 13).
+
+    Fresh memory costs a page fault per 4 kB page when first written: a 9000-s run
+    recorded at every step (the explorer's rerun) writes 147 MB of traces, and their
+    faults took 70-90 ms of its 0.53 s on the development machine (environment notes,
+    item 175). A block is handed out again
+    only once the array over it has been collected: every view of it (a trace, a column
+    of one, a frame built on them) holds that array, so no run's traces are ever
+    overwritten. Up to :attr:`KEPT` blocks are kept; more runs alive at once get fresh
+    memory, and a kept block is released when a block of another size replaces it.
+    """
+
+    #: Blocks kept: the explorer holds its run while it simulates the next one, and the
+    #: figure of the run before holds that one until the cyclic garbage collector frees it.
+    KEPT = 3
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._kept: list[tuple[np.ndarray, weakref.ref]] = []
+
+    def block(self, n: int) -> np.ndarray:
+        """A 1-D float64 array of ``n`` uninitialised values, a free kept block's if any."""
+        with self._lock:
+            free = [i for i, (_, array) in enumerate(self._kept) if array() is None]
+            match = [i for i in free if self._kept[i][0].shape[0] == n]
+            if match:
+                memory = self._kept.pop(match[0])[0]
+            else:
+                if len(self._kept) >= self.KEPT:
+                    # release a free block if there is one, else stop keeping the oldest
+                    self._kept.pop(free[0] if free else 0)
+                memory = _empty_2d(1, n)[0]
+            # an array over a memoryview is the base of every view of it; over the
+            # numba array itself, views would skip it for that array's own base
+            block = np.frombuffer(memoryview(memory), np.float64)
+            self._kept.append((memory, weakref.ref(block)))
+            return block
+
+
+_TRACE_MEMORY = _TraceMemory()
 
 
 def _allocate(rows: int, *shape: int) -> np.ndarray:
