@@ -39,9 +39,11 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
 - ``explorer_rerun_s`` and ``explorer_redraw_s``: the sample-run explorer's callbacks
   (:class:`aocs.explore.SampleRunExplorer`): a simulation control changed (a traced
   9000-s run) and a threshold slider moved (re-decide and draw the figure, not yet
-  rendered by the browser), medians of 3 after warm-up; ``explorer_threshold_move_s``:
-  what the widget does for a threshold slider (re-decide, move the shown figure's
-  lines, :meth:`~aocs.explore.SampleRunExplorer.move_thresholds`, and render its PNG);
+  rendered by the browser), medians of 7 changes after a first run (the first two or
+  three reruns also make the trace memory the later ones reuse);
+  ``explorer_threshold_move_s``: what the widget does for a threshold slider
+  (re-decide, move the shown figure's lines,
+  :meth:`~aocs.explore.SampleRunExplorer.move_thresholds`, and render its PNG);
 - ``basilisk_run_wall_s`` and ``fdi_run_over_basilisk`` (only where Basilisk is
   installed, ``pip install bsk``): the Basilisk dynamics-and-control run of the study
   case's spacecraft and scenario length (:mod:`aocs.basilisk_reference`), its
@@ -272,7 +274,9 @@ def _explorer(quick: bool) -> Iterator[Figure]:
     ex = SampleRunExplorer()
     ex.simulate("leakage")  # warm-up
     reruns, redraws = [], []
-    for i in range(3):
+    # seven changes, as in a user's first minute: the first two or three also make the
+    # trace memory that the later ones reuse (aocs.core.closed_loop._TraceMemory)
+    for i in range(7):
         t0 = time.perf_counter()
         ex.simulate("leakage", seed=4242 + i)
         reruns.append(time.perf_counter() - t0)
