@@ -398,11 +398,11 @@ class _TraceMemory:
     Fresh memory costs a page fault per 4 kB page when first written: a 9000-s run
     recorded at every step (the explorer's rerun) writes 147 MB of traces, and their
     faults took 70-90 ms of its 0.53 s on the development machine (environment notes,
-    item 175). A block is handed out again
-    only once the array over it has been collected: every view of it (a trace, a column
-    of one, a frame built on them) holds that array, so no run's traces are ever
-    overwritten. Up to :attr:`KEPT` blocks are kept; more runs alive at once get fresh
-    memory, and a kept block is released when a block of another size replaces it.
+    item 175). A block is handed out again only once the array over it has been
+    collected: every view of it (a trace, a column of one, a frame built on them) holds
+    that array, so no run's traces are ever overwritten. Up to :attr:`KEPT` blocks are
+    kept. When none of them is free and of the size asked for, a new block takes the
+    place of a free one, or else of the oldest, which then lives as long as its run.
     """
 
     #: Blocks kept: the explorer holds its run while it simulates the next one, and the
