@@ -381,7 +381,7 @@ def empty_traces(rows: int, covariance_rows: int = 0, n_states: int = N_STATES) 
         for name, shape in TRACE_SHAPES.items()
     }
     # the covariance (1.4 GB for a 9000-s run of the robust design) is never kept
-    covariance = _allocate(*shapes.pop("covariance"))
+    covariance = _empty_3d(*shapes.pop("covariance"))
     sizes = [math.prod(shape) for shape in shapes.values()]
     block = _TRACE_MEMORY.block(sum(sizes)) if rows else np.empty(0)
     ends = itertools.accumulate(sizes)
@@ -435,24 +435,21 @@ class _TraceMemory:
 _TRACE_MEMORY = _TraceMemory()
 
 
-def _allocate(rows: int, *shape: int) -> np.ndarray:
-    """``np.empty((rows, *shape))`` from numba's allocator.
+@njit(cache=True, error_model="numpy")
+def _empty_2d(rows: int, n: int) -> np.ndarray:
+    """``np.empty((rows, n))`` from numba's allocator.
 
     numpy asks the kernel for transparent huge pages on arrays of 4 MiB and more; with the
     ``madvise`` defragmentation of common Linux set-ups, a run's 130 MB of traces so
     allocated made the DataFrame built from them wait on memory compaction (0.2-0.8 s
     instead of 0.2 s, ``python -m aocs.bench``). numba's allocator does not ask.
     """
-    return _empty_2d(rows, shape[0]) if len(shape) == 1 else _empty_3d(rows, *shape)
-
-
-@njit(cache=True, error_model="numpy")
-def _empty_2d(rows: int, n: int) -> np.ndarray:
     return np.empty((rows, n))
 
 
 @njit(cache=True, error_model="numpy")
 def _empty_3d(rows: int, n: int, m: int) -> np.ndarray:
+    """``np.empty((rows, n, m))`` from numba's allocator (:func:`_empty_2d`)."""
     return np.empty((rows, n, m))
 
 

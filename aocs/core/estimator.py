@@ -821,9 +821,11 @@ def discrete_process_noise_into(
             qd[i, j] = v
             qd[j, i] = v
         # from T_f on, G's rows and F's are zero: the same sum with those terms 0, a row
-        # at a time
-        qi, gi, di = q[i], fq[i], qd[i]
-        for j in range(N_EVOLVING_STATES, n_noisy):
+        # at a time, on views that start there (a loop from a start other than 0 indexes
+        # through numba's negative-index check, which LLVM vectorises with gathers and
+        # scatters: four times slower at 44 states, issue 12)
+        qi, gi, di = q[i, N_EVOLVING_STATES:], fq[i, N_EVOLVING_STATES:], qd[i, N_EVOLVING_STATES:]
+        for j in range(n_noisy - N_EVOLVING_STATES):
             di[j] = qi[j] * dt + (gi[j] + 0.0) * h2 + 0.0 * h3
     for i in range(N_EVOLVING_STATES, n):
         qd[i, i] = q[i, i] * dt
@@ -911,8 +913,10 @@ def propagate_covariance_into(
             acc = qd[i, j] + (m[i, j] * phi[j, j] + m[i, j + 4] * phi[j, j + 4])
             p[i, j] = acc
             p[j, i] = acc
-        pi, qi, mi = p[i], qd[i], m[i]
-        for j in range(N_EVOLVING_STATES, n):
+        # on views that start at T_f: a loop from 10 would index through numba's
+        # negative-index check, vectorised with gathers and scatters (discrete_process_noise_into)
+        pi, qi, mi = p[i, N_EVOLVING_STATES:], qd[i, N_EVOLVING_STATES:], m[i, N_EVOLVING_STATES:]
+        for j in range(n - N_EVOLVING_STATES):
             pi[j] = qi[j] + mi[j]
     # the later rows' first columns by symmetry, a row at a time
     for j in range(N_EVOLVING_STATES, n):
