@@ -75,7 +75,8 @@ N_EVOLVING_STATES = 10
 BATCH_UPDATE_STATES = 21
 
 #: Rows of :func:`measurement_update`'s work array: six for the rate unit's rows and the
-#: reset, then the batch's W (10 rows), S's Cholesky factor (10) and its e and R (1 each).
+#: reset, then the batch's W (10 rows; the scalar updates keep P hᵀ in the first), S's
+#: Cholesky factor (10) and its e and R (1 each).
 UPDATE_WORK_ROWS = 6 + 2 * (N_MEASUREMENTS - 3) + 2
 
 #: State index each scalar measurement observes (H is a selection matrix, 4.24):
@@ -1512,12 +1513,12 @@ def measurement_update_into(
 ) -> None:
     """:func:`measurement_update` (4.23)-(4.29) with its work arrays and q̂⁺'s given.
 
-    What the step loop calls: every array given, nothing allocated but ``P hᵀ``, one exit
-    and no raise, and the work rows indexed in place rather than through views. Each view
-    and each argument's reference count that numba's pruning keeps costs an atomic count
-    up and one down a step. With the optional arguments' checks in this function and the
-    row views, 16 were kept. Now 9 are: the arguments', which stay as long as a call
-    (:func:`_batch_update`) or an allocation (``P hᵀ``) stands between entry and exit
+    What the step loop calls: every array given, nothing allocated, one exit and no
+    raise, and the work rows indexed in place rather than through views but for ``P hᵀ``
+    (work row 6). Each view and each argument's reference count that numba's pruning
+    keeps costs an atomic count up and one down a step. With the optional arguments'
+    checks in this function and the row views, 16 were kept. Now 9 are: the arguments',
+    which stay as long as a call (:func:`_batch_update`) stands between entry and exit
     (issue 13, environment-notes 168).
 
     Parameters
@@ -1565,9 +1566,10 @@ def measurement_update_into(
     if n >= BATCH_UPDATE_STATES:
         _batch_update(x, p, z, r_diag, rate_unit_states, idx, work)
     else:
-        # P hᵀ in an array of this call's own: with the work array the compiler must assume
-        # it may alias P and does not vectorise the rank-one update (half the speed, n = 44)
-        col = np.empty(n)
+        # P hᵀ in work row 6, the batch's first W row, free here: nothing is allocated in
+        # the step (issue 13). The compiler must assume the row may alias P; up to
+        # BATCH_UPDATE_STATES the rank-one update is no slower for it (environment-notes 189)
+        col = work[6]
         # both trackers measure δg_s with H = e_s and independent noise: their two scalars are
         # exactly one of the information-weighted mean, with 1/R = 1/R_1 + 1/R_2 (one
         # rank-one update of P instead of two)
