@@ -71,12 +71,14 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import aocs
+from aocs._validate import Integer, Options, check_parameters
 from aocs.basilisk_reference import basilisk_run_wall_s
 from aocs.explore import SampleRunExplorer
+from aocs.model.faults import FAULT_KINDS
 from aocs.montecarlo import campaign, study
 from aocs.stage_profile import stage_profile
 
-__all__ = ["main", "FIGURES"]
+__all__ = ["main", "FIGURES", "run_allocations"]
 
 Figure = tuple[str, float, str]
 
@@ -149,25 +151,61 @@ def _single_run(quick: bool) -> Iterator[Figure]:
     yield "fdi_robust_over_thesis", robust / thesis, "-"
 
 
-def _allocations(_: bool) -> Iterator[Figure]:
-    # numba counts its allocations only if told so before it is imported: a fresh process
-    code = (
-        "import aocs; from numba.core.runtime import rtsys; "
-        "aocs.simulate(seed=0, fdi={fdi!r}); a = rtsys.get_allocation_stats().alloc; "
-        "aocs.simulate(seed=1, fdi={fdi!r}); print(rtsys.get_allocation_stats().alloc - a)"
+def run_allocations(fdi: bool | str = True, fault: str = "none", record_every: int = 1) -> int:
+    """The allocations numba makes in one 9000-s run, counted in a fresh process (issue 13).
+
+    numba counts its allocations only if told so before it is imported
+    (``NUMBA_NRT_STATS=1``), hence the process of its own. A first run compiles or loads
+    the kernel; the count is that of a second, seed 1: the few hundred arrays of its
+    set-up, plus any made in the step loop.
+
+    Parameters
+    ----------
+    fdi : bool or str, default True
+        The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`).
+    fault : str, default "none"
+        The fault kind (:data:`aocs.FAULT_KINDS`), with the explorer's defaults
+        (:func:`aocs.explore.explorer_fault`).
+    record_every : int, default 1
+        As for :func:`aocs.simulate`.
+
+    Returns
+    -------
+    int
+        Allocations in the second run.
+
+    Raises
+    ------
+    ValueError
+        For a fault kind or ``record_every`` outside its domain, before anything runs.
+    """
+    checked = check_parameters(
+        {"fault": fault, "record_every": record_every},
+        {"fault": Options(FAULT_KINDS), "record_every": Integer(0)},
     )
-    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    code = (
+        "import aocs; from aocs.explore import explorer_fault; "
+        "from numba.core.runtime import rtsys; "
+        "kw = dict(fdi={fdi!r}, record_every={every!r}); "
+        "aocs.simulate(seed=0, **kw); a = rtsys.get_allocation_stats().alloc; "
+        "aocs.simulate(explorer_fault({fault!r}), seed=1, **kw); "
+        "print(rtsys.get_allocation_stats().alloc - a)"
+    ).format(fdi=fdi, every=checked["record_every"], fault=checked["fault"])
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=dict(os.environ, NUMBA_NRT_STATS="1"),
+    ).stdout.split()
+    return int(out[-1])
+
+
+def _allocations(_: bool) -> Iterator[Figure]:
     n_steps = aocs.load_case().simulation.n_steps
     for name, fdi in (("", True), ("_robust", "robust")):
-        out = subprocess.run(
-            [sys.executable, "-c", code.format(fdi=fdi)],
-            capture_output=True,
-            text=True,
-            check=True,
-            env=env,
-        ).stdout.split()
         # the run's set-up allocates a few hundred arrays: a rounding error per step
-        yield f"kernel{name}_allocations_per_step", int(out[-1]) / n_steps, "1"
+        yield f"kernel{name}_allocations_per_step", run_allocations(fdi) / n_steps, "1"
 
 
 def _no_fdi(seed: int) -> float:

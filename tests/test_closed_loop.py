@@ -1,14 +1,11 @@
 """The closed loop: pointing, limits, reproducibility, and what each fault changes."""
 
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
 import aocs
 from aocs import Fault
+from aocs.bench import run_allocations
 from aocs.core.wheels import friction_torque
 
 SEED = 20_191
@@ -243,31 +240,17 @@ def test_a_truth_state_gone_non_finite_fails_the_run(monkeypatch):
         aocs.simulate(seed=3, record_every=0)
 
 
-_ALLOCATIONS_SCRIPT = """
-import aocs
-from numba.core.runtime import rtsys
-for fdi in (True, "robust"):
-    aocs.simulate(seed=0, record_every=0, fdi=fdi)  # compiled or loaded, set up once
-    before = rtsys.get_allocation_stats().alloc
-    aocs.simulate(aocs.Fault("leakage", 3, 0.2, t_f_s=3000.0), seed=1, record_every=0, fdi=fdi)
-    print(rtsys.get_allocation_stats().alloc - before)
-"""
-
-
 def test_the_step_loop_allocates_nothing(case):
     """Issue 13: "no allocation inside the step loop". numba's own allocation counter
-    (``NUMBA_NRT_STATS=1``, a fresh process) over one 90 000-step run: what the run's
-    set-up allocates, a few hundred arrays, and nothing per step (one array a step would
-    be 90 000 more), for the thesis' 14-state and the robust 44-state design."""
-    env = dict(os.environ, NUMBA_NRT_STATS="1")
-    out = subprocess.run(
-        [sys.executable, "-c", _ALLOCATIONS_SCRIPT],
-        capture_output=True,
-        text=True,
-        check=True,
-        env=env,
-    ).stdout.split()
-    counts = [int(c) for c in out]
-    assert len(counts) == 2
+    over one untraced 90 000-step leak run (:func:`aocs.bench.run_allocations`, a fresh
+    process), detected and isolated on the way: what the run's set-up allocates, a few
+    hundred arrays, and nothing per step (one array a step would be 90 000 more), for the
+    thesis' 14-state and the robust 44-state design."""
+    counts = [run_allocations(fdi, "leakage", record_every=0) for fdi in (True, "robust")]
     # the counter counts (the set-up allocates its arrays), and far below one a step
     assert all(0 < c < case.simulation.n_steps // 100 for c in counts), counts
+
+
+def test_allocations_refuse_a_bad_fault_kind_before_running():
+    with pytest.raises(ValueError, match="leakage"):
+        run_allocations(True, "leak")
