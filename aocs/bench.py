@@ -74,6 +74,7 @@ import aocs
 from aocs._validate import Integer, Options, check_parameters
 from aocs.basilisk_reference import basilisk_run_wall_s
 from aocs.explore import SampleRunExplorer
+from aocs.fdi.designs import FDI_CHOICES
 from aocs.model.faults import FAULT_KINDS
 from aocs.montecarlo import campaign, study
 from aocs.stage_profile import stage_profile
@@ -177,11 +178,12 @@ def run_allocations(fdi: bool | str = True, fault: str = "none", record_every: i
     Raises
     ------
     ValueError
-        For a fault kind or ``record_every`` outside its domain, before anything runs.
+        For an ``fdi``, fault kind or ``record_every`` outside its domain, before anything
+        runs.
     """
     checked = check_parameters(
-        {"fault": fault, "record_every": record_every},
-        {"fault": Options(FAULT_KINDS), "record_every": Integer(0)},
+        {"fdi": fdi, "fault": fault, "record_every": record_every},
+        {"fdi": FDI_CHOICES, "fault": Options(FAULT_KINDS), "record_every": Integer(0)},
     )
     code = (
         "import aocs; from aocs.explore import explorer_fault; "
@@ -190,7 +192,7 @@ def run_allocations(fdi: bool | str = True, fault: str = "none", record_every: i
         "aocs.simulate(seed=0, **kw); a = rtsys.get_allocation_stats().alloc; "
         "aocs.simulate(explorer_fault({fault!r}), seed=1, **kw); "
         "print(rtsys.get_allocation_stats().alloc - a)"
-    ).format(fdi=fdi, every=checked["record_every"], fault=checked["fault"])
+    ).format(fdi=checked["fdi"], every=checked["record_every"], fault=checked["fault"])
     out = subprocess.run(
         [sys.executable, "-c", code],
         capture_output=True,

@@ -251,6 +251,8 @@ def test_the_step_loop_allocates_nothing(case):
     assert all(0 < c < case.simulation.n_steps // 100 for c in counts), counts
 
 
-def test_allocations_refuse_a_bad_fault_kind_before_running():
+def test_allocations_refuse_a_bad_fault_kind_or_design_before_running():
     with pytest.raises(ValueError, match="leakage"):
         run_allocations(True, "leak")
+    with pytest.raises(ValueError, match="robust"):
+        run_allocations("robustest")
