@@ -2,9 +2,13 @@
 
 Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
 
+- ``kernel_compiled_at_install``: 1 if runs use the closed-loop kernel compiled at
+  install (:mod:`aocs.compiled_kernel`), 0 if numba compiles it at first use;
 - ``cold_compile_s``: the first ``aocs.simulate`` call in a fresh process with an empty
-  cache (``AOCS_CACHE_DIR`` a new folder): every kernel compiled, the scenario built,
-  the first thing a new user waits for (issue 13; not with ``--quick``);
+  cache (``AOCS_CACHE_DIR`` a new folder): every kernel compiled (but the closed loop's
+  where it was compiled at install), the scenario built, the first thing a new user
+  waits for (issue 13; not with ``--quick``); ``cold_compile_jitted_s`` the same with
+  the closed loop jitted too (``AOCS_KERNEL=jit``);
 - ``compile_s``: the first ``aocs.simulate`` call in a fresh process (numba compilation,
   or loading it from the on-disk cache, plus the scenario from its cache);
 - ``fresh_process_first_run_s``: import plus that first call, the start-up a user sees;
@@ -87,20 +91,26 @@ Figure = tuple[str, float, str]
 def _cold_compile(quick: bool) -> Iterator[Figure]:
     import tempfile
 
+    from aocs import compiled_kernel
+
+    # 1 if runs use the kernel compiled at install (aocs.compiled_kernel), 0 if jitted
+    yield "kernel_compiled_at_install", float(compiled_kernel.status() == "compiled"), "-"
     if quick:
         return  # a minute of compilation: only the full benchmark
-
     code = (
         "import time, aocs; t0 = time.perf_counter(); aocs.simulate(seed=0, record_every=0); "
         "print(time.perf_counter() - t0)"
     )
-    with tempfile.TemporaryDirectory() as empty:
-        env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-        env["AOCS_CACHE_DIR"] = empty
-        out = subprocess.run(
-            [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env
-        ).stdout.split()
-    yield "cold_compile_s", float(out[-1]), "s"
+    # as a new user meets it, and with the kernel jitted (no compiled kernel, or an
+    # install that could not build one)
+    for name, kernel in (("cold_compile_s", ""), ("cold_compile_jitted_s", "jit")):
+        with tempfile.TemporaryDirectory() as empty:
+            env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+            env.update(AOCS_CACHE_DIR=empty, AOCS_KERNEL=kernel)
+            out = subprocess.run(
+                [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env
+            ).stdout.split()
+        yield name, float(out[-1]), "s"
 
 
 def _fresh_process(_: bool) -> Iterator[Figure]:
@@ -156,9 +166,11 @@ def run_allocations(fdi: bool | str = True, fault: str = "none", record_every: i
     """The allocations numba makes in one 9000-s run, counted in a fresh process (issue 13).
 
     numba counts its allocations only if told so before it is imported
-    (``NUMBA_NRT_STATS=1``), hence the process of its own. A first run compiles or loads
-    the kernel; the count is that of a second, seed 1: the few hundred arrays of its
-    set-up, plus any made in the step loop.
+    (``NUMBA_NRT_STATS=1``), hence the process of its own, and sees only the jitted
+    kernel's (``AOCS_KERNEL=jit``: the compiled one has its own runtime,
+    :mod:`aocs.compiled_kernel`; both are compiled from the same code). A first run
+    compiles or loads the kernel; the count is that of a second, seed 1: the few hundred
+    arrays of its set-up, plus any made in the step loop.
 
     Parameters
     ----------
@@ -198,7 +210,7 @@ def run_allocations(fdi: bool | str = True, fault: str = "none", record_every: i
         capture_output=True,
         text=True,
         check=True,
-        env=dict(os.environ, NUMBA_NRT_STATS="1"),
+        env=dict(os.environ, NUMBA_NRT_STATS="1", AOCS_KERNEL="jit"),
     ).stdout.split()
     return int(out[-1])
 

@@ -29,6 +29,7 @@ from aocs._validate import (
     check_int,
     check_parameters,
 )
+from aocs.compiled_kernel import run_closed_loop
 from aocs.core.closed_loop import (
     ControlLaw,
     FaultInjection,
@@ -43,7 +44,6 @@ from aocs.core.closed_loop import (
     Reference,
     empty_summary,
     empty_traces,
-    run_closed_loop,
 )
 from aocs.core.dimensions import N_THRUSTERS, N_WHEELS, RESIDUAL_GROUP_STARTS
 from aocs.core.glr import window_length
