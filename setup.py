@@ -49,8 +49,12 @@ class BuildCompiledKernel(build_ext):
 
     def build_extension(self, ext: Extension) -> None:
         """Compile the kernel into the extension's folder; warn and go on if it fails."""
-        target = Path(self.get_ext_fullpath(ext.name)).parent
-        name = ext.name.rpartition(".")[2]
+        built = Path(self.get_ext_fullpath(ext.name))
+        target, name = built.parent, ext.name.rpartition(".")[2]
+        # a rebuild replaces the kernels compiled before (for other sources, numba or CPU)
+        for old in target.glob("_closed_loop_*"):
+            if old != built:
+                old.unlink()
         try:
             with tempfile.TemporaryDirectory() as cache:
                 code = "print(compiled_kernel.build(sys.argv[2], sys.argv[3]))"

@@ -41,11 +41,14 @@ T = TypeVar("T")
 #: The installed package's folder.
 PACKAGE_DIR = Path(__file__).resolve().parent
 
-#: The modules (paths below the package) whose code makes a campaign row, and the
-#: row-making function ``montecarlo/campaign.py:run_one``. The recovery's rule
-#: (``fdi/reconfiguration.py``, ``recovery.py``) is not here: no row runs it.
+#: The modules (paths below the package) whose code makes a campaign row, the
+#: row-making function ``montecarlo/campaign.py:run_one`` and the kernel call of
+#: ``compiled_kernel.py:run_closed_loop`` (compiled ahead of time or jitted: the same
+#: code of ``core/``). The recovery's rule (``fdi/reconfiguration.py``, ``recovery.py``)
+#: is not here: no row runs it.
 RESULT_MODULES = (
     "core/*.py",
+    "compiled_kernel.py:run_closed_loop",
     "model/*.py",
     "model/rcs/*.py",
     "fdi/calibration.py",

@@ -75,6 +75,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import aocs
+from aocs import compiled_kernel
 from aocs._validate import Integer, Options, check_parameters
 from aocs.basilisk_reference import basilisk_run_wall_s
 from aocs.explore import SampleRunExplorer
@@ -90,8 +91,6 @@ Figure = tuple[str, float, str]
 
 def _cold_compile(quick: bool) -> Iterator[Figure]:
     import tempfile
-
-    from aocs import compiled_kernel
 
     # 1 if runs use the kernel compiled at install (aocs.compiled_kernel), 0 if jitted
     yield "kernel_compiled_at_install", float(compiled_kernel.status() == "compiled"), "-"

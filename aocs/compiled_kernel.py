@@ -174,16 +174,25 @@ def _cpu() -> dict[str, str]:
 
 
 def _record() -> dict:
-    """What a compiled kernel must have been built for to be used in this process."""
-    return {"kernel_source_hash": kernel_source_hash(), "numba": numba.__version__, "cpu": _cpu()}
+    """What a compiled kernel must have been built for to be used in this process.
+
+    The kernel sources, and this module's (its signature, :data:`PARAMETER_ARRAYS`), the
+    numba version and the CPU.
+    """
+    return {
+        "kernel_source_hash": kernel_source_hash(),
+        "signature_source": hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16],
+        "numba": numba.__version__,
+        "cpu": _cpu(),
+    }
 
 
 def extension_name() -> str:
     """The name of the extension module this process can use: ``_closed_loop_<key>``.
 
-    The key is a hash of the kernel sources' hash, the numba version and the CPU
-    (:func:`_record`), so an extension built for other sources, another numba or another
-    CPU has another name and is never loaded.
+    The key is a hash of the kernel sources, this module's, the numba version and the
+    CPU (:func:`_record`), so an extension built for other sources, another numba or
+    another CPU has another name and is never loaded.
 
     Returns
     -------

@@ -33,12 +33,16 @@ def test_bench_quick_prints_one_json_figure_per_line():
         "explorer_redraw_s",
         "explorer_threshold_move_s",
         "campaign_cpu_efficiency",
+        "kernel_compiled_at_install",
         "stage_kernel_us_per_step",
         *(f"stage_{s}_us_per_step" for s in STAGES),
     } <= names
     for r in rows:
         assert set(r) == {"figure", "value", "unit"}
         assert isinstance(r["value"], float)
+        if r["figure"] == "kernel_compiled_at_install":
+            assert r["value"] in (0.0, 1.0)
+            continue
         # differences of measured times (the kernel's remainder, what recording adds, the
         # detectors beyond the GLR's window sums) may come out either side of 0 on a busy
         # machine

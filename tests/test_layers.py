@@ -23,7 +23,7 @@ PACKAGE = Path(aocs.__file__).resolve().parent
 #: its longest matching prefix.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("utilities", ("aocs._version", "aocs._validate", "aocs._cache", "aocs.notebook")),
-    ("core", ("aocs.core",)),
+    ("core", ("aocs.core", "aocs.compiled_kernel")),
     ("model", ("aocs.model", "aocs.thesis")),
     ("fdi", ("aocs.fdi",)),
     ("simulation", ("aocs.simulation", "aocs.recovery")),

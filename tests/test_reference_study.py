@@ -63,7 +63,13 @@ def test_code_fingerprint_covers_the_kernels_and_the_row_maker(monkeypatch, tmp_
         for p in package.glob(entry.partition(":")[0])
     }
     # every module a run's numbers come from
-    for module in ("core/closed_loop.py", "core/wheels.py", "simulation.py", "fdi/outcome.py"):
+    for module in (
+        "core/closed_loop.py",
+        "core/wheels.py",
+        "simulation.py",
+        "fdi/outcome.py",
+        "compiled_kernel.py",
+    ):
         assert module in covered
     # and a change to the row-making function changes it
     _cache.code_fingerprint.cache_clear()
