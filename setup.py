@@ -37,8 +37,13 @@ def _run(code: str, *args: str, cache: str) -> str:
 
 
 def _warn(exc: Exception) -> None:
+    why = (
+        f"the compile exited with status {exc.returncode}; its messages are above"
+        if isinstance(exc, subprocess.CalledProcessError)
+        else str(exc)
+    )
     print(
-        f"warning: the closed-loop kernel was not compiled ahead of time ({exc}); runs "
+        f"warning: the closed-loop kernel was not compiled ahead of time ({why}); runs "
         "compile it at first use instead",
         file=sys.stderr,
     )
