@@ -56,10 +56,12 @@ class BuildCompiledKernel(build_ext):
         """Compile the kernel into the extension's folder; warn and go on if it fails."""
         built = Path(self.get_ext_fullpath(ext.name))
         target, name = built.parent, ext.name.rpartition(".")[2]
-        # a rebuild replaces the kernels compiled before (for other sources, numba or CPU)
-        for old in target.glob("_closed_loop_*"):
-            if old != built:
-                old.unlink()
+        # a rebuild replaces the kernels compiled before (for other sources, numba or CPU),
+        # where it builds and in the source tree (where an editable install puts them)
+        for folder in {target.resolve(), PACKAGE}:
+            for old in folder.glob("_closed_loop_*"):
+                if old.name != built.name:
+                    old.unlink()
         try:
             with tempfile.TemporaryDirectory() as cache:
                 code = "print(compiled_kernel.build(sys.argv[2], sys.argv[3]))"

@@ -253,8 +253,19 @@ def _load(folder: Path | None = None) -> tuple[typing.Callable | None, str]:
     """The compiled kernel and ``"compiled"``, or None and why it is not used.
 
     ``folder``: where the extension is (the package's folder).
+
+    Raises
+    ------
+    ValueError
+        For an ``AOCS_KERNEL`` other than unset, empty or ``jit``.
     """
-    if os.environ.get("AOCS_KERNEL", "").strip().lower() == "jit":
+    choice = os.environ.get("AOCS_KERNEL", "").strip().lower()
+    if choice not in ("", "jit"):
+        raise ValueError(
+            "AOCS_KERNEL must be unset or empty (the kernel compiled at install where it "
+            f"can be used) or 'jit' (always the jitted kernel), got {choice!r}"
+        )
+    if choice == "jit":
         return None, "jitted: AOCS_KERNEL=jit"
     folder = Path(__file__).resolve().parent if folder is None else folder
     name = extension_name()

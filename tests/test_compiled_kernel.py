@@ -130,3 +130,9 @@ def test_an_extension_of_another_build_is_not_loaded(tmp_path, monkeypatch):
     assert kernel is None and status.startswith("jitted: the compiled kernel does not load")
     monkeypatch.setenv("AOCS_KERNEL", "jit")
     assert compiled_kernel._load(tmp_path) == (None, "jitted: AOCS_KERNEL=jit")
+
+
+def test_an_unknown_kernel_choice_is_refused_naming_the_allowed_ones(tmp_path, monkeypatch):
+    monkeypatch.setenv("AOCS_KERNEL", "jitted")
+    with pytest.raises(ValueError, match=r"AOCS_KERNEL must be unset or empty .* or 'jit'"):
+        compiled_kernel._load(tmp_path)
