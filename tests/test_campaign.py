@@ -254,8 +254,8 @@ def test_interrupt_in_process_keeps_parts(ref_leak, tmp_path, monkeypatch):
     )
     with pytest.raises(KeyboardInterrupt):
         campaign.run("leakage", n_runs=4, workers=1, out_dir=tmp_path, progress=False)
-    parts = sorted(p.name for p in (tmp_path / NAME / "leakage.parts").glob("*.parquet"))
-    assert parts == ["leakage-00000.parquet", "leakage-00001.parquet"]
+    parts = sorted(p.name for p in (tmp_path / NAME / "leakage.parts").iterdir())
+    assert parts == ["leakage-00000.json", "leakage-00001.json"]
     assert not (tmp_path / NAME / "leakage.parquet").exists()
     partial = campaign.load(tmp_path, kind="leakage")
     assert_same_rows(partial, leak.iloc[:2])
@@ -289,7 +289,7 @@ def test_interrupt_with_pool_loses_no_finished_run(ref_leak, tmp_path, monkeypat
     monkeypatch.setattr(campaign, "_write_part", writer)
     with pytest.raises(KeyboardInterrupt):
         campaign.run("leakage", n_runs=4, workers=2, out_dir=tmp_path, progress=False)
-    parts = list((tmp_path / NAME / "leakage.parts").glob("*.parquet"))
+    parts = list((tmp_path / NAME / "leakage.parts").glob("*.json"))
     # the interrupted write is lost with its run; runs that finished meanwhile are kept
     assert len(parts) == writer.calls - 1
     monkeypatch.setattr(campaign, "_write_part", writer.fn)
@@ -297,9 +297,22 @@ def test_interrupt_with_pool_loses_no_finished_run(ref_leak, tmp_path, monkeypat
     assert_same_rows(df, leak)
 
 
-def test_a_part_file_reads_back_as_pandas_would_have_written_its_row(tmp_path, monkeypatch):
-    # the part of each finished run is written from the row's values (campaign._row_table);
-    # it must read back as pandas' own one-row frame would, for every kind and a failed run
+def _same_value(a, b) -> bool:
+    """Equal and of one type, NaN equal to NaN and -0.0 told from 0.0 (bit for bit)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, float):
+        return np.float64(a).tobytes() == np.float64(b).tobytes()
+    return a == b
+
+
+def test_a_part_file_reads_back_as_its_row_and_as_pandas_would_have_stored_it(
+    tmp_path, monkeypatch
+):
+    # every finished run's row is stored as a JSON part (campaign._write_part); it must
+    # read back as the very same dict, for every kind and a failed run, and the rows of a
+    # kind must consolidate into the frame that one-row Parquet files written by pandas
+    # (the parts of the code before) give
     rows = []
     real = campaign._write_part
 
@@ -309,20 +322,36 @@ def test_a_part_file_reads_back_as_pandas_would_have_written_its_row(tmp_path, m
 
     monkeypatch.setattr(campaign, "_write_part", keep)
     campaign.run("all", n_runs=1, workers=1, out_dir=tmp_path / "ok", progress=False)
+    campaign.run("leakage", n_runs=2, seed=3, workers=1, out_dir=tmp_path / "ok", progress=False)
     short = aocs.load_case().with_values({"simulation.t_end_s": 10.0})  # the runs fail
     campaign.run("leakage", n_runs=1, workers=1, case=short, out_dir=tmp_path / "failed",
                  progress=False)  # fmt: skip
-    assert [r["status"] for r in rows] == ["ok"] * 7 + ["failed"]
+    monkeypatch.undo()
+    assert [r["status"] for r in rows] == ["ok"] * 9 + ["failed"]
+    json_root, parquet_root = tmp_path / "json", tmp_path / "parquet"
     for i, row in enumerate(rows):
-        ours, theirs = tmp_path / f"ours{i}.parquet", tmp_path / f"theirs{i}.parquet"
-        campaign._atomic_parquet(campaign._row_table(row), ours)
-        pd.DataFrame([row]).to_parquet(theirs, index=False)
-        a, b = pd.read_parquet(ours), pd.read_parquet(theirs)
-        pd.testing.assert_frame_equal(a, b, check_exact=True)
-        assert list(a.dtypes) == list(b.dtypes)
-    # a value of another type (here a numpy scalar) takes pandas' way
-    odd = {**rows[0], "wall_s": np.float32(1.5)}
-    assert isinstance(campaign._row_table(odd), pd.DataFrame)
+        # one kind, ten runs: the failed one among the ok ones
+        row = {**row, "kind": "leakage", "run_index": i, "run_id": f"leakage-{i:05d}"}
+        campaign._write_part(json_root, row)
+        (part,) = (json_root / "leakage.parts").glob(f"{row['run_id']}.*")
+        assert part.suffix == ".json"
+        back = campaign._read_part_row(part, json_root)
+        assert list(back) == list(row)
+        assert all(_same_value(back[k], v) for k, v in row.items()), row["run_id"]
+        folder = parquet_root / "leakage.parts"
+        folder.mkdir(parents=True, exist_ok=True)
+        pd.DataFrame([row]).to_parquet(folder / f"{row['run_id']}.parquet", index=False)
+    ours = campaign._read_kind(json_root, "leakage")
+    theirs = campaign._read_kind(parquet_root, "leakage")
+    assert len(ours) == 10 and ours["status"].tolist().count("failed") == 1
+    pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+    assert list(ours.dtypes) == list(theirs.dtypes)
+    # a value of another type (here a numpy scalar) is stored the pandas way
+    odd = {**rows[0], "kind": "leakage", "run_id": "leakage-00099", "run_index": 99}
+    odd["wall_s"] = np.float32(1.5)
+    campaign._write_part(json_root, odd)
+    assert (json_root / "leakage.parts" / "leakage-00099.parquet").is_file()
+    assert campaign._read_kind(json_root, "leakage")["wall_s"].iloc[-1] == 1.5
 
 
 # ----------------------------------------------------------------------------- failures
@@ -430,7 +459,7 @@ def test_corrupt_part_is_quarantined_and_recomputed(ref_leak, tmp_path, monkeypa
     monkeypatch.setattr(campaign, "_consolidate", lambda root, kind: None)
     campaign.run("leakage", n_runs=2, workers=1, out_dir=tmp_path, progress=False)
     monkeypatch.undo()
-    part = root / "leakage.parts" / "leakage-00001.parquet"
+    part = root / "leakage.parts" / "leakage-00001.json"
     left = _truncate(part)
 
     counter = Counter(aocs.simulate)
@@ -442,7 +471,7 @@ def test_corrupt_part_is_quarantined_and_recomputed(ref_leak, tmp_path, monkeypa
     message = str(record[0].message)
     assert str(part) in message and "computed again" in message
     kept = list((root / "quarantine").iterdir())
-    assert [p.name.split(".corrupt-")[0] for p in kept] == ["leakage-00001.parquet"]
+    assert [p.name.split(".corrupt-")[0] for p in kept] == ["leakage-00001.json"]
     assert kept[0].read_bytes() == left
     assert str(kept[0]) in message
     assert not (root / "leakage.parts").exists()
@@ -507,6 +536,37 @@ def test_unreadable_for_the_system_is_not_quarantined(tmp_path, monkeypatch):
     with pytest.raises(PermissionError):
         campaign.load(tmp_path, kind="leakage")
     assert part.read_bytes() == b"whatever" and not (root / "quarantine").exists()
+
+
+def test_unreadable_json_part_for_the_system_is_not_quarantined(tmp_path, monkeypatch):
+    root = tmp_path / NAME
+    (root / "leakage.parts").mkdir(parents=True)
+    part = root / "leakage.parts" / "leakage-00000.json"
+    part.write_text("{}")
+    real = Path.read_bytes
+
+    def denied(path):
+        if path == part:
+            raise PermissionError(13, "Permission denied", str(path))
+        return real(path)
+
+    monkeypatch.setattr(Path, "read_bytes", denied)
+    with pytest.raises(PermissionError):
+        campaign.load(tmp_path, kind="leakage")
+    monkeypatch.undo()
+    assert part.read_text() == "{}" and not (root / "quarantine").exists()
+
+
+@pytest.mark.parametrize("text", ['{"run_id": "leakage-00000", "x": 1', "[1, 2]", '{"x": 1}'])
+def test_a_json_part_that_is_no_row_is_quarantined(tmp_path, text):
+    root = tmp_path / NAME
+    (root / "leakage.parts").mkdir(parents=True)
+    (root / "leakage.parts" / "leakage-00000.json").write_text(text)
+    with pytest.warns(RuntimeWarning, match="leakage-00000.json"):
+        with pytest.raises(FileNotFoundError, match="no campaign rows"):
+            campaign.load(tmp_path, kind="leakage")
+    (kept,) = (root / "quarantine").iterdir()
+    assert kept.read_text() == text
 
 
 # ----------------------------------------------------------------------------- pool workers

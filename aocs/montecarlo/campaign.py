@@ -35,7 +35,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import ctypes
 import ctypes.util
-import functools
+import json
 import math
 import os
 import signal
@@ -52,7 +52,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from aocs._cache import code_fingerprint
 from aocs._validate import Options, check_bool, check_int, check_parameters
@@ -432,54 +431,45 @@ def _order_columns(df: pd.DataFrame, reference: list[str]) -> pd.DataFrame:
     return df[cols]
 
 
-def _atomic_parquet(data: pd.DataFrame | pa.Table, path: Path) -> None:
+def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """``write(tmp)`` to a temporary file beside ``path``, then rename it to ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
     try:
-        if isinstance(data, pa.Table):
-            pq.write_table(data, tmp, compression="snappy")  # as pandas' to_parquet writes
-        else:
-            data.to_parquet(tmp, index=False)
+        write(tmp)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
 
 
-#: A value of each Python type a campaign row holds (:func:`run_one`'s rows hold only
-#: these), for :func:`_row_schema`.
-_ROW_VALUE_SAMPLES: dict[type, Any] = {float: 0.0, str: "", bool: False, int: 0, type(None): None}
+def _atomic_parquet(data: pd.DataFrame, path: Path) -> None:
+    _atomic_write(path, lambda tmp: data.to_parquet(tmp, index=False))
 
 
-@functools.lru_cache(maxsize=64)
-def _row_schema(key: tuple[tuple[str, type], ...]) -> pa.Schema:
-    """The Arrow schema, pandas metadata included, of a one-row frame of such a row.
-
-    ``key`` is the row's column names with their values' types; the schema is what
-    ``pandas.DataFrame([row])`` converts to, which depends on those and not on the values.
-    """
-    sample = pd.DataFrame([{name: _ROW_VALUE_SAMPLES[t] for name, t in key}])
-    return pa.Table.from_pandas(sample, preserve_index=False).schema
-
-
-def _row_table(row: Mapping[str, Any]) -> pa.Table | pd.DataFrame:
-    """A finished run's row as the table its part file stores.
-
-    Made straight from the values with the schema pandas would give them: the file reads
-    back as ``pd.DataFrame([row])`` written by pandas would (the same frame and dtypes),
-    at about a third of the cost. ``pd.DataFrame([row]).to_parquet`` converts each of some 500
-    one-value columns on its own, about 0.1 s a run in the campaign's main process, which
-    on two cores is taken from the workers. A row holding other types goes the pandas way.
-    """
-    key = tuple((name, type(value)) for name, value in row.items())
-    if not all(t in _ROW_VALUE_SAMPLES for _, t in key):
-        return pd.DataFrame([row])
-    return pa.Table.from_pydict({name: [value] for name, value in row.items()}, _row_schema(key))
+#: The Python types of the values a :func:`run_one` row holds, which JSON keeps exactly:
+#: a float by its shortest repr (NaN, ±inf and -0.0 included), an int of any size, a bool
+#: as a bool, None as null.
+_JSON_VALUE_TYPES = frozenset({float, str, bool, int, type(None)})
 
 
 def _write_part(root: Path, row: Mapping[str, Any]) -> None:
-    part = _parts_dir(root, row["kind"]) / f"{row['run_id']}.parquet"
-    _atomic_parquet(_row_table(row), part)
+    """Store one finished run's row at once, as ``<kind>.parts/<run_id>.json``.
+
+    A JSON object of the row's values, which reads back as the same dict: a part file
+    costs about 0.3 ms to write and 0.2 ms to read, against 17 ms and 19 ms as a one-row
+    Parquet file of some 500 columns. The campaign's main process writes one per run and
+    reads them all at the consolidation, after the last run, while the workers wait: in
+    Parquet that was about 10 % of the study's wall time on two cores (environment notes,
+    item 201). A row holding a value of another type is stored the pandas way, as
+    ``<run_id>.parquet``.
+    """
+    parts = _parts_dir(root, row["kind"])
+    if all(type(value) in _JSON_VALUE_TYPES for value in row.values()):
+        text = json.dumps(dict(row), allow_nan=True)
+        _atomic_write(parts / f"{row['run_id']}.json", lambda tmp: tmp.write_text(text))
+    else:
+        _atomic_parquet(pd.DataFrame([dict(row)]), parts / f"{row['run_id']}.parquet")
 
 
 def _quarantine_dir(root: Path) -> Path:
@@ -527,6 +517,26 @@ def _read_result_file(path: Path, root: Path) -> pd.DataFrame | None:
         return None
 
 
+def _read_part_row(path: Path, root: Path) -> dict[str, Any] | None:
+    """The row of a JSON part file; None if it is corrupt (then quarantined)."""
+    try:
+        row = json.loads(path.read_bytes())
+        if not isinstance(row, dict) or "run_id" not in row:
+            raise ValueError("not a campaign row")
+    except ValueError as exc:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        _quarantine(path, root, exc)
+        return None
+    return row
+
+
+def _rows_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
+    """The part rows as one frame: the columns of the first ok row first, in its order."""
+    columns: dict[str, None] = {}
+    for row in sorted(rows, key=lambda r: r.get("status") != _STATUS_OK):
+        columns.update(dict.fromkeys(row))
+    return pd.DataFrame(rows, columns=list(columns))
+
+
 def _read_kind(root: Path, kind: str) -> pd.DataFrame | None:
     """Consolidated rows plus parts of one kind (parts win), or None if there are none.
 
@@ -538,12 +548,17 @@ def _read_kind(root: Path, kind: str) -> pd.DataFrame | None:
         frames.append(_read_result_file(path, root))
     parts = _parts_dir(root, kind)
     if parts.is_dir():
+        rows = [_read_part_row(p, root) for p in sorted(parts.glob("*.json"))]
+        rows = [r for r in rows if r is not None]
+        if rows:
+            frames.append(_rows_frame(rows))
+        # a row of other types, or a part of the code before the JSON parts
         frames += [_read_result_file(p, root) for p in sorted(parts.glob("*.parquet"))]
     frames = [f for f in frames if f is not None and len(f)]
     if not frames:
         return None
     reference = _reference_columns(frames)
-    df = _concat(frames)
+    df = frames[0] if len(frames) == 1 else _concat(frames)
     df = df.drop_duplicates("run_id", keep="last")
     df = _normalise(df).sort_values("run_index", kind="stable").reset_index(drop=True)
     return _order_columns(df, reference)
@@ -557,7 +572,7 @@ def _consolidate(root: Path, kind: str) -> pd.DataFrame | None:
         return None
     if parts.is_dir():
         _atomic_parquet(df, _result_path(root, kind))
-        for p in parts.glob("*.parquet"):
+        for p in [*parts.glob("*.json"), *parts.glob("*.parquet")]:
             p.unlink()
         try:
             parts.rmdir()
