@@ -54,7 +54,10 @@ Each line is ``{"figure": name, "value": number, "unit": unit}``. Figures:
   ``ExecuteSimulation`` alone, and the ratio to it of the FDI run timed as
   ``fdi_run_wall_s`` (the whole ``aocs.simulate`` call), the two alternated, medians of 3
   (``--quick``: 1; issue 13's goal: ≤ 0.4);
-- ``study_wall_s`` (only with ``--study``): the full two-campaign study, 2100 runs.
+- ``study_wall_s`` and ``study_robust_wall_s`` (only with ``--study``): each design's study
+  of the thesis' two campaigns, 150 runs a case, 2100 runs (the thesis design's optional
+  third campaign, with thresholds calibrated on uncertain runs, not included), with
+  ``study_runs_per_s`` and ``study_robust_runs_per_s`` (issue 13's goal: ≤ 300 s each).
 
 Later issues add their figures the same way, as functions registered in ``FIGURES``.
 """
@@ -295,10 +298,16 @@ def _campaign(quick: bool) -> Iterator[Figure]:
 def _study() -> Iterator[Figure]:
     import tempfile
 
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        study.study(150, out_dir=tmp, progress=False)
-        yield "study_wall_s", time.perf_counter() - t0, "s"
+    # each design's two campaigns of 150 runs a case (2100 runs), into a temporary folder:
+    # the thesis' design without its third, optional campaign (thresholds calibrated on
+    # uncertain runs, 1050 more runs), which the robust design does not have
+    for design, name in (("thesis", "study"), ("robust", "study_robust")):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            study.study(150, out_dir=tmp, progress=False, uncertain_thresholds=False, fdi=design)
+            wall = time.perf_counter() - t0
+        yield f"{name}_wall_s", wall, "s"
+        yield f"{name}_runs_per_s", 2 * 7 * 150 / wall, "1/s"
 
 
 def _basilisk(quick: bool) -> Iterator[Figure]:

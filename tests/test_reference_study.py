@@ -245,9 +245,13 @@ def test_write_keeps_rows_with_the_fingerprints_they_were_made_with(tmp_path):
     assert reference_study.manifest(target)["campaigns"]["seed5_nominal"]["wall_s"] == 1.0
     # a campaign still in part files is not finished
     (results / "seed5_nominal" / "loe.parts").mkdir()
-    (results / "seed5_nominal" / "loe.parts" / "x.parquet").write_bytes(b"")
-    with pytest.raises(FileNotFoundError, match="no finished, consolidated campaign"):
-        reference_study.write(results, 5, 1, {"seed5_nominal": 1.0}, command="t", folder=target)
+    for part in ("loe-00001.json", "loe-00002.parquet"):  # a row of any type
+        (results / "seed5_nominal" / "loe.parts" / part).write_bytes(b"")
+        with pytest.raises(FileNotFoundError, match="no finished, consolidated campaign"):
+            reference_study.write(
+                results, 5, 1, {"seed5_nominal": 1.0}, command="t", folder=target
+            )
+        (results / "seed5_nominal" / "loe.parts" / part).unlink()
 
 
 def test_write_adds_another_designs_campaigns_beside_the_shipped_ones(tmp_path):

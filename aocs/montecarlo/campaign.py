@@ -11,7 +11,7 @@ where it stopped and a campaign can be extended with more runs.
 File layout (``name`` = :func:`campaign_name`, e.g. ``seed2019_nominal``)::
 
     <out_dir>/<name>/<kind>.parquet            consolidated rows, sorted by run_index
-    <out_dir>/<name>/<kind>.parts/<run_id>.parquet   one row per run finished since
+    <out_dir>/<name>/<kind>.parts/<run_id>.json      one row per run finished since
     <out_dir>/<name>/quarantine/                     unreadable files, moved aside
 
 An unreadable (e.g. truncated) file is moved to ``quarantine/`` with a warning, and its
@@ -705,7 +705,7 @@ def run(
     Each run samples its fault (:func:`aocs.montecarlo.sampling.sample_runs`), gets its own seed
     (:func:`aocs.montecarlo.sampling.run_seed`) and simulates the 9000-s scenario without traces
     (:func:`run_one`). Every finished run is written at once to
-    ``<out_dir>/<name>/<kind>.parts/<run_id>.parquet``; at the end the parts are
+    ``<out_dir>/<name>/<kind>.parts/<run_id>.json`` (:func:`_write_part`); at the end the parts are
     consolidated into ``<out_dir>/<name>/<kind>.parquet`` and removed. A rerun of the same
     campaign computes only the run ids not stored yet (``n_runs`` may grow), so an
     interrupted campaign (KeyboardInterrupt, killed process) loses no finished run.

@@ -254,7 +254,7 @@ def write(
     results, folder = Path(results), Path(folder)
     for rel in campaigns:
         src = results / rel
-        if not list(src.glob("*.parquet")) or list(src.glob("*.parts/*.parquet")):
+        if not list(src.glob("*.parquet")) or list(src.glob("*.parts/*")):
             raise FileNotFoundError(f"{src} holds no finished, consolidated campaign")
     staging = folder.with_name(folder.name + ".new")
     shutil.rmtree(staging, ignore_errors=True)

@@ -406,7 +406,7 @@ examples:
 
 files (<name> is seed<S>_nominal or seed<S>_uncertain):
   <out>/<name>/<kind>.parquet                 consolidated rows, sorted by run_index
-  <out>/<name>/<kind>.parts/<run_id>.parquet  one row per run finished since
+  <out>/<name>/<kind>.parts/<run_id>.json     one row per run finished since
   <out>/<name>/quarantine/                    unreadable files, moved aside
 """
 
