@@ -42,7 +42,7 @@ T = TypeVar("T")
 PACKAGE_DIR = Path(__file__).resolve().parent
 
 #: The modules (paths below the package) whose code makes a campaign row, the
-#: row-making function ``montecarlo/campaign.py:run_one`` and the kernel call of
+#: row-making functions of ``montecarlo/campaign.py`` and the kernel call of
 #: ``compiled_kernel.py:run_closed_loop`` (compiled ahead of time or jitted: the same
 #: code of ``core/``). The recovery's rule (``fdi/reconfiguration.py``, ``recovery.py``)
 #: is not here: no row runs it.
@@ -61,6 +61,8 @@ RESULT_MODULES = (
     "simulation.py",
     "montecarlo/sampling.py",
     "montecarlo/campaign.py:run_one",
+    "montecarlo/campaign.py:run_rows",
+    "montecarlo/campaign.py:_fill_row",
 )
 
 _SKIP_TOKENS = frozenset(

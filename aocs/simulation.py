@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+import scipy.linalg
 
 from aocs._cache import per_case
 from aocs._validate import (
@@ -42,10 +43,11 @@ from aocs.core.closed_loop import (
     NullMotion,
     PlantTruth,
     Reference,
+    calibration_summary,
     empty_summary,
     empty_traces,
 )
-from aocs.core.dimensions import N_THRUSTERS, N_WHEELS, RESIDUAL_GROUP_STARTS
+from aocs.core.dimensions import N_RESIDUALS, N_THRUSTERS, N_WHEELS, RESIDUAL_GROUP_STARTS
 from aocs.core.glr import window_length
 from aocs.core.quaternion import error_angles_xyz, quats_to_euler_xyz
 from aocs.fdi.calibration import (
@@ -308,8 +310,11 @@ def _loop_params(
     design: FdiDesign | None = FDI_DESIGNS["thesis"],
     assumed: np.ndarray | None = None,
     null_motion: NullMotion | None = None,
+    extra: tuple[Calibration, ...] = (),
 ) -> LoopParams:
     sim = case.simulation
+    # the calibrations the run is decided with, one block of each in turn (FdiTuning)
+    cals = (cal, *extra)
     est = estimator_model(case, FDI_DESIGNS["thesis"] if design is None else design)
     effect = first_effect_step(fault, scenario.schedule, sim.dt_s)
     # isolate the fault from its first effect; a run without one logs its first alarm
@@ -387,9 +392,9 @@ def _loop_params(
             enabled=design is not None,
             glr_length=glr_length,
             # writable copies: the kernel's callees compile once for writable arrays
-            mu=np.array(cal.mu),
-            sigma=np.array(cal.sigma),
-            thresholds=np.array(cal.thresholds),
+            mu=np.concatenate([c.mu for c in cals]),
+            sigma=np.concatenate([c.sigma for c in cals]),
+            thresholds=np.concatenate([c.thresholds for c in cals]),
             arm_step=arm_step,
             baseline=_baseline_mask(design),
             baseline_steps=0.0 if design is None else design.baseline_time_constant_s / sim.dt_s,
@@ -397,12 +402,17 @@ def _loop_params(
             crossing_scales=np.array(CROSSING_SCALES),
             log_steps=isolation_log_steps(sim.dt_s),
             cusum_drift=cal.cusum_drift,
-            cusum_thresholds=np.array(cal.cusum_thresholds),
+            cusum_thresholds=np.concatenate([c.cusum_thresholds for c in cals]),
             # the CUSUM sees the samples of the first armed GLR window on
             cusum_start_step=max(arm_step - glr_length, 0),
-            group_information=group_information(cal.residual_covariance),
-            group_starts=np.array(RESIDUAL_GROUP_STARTS, dtype=np.int64),
-            group_thresholds=np.array(cal.group_thresholds),
+            group_information=scipy.linalg.block_diag(
+                *(group_information(c.residual_covariance) for c in cals)
+            ),
+            group_starts=np.array(
+                [N_RESIDUALS * i + s for i in range(len(cals)) for s in RESIDUAL_GROUP_STARTS],
+                dtype=np.int64,
+            ),
+            group_thresholds=np.concatenate([c.group_thresholds for c in cals]),
             diagnosis_segment_steps=_diagnosis_segment_steps(sim.dt_s),
             diagnosis_segments=round(DIAGNOSIS_WINDOW_S / DIAGNOSIS_SEGMENT_S),
         ),
@@ -461,6 +471,10 @@ class RunResult:
     recovery : RecoveryAction or None
         What the recovery did (``simulate(..., recovery=True)`` after a thruster
         diagnosis); None otherwise.
+    other_calibrations : tuple of RunResult
+        The same run decided with each of ``simulate``'s ``extra_calibrations``, in their
+        order: the figures a run with that calibration gives, to the bit (the detectors
+        only observe, so the loop is the same); empty without them.
     """
 
     case: StudyCase
@@ -480,6 +494,7 @@ class RunResult:
     traces: LoopTraces
     _scenario: Scenario
     recovery: RecoveryAction | None = None
+    other_calibrations: tuple[RunResult, ...] = ()
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -769,6 +784,7 @@ def simulate(
     record_covariance: bool = False,
     fdi: bool | str = True,
     recovery: bool = False,
+    extra_calibrations: tuple[Calibration, ...] | list[Calibration] = (),
 ) -> RunResult:
     """Run the 9000-s closed-loop scenario once (3.1, 5.1).
 
@@ -817,6 +833,13 @@ def simulate(
         switch is the run without recovery (the noise is drawn before it); ``.recovery``
         says what was done (None: no thruster diagnosis, nothing changed). Off by
         default, so the thesis' results stay as they are. Needs an FDI system.
+    extra_calibrations : sequence of Calibration, default ()
+        Further calibrations of the same FDI design to decide the same run with
+        (``.other_calibrations``): the detectors only observe, so one run gives what a run
+        with each would, at a fraction of a run's cost each (e.g. the thresholds of
+        uncertain runs beside the nominal ones, on the same runs). Their CUSUM drift must
+        be the calibration's. Only without traces (``record_every=0``: the traces hold
+        one calibration's statistics) and without a recovery.
 
     Returns
     -------
@@ -866,9 +889,21 @@ def simulate(
             "recovery=True needs an FDI system to find the fault: give fdi=True or a "
             "design name, not False"
         )
+    extra = tuple(extra_calibrations) if isinstance(extra_calibrations, (tuple, list)) else None
+    if extra is None or not all(isinstance(c, Calibration) for c in extra):
+        raise ValueError(
+            "extra_calibrations must be a tuple or list of aocs.fdi.calibration.Calibration, "
+            f"got {extra_calibrations!r}"
+        )
+    if extra and (design is None or record_every != 0 or checked["recovery"]):
+        raise ValueError(
+            "extra_calibrations needs an FDI system, record_every=0 and recovery=False "
+            f"(got fdi={checked['fdi']!r}, record_every={record_every}, "
+            f"recovery={checked['recovery']})"
+        )
     # the fault time is checked here, where the case gives the end of the run
     fault.validate(case)
-    run = _prepared_run(case, fault, seed, sources, design, calibration)
+    run = _prepared_run(case, fault, seed, sources, design, calibration, extra)
     scenario = scenario_for(case)
     if not checked["recovery"]:
         return run.result(scenario, int(record_every), record_covariance)
@@ -892,6 +927,7 @@ class _Run:
     noise: LoopNoise
     cal: Calibration
     design: FdiDesign | None
+    extra: tuple[Calibration, ...] = ()
 
     def result(
         self,
@@ -907,7 +943,7 @@ class _Run:
         params = _kernel_arrays(
             _loop_params(
                 case, scenario, self.fault, self.unc, self.cal, record_covariance, self.design,
-                assumed, null_motion,
+                assumed, null_motion, self.extra,
             )
         )  # fmt: skip
         n = case.simulation.n_steps
@@ -917,6 +953,7 @@ class _Run:
             len(CROSSING_SCALES),
             params.fdi.diagnosis_segments,
             2 * _tachometer_steps(case.simulation.dt_s),
+            1 + len(self.extra),
         )
         n_states = params.fdi_model.p0_diag.shape[0]
         traces = empty_traces(rows, rows if record_covariance else 0, n_states)
@@ -932,7 +969,8 @@ class _Run:
             )
         pointing_sq, extremes = summary.pointing_sq, summary.extremes
         count = max(pointing_sq[3], 1.0)
-        return RunResult(
+        n_cal = 1 + len(self.extra)
+        result = RunResult(
             case=case,
             fault=self.fault,
             seed=self.seed,
@@ -946,11 +984,20 @@ class _Run:
             wall_s=wall,
             calibration=self.cal,
             design=self.design,
-            fdi=summary,
+            fdi=calibration_summary(summary, 0, n_cal) if n_cal > 1 else summary,
             traces=traces,
             _scenario=scenario,
             recovery=recovery,
         )
+        if not self.extra:
+            return result
+        others = tuple(
+            dataclasses.replace(
+                result, calibration=cal, fdi=calibration_summary(summary, i, n_cal)
+            )
+            for i, cal in enumerate(self.extra, start=1)
+        )
+        return dataclasses.replace(result, other_calibrations=others)
 
 
 def _prepared_run(
@@ -960,13 +1007,15 @@ def _prepared_run(
     sources: tuple[str, ...],
     design: FdiDesign | None,
     calibration: Calibration | None,
+    extra_calibrations: tuple[Calibration, ...] = (),
 ) -> _Run:
     """A run's draws and calibration from checked arguments (``sources``: () certain).
 
     Raises
     ------
     ValueError
-        For a calibration made for another FDI design.
+        For a calibration made for another FDI design, or extra calibrations whose CUSUM
+        drift differs from the calibration's.
     """
     noise_seed, unc_seed = run_seeds(seed)
     cal = (
@@ -974,19 +1023,28 @@ def _prepared_run(
         if calibration is None
         else calibration
     )
-    if design is not None and calibration_design(cal) != design.name:
-        raise ValueError(
-            f"the calibration was made for the FDI design {calibration_design(cal)!r}, not "
-            f"{design.name!r}: give fdi={calibration_design(cal)!r} or a calibration of "
-            f"{design.name!r} (aocs calibrate --fdi {design.name})"
-        )
+    for given in (cal, *extra_calibrations):
+        if design is not None and calibration_design(given) != design.name:
+            raise ValueError(
+                f"the calibration was made for the FDI design {calibration_design(given)!r}, "
+                f"not {design.name!r}: give fdi={calibration_design(given)!r} or a calibration "
+                f"of {design.name!r} (aocs calibrate --fdi {design.name})"
+            )
+        if given.cusum_drift != cal.cusum_drift:
+            # the kernel runs one CUSUM drift for all the calibrations of a run
+            raise ValueError(
+                f"extra_calibrations must have the calibration's CUSUM drift {cal.cusum_drift}, "
+                f"got {given.cusum_drift}"
+            )
     unc = (
         draw_uncertainty(case, np.random.default_rng(unc_seed)).restricted_to(tuple(sources))
         if sources
         else nominal_uncertainty(case)
     )
     noise = _draw_noise(case, np.random.default_rng(noise_seed))
-    return _Run(case, fault, seed, bool(sources), unc, noise, cal, design)
+    return _Run(
+        case, fault, seed, bool(sources), unc, noise, cal, design, tuple(extra_calibrations)
+    )
 
 
 def _cycle_steps(case: StudyCase) -> int:

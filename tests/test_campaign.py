@@ -16,6 +16,7 @@ import pytest
 
 import aocs
 from aocs import _cache
+from aocs.fdi.calibration import calibration_fingerprint, default_calibration
 from aocs.fdi.isolation import RESIDUAL_NAMES
 from aocs.montecarlo import campaign, study
 
@@ -102,6 +103,8 @@ def test_campaign_name():
         ),
         ({"calibration": object()}, "calibration must be"),
         ({"case": "case.toml"}, "case must be"),
+        ({"extra_calibrations": [object()]}, r"extra_calibrations must hold \(out_dir"),
+        ({"extra_calibrations": [("b", object())]}, "extra_calibrations must hold"),
     ],
 )
 def test_bad_input_raises_before_running(tmp_path, monkeypatch, kwargs, match):
@@ -352,6 +355,59 @@ def test_a_part_file_reads_back_as_its_row_and_as_pandas_would_have_stored_it(
     campaign._write_part(json_root, odd)
     assert (json_root / "leakage.parts" / "leakage-00099.parquet").is_file()
     assert campaign._read_kind(json_root, "leakage")["wall_s"].iloc[-1] == 1.5
+
+
+def test_extra_calibrations_give_the_rows_of_their_own_campaigns(tmp_path, monkeypatch):
+    # the uncertain runs decided with the uncertain-run thresholds beside the nominal ones
+    # (what the study does): each campaign's rows are those of a campaign run with its
+    # calibration alone, to the bit but for wall_s, from one simulation a run
+    case = aocs.load_case()
+    other = default_calibration(case, uncertain=True)
+    counter = Counter(aocs.simulate)
+    monkeypatch.setattr(campaign, "simulate", counter)
+    kinds = ["leakage", "none"]
+    both = [
+        campaign.run(k, n_runs=2, uncertain=True, workers=1, out_dir=tmp_path / "a",
+                     progress=False, extra_calibrations=[(tmp_path / "b", other)])
+        for k in kinds
+    ]  # fmt: skip
+    assert counter.calls == 4
+    monkeypatch.undo()
+    name = campaign.campaign_name(SEED, True)
+    for k, rows in zip(kinds, both, strict=True):
+        alone = campaign.run(k, n_runs=2, uncertain=True, workers=1, out_dir=tmp_path / "c",
+                             progress=False)  # fmt: skip
+        assert_same_rows(rows, alone)
+        decided = campaign.load(tmp_path / "b", kind=k, seed=SEED, uncertain=True)
+        alone = campaign.run(k, n_runs=2, uncertain=True, workers=1, calibration=other,
+                             out_dir=tmp_path / "d", progress=False)  # fmt: skip
+        assert_same_rows(decided, alone)
+        assert set(decided["calibration_fingerprint"]) == {calibration_fingerprint(other)}
+        assert not (tmp_path / "b" / name / f"{k}.parts").exists()
+    # the thresholds differ, and so do the decisions somewhere
+    first = campaign.load(tmp_path / "a", seed=SEED, uncertain=True)
+    second = campaign.load(tmp_path / "b", seed=SEED, uncertain=True)
+    assert not first["glr_max_after_rate_x"].equals(second["glr_max_after_rate_x"])
+
+
+def test_extra_calibrations_resume_what_either_campaign_lacks(tmp_path, monkeypatch):
+    other = default_calibration(aocs.load_case(), uncertain=True)
+    extra = [(tmp_path / "b", other)]
+    campaign.run("leakage", n_runs=1, uncertain=True, workers=1, out_dir=tmp_path / "a",
+                 progress=False)  # fmt: skip
+    counter = Counter(aocs.simulate)
+    monkeypatch.setattr(campaign, "simulate", counter)
+    rows = campaign.run("leakage", n_runs=2, uncertain=True, workers=1, out_dir=tmp_path / "a",
+                        progress=False, extra_calibrations=extra)  # fmt: skip
+    assert counter.calls == 2  # run 0 for the second campaign, run 1 for both
+    assert len(rows) == 2
+    assert len(campaign.load(tmp_path / "b", kind="leakage", seed=SEED, uncertain=True)) == 2
+    campaign.run("leakage", n_runs=2, uncertain=True, workers=1, out_dir=tmp_path / "a",
+                 progress=False, extra_calibrations=extra)  # fmt: skip
+    assert counter.calls == 2  # nothing left
+    with pytest.raises(ValueError, match="an out_dir of its own"):
+        campaign.run("leakage", n_runs=2, uncertain=True, workers=1, out_dir=tmp_path / "a",
+                     progress=False, extra_calibrations=[(tmp_path / "a", other)])  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- failures

@@ -256,3 +256,89 @@ def test_allocations_refuse_a_bad_fault_kind_or_design_before_running():
         run_allocations(True, "leak")
     with pytest.raises(ValueError, match="robust"):
         run_allocations("robustest")
+
+
+def _assert_same_decisions(got, want):
+    from aocs.core.closed_loop import SUMMARY_FIELDS
+
+    for name, a, b in zip(SUMMARY_FIELDS, got.fdi, want.fdi, strict=True):
+        assert a.shape == b.shape and np.array_equal(a, b, equal_nan=True), name
+    assert np.array_equal(got.x_final, want.x_final)
+    assert repr(got.outcome()) == repr(want.outcome())
+    assert repr(got.thruster_diagnosis()) == repr(want.thruster_diagnosis())
+    assert repr(got.wheel_diagnosis()) == repr(want.wheel_diagnosis())
+
+
+@pytest.mark.parametrize(
+    ("fdi", "fault", "uncertain"),
+    [
+        ("thesis", Fault("leakage", component=4, magnitude=0.2, t_f_s=3000.0), True),
+        ("thesis", Fault("stuck_open", component=6, t_f_s=2000.0), False),
+        (
+            "robust",
+            Fault(
+                "rw_friction",
+                component=1,
+                coulomb_magnitude=2.95,
+                viscous_magnitude=14.6,
+                t_f_s=4000.0,
+            ),
+            True,
+        ),  # fmt: skip
+    ],
+)
+def test_a_run_decided_with_two_calibrations_is_each_run_alone(case, fdi, fault, uncertain):
+    """The detectors only observe: a second calibration decides as a run of its own would."""
+    import dataclasses
+
+    from aocs.fdi.calibration import default_calibration
+
+    first = default_calibration(case, fdi=fdi)
+    if fdi == "thesis":
+        second = default_calibration(case, uncertain=True)
+    else:  # the robust design's baseline and friction hold with other means and thresholds
+        second = dataclasses.replace(
+            first, mu=first.mu * 1.1, thresholds=first.thresholds * np.linspace(0.5, 2.0, 17)
+        )
+    kw = {"seed": SEED, "uncertain": uncertain, "record_every": 0, "fdi": fdi, "case": case}
+    both = aocs.simulate(fault, calibration=first, extra_calibrations=[second], **kw)
+    (other,) = both.other_calibrations
+    assert other.calibration is second and both.calibration is first
+    _assert_same_decisions(both, aocs.simulate(fault, calibration=first, **kw))
+    _assert_same_decisions(other, aocs.simulate(fault, calibration=second, **kw))
+    # and the two decide differently
+    assert not np.array_equal(both.fdi.glr_max_after, other.fdi.glr_max_after)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"record_every": 1}, "record_every=0"),
+        ({"fdi": False}, "needs an FDI system"),
+        ({"recovery": True}, "recovery=False"),
+        ({"extra_calibrations": "cal"}, "tuple or list of aocs.fdi.calibration.Calibration"),
+        ({"extra_calibrations": [object()]}, "tuple or list of"),
+        ({"fdi": "robust", "extra_calibrations": "thesis"}, "made for the FDI design 'thesis'"),
+        ({"extra_calibrations": "drift"}, "CUSUM drift"),
+    ],
+)
+def test_extra_calibrations_refused_before_running(case, monkeypatch, kwargs, match):
+    import dataclasses
+
+    from aocs import simulation
+    from aocs.fdi.calibration import default_calibration
+
+    def fail(*args, **kw):  # pragma: no cover - must not be reached
+        raise AssertionError("the kernel ran")
+
+    monkeypatch.setattr(simulation, "run_closed_loop", fail)
+    thesis = default_calibration(case)
+    given = {
+        "thesis": [thesis],
+        "drift": [dataclasses.replace(thesis, cusum_drift=thesis.cusum_drift + 0.5)],
+    }
+    kw = {"record_every": 0, "extra_calibrations": [thesis], **kwargs}
+    if isinstance(kw["extra_calibrations"], str) and kw["extra_calibrations"] in given:
+        kw["extra_calibrations"] = given[kw["extra_calibrations"]]
+    with pytest.raises(ValueError, match=match):
+        aocs.simulate(case=case, **kw)

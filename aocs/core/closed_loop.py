@@ -94,6 +94,8 @@ __all__ = [
     "LoopSummary",
     "empty_traces",
     "empty_summary",
+    "CALIBRATION_AXIS",
+    "calibration_summary",
     "run_closed_loop",
 ]
 
@@ -178,13 +180,21 @@ class FdiModel(NamedTuple):
 
 
 class FdiTuning(NamedTuple):
-    """The GLR test and decisions (4.36)-(4.38): calibration and timing."""
+    """The GLR test and decisions (4.36)-(4.38): calibration and timing.
+
+    A run may be decided with several calibrations at once: the detectors only observe,
+    so each decides as if it ran alone, on the same residuals. Then ``mu``, ``sigma``,
+    ``thresholds`` and ``cusum_thresholds`` hold the 17 values of each calibration in
+    turn, ``group_information`` the block-diagonal matrix of each on its diagonal,
+    ``group_starts`` and ``group_thresholds`` the groups of each in turn (the starts
+    counted in the 17 n_cal residuals); the CUSUM's drift is the same for all.
+    """
 
     enabled: bool  # False: no FDI system; friction compensation from the model (3.11)
     glr_length: int  # L in steps
-    mu: np.ndarray  # (17,) fault-free residual means
-    sigma: np.ndarray  # (17,) fault-free residual standard deviations
-    thresholds: np.ndarray  # (17,) decision thresholds Υ
+    mu: np.ndarray  # (17 n_cal,) fault-free residual means
+    sigma: np.ndarray  # (17 n_cal,) fault-free residual standard deviations
+    thresholds: np.ndarray  # (17 n_cal,) decision thresholds Υ
     arm_step: int  # decisions, GLR maxima and residual moments count from this step on
     # (17,) bool: residuals tested against their per-run running mean (issue 12)
     baseline: np.ndarray
@@ -195,11 +205,13 @@ class FdiTuning(NamedTuple):
     # the detectors beside the GLR (issue 15), on the same residuals; they only observe:
     # no decision of theirs acts on the loop or the isolation
     cusum_drift: float  # ν of the two-sided CUSUM, in σ (aocs.core.cusum)
-    cusum_thresholds: np.ndarray  # (17,) h_i
+    cusum_thresholds: np.ndarray  # (17 n_cal,) h_i
     cusum_start_step: int  # the CUSUM sums from this step on (zero before)
-    group_information: np.ndarray  # (17, 17) block-diagonal inverse group covariance
-    group_starts: np.ndarray  # (G,) first residual of each group (RESIDUAL_GROUP_STARTS)
-    group_thresholds: np.ndarray  # (G,) thresholds of the group GLRs
+    # (17 n_cal, 17 n_cal) block-diagonal inverse group covariance
+    group_information: np.ndarray
+    # (G n_cal,) first residual of each group (RESIDUAL_GROUP_STARTS, + 17 c)
+    group_starts: np.ndarray
+    group_thresholds: np.ndarray  # (G n_cal,) thresholds of the group GLRs
     # the thruster diagnosis' window after the first alarm (issue 14): segments of
     # diagnosis_segment_steps steps, diagnosis_segments of them at most
     diagnosis_segment_steps: int
@@ -346,6 +358,33 @@ SUMMARY_FIELDS: dict[str, tuple[tuple[int | str, ...], float, type]] = {
     "tacho_around_alarm": (("n_ring", N_WHEELS, 2), np.nan, np.float64),
 }
 
+#: The summary fields that a run keeps for each calibration it is decided with
+#: (:class:`FdiTuning`), and the axis along which their blocks, one per calibration, follow
+#: each other; the other fields (the pointing, the wheels, the filter, the residuals'
+#: moments) are the run's, whatever the calibration.
+CALIBRATION_AXIS: dict[str, int] = {
+    "glr_max_before": 0,
+    "glr_max_after": 0,
+    "first_cross": 0,
+    "decision_log": 0,
+    "log_start": 0,
+    "scale_crossings": 1,
+    "scale_decision_log": 0,
+    "scale_log_start": 0,
+    "cusum_max_before": 0,
+    "cusum_max_after": 0,
+    "cusum_scale_crossings": 1,
+    "group_glr_max_before": 0,
+    "group_glr_max_after": 0,
+    "group_glr_scale_crossings": 1,
+    "diagnosis_segments": 0,
+    "log_balance": 0,
+    "scale_log_balance": 0,
+    "diagnosis_window": 0,
+    "wheel_segments": 0,
+    "tacho_around_alarm": 0,
+}
+
 LoopTraces = NamedTuple("LoopTraces", [(name, np.ndarray) for name in TRACE_SHAPES])
 LoopTraces.__doc__ = "Recorded signals, one row per recorded step (:data:`TRACE_SHAPES`)."
 LoopSummary = NamedTuple("LoopSummary", [(name, np.ndarray) for name in SUMMARY_FIELDS])
@@ -454,7 +493,11 @@ def _empty_3d(rows: int, n: int, m: int) -> np.ndarray:
 
 
 def empty_summary(
-    log_steps: int, n_scales: int = 0, n_diagnosis: int = 0, n_ring: int = 0
+    log_steps: int,
+    n_scales: int = 0,
+    n_diagnosis: int = 0,
+    n_ring: int = 0,
+    n_calibrations: int = 1,
 ) -> LoopSummary:
     """Allocate a run's summary, by keyword from :data:`SUMMARY_FIELDS`.
 
@@ -469,30 +512,54 @@ def empty_summary(
     n_ring : int, default 0
         Tachometer readings kept around the first alarm: half up to it, half after it
         (an even number).
+    n_calibrations : int, default 1
+        The calibrations the run is decided with: the fields of :data:`CALIBRATION_AXIS`
+        hold a block for each, one after the other along that axis.
 
     Returns
     -------
     LoopSummary
         The arrays at their initial values, accumulated by :func:`run_closed_loop`.
     """
-    return LoopSummary(
-        **{
-            name: np.full(
-                tuple(
-                    {
-                        "log_steps": log_steps,
-                        "n_scales": n_scales,
-                        "n_diagnosis": n_diagnosis,
-                        "n_ring": n_ring,
-                    }.get(n, n)
-                    for n in shape
-                ),
-                v,
-                dtype,
-            )
-            for name, (shape, v, dtype) in SUMMARY_FIELDS.items()
-        }
-    )
+    sizes = {"log_steps": log_steps, "n_scales": n_scales, "n_diagnosis": n_diagnosis,
+             "n_ring": n_ring}  # fmt: skip
+    arrays = {}
+    for name, (shape, v, dtype) in SUMMARY_FIELDS.items():
+        dims = [sizes.get(n, n) for n in shape]
+        if name in CALIBRATION_AXIS:
+            dims[CALIBRATION_AXIS[name]] *= n_calibrations
+        arrays[name] = np.full(tuple(dims), v, dtype)
+    return LoopSummary(**arrays)
+
+
+def calibration_summary(summary: LoopSummary, index: int, n_calibrations: int) -> LoopSummary:
+    """The summary of one of the calibrations a run was decided with.
+
+    Parameters
+    ----------
+    summary : LoopSummary
+        A run's summary, of :func:`empty_summary` with ``n_calibrations``.
+    index : int
+        Which calibration, ``0 <= index < n_calibrations`` (in :class:`FdiTuning`'s order).
+    n_calibrations : int
+        How many the run was decided with.
+
+    Returns
+    -------
+    LoopSummary
+        The fields of :data:`CALIBRATION_AXIS` as that calibration's block (views), the
+        others as they are: what a run with that calibration alone keeps.
+    """
+    if not 0 <= index < n_calibrations:
+        raise ValueError(f"index must be in [0, {n_calibrations}), got {index}")
+    fields = {}
+    for name, array in zip(SUMMARY_FIELDS, summary, strict=True):
+        axis = CALIBRATION_AXIS.get(name)
+        if axis is not None:
+            block = array.shape[axis] // n_calibrations
+            array = array[(slice(None),) * axis + (slice(index * block, (index + 1) * block),)]
+        fields[name] = array
+    return LoopSummary(**fields)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -729,25 +796,34 @@ def run_closed_loop(
     innov = np.zeros(N_MEASUREMENTS)
     innov_var = np.zeros(N_MEASUREMENTS)
     res = np.empty(N_RESIDUALS)
-    g = np.empty(N_RESIDUALS)
-    lam = np.zeros(N_RESIDUALS)
-    glr_buffer = np.zeros((N_RESIDUALS, p.fdi.glr_length))
-    glr_sums = np.zeros(N_RESIDUALS)
+    # the calibrations the run is decided with (FdiTuning): every statistic, decision and
+    # log below has one block of N_RESIDUALS (or of the groups) per calibration, one after
+    # the other, so that the detectors' functions run on all of them in one call
+    n_cal = p.fdi.mu.shape[0] // N_RESIDUALS
+    n_all = n_cal * N_RESIDUALS
+    # the residuals repeated for each calibration's block (the same array for one)
+    res_all = res if n_cal == 1 else np.empty(n_all)
+    g = np.empty(n_all)
+    lam = np.zeros(n_all)
+    glr_buffer = np.zeros((n_all, p.fdi.glr_length))
+    glr_sums = np.zeros(n_all)
     mu = p.fdi.mu.copy()  # the GLR's means: calibrated, or the run's baseline
     hold_until = np.zeros(N_WHEELS, dtype=np.int64)
     n_scales = p.fdi.crossing_scales.shape[0]
-    next_scale = np.zeros(N_RESIDUALS, dtype=np.int64)  # lowest scale not yet crossed
-    cusum_upper = np.zeros(N_RESIDUALS)
-    cusum_lower = np.zeros(N_RESIDUALS)
-    cusum = np.zeros(N_RESIDUALS)
-    next_scale_cusum = np.zeros(N_RESIDUALS, dtype=np.int64)
-    n_groups = p.fdi.group_starts.shape[0]
-    group_glr = np.zeros(n_groups)
-    next_scale_group = np.zeros(n_groups, dtype=np.int64)
-    included = np.ones(N_RESIDUALS, dtype=np.bool_)  # residuals not held this step
-    # the thruster diagnosis' window (issue 14): momentum at the segment's start and the
-    # running Σ (T̂_thr + T_D - ω × H) of the segment
-    diag_start = -1
+    next_scale = np.zeros(n_all, dtype=np.int64)  # lowest scale not yet crossed
+    cusum_upper = np.zeros(n_all)
+    cusum_lower = np.zeros(n_all)
+    cusum = np.zeros(n_all)
+    next_scale_cusum = np.zeros(n_all, dtype=np.int64)
+    n_groups_all = p.fdi.group_starts.shape[0]
+    n_groups = n_groups_all // n_cal
+    group_glr = np.zeros(n_groups_all)
+    next_scale_group = np.zeros(n_groups_all, dtype=np.int64)
+    included = np.ones(n_all, dtype=np.bool_)  # residuals not held this step
+    # the thruster diagnosis' window (issue 14) of each calibration, from its first
+    # alarm: momentum at the segment's start and the running Σ (T̂_thr + T_D - ω × H) of
+    # the segment
+    diag_start = np.full(n_cal, -1, dtype=np.int64)
     # the momentum balance B(k) = H(k) - Σ_{j<k} (T̂_thr(u_j) + T_D - ω_j × H_j) Δt of the
     # measurements, the filter's Ĵ and thruster model: constant but for the noise unless an
     # external torque is missing from the model, so B(b) - B(a) is the torque error
@@ -757,21 +833,31 @@ def run_closed_loop(
     # (3.11, T_f of the model): constant but for the noise unless its friction is faulty
     balance = np.zeros(3 + N_WHEELS)
     integrated = np.zeros(3 + N_WHEELS)  # the sums Σ_{j<k}
-    b_segment = np.empty(3)
+    b_segment = np.empty((n_cal, 3))
     # each wheel's balance over the window: running Σ u Δt and friction regressors since
     # its start, and their sums over the segment (issue 14)
-    wheel_run = np.zeros((N_WHEELS, 3))
-    wheel_sum = np.zeros((N_WHEELS, 3))
-    n_ring = summary.tacho_around_alarm.shape[0] // 2
+    wheel_run = np.zeros((n_cal, N_WHEELS, 3))
+    wheel_sum = np.zeros((n_cal, N_WHEELS, 3))
+    n_segments = summary.diagnosis_segments.shape[0] // n_cal
+    n_ring = summary.tacho_around_alarm.shape[0] // (2 * n_cal)
     tacho_ring = np.full((max(n_ring, 1), N_WHEELS, 2), np.nan)
-    scaled_thresholds = np.empty((n_scales, N_RESIDUALS))
-    for j in range(n_scales):
-        for i in range(N_RESIDUALS):
-            scaled_thresholds[j, i] = p.fdi.crossing_scales[j] * p.fdi.thresholds[i]
-    # the calibrated Υ's log as a stack of one beside the kept scales' (views made once)
-    log_thresholds = p.fdi.thresholds.reshape((1, N_RESIDUALS))
-    main_log = summary.decision_log.reshape((1, summary.decision_log.shape[0], N_RESIDUALS))
-    main_balance = summary.log_balance.reshape((1, 2, summary.log_balance.shape[1]))
+    # the logs at the kept scales, n_scales of them for each calibration in turn
+    scaled_thresholds = np.empty((n_cal * n_scales, N_RESIDUALS))
+    for c in range(n_cal):
+        for j in range(n_scales):
+            for i in range(N_RESIDUALS):
+                scaled_thresholds[c * n_scales + j, i] = (
+                    p.fdi.crossing_scales[j] * p.fdi.thresholds[c * N_RESIDUALS + i]
+                )
+    # the calibrated Υ's logs, one of each calibration, as a stack (views made once)
+    log_steps = summary.decision_log.shape[0] // n_cal
+    log_thresholds = p.fdi.thresholds.reshape((n_cal, N_RESIDUALS))
+    main_log = summary.decision_log.reshape((n_cal, log_steps, N_RESIDUALS))
+    main_balance = summary.log_balance.reshape((n_cal, 2, summary.log_balance.shape[1]))
+    scale_logs = summary.scale_decision_log.reshape((n_cal * n_scales, log_steps, N_RESIDUALS))
+    scale_balance = summary.scale_log_balance.reshape(
+        (n_cal * n_scales, 2, summary.scale_log_balance.shape[-1])
+    )
     diverged = False
     u_rw = np.zeros(N_WHEELS)
     null_torque = np.zeros(N_WHEELS)
@@ -827,8 +913,6 @@ def run_closed_loop(
     cusum_scale_crossings = summary.cusum_scale_crossings
     group_glr_scale_crossings = summary.group_glr_scale_crossings
     log_start = summary.log_start
-    scale_decision_log = summary.scale_decision_log
-    scale_log_balance = summary.scale_log_balance
     scale_log_start = summary.scale_log_start
     star_noise = np.empty((2, 3))
     star_noise1, star_noise2 = star_noise[0], star_noise[1]
@@ -864,12 +948,15 @@ def run_closed_loop(
         rate_unit_into(rate, rmu_axis, p.truth.rmu_angle, rate_noise, rate_m)
         tachometers_into(wheel_speed, tacho_scale, tacho_noise, speed_m)
         if n_ring > 0:
-            if diag_start < 0:
-                for i in range(N_WHEELS):
-                    tacho_ring[k % n_ring, i, 0] = speed_m[i]
-            elif k - diag_start <= n_ring:
-                for i in range(N_WHEELS):
-                    summary.tacho_around_alarm[n_ring + k - diag_start - 1, i, 0] = speed_m[i]
+            # the ring of the latest readings (read at each calibration's first alarm)
+            for i in range(N_WHEELS):
+                tacho_ring[k % n_ring, i, 0] = speed_m[i]
+            for c in range(n_cal):
+                ds = diag_start[c]
+                if ds >= 0 and k - ds <= n_ring:
+                    row = (2 * c + 1) * n_ring + k - ds - 1
+                    for i in range(N_WHEELS):
+                        summary.tacho_around_alarm[row, i, 0] = speed_m[i]
         # 2. FDI: initialisation (4.30) or update (4.21)-(4.29) ...
         if p.fdi.enabled and not diverged:
             if k == 0:
@@ -939,29 +1026,37 @@ def run_closed_loop(
             if r0 >= 0:
                 rate_unit_prediction_into(w_hat, eps_hat, rate_prediction)
             _residuals(qh, q_str, xh, rate_hat, rate_m, speed_m, model_friction, res, angles)
-            glr_update(glr_buffer, glr_sums, k, res, mu, fdi_sigma, g)
+            if n_cal > 1:
+                for c in range(n_cal):
+                    for i in range(N_RESIDUALS):
+                        res_all[c * N_RESIDUALS + i] = res[i]
+            glr_update(glr_buffer, glr_sums, k, res_all, mu, fdi_sigma, g)
             if k >= p.fdi.cusum_start_step:
                 cusum_update(
-                    cusum_upper, cusum_lower, res, mu, fdi_sigma, p.fdi.cusum_drift, cusum
+                    cusum_upper, cusum_lower, res_all, mu, fdi_sigma, p.fdi.cusum_drift, cusum
                 )
             if p.fdi.baseline_steps > 0.0:
                 # the run's running mean, after the step: the window never tests itself
                 alpha = max(1.0 / (k + 1.0), 1.0 / p.fdi.baseline_steps)
-                for i in range(N_RESIDUALS):
-                    if p.fdi.baseline[i]:
-                        mu[i] += alpha * (res[i] - mu[i])
+                for c in range(n_cal):
+                    for i in range(N_RESIDUALS):
+                        if p.fdi.baseline[i]:
+                            ci = c * N_RESIDUALS + i
+                            mu[ci] += alpha * (res[i] - mu[ci])
             if p.fdi.friction_hold_steps > 0:
                 # no friction test across a zero crossing of the wheel (4.28's γ band)
                 for i in range(N_WHEELS):
                     if abs(wheel_inertia * xh[6 + i]) < p.fdi_model.gamma:
                         hold_until[i] = k + p.fdi.friction_hold_steps
                     held = k < hold_until[i]
-                    included[13 + i] = not held
-                    if held:
-                        g[13 + i] = 0.0
-                        cusum[13 + i] = 0.0  # the held test starts afresh
-                        cusum_upper[13 + i] = 0.0
-                        cusum_lower[13 + i] = 0.0
+                    for c in range(n_cal):
+                        ci = c * N_RESIDUALS + 13 + i
+                        included[ci] = not held
+                        if held:
+                            g[ci] = 0.0
+                            cusum[ci] = 0.0  # the held test starts afresh
+                            cusum_upper[ci] = 0.0
+                            cusum_lower[ci] = 0.0
             group_glr_update(
                 glr_sums,
                 group_information,
@@ -1003,22 +1098,28 @@ def run_closed_loop(
                 next_scale_group,
                 group_glr_scale_crossings,
             )
-            if diag_start < 0:
+            for c in range(n_cal):
+                if diag_start[c] >= 0:
+                    continue
                 for i in range(N_RESIDUALS):
-                    if lam[i]:
-                        diag_start = k
-                        summary.diagnosis_window[0] = k
-                        summary.diagnosis_window[1] = 0
+                    if lam[c * N_RESIDUALS + i]:
+                        diag_start[c] = k
+                        summary.diagnosis_window[2 * c] = k
+                        summary.diagnosis_window[2 * c + 1] = 0
                         # the readings up to the alarm, oldest first (and the
                         # commands up to the step before: this step's comes below)
+                        first_row = 2 * c * n_ring
                         for j in range(n_ring):
                             if k - n_ring + 1 + j >= 0:
                                 jr = (k - n_ring + 1 + j) % n_ring
-                                for i in range(N_WHEELS):
-                                    for c in range(2):
-                                        summary.tacho_around_alarm[j, i, c] = tacho_ring[jr, i, c]
+                                for w in range(N_WHEELS):
+                                    for ch in range(2):
+                                        summary.tacho_around_alarm[first_row + j, w, ch] = (
+                                            tacho_ring[jr, w, ch]
+                                        )
                         if n_ring > 0:
-                            summary.tacho_around_alarm[n_ring - 1, :, 1] = np.nan
+                            for w in range(N_WHEELS):
+                                summary.tacho_around_alarm[first_row + n_ring - 1, w, 1] = np.nan
                         break
         # the momentum balance over the window after the first alarm, from the
         # measurements and the assumed openings (aocs.fdi.thruster_faults)
@@ -1028,26 +1129,32 @@ def run_closed_loop(
                 balance[a] = h_meas[a] - integrated[a]
             for i in range(N_WHEELS):
                 balance[3 + i] = wheel_inertia * speed_m[i] - integrated[3 + i]
-        if diag_start >= 0 and summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
-            if (k - diag_start) % p.fdi.diagnosis_segment_steps == 0:
-                done = (k - diag_start) // p.fdi.diagnosis_segment_steps
+        for c in range(n_cal):
+            ds = diag_start[c]
+            if ds < 0 or summary.diagnosis_window[2 * c + 1] >= p.fdi.diagnosis_segments:
+                continue
+            if (k - ds) % p.fdi.diagnosis_segment_steps == 0:
+                done = (k - ds) // p.fdi.diagnosis_segment_steps
                 if done > 0:
+                    row = c * n_segments + done - 1
                     for a in range(3):
-                        summary.diagnosis_segments[done - 1, a] = balance[a] - b_segment[a]
+                        summary.diagnosis_segments[row, a] = balance[a] - b_segment[c, a]
                     for i in range(N_WHEELS):
-                        for c in range(3):
-                            summary.wheel_segments[done - 1, i, c] = (
-                                wheel_sum[i, c] / p.fdi.diagnosis_segment_steps
+                        for j in range(3):
+                            summary.wheel_segments[row, i, j] = (
+                                wheel_sum[c, i, j] / p.fdi.diagnosis_segment_steps
                             )
-                    summary.diagnosis_window[1] = done
+                    summary.diagnosis_window[2 * c + 1] = done
                 for a in range(3):
-                    b_segment[a] = balance[a]
-                wheel_sum[:, :] = 0.0
-            if summary.diagnosis_window[1] < p.fdi.diagnosis_segments:
+                    b_segment[c, a] = balance[a]
                 for i in range(N_WHEELS):
-                    wheel_sum[i, 0] += wheel_inertia * speed_m[i] - wheel_run[i, 0]
-                    wheel_sum[i, 1] += wheel_run[i, 1]
-                    wheel_sum[i, 2] += wheel_run[i, 2]
+                    for j in range(3):
+                        wheel_sum[c, i, j] = 0.0
+            if summary.diagnosis_window[2 * c + 1] < p.fdi.diagnosis_segments:
+                for i in range(N_WHEELS):
+                    wheel_sum[c, i, 0] += wheel_inertia * speed_m[i] - wheel_run[c, i, 0]
+                    wheel_sum[c, i, 1] += wheel_run[c, i, 1]
+                    wheel_sum[c, i, 2] += wheel_run[c, i, 2]
         # the decision log for isolation (4.38), from the first crossing after the fault's
         # first effect; a fault acting before arming is logged from its own first rate or
         # wheel crossing, not from the arming step, where its effect has spread to nearly
@@ -1055,17 +1162,17 @@ def run_closed_loop(
         if p.fdi.enabled and k >= p.fault.isolation_from_step and (armed or active):
             log_decisions(k, g, log_thresholds, armed, main_log, log_start)
             _log_balance(k, log_start, p.fdi.log_steps, balance, main_balance)
-            log_decisions(k, g, scaled_thresholds, armed, scale_decision_log, scale_log_start)
-            _log_balance(k, scale_log_start, p.fdi.log_steps, balance, scale_log_balance)
+            log_decisions(k, g, scaled_thresholds, armed, scale_logs, scale_log_start)
+            _log_balance(k, scale_log_start, p.fdi.log_steps, balance, scale_balance)
         if armed:
-            for i in range(N_RESIDUALS):
+            for i in range(n_all):
                 if active:
                     summary.glr_max_after[i] = max(summary.glr_max_after[i], g[i])
                     summary.cusum_max_after[i] = max(summary.cusum_max_after[i], cusum[i])
                 else:
                     summary.glr_max_before[i] = max(summary.glr_max_before[i], g[i])
                     summary.cusum_max_before[i] = max(summary.cusum_max_before[i], cusum[i])
-            for i in range(n_groups):
+            for i in range(n_groups_all):
                 if active:
                     summary.group_glr_max_after[i] = max(
                         summary.group_glr_max_after[i], group_glr[i]
@@ -1133,16 +1240,17 @@ def run_closed_loop(
             if abs(u_rw[i]) >= p.control.torque_limit:
                 saturated = True
         if n_ring > 0:
-            if diag_start < 0:
-                for i in range(N_WHEELS):
-                    tacho_ring[k % n_ring, i, 1] = u_rw[i]
-            elif k - diag_start <= n_ring:
-                for i in range(N_WHEELS):
-                    summary.tacho_around_alarm[n_ring + k - diag_start - 1, i, 1] = u_rw[i]
+            for i in range(N_WHEELS):
+                tacho_ring[k % n_ring, i, 1] = u_rw[i]
+            for c in range(n_cal):
+                ds = diag_start[c]
+                if ds >= 0 and k - ds <= n_ring:
+                    row = (2 * c + 1) * n_ring + k - ds - 1
+                    for i in range(N_WHEELS):
+                        summary.tacho_around_alarm[row, i, 1] = u_rw[i]
         if p.fdi.enabled:
             # J_w ω(k+1) = J_w ω(k) + (u + T_f) Δt (3.11), T_f of the model at the measured
             # speed: each wheel's own balance, and its regressors over the diagnosis window
-            window = diag_start >= 0 and summary.diagnosis_window[1] < p.fdi.diagnosis_segments
             for i in range(N_WHEELS):
                 w = speed_m[i]
                 drive = u_rw[i] * p.reference.dt
@@ -1153,10 +1261,14 @@ def run_closed_loop(
                     * p.reference.dt
                 )
                 integrated[3 + i] += drive + coulomb + viscous
-                if window:
-                    wheel_run[i, 0] += drive
-                    wheel_run[i, 1] += coulomb
-                    wheel_run[i, 2] += viscous
+                for c in range(n_cal):
+                    if (
+                        diag_start[c] >= 0
+                        and summary.diagnosis_window[2 * c + 1] < p.fdi.diagnosis_segments
+                    ):
+                        wheel_run[c, i, 0] += drive
+                        wheel_run[c, i, 1] += coulomb
+                        wheel_run[c, i, 2] += viscous
         for a in range(3):
             # x <- A x + B e, written out: BLAS calls on 4x4 blocks cost more than the math
             for i in range(order):
@@ -1226,10 +1338,13 @@ def run_closed_loop(
             for j in range(N_MEASUREMENTS):
                 tr.innovation_sigma[r, j] = math.sqrt(innov_var[j])
             _record_row(tr.residual, r, res)
-            _record_row(tr.glr, r, g)
-            _record_row(tr.decision, r, lam)
-            _record_row(tr.cusum, r, cusum)
-            _record_row(tr.group_glr, r, group_glr)
+            # the statistics of the first calibration (the traces hold one)
+            for i in range(N_RESIDUALS):
+                tr.glr[r, i] = g[i]
+                tr.decision[r, i] = lam[i]
+                tr.cusum[r, i] = cusum[i]
+            for i in range(n_groups):
+                tr.group_glr[r, i] = group_glr[i]
             if p.record_covariance:
                 _record_matrix(tr.covariance, r, ph)
         # 5. filter prediction from the assumed inputs (4.17)-(4.20) ...

@@ -169,14 +169,18 @@ def log_decisions(
     each view and call costs atomic reference counts, which cost more than the rule
     (issue 13).
 
+    For a run decided with several calibrations (:class:`aocs.core.closed_loop.FdiTuning`),
+    ``g`` holds the 17 statistics of each calibration in turn and the logs come in as many
+    equal blocks, the first block's on the first calibration's statistics, and so on.
+
     Parameters
     ----------
     k : int
         Step.
-    g : ndarray, shape (17,)
-        GLR statistics of step k (4.36).
+    g : ndarray, shape (17 n_cal,)
+        GLR statistics of step k (4.36), of each of ``n_cal`` calibrations in turn.
     thresholds : ndarray, shape (n_logs, 17)
-        Υ of each log (4.37).
+        Υ of each log (4.37); ``n_logs`` a multiple of ``n_cal``.
     armed : bool
         The FDI system is armed at step k.
     decision_log : ndarray, shape (n_logs, log_steps, 17)
@@ -185,19 +189,21 @@ def log_decisions(
         Step of each log's first λ, -1 while it is closed; updated in place.
     """
     log_steps = decision_log.shape[1]
+    per_calibration = thresholds.shape[0] // (g.shape[0] // N_RESIDUALS)
     for j in range(thresholds.shape[0]):
         start = log_start[j]
         if start >= 0 and k - start >= log_steps:
             continue  # full
+        first = (j // per_calibration) * N_RESIDUALS  # this log's calibration's statistics
         if start < 0:
             for i in range(0 if armed else _RATE, N_RESIDUALS):
-                if g[i] >= thresholds[j, i]:
+                if g[first + i] >= thresholds[j, i]:
                     log_start[j] = k
                     start = k
                     break
         if start >= 0:
             for i in range(N_RESIDUALS):
-                decision_log[j, k - start, i] = 1.0 if g[i] >= thresholds[j, i] else 0.0
+                decision_log[j, k - start, i] = 1.0 if g[first + i] >= thresholds[j, i] else 0.0
 
 
 @njit(cache=True, error_model="numpy")

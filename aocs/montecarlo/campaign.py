@@ -256,18 +256,54 @@ def run_one(
     >>> row = sampling.sample_runs("leakage", 1, 2019, case).iloc[0].to_dict() # doctest: +SKIP
     >>> run_one("leakage", 0, 2019, False, row, case)["detected"]     # doctest: +SKIP
     """
-    out: dict[str, Any] = {c: _plain(row.get(c)) for c in sampling.COLUMNS}
-    out.update(kind=kind, run_index=int(run_index), campaign_seed=int(campaign_seed))
-    out["run_id"] = out["run_id"] or f"{kind}-{int(run_index):05d}"
-    out["uncertain"] = bool(uncertain)
-    out["fdi_design"] = str(fdi if isinstance(fdi, str) else DEFAULT_DESIGN)
+    return run_rows(kind, run_index, campaign_seed, uncertain, row, case, calibration, fdi)[0]
+
+
+def run_rows(
+    kind: str,
+    run_index: int,
+    campaign_seed: int,
+    uncertain: bool,
+    row: Mapping[str, Any],
+    case: StudyCase | None = None,
+    calibration: Calibration | None = None,
+    fdi: bool | str = DEFAULT_DESIGN,
+    extra_calibrations: tuple[Calibration, ...] = (),
+) -> list[dict[str, Any]]:
+    """:func:`run_one` decided with the calibration and each of ``extra_calibrations``.
+
+    One simulation (``aocs.simulate(..., extra_calibrations=...)``), a row for each
+    calibration: each the row :func:`run_one` gives with that calibration, to the bit,
+    but for ``wall_s``, which is the one call's wall time in every row. This is the task
+    :func:`run` submits for a campaign with ``extra_calibrations``. Never raises for a
+    run error: a failed run is a failed row for each calibration.
+
+    Parameters
+    ----------
+    kind, run_index, campaign_seed, uncertain, row, case, calibration, fdi
+        As for :func:`run_one`.
+    extra_calibrations : tuple of Calibration, default ()
+        Further calibrations of the same design.
+
+    Returns
+    -------
+    list of dict
+        The rows, the calibration's first, then those of ``extra_calibrations`` in order.
+    """
+    first: dict[str, Any] = {c: _plain(row.get(c)) for c in sampling.COLUMNS}
+    first.update(kind=kind, run_index=int(run_index), campaign_seed=int(campaign_seed))
+    first["run_id"] = first["run_id"] or f"{kind}-{int(run_index):05d}"
+    first["uncertain"] = bool(uncertain)
+    first["fdi_design"] = str(fdi if isinstance(fdi, str) else DEFAULT_DESIGN)
+    outs = [first] + [dict(first) for _ in extra_calibrations]
     t0 = time.perf_counter()
     try:
         seed = sampling.run_seed(int(campaign_seed), kind, int(run_index))
-        out["seed_entropy"] = str(seed.entropy)
-        out["seed_spawn_key"] = ",".join(str(k) for k in seed.spawn_key)
+        for out in outs:
+            out["seed_entropy"] = str(seed.entropy)
+            out["seed_spawn_key"] = ",".join(str(k) for k in seed.spawn_key)
         fault = sampling.row_fault(row, case)
-        result = simulate(
+        decided = simulate(
             fault,
             seed=seed,
             uncertain=bool(uncertain),
@@ -275,77 +311,86 @@ def run_one(
             record_every=0,
             calibration=calibration,
             fdi=fdi,
+            extra_calibrations=tuple(extra_calibrations),
         )
-        out.update(result.outcome())
-        out.update(result.uncertainty.as_dict())
-        fdi = result.fdi
-        for prefix, values in (
-            ("glr_max_before", fdi.glr_max_before),
-            ("glr_max_after", fdi.glr_max_after),
-            ("first_cross_s", result.first_cross_s),
-        ):
-            for name, v in zip(RESIDUAL_NAMES, np.asarray(values, dtype=float), strict=True):
-                out[f"{prefix}_{name}"] = float(v)
-        # exact re-decision at other thresholds (aocs.fdi.redecide.rethreshold_row)
-        for scale, times in zip(CROSSING_SCALES, result.scale_crossings_s, strict=True):
-            for name, v in zip(RESIDUAL_NAMES, times, strict=True):
-                out[crossing_column(name, scale)] = float(v)
-            # ... and exact isolation with every threshold at that scale
-            out[isolation_column(scale)] = result.outcome(scale)["isolated_as"]
-        # the detectors beside the GLR (issue 15): maxima per statistic, alarm times per
-        # group and kept scale (a group alarms when one of its statistics crosses)
-        for prefix, values, names in (
-            ("cusum_max_before", fdi.cusum_max_before, RESIDUAL_NAMES),
-            ("cusum_max_after", fdi.cusum_max_after, RESIDUAL_NAMES),
-            ("group_glr_max_before", fdi.group_glr_max_before, tuple(RESIDUAL_GROUPS)),
-            ("group_glr_max_after", fdi.group_glr_max_after, tuple(RESIDUAL_GROUPS)),
-        ):
-            for name, v in zip(names, np.asarray(values, dtype=float), strict=True):
-                out[f"{prefix}_{name}"] = float(v)
-        for scale, cusum, group_glr in zip(
-            CROSSING_SCALES,
-            result.cusum_crossings_s,
-            result.group_glr_crossings_s,
-            strict=True,
-        ):
-            for j, (group, idx) in enumerate(RESIDUAL_GROUPS.items()):
-                # the GLR's group alarm is the earliest of its crossing columns above
-                times = cusum[list(idx)]
-                first = (
-                    float(np.min(times[np.isfinite(times)]))
-                    if np.isfinite(times).any()
-                    else np.nan
-                )
-                out[detector_crossing_column("cusum", group, scale)] = first
-                out[detector_crossing_column("group_glr", group, scale)] = float(group_glr[j])
-        # which thruster, which kind, how large (issue 14), after a thruster isolation;
-        # how large, after a wheel isolation
-        diagnosis = result.thruster_diagnosis() if out["isolated_as"] == "thrusters" else None
-        wheel = result.wheel_diagnosis() if diagnosis is None else None
-        sized = diagnosis if wheel is None else wheel
-        out["diagnosed_as"] = None if sized is None else sized.label
-        out["diagnosed_kind"] = None if sized is None else sized.kind
-        out["diagnosed_thruster"] = (
-            np.nan if diagnosis is None or diagnosis.thruster is None else diagnosis.thruster
-        )
-        out["diagnosed_magnitude"] = np.nan if sized is None else sized.magnitude
-        out["diagnosed_magnitude_sigma"] = np.nan if sized is None else sized.magnitude_sigma
-        out["diagnosed_viscous"] = np.nan if wheel is None else wheel.viscous
-        out["diagnosed_viscous_sigma"] = np.nan if wheel is None else wheel.viscous_sigma
-        out["filter_diverged_s"] = result.filter_diverged_s
-        for a, v in zip("xyz", result.pointing_rms_arcsec, strict=True):
-            out[f"pointing_rms_{a}_arcsec"] = float(v)
-        out["max_wheel_speed_rad_s"] = float(result.max_wheel_speed_rad_s)
-        out["max_wheel_command_Nm"] = float(result.max_wheel_command_Nm)
-        out["wall_s"] = time.perf_counter() - t0
-        out["status"] = _STATUS_OK
-        out["error"] = ""
+        for out, result in zip(outs, (decided, *decided.other_calibrations), strict=True):
+            _fill_row(out, result)
+        wall = time.perf_counter() - t0
+        for out in outs:
+            out["wall_s"] = wall
+            out["status"] = _STATUS_OK
+            out["error"] = ""
     except Exception as exc:  # a failed run is a row, never a lost run
-        out["wall_s"] = time.perf_counter() - t0
-        out["status"] = _STATUS_FAILED
+        wall = time.perf_counter() - t0
         tb = "".join(traceback.format_exception(exc, limit=-3))
-        out["error"] = f"{type(exc).__name__}: {exc}\n{tb}"
-    return out
+        for out in outs:
+            out["wall_s"] = wall
+            out["status"] = _STATUS_FAILED
+            out["error"] = f"{type(exc).__name__}: {exc}\n{tb}"
+    return outs
+
+
+def _fill_row(out: dict[str, Any], result: Any) -> None:
+    """A finished run's figures into its row (:func:`run_one`'s columns)."""
+    out.update(result.outcome())
+    out.update(result.uncertainty.as_dict())
+    fdi = result.fdi
+    for prefix, values in (
+        ("glr_max_before", fdi.glr_max_before),
+        ("glr_max_after", fdi.glr_max_after),
+        ("first_cross_s", result.first_cross_s),
+    ):
+        for name, v in zip(RESIDUAL_NAMES, np.asarray(values, dtype=float), strict=True):
+            out[f"{prefix}_{name}"] = float(v)
+    # exact re-decision at other thresholds (aocs.fdi.redecide.rethreshold_row)
+    for scale, times in zip(CROSSING_SCALES, result.scale_crossings_s, strict=True):
+        for name, v in zip(RESIDUAL_NAMES, times, strict=True):
+            out[crossing_column(name, scale)] = float(v)
+        # ... and exact isolation with every threshold at that scale
+        out[isolation_column(scale)] = result.outcome(scale)["isolated_as"]
+    # the detectors beside the GLR (issue 15): maxima per statistic, alarm times per
+    # group and kept scale (a group alarms when one of its statistics crosses)
+    for prefix, values, names in (
+        ("cusum_max_before", fdi.cusum_max_before, RESIDUAL_NAMES),
+        ("cusum_max_after", fdi.cusum_max_after, RESIDUAL_NAMES),
+        ("group_glr_max_before", fdi.group_glr_max_before, tuple(RESIDUAL_GROUPS)),
+        ("group_glr_max_after", fdi.group_glr_max_after, tuple(RESIDUAL_GROUPS)),
+    ):
+        for name, v in zip(names, np.asarray(values, dtype=float), strict=True):
+            out[f"{prefix}_{name}"] = float(v)
+    for scale, cusum, group_glr in zip(
+        CROSSING_SCALES,
+        result.cusum_crossings_s,
+        result.group_glr_crossings_s,
+        strict=True,
+    ):
+        for j, (group, idx) in enumerate(RESIDUAL_GROUPS.items()):
+            # the GLR's group alarm is the earliest of its crossing columns above
+            times = cusum[list(idx)]
+            first = (
+                float(np.min(times[np.isfinite(times)])) if np.isfinite(times).any() else np.nan
+            )
+            out[detector_crossing_column("cusum", group, scale)] = first
+            out[detector_crossing_column("group_glr", group, scale)] = float(group_glr[j])
+    # which thruster, which kind, how large (issue 14), after a thruster isolation;
+    # how large, after a wheel isolation
+    diagnosis = result.thruster_diagnosis() if out["isolated_as"] == "thrusters" else None
+    wheel = result.wheel_diagnosis() if diagnosis is None else None
+    sized = diagnosis if wheel is None else wheel
+    out["diagnosed_as"] = None if sized is None else sized.label
+    out["diagnosed_kind"] = None if sized is None else sized.kind
+    out["diagnosed_thruster"] = (
+        np.nan if diagnosis is None or diagnosis.thruster is None else diagnosis.thruster
+    )
+    out["diagnosed_magnitude"] = np.nan if sized is None else sized.magnitude
+    out["diagnosed_magnitude_sigma"] = np.nan if sized is None else sized.magnitude_sigma
+    out["diagnosed_viscous"] = np.nan if wheel is None else wheel.viscous
+    out["diagnosed_viscous_sigma"] = np.nan if wheel is None else wheel.viscous_sigma
+    out["filter_diverged_s"] = result.filter_diverged_s
+    for a, v in zip("xyz", result.pointing_rms_arcsec, strict=True):
+        out[f"pointing_rms_{a}_arcsec"] = float(v)
+    out["max_wheel_speed_rad_s"] = float(result.max_wheel_speed_rad_s)
+    out["max_wheel_command_Nm"] = float(result.max_wheel_command_Nm)
 
 
 # --------------------------------------------------------------------------- storage
@@ -699,6 +744,7 @@ def run(
     progress: bool = True,
     retry_failed: bool = False,
     fdi: bool | str = DEFAULT_DESIGN,
+    extra_calibrations: Iterable[tuple[str | os.PathLike, Calibration]] = (),
 ) -> pd.DataFrame:
     """Run (or resume, or extend) a Monte Carlo campaign (3.2.1, 5.4).
 
@@ -747,6 +793,13 @@ def run(
         The FDI design (:data:`aocs.fdi.designs.FDI_DESIGNS`; ``True`` is the thesis').
         Each design's rows go to their own folder (:func:`campaign_name`), and carry
         ``fdi_design``; the default calibration is the design's.
+    extra_calibrations : iterable of (path, Calibration), default ()
+        The same runs decided with other calibrations of the design, each stored as the
+        campaign ``run(..., calibration=c, out_dir=path)`` would make, to the bit but for
+        ``wall_s``: the detectors only observe, so one simulation serves them all
+        (:func:`run_rows`; a second calibration costs a few per cent of a run, not a run).
+        A run is simulated when one of the campaigns lacks it; each campaign's folder
+        must differ from the others'.
 
     Returns
     -------
@@ -794,6 +847,18 @@ def run(
         check_int("workers", workers, 1)
     if not isinstance(out_dir, (str, os.PathLike)):
         raise ValueError(f"out_dir must be a path, got {out_dir!r}")
+    extras = list(extra_calibrations)
+    for extra in extras:
+        if not (
+            isinstance(extra, tuple)
+            and len(extra) == 2
+            and isinstance(extra[0], (str, os.PathLike))
+            and isinstance(extra[1], Calibration)
+        ):
+            raise ValueError(
+                "extra_calibrations must hold (out_dir, aocs.fdi.calibration.Calibration) "
+                f"pairs, got {extra!r}"
+            )
 
     n_runs = int(n_runs)
     seed = int(seed)
@@ -804,30 +869,45 @@ def run(
         default_calibration(case, fdi=design) if calibration is None else calibration
     )
     code_fp = code_fingerprint()
-    root = Path(out_dir) / campaign_name(seed, uncertain, design)
+    name = campaign_name(seed, uncertain, design)
+    root = Path(out_dir) / name
+    # the campaign's folder and fingerprint, then each extra calibration's
+    targets = [(root, cal_fp)]
+    targets += [(Path(folder) / name, calibration_fingerprint(c)) for folder, c in extras]
+    folders = [t[0].resolve() for t in targets]
+    if len(set(folders)) < len(folders):
+        raise ValueError(
+            "each of extra_calibrations needs an out_dir of its own, apart from out_dir: "
+            f"got the campaign folders {', '.join(map(str, folders))}"
+        )
 
-    # what is stored, and what is left to do
+    # what is stored, and what is left to do: a run any of the campaigns lacks
     todo: list[tuple[str, dict[str, Any]]] = []
     for k in kinds:
-        stored = _read_kind(root, k)
-        _check_consistent(stored, case_fp, cal_fp, code_fp, root, design)
-        done: set[str] = set()
-        if stored is not None:
-            keep = stored if not retry_failed else stored[stored["status"] != _STATUS_FAILED]
-            done = set(keep["run_id"])
+        done: set[str] | None = None
+        for where, fp in targets:
+            stored = _read_kind(where, k)
+            _check_consistent(stored, case_fp, fp, code_fp, where, design)
+            have: set[str] = set()
+            if stored is not None:
+                keep = stored if not retry_failed else stored[stored["status"] != _STATUS_FAILED]
+                have = set(keep["run_id"])
+            done = have if done is None else done & have
         sampled = sampling.sample_runs(k, n_runs, seed, case)
         for rec in sampled.to_dict("records"):
             if rec["run_id"] not in done:
                 todo.append((k, {c: _plain(v) for c, v in rec.items()}))
 
-    def finish(row: dict[str, Any]) -> None:
-        row["case_fingerprint"] = case_fp
-        row["calibration_fingerprint"] = cal_fp
-        row["code_fingerprint"] = code_fp
-        _write_part(root, row)
+    def finish(rows: list[dict[str, Any]]) -> None:
+        for row, (where, fp) in zip(rows, targets, strict=True):
+            row["case_fingerprint"] = case_fp
+            row["calibration_fingerprint"] = fp
+            row["code_fingerprint"] = code_fp
+            _write_part(where, row)
 
     if todo:
-        root.mkdir(parents=True, exist_ok=True)
+        for where, _ in targets:
+            where.mkdir(parents=True, exist_ok=True)
         _execute(
             todo,
             seed,
@@ -840,8 +920,12 @@ def run(
             progress,
             finish,
             design,
+            tuple(c for _, c in extras),
         )
 
+    for where, _ in targets[1:]:
+        for k in kinds:
+            _consolidate(where, k)
     frames = []
     for k in kinds:
         df = _consolidate(root, k)
@@ -851,7 +935,9 @@ def run(
     return _concat_kinds(frames)
 
 
-def _failed_row(kind: str, row: Mapping[str, Any], uncertain: bool, exc: BaseException) -> dict:
+def _failed_row(
+    kind: str, row: Mapping[str, Any], uncertain: bool, exc: BaseException
+) -> dict[str, Any]:
     out = {c: row.get(c) for c in sampling.COLUMNS}
     out.update(uncertain=bool(uncertain), wall_s=math.nan, status=_STATUS_FAILED)
     out["error"] = f"{type(exc).__name__}: {exc}"
@@ -1086,24 +1172,33 @@ def _execute(
     progress: bool,
     finish,
     design: str = DEFAULT_DESIGN,
+    extra_calibrations: tuple[Calibration, ...] = (),
 ) -> None:
-    """Run the tasks, calling ``finish(row)`` for each as soon as it completes."""
-    bar, lines = _progress(len(todo), progress)
+    """Run the tasks, calling ``finish(rows)`` for each as soon as it completes.
 
-    def done(row: dict[str, Any]) -> None:
-        finish(row)
+    ``rows`` holds the run's row of each calibration: the calibration's, then those of
+    ``extra_calibrations``.
+    """
+    bar, lines = _progress(len(todo), progress)
+    # one row a run, or one of each calibration
+    task = run_rows if extra_calibrations else run_one
+    n_rows = 1 + len(extra_calibrations)
+
+    def done(result: dict[str, Any] | list[dict[str, Any]]) -> None:
+        finish(result if isinstance(result, list) else [result])
         bar.update()
         if lines is not None:
             lines.update()
 
     args = [
         (k, int(r["run_index"]), seed, bool(uncertain), r, case, calibration, design)
+        + ((extra_calibrations,) if extra_calibrations else ())
         for k, r in todo
     ]
     try:
         if executor is None and scheduler is None and workers == 1:
             for a in args:  # in the calling process (debugging, monkeypatching)
-                done(run_one(*a))
+                done(task(*a))
             return
         own = None
         client = None
@@ -1123,7 +1218,7 @@ def _execute(
         futures: dict[cf.Future, tuple] = {}
         try:
             for a in args:
-                futures[pool.submit(run_one, *a)] = a
+                futures[pool.submit(task, *a)] = a
             broken: BaseException | None = None
             for fut in cf.as_completed(futures):
                 a = futures.pop(fut)
@@ -1133,7 +1228,7 @@ def _execute(
                     broken = exc
                     continue
                 except Exception as exc:  # the task itself failed (e.g. pickling, killed)
-                    row = _failed_row(a[0], a[4], uncertain, exc)
+                    row = [_failed_row(a[0], a[4], uncertain, exc) for _ in range(n_rows)]
                 done(row)
             if broken is not None:
                 raise RuntimeError(

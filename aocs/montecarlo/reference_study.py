@@ -165,14 +165,16 @@ def seconds_per_run_two_cores(folder: str | Path = REFERENCE_DIR) -> float:
     Returns
     -------
     float
-        Total wall time over total runs of the manifest's campaigns, or the 2026-12-13
-        study's figure when there is no manifest.
+        Total wall time over total runs of the manifest's campaigns (but those decided on
+        another's runs, ``simulated_in``), or the 2026-12-13 study's figure when there is
+        no manifest.
     """
     found = manifest(folder)
     if not found:
         return _SECONDS_PER_RUN_TWO_CORES
-    runs = sum(len(c["kinds"]) * int(found["n_runs"]) for c in found["campaigns"].values())
-    wall = sum(float(c["wall_s"]) for c in found["campaigns"].values())
+    simulated = [c for c in found["campaigns"].values() if "simulated_in" not in c]
+    runs = sum(len(c["kinds"]) * int(found["n_runs"]) for c in simulated)
+    wall = sum(float(c["wall_s"]) for c in simulated)
     return wall / runs if runs else _SECONDS_PER_RUN_TWO_CORES
 
 
@@ -205,6 +207,7 @@ def write(
     fingerprints: dict[str, str] | None = None,
     folder: str | Path = REFERENCE_DIR,
     replace: bool = True,
+    simulated_in: dict[str, str] | None = None,
 ) -> Path:
     """Replace (or add to) the reference study the consolidated campaigns of a results folder.
 
@@ -230,6 +233,10 @@ def write(
         False keeps the shipped campaigns and adds these (the robust design's beside the
         thesis', issue 12); the shipped ones must have been made by the same code, case
         and calibrations, and the same seed and run count.
+    simulated_in : dict of str to str, optional
+        Campaigns decided on the runs of another (``campaign.run(...,
+        extra_calibrations=...)``) -> that campaign: their entry says so, with the wall
+        time given for them (0: counted in the other's).
 
     Returns
     -------
@@ -280,6 +287,8 @@ def write(
         for f in files:
             shutil.copy2(f, staging / rel / f.name)
         entries[rel] = {"kinds": [f.stem for f in files], "wall_s": round(float(wall_s), 1)}
+        if rel in (simulated_in or {}):
+            entries[rel]["simulated_in"] = simulated_in[rel]
     record = {
         "created": datetime.date.today().isoformat(),
         "command": command if kept is None else f"{kept['command']}; {command}",

@@ -68,10 +68,12 @@ def study(
     progress : bool, default True
         Show progress.
     uncertain_thresholds : bool, default True
-        Also run the uncertain campaign with thresholds calibrated on uncertain fault-free
-        runs (``load_or_run(..., thresholds="uncertain")``, 1050 more runs), kept under
+        Also decide the uncertain campaign with thresholds calibrated on uncertain
+        fault-free runs (``load_or_run(..., thresholds="uncertain")``), kept under
         ``<out_dir>/uncertain_thresholds``; the report figures ``*_uncertain_thresholds``
-        are drawn from it.
+        are drawn from it. The same runs decide both (``campaign.run(...,
+        extra_calibrations=...)``): the rows are those of a campaign of its own, to the
+        bit but for ``wall_s``, for a few per cent more than the uncertain campaign alone.
     refresh_reference : bool, default False
         Replace the shipped rows (:mod:`aocs.montecarlo.reference_study`) with this study's. Only
         the
@@ -126,29 +128,34 @@ def study(
     # what made the rows is what was installed when they started
     fingerprints = reference_study.current_fingerprints() if refresh_reference else None
     out = Path(out_dir)
-    plan = [("no_uncertainty", False, None, out)]
-    plan.append(("uncertainty", True, None, out))
+    # the uncertain runs decided with the uncertain-run thresholds as well, if asked for
+    extra = []
     if uncertain_thresholds:
-        cal = default_calibration(load_case(), uncertain=True)
-        plan.append(("uncertain_thresholds", True, cal, out / "uncertain_thresholds"))
-    tables, walls = {}, {}
-    for label, uncertain, calibration, root in plan:
+        extra.append(
+            (out / "uncertain_thresholds", default_calibration(load_case(), uncertain=True))
+        )
+    plan = [("no_uncertainty", False, []), ("uncertainty", True, extra)]
+    tables, walls, simulated_in = {}, {}, {}
+    for label, uncertain, extra_calibrations in plan:
         t0 = time.perf_counter()
         rows = campaign.run(
             "all",
             n_runs=n_runs,
             uncertain=uncertain,
             seed=seed,
-            calibration=calibration,
             workers=workers,
-            out_dir=root,
+            out_dir=out,
             progress=progress,
             fdi=design,
+            extra_calibrations=extra_calibrations,
         )
         name = campaign.campaign_name(seed, uncertain, design)
-        walls[(root / name).relative_to(out).as_posix()] = time.perf_counter() - t0
-        if label != "uncertain_thresholds":
-            tables[label] = case_summary(rows)
+        walls[name] = time.perf_counter() - t0
+        for folder, _ in extra_calibrations:
+            decided = (folder / name).relative_to(out).as_posix()
+            walls[decided] = 0.0  # in the wall of the campaign whose runs decided it
+            simulated_in[decided] = name
+        tables[label] = case_summary(rows)
     tables["difference"] = campaign_difference(tables["no_uncertainty"], tables["uncertainty"])
     if summary_dir is not None:
         folder = Path(summary_dir)
@@ -173,6 +180,7 @@ def study(
             + ("" if thesis_design else f" --fdi {design}"),
             fingerprints=fingerprints,
             replace=thesis_design,
+            simulated_in=simulated_in,
         )
         print(f"shipped reference study refreshed: {path.parent}", flush=True)
     return tables
